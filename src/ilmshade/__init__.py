@@ -1,0 +1,56 @@
+"""ilmshade: terrain shading that shows depth.
+
+Plain Lambertian shading gives a valley floor the brightness of a summit that
+faces the same way. The Intensity Level Map (ILM) measures how much higher
+terrain encloses every cell and darkens it accordingly ("dark means deep");
+the shaded brightness is ``lambert × ILM``.
+
+The public API is small::
+
+    import ilmshade
+    hm = ilmshade.read_heightmap("dem.tif")
+    ilm = ilmshade.intensity_level_map(hm, directions=8, levels=5)
+    img = ilmshade.shade(hm, azimuth=315, altitude=45)
+    ilmshade.write_raster("shaded.tif", img, like=hm, kind="intensity")
+
+Heavy modules (numba, rasterio, matplotlib) are imported on first use, so
+``import ilmshade`` and the command line start quickly.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "Heightmap": "ilmshade.terrain",
+    "resolve_cellsize": "ilmshade.terrain",
+    "intensity_level_map": "ilmshade.ilm",
+    "resolve_weights": "ilmshade.ilm",
+    "lambert": "ilmshade.lighting",
+    "shade": "ilmshade.lighting",
+    "shade_color": "ilmshade.lighting",
+    "read_heightmap": "ilmshade.io",
+    "write_raster": "ilmshade.io",
+    "IlmshadeError": "ilmshade.errors",
+    "RasterReadError": "ilmshade.errors",
+    "RasterTooLargeError": "ilmshade.errors",
+    "OutputError": "ilmshade.errors",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'ilmshade' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

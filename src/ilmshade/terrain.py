@@ -1,0 +1,327 @@
+"""The :class:`Heightmap` value and everything about cell sizes (SPEC §1).
+
+A heightmap is a 2-D grid of heights ``z[row, col]``, row 0 at the top (north
+for north-up rasters), with a cell size in ground units for every row, and the
+georeference it came with. Nodata is NaN inside the library.
+
+Cell sizes are always held per row, as two float64 arrays ``dy`` and ``dx`` of
+length ``rows``: projected rasters have the same value in every row, geographic
+rasters (degrees) are converted to metres from each row's latitude on the WGS84
+ellipsoid, so ``dx`` shrinks with ``cos(latitude)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import IlmshadeError
+
+#: WGS84 semi-major axis (metres) and flattening.
+WGS84_A = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+
+
+def geographic_cellsize(lat_deg: np.ndarray, dlat_deg: float, dlon_deg: float):
+    """Metres per cell at the given latitudes on the WGS84 ellipsoid.
+
+    Parameters
+    ----------
+    lat_deg : array_like
+        Latitude of each row's centre, degrees, within [-90, 90].
+    dlat_deg, dlon_deg : float
+        Cell size in degrees of latitude and longitude (positive).
+
+    Returns
+    -------
+    dy, dx : ndarray of float64
+        North-south and east-west size of a cell in metres, per row: the
+        meridional and the parallel arc lengths spanned by one cell.
+
+    Examples
+    --------
+    >>> dy, dx = geographic_cellsize([0.0, 60.0], 1 / 1200, 1 / 1200)
+    >>> [round(float(v), 2) for v in dy], [round(float(v), 2) for v in dx]
+    ([92.13, 92.61], [92.77, 46.44])
+    """
+    lat = np.radians(np.asarray(lat_deg, dtype=np.float64))
+    s2 = np.sin(lat) ** 2
+    w = np.sqrt(1.0 - WGS84_E2 * s2)
+    meridional = WGS84_A * (1.0 - WGS84_E2) / w**3  # radius of curvature M
+    prime_vertical = WGS84_A / w  # radius of curvature N
+    dy = meridional * math.radians(abs(dlat_deg))
+    dx = prime_vertical * np.cos(lat) * math.radians(abs(dlon_deg))
+    return dy, np.maximum(dx, 0.0)
+
+
+def float_heights(values) -> np.ndarray:
+    """Heights as a float array: float32 and float64 kept, small types to float32.
+
+    Integers of up to 16 bits (and float16) become float32, which holds them
+    exactly; wider integers become float64.
+
+    Examples
+    --------
+    >>> float_heights(np.array([1, 2], dtype=np.int16)).dtype
+    dtype('float32')
+    """
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "fiub":
+        raise TypeError(f"heights must be numbers; got an array of dtype {arr.dtype}")
+    if arr.dtype in (np.float32, np.float64):
+        return arr
+    return arr.astype(np.float32 if arr.dtype.itemsize <= 2 else np.float64)
+
+
+def resolve_cellsize(cellsize: Any, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Turn any accepted form of ``cellsize`` into per-row ``(dy, dx)`` arrays.
+
+    Parameters
+    ----------
+    cellsize : float, (dy, dx), or (dy_rows, dx_rows)
+        One number for square cells, a pair of numbers, or a pair of arrays
+        of length ``rows`` (per-row sizes, as for geographic rasters).
+    rows : int
+        Number of rows of the grid.
+
+    Returns
+    -------
+    dy, dx : ndarray of float64, shape (rows,)
+
+    Raises
+    ------
+    ValueError
+        If a size is not finite and positive or an array has the wrong length.
+
+    Examples
+    --------
+    >>> dy, dx = resolve_cellsize((2.0, 3.0), rows=2)
+    >>> dy.tolist(), dx.tolist()
+    ([2.0, 2.0], [3.0, 3.0])
+    """
+    if isinstance(cellsize, (int, float, np.integer, np.floating)):
+        parts = (cellsize, cellsize)
+    else:
+        try:
+            parts = tuple(cellsize)
+        except TypeError:
+            raise TypeError(
+                f"cellsize must be a number, a pair (dy, dx) or a pair of per-row arrays; got {cellsize!r}"
+            ) from None
+        if len(parts) != 2:
+            raise ValueError(
+                f"cellsize must be a number or a pair (dy, dx); got {len(parts)} values"
+            )
+    out = []
+    for name, value in zip(("dy", "dx"), parts):
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 0:
+            arr = np.full(rows, float(arr))
+        elif arr.shape != (rows,):
+            raise ValueError(
+                f"per-row cellsize {name} must have one value per row ({rows}); got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            bad = arr[~(np.isfinite(arr) & (arr > 0))][0]
+            raise ValueError(
+                f"cell size {name} must be a positive number of ground units; got {bad:g}"
+            )
+        out.append(np.ascontiguousarray(arr))
+    return out[0], out[1]
+
+
+def cellsize_from_transform(transform, crs, rows: int, scale: float | None = None):
+    """Cell size in ground units from a raster's affine transform and CRS.
+
+    Parameters
+    ----------
+    transform : affine.Affine
+        The raster's transform (north-up, no rotation).
+    crs : rasterio.crs.CRS or None
+        The raster's CRS; geographic CRSs are converted to metres per row.
+    rows : int
+        Number of rows.
+    scale : float, optional
+        gdaldem's ``-s``: ratio of vertical units to horizontal units. When
+        given, the cell size is the transform's pixel size times ``scale``
+        and no geographic conversion happens (gdaldem's behaviour).
+
+    Returns
+    -------
+    dy, dx : ndarray of float64, shape (rows,)
+    how : str
+        A sentence saying how the cell size was derived (shown by ``info``).
+    """
+    if transform.b != 0 or transform.d != 0:
+        raise IlmshadeError(
+            "rotated or sheared rasters are not supported; warp the raster to a north-up grid first "
+            "(for example with gdalwarp)"
+        )
+    px, py = abs(transform.a), abs(transform.e)
+    if px == 0 or py == 0:
+        raise IlmshadeError(f"zero cell size in the raster's transform ({transform.a}, {transform.e})")
+    if scale is not None:
+        if not (math.isfinite(scale) and scale > 0):
+            raise IlmshadeError(f"scale (-s) must be a positive number; got {scale:g}")
+        dy, dx = resolve_cellsize((py * scale, px * scale), rows)
+        return dy, dx, f"transform pixel size × scale {scale:g}"
+    if crs is not None and crs.is_geographic:
+        top = transform.f
+        bottom = transform.f + rows * transform.e
+        if max(abs(top), abs(bottom)) > 90.0 + 1e-9:
+            raise IlmshadeError(
+                f"geographic raster spans latitudes {min(top, bottom):g}..{max(top, bottom):g}, outside ±90; "
+                "its transform or CRS is wrong (projected coordinates tagged as degrees?)"
+            )
+        lat = transform.f + (np.arange(rows) + 0.5) * transform.e
+        dy, dx = geographic_cellsize(lat, py, px)
+        dy, dx = resolve_cellsize((dy, dx), rows)
+        return dy, dx, (
+            f"geographic ({py:g}° × {px:g}°) converted to metres per row on WGS84: "
+            f"dy {dy.min():.2f}..{dy.max():.2f} m, dx {dx.min():.2f}..{dx.max():.2f} m"
+        )
+    dy, dx = resolve_cellsize((py, px), rows)
+    units = ""
+    if crs is not None:
+        try:
+            units = f" {crs.linear_units}"
+        except Exception:  # pragma: no cover - exotic CRS objects
+            units = ""
+    return dy, dx, f"from the transform: {py:g} × {px:g}{units}"
+
+
+@dataclass
+class Heightmap:
+    """A grid of heights with its cell size and georeference.
+
+    Parameters
+    ----------
+    z : ndarray, 2-D
+        Heights, float32 or float64, NaN where there is no data.
+    dy, dx : ndarray of float64, shape (rows,)
+        Cell size in ground units per row (see :func:`resolve_cellsize`).
+    transform : affine.Affine, optional
+        Georeference of the source raster, carried to outputs.
+    crs : rasterio.crs.CRS, optional
+        Coordinate reference system of the source raster.
+    nodata : float, optional
+        The source's nodata value (cells holding it are NaN in ``z``).
+    cellsize_source : str
+        How the cell size was derived, for ``ilmshade info``.
+    source : str, optional
+        Where the heights came from (a path, or a description).
+
+    Examples
+    --------
+    >>> hm = Heightmap.from_array([[0, 1], [2, 3]], cellsize=(10, 20))
+    >>> hm.shape, float(hm.dy[0]), float(hm.dx[0])
+    ((2, 2), 10.0, 20.0)
+    """
+
+    z: np.ndarray
+    dy: np.ndarray
+    dx: np.ndarray
+    transform: Any = None
+    crs: Any = None
+    nodata: float | None = None
+    cellsize_source: str = "given"
+    source: str | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        z = float_heights(self.z)
+        if z.ndim != 2:
+            raise ValueError(f"a heightmap must be a 2-D array; got {z.ndim} dimension(s)")
+        if z.shape[0] < 1 or z.shape[1] < 1:
+            raise ValueError(f"a heightmap must have at least one cell; got shape {z.shape}")
+        self.z = z
+        self.dy, self.dx = resolve_cellsize((self.dy, self.dx), z.shape[0])
+
+    @classmethod
+    def from_array(cls, z, cellsize=1.0, *, transform=None, crs=None, nodata=None, source=None):
+        """Wrap an array of heights; ``nodata`` cells become NaN.
+
+        Parameters
+        ----------
+        z : array_like, 2-D
+            Heights.
+        cellsize : float, (dy, dx), or per-row arrays
+            Cell size in ground units (see :func:`resolve_cellsize`).
+        transform, crs : optional
+            Georeference to carry to outputs.
+        nodata : float, optional
+            Value in ``z`` that marks missing data.
+        source : str, optional
+            Description of where the heights came from.
+        """
+        z = np.array(float_heights(z), copy=True)
+        if nodata is not None and not np.isnan(nodata):
+            z[z == nodata] = np.nan
+        if z.ndim != 2:
+            raise ValueError(f"a heightmap must be a 2-D array; got {z.ndim} dimension(s)")
+        dy, dx = resolve_cellsize(cellsize, z.shape[0])
+        return cls(z, dy, dx, transform=transform, crs=crs, nodata=nodata, source=source)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        return self.z.shape
+
+    @property
+    def cellsize(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-row ``(dy, dx)`` in ground units."""
+        return self.dy, self.dx
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Boolean mask of cells that hold data."""
+        return ~np.isnan(self.z)
+
+    def height_range(self) -> tuple[float, float]:
+        """(min, max) of the heights, ignoring nodata; NaNs if all cells are nodata."""
+        if not self.valid.any():
+            return (math.nan, math.nan)
+        return float(np.nanmin(self.z)), float(np.nanmax(self.z))
+
+
+def as_grid(z, cellsize=None, z_factor: float = 1.0):
+    """Heights, per-row cell sizes, after z_factor: the inputs every kernel takes.
+
+    Parameters
+    ----------
+    z : ndarray or Heightmap
+        Heights (2-D). NaN is nodata.
+    cellsize : optional
+        Overrides the Heightmap's cell size; default the Heightmap's, or 1
+        for a plain array.
+    z_factor : float
+        Vertical exaggeration, applied to the heights before anything else.
+
+    Returns
+    -------
+    z : ndarray, C-contiguous float32 or float64
+    dy, dx : ndarray of float64, shape (rows,)
+    """
+    if isinstance(z, Heightmap):
+        heights = z.z
+        if cellsize is None:
+            cellsize = (z.dy, z.dx)
+    else:
+        heights = float_heights(z)
+        if heights.ndim != 2:
+            raise ValueError(f"heights must be a 2-D array; got {heights.ndim} dimension(s)")
+        if heights.shape[0] < 1 or heights.shape[1] < 1:
+            raise ValueError(f"heights must have at least one cell; got shape {heights.shape}")
+    if cellsize is None:
+        cellsize = 1.0
+    if not (isinstance(z_factor, (int, float, np.integer, np.floating)) and math.isfinite(z_factor)
+            and z_factor > 0):
+        raise ValueError(f"z_factor must be a positive number; got {z_factor!r}")
+    dy, dx = resolve_cellsize(cellsize, heights.shape[0])
+    if z_factor != 1:
+        heights = heights * heights.dtype.type(z_factor)
+    return np.ascontiguousarray(heights), dy, dx
