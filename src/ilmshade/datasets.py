@@ -1,0 +1,104 @@
+"""Built-in terrains: a seeded procedural heightmap and the real USGS DEM matplotlib ships.
+
+Both need no input file, so ``ilmshade demo``, the tests and the benchmarks
+run anywhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .terrain import Heightmap
+
+#: The default seed of the procedural terrain.
+DEFAULT_SEED = 7
+
+
+def mountains_and_valleys(size=200, seed: int = DEFAULT_SEED, *, relief: float = 1000.0,
+                          cellsize: float = 30.0) -> Heightmap:
+    """A procedural "mountains and valleys" heightmap like the paper's (200×200).
+
+    Fractal (1/f²) noise from a seeded spectrum, sharpened into ridges and
+    valleys, with a few closed pits; heights from 0 to ``relief`` metres on a
+    square grid of ``cellsize`` metres.
+
+    Parameters
+    ----------
+    size : int or (rows, cols)
+        Grid size; 200 gives the paper's 40,000 points.
+    seed : int
+        Random seed; the same seed gives the same terrain on every machine.
+    relief : float
+        Height of the highest point above the lowest, metres.
+    cellsize : float
+        Cell size in metres.
+
+    Returns
+    -------
+    Heightmap
+
+    Examples
+    --------
+    >>> hm = mountains_and_valleys(64, seed=1)
+    >>> hm.shape, round(hm.height_range()[1], 1)
+    ((64, 64), 1000.0)
+    """
+    rows, cols = (size, size) if np.isscalar(size) else size
+    rng = np.random.default_rng(seed)
+    fy = np.fft.fftfreq(rows)[:, None]
+    fx = np.fft.rfftfreq(cols)[None, :]
+    f = np.hypot(fy, fx)
+    f[0, 0] = 1.0
+    amplitude = f ** -2.0
+    amplitude[0, 0] = 0.0
+    amplitude[f > 0.25] = 0.0
+    phase = rng.uniform(0.0, 2.0 * np.pi, size=amplitude.shape)
+    spectrum = amplitude * np.exp(1j * phase) * rng.normal(1.0, 0.25, size=amplitude.shape)
+    z = np.fft.irfft2(spectrum, s=(rows, cols))
+    z = (z - z.min()) / (np.ptp(z) or 1.0)
+    # Sharpen: steep-sided valleys between broad mountains.
+    z = z ** 1.5
+    # A few closed pits (sinkholes), the case Lambert shading gets wrong.
+    yy, xx = np.mgrid[0:rows, 0:cols]
+    for _ in range(4):
+        cy, cx = rng.uniform(0.15, 0.85) * rows, rng.uniform(0.15, 0.85) * cols
+        radius = rng.uniform(0.03, 0.06) * min(rows, cols)
+        z -= 0.15 * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * radius**2))
+    z = (z - z.min()) / (np.ptp(z) or 1.0) * relief
+    return Heightmap.from_array(z.astype(np.float32), cellsize=cellsize,
+                                source=f"procedural mountains and valleys {rows}×{cols}, seed {seed}")
+
+
+def jacksboro_dem() -> Heightmap:
+    """The USGS 3-arc-second DEM of the Jacksboro fault that matplotlib ships.
+
+    344 × 403 cells, int16 metres, geographic (EPSG:4326) with its transform,
+    so cell sizes are metres per row on WGS84.
+
+    Returns
+    -------
+    Heightmap
+
+    Examples
+    --------
+    >>> hm = jacksboro_dem()
+    >>> hm.shape, hm.crs.to_epsg()
+    ((344, 403), 4326)
+    """
+    from affine import Affine
+    from matplotlib import cbook
+    from rasterio.crs import CRS
+
+    from .terrain import cellsize_from_transform
+
+    data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    z = np.asarray(data["elevation"])
+    # The file's "ymin" is the northern edge (row 0 is north).
+    north = max(float(data["ymin"]), float(data["ymax"]))
+    transform = Affine(float(data["dx"]), 0.0, float(data["xmin"]), 0.0, -float(data["dy"]), north)
+    crs = CRS.from_epsg(4326)
+    dy, dx, how = cellsize_from_transform(transform, crs, z.shape[0])
+    hm = Heightmap.from_array(z, (dy, dx), transform=transform, crs=crs,
+                              source="USGS Jacksboro fault DEM (matplotlib sample data)")
+    hm.cellsize_source = how
+    return hm

@@ -1,0 +1,783 @@
+"""Lambertian light, its combination with the ILM, and colour ramps (SPEC §3, §4).
+
+- :func:`lambert` — ``I_L = max(0, N·L̂)`` with Horn's normals, as ``gdaldem hillshade``.
+- :func:`combine` — ``I = I_L × (1 − s·(1 − ILM))``; ``s = 1`` is the paper's ``I_L × ILM``.
+- :func:`shade` — Lambert × ILM of a heightmap in one call.
+- :func:`shade_color` — a colour per cell (flat, or a ramp by height) times :func:`shade`.
+- :class:`ColorRamp`, :func:`hypsometric_ramp`, :func:`gray_ramp`,
+  :func:`read_color_relief` (GDAL's color-relief text files) and
+  :func:`resolve_color` (what ``--color`` accepts).
+
+The maths on plain arrays lives in :mod:`ilmshade.kernels.horn`; this module
+validates, reads cell sizes (:func:`ilmshade.terrain.as_grid`) and dispatches.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import IlmshadeError
+from .terrain import Heightmap, as_grid, float_heights
+
+__all__ = [
+    "lambert",
+    "combine",
+    "shade",
+    "shade_color",
+    "ColorStop",
+    "ColorRamp",
+    "gray_ramp",
+    "hypsometric_ramp",
+    "read_color_relief",
+    "resolve_color",
+    "NAMED_COLORS",
+    "HYPSOMETRIC_STOPS",
+    "COLOR_NAMES",
+]
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------
+
+def _real(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number; got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number; got {value!r}")
+    return value
+
+
+def _check_azimuth(azimuth) -> float:
+    return _real("azimuth", azimuth)
+
+
+def _check_altitude(altitude) -> float:
+    altitude = _real("altitude", altitude)
+    if not 0.0 <= altitude <= 90.0:
+        raise ValueError(
+            f"altitude must be in [0, 90] degrees above the horizon (90 = overhead); got {altitude:g}"
+        )
+    return altitude
+
+
+def _check_strength(strength) -> float:
+    strength = _real("strength", strength)
+    if not 0.0 <= strength <= 1.0:
+        raise ValueError(
+            f"strength must be in [0, 1] (0 = Lambert only, 1 = Lambert × ILM); got {strength:g}"
+        )
+    return strength
+
+
+# --------------------------------------------------------------------------------------------
+# Lambert, combination, shading
+# --------------------------------------------------------------------------------------------
+
+def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
+            z_factor: float = 1.0) -> np.ndarray:
+    """Lambertian intensity ``I_L = max(0, N·L̂)`` of every cell (SPEC §3, equation 1).
+
+    N is the unit surface normal from Horn's 3×3 gradient, exactly as
+    ``gdaldem hillshade`` computes it; row ``r`` uses its own cell size
+    ``dy[r]``, ``dx[r]`` (geographic rasters have one per row). The byte
+    image ``intensity_to_byte(lambert(...))`` matches ``gdaldem hillshade``
+    to within one level on interior cells.
+
+    Edge cells: window cells outside the grid take the nearest in-grid cell.
+    Nodata: a NaN neighbour of a valid cell is replaced by that cell's own
+    height (as ``gdaldem -compute_edges`` does), so cells next to holes are
+    still shaded; NaN cells stay NaN.
+
+    Parameters
+    ----------
+    z : ndarray or Heightmap
+        Heights, 2-D, row 0 north; NaN is nodata.
+    azimuth : float
+        Direction the light comes from, degrees clockwise from north (up the
+        raster); default 315 (north-west). Any finite number.
+    altitude : float
+        Light elevation in degrees above the horizon, in [0, 90]; 90 is
+        overhead (the paper's "light from above"); default 45.
+    cellsize : float, (dy, dx) or per-row arrays, optional
+        Cell size in height units; default the Heightmap's, or 1.
+    z_factor : float
+        Vertical exaggeration applied to the heights first (default 1).
+
+    Returns
+    -------
+    ndarray of float32, same shape as ``z``
+        Intensity in [0, 1]; NaN where ``z`` is NaN.
+
+    Raises
+    ------
+    ValueError
+        Azimuth not finite, altitude outside [0, 90], bad cell size or z_factor.
+
+    Examples
+    --------
+    A plane rising 1 m per 1 m cell towards the east (a 45° slope facing
+    west), lit from the west 45° up: the light hits it square on.
+
+    >>> import numpy as np
+    >>> z = np.tile(np.arange(4.0), (3, 1))
+    >>> round(float(lambert(z, azimuth=270, altitude=45)[1, 1]), 6)
+    1.0
+    >>> float(lambert(z, azimuth=90, altitude=45)[1, 1])   # lit from behind
+    0.0
+    >>> lambert(np.zeros((2, 2)), altitude=90).tolist()
+    [[1.0, 1.0], [1.0, 1.0]]
+    """
+    azimuth = _check_azimuth(azimuth)
+    altitude = _check_altitude(altitude)
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
+    from .kernels.horn import lambert_kernel
+
+    return lambert_kernel(heights, dy, dx, azimuth, altitude)
+
+
+def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
+    """Lambertian light times the ILM: ``I = I_L × (1 − s·(1 − ILM))`` (SPEC §4, equation 6).
+
+    Parameters
+    ----------
+    lambert : array_like of float
+        Lambertian intensity ``I_L`` in [0, 1] (from :func:`lambert`).
+    ilm : array_like of float
+        Intensity Level Map in [0, 1], same shape.
+    strength : float
+        ``s`` in [0, 1]: 0 gives ``I_L`` unchanged, 1 (default) the paper's
+        ``I_L × ILM``.
+
+    Returns
+    -------
+    ndarray of float32, same shape; NaN where either input is NaN.
+
+    Raises
+    ------
+    ValueError
+        Shapes differ, or strength is outside [0, 1].
+
+    Examples
+    --------
+    >>> combine([0.8, 0.8], [1.0, 0.5]).tolist()
+    [0.800000011920929, 0.4000000059604645]
+    >>> [round(v, 6) for v in combine([0.8], [0.5], strength=0.5).tolist()]
+    [0.6]
+    """
+    strength = _check_strength(strength)
+    light = np.asarray(lambert, dtype=np.float64)
+    level = np.asarray(ilm, dtype=np.float64)
+    if light.shape != level.shape:
+        raise ValueError(
+            f"ilm must have the shape of the Lambert intensity {light.shape}; got {level.shape}"
+        )
+    if strength == 1.0:
+        out = light * level
+    else:
+        out = light * (1.0 - strength * (1.0 - level))
+    return out.astype(np.float32)
+
+
+def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
+          z_factor: float = 1.0, *, directions: int = 8, levels: int = 5, weights="uniform",
+          strength: float = 1.0, ilm=None, backend: str = "numba") -> np.ndarray:
+    """Shaded intensity with depth: Lambert × ILM (SPEC §3, §4).
+
+    Parameters
+    ----------
+    z : ndarray or Heightmap
+        Heights, 2-D; NaN is nodata.
+    azimuth, altitude : float
+        Light direction in degrees (see :func:`lambert`).
+    cellsize : float, (dy, dx) or per-row arrays, optional
+        Cell size in height units; default the Heightmap's, or 1.
+    z_factor : float
+        Vertical exaggeration applied to the heights first (default 1); used
+        by both the light and the ILM.
+    directions, levels, weights
+        ILM parameters (see :func:`ilmshade.ilm.intensity_level_map`);
+        ignored when ``ilm`` is given.
+    strength : float
+        How much the ILM darkens, in [0, 1] (see :func:`combine`); default 1.
+    ilm : ndarray, optional
+        A precomputed ILM of this heightmap (same shape), used instead of
+        computing one.
+    backend : {"numba", "numpy"}
+        The ILM backend (when ``ilm`` is not given).
+
+    Returns
+    -------
+    ndarray of float32 in [0, 1], NaN where ``z`` is NaN.
+
+    Examples
+    --------
+    A pit one metre deep on flat ground under an overhead light: Lambert alone
+    is 1 everywhere, the ILM darkens the floor of the pit.
+
+    >>> import numpy as np
+    >>> z = np.ones((3, 3)); z[1, 1] = 0
+    >>> img = shade(z, altitude=90, levels=1)
+    >>> bool(img[1, 1] < img[0, 0])
+    True
+    >>> float(shade(np.zeros((3, 3)), altitude=90, ilm=np.full((3, 3), 0.5))[0, 0])
+    0.5
+    """
+    azimuth = _check_azimuth(azimuth)
+    altitude = _check_altitude(altitude)
+    strength = _check_strength(strength)
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
+    if ilm is not None:
+        level = np.asarray(ilm)
+        if level.shape != heights.shape:
+            raise ValueError(
+                f"ilm must have the heightmap's shape {heights.shape}; got {level.shape}"
+            )
+    else:
+        from .ilm import BACKENDS, direction_steps, intensity_level_map, resolve_weights
+
+        direction_steps(directions)
+        resolve_weights(weights, levels)
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if ilm is None and strength == 0.0:
+        # Lambert alone: the ILM would be multiplied by zero.
+        level = np.ones(heights.shape, dtype=np.float32)
+    elif ilm is None:
+
+        # Heights already carry z_factor; pass the per-row cell sizes as they are.
+        level = intensity_level_map(heights, directions=directions, levels=levels,
+                                    weights=weights, cellsize=(dy, dx), z_factor=1.0,
+                                    backend=backend)
+    from .kernels.horn import lambert_kernel
+
+    light = lambert_kernel(heights, dy, dx, azimuth, altitude)
+    return combine(light, level, strength)
+
+
+def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
+                cellsize=None, z_factor: float = 1.0, *, directions: int = 8, levels: int = 5,
+                weights="uniform", strength: float = 1.0, ilm=None,
+                backend: str = "numba") -> np.ndarray:
+    """A colour per cell, by height, times the shaded intensity (SPEC §4).
+
+    The ramp is evaluated at the true heights (before ``z_factor``);
+    percentage stops are relative to the heights' min..max. The ramp's alpha
+    is not used.
+
+    Parameters
+    ----------
+    z : ndarray or Heightmap
+        Heights, 2-D; NaN is nodata.
+    color : str, path or ColorRamp
+        ``"gray"`` (white times the intensity: :func:`shade` in three
+        channels), ``"hypsometric"`` (:func:`hypsometric_ramp`), the path of a
+        GDAL color-relief text file, or a :class:`ColorRamp`
+        (see :func:`resolve_color`).
+    azimuth, altitude, cellsize, z_factor, directions, levels, weights, strength, ilm, backend
+        As for :func:`shade`.
+
+    Returns
+    -------
+    ndarray of float32, shape (rows, cols, 3)
+        RGB in [0, 1]; NaN where ``z`` is NaN.
+
+    Examples
+    --------
+    Heights 10 (north row) and 0 on 10 m cells, red at 0 and blue at 10,
+    overhead light: every cell sees the same slope (dz/dy = 0.5), so each
+    colour is scaled by 1/√1.25.
+
+    >>> import numpy as np
+
+    >>> z = np.array([[10.0, 10.0], [0.0, 0.0]])
+    >>> ramp = ColorRamp([(0, (255, 0, 0)), (10, (0, 0, 255))])
+    >>> rgb = shade_color(z, ramp, altitude=90, cellsize=10, ilm=np.ones((2, 2)))
+    >>> rgb.shape
+    (2, 2, 3)
+    >>> [round(v, 4) for v in rgb[0, 0].tolist()], [round(v, 4) for v in rgb[1, 0].tolist()]
+    ([0.0, 0.0, 0.8944], [0.8944, 0.0, 0.0])
+    """
+    ramp = resolve_color(color)
+    heights = z.z if isinstance(z, Heightmap) else float_heights(z)
+    intensity = shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
+                      levels=levels, weights=weights, strength=strength, ilm=ilm,
+                      backend=backend)
+    rgb = ramp(heights)[..., :3]
+    # NaN cells: the intensity is NaN there, so all three channels are NaN.
+    return (rgb * intensity[..., None]).astype(np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# Colour ramps
+# --------------------------------------------------------------------------------------------
+
+#: GDAL's named colours (gdaldem color-relief), RGB 0..255; ``none`` (transparent) is ours.
+NAMED_COLORS: dict[str, tuple[int, int, int, int]] = {
+    "white": (255, 255, 255, 255),
+    "black": (0, 0, 0, 255),
+    "red": (255, 0, 0, 255),
+    "green": (0, 255, 0, 255),
+    "blue": (0, 0, 255, 255),
+    "yellow": (255, 255, 0, 255),
+    "magenta": (255, 0, 255, 255),
+    "cyan": (0, 255, 255, 255),
+    "aqua": (0, 191, 191, 255),
+    "grey": (191, 191, 191, 255),
+    "gray": (191, 191, 191, 255),
+    "orange": (255, 127, 0, 255),
+    "brown": (191, 127, 63, 255),
+    "purple": (127, 0, 255, 255),
+    "violet": (127, 0, 255, 255),
+    "indigo": (0, 127, 255, 255),
+    "none": (0, 0, 0, 0),
+}
+
+
+def _rgba(color, what: str = "color") -> tuple[int, int, int, int]:
+    if isinstance(color, str):
+        key = color.strip().lower()
+        if key in NAMED_COLORS:
+            return NAMED_COLORS[key]
+        raise ValueError(f"{what}: unknown colour name {color!r}; known: {', '.join(NAMED_COLORS)}")
+    try:
+        parts = [int(v) if float(v) == int(v) else None for v in color]
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be (R, G, B) or (R, G, B, A) integers 0..255; got {color!r}") from None
+    if len(parts) not in (3, 4) or any(v is None or not 0 <= v <= 255 for v in parts):
+        raise ValueError(f"{what} must be (R, G, B) or (R, G, B, A) integers 0..255; got {color!r}")
+    if len(parts) == 3:
+        parts.append(255)
+    return tuple(parts)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class ColorStop:
+    """One stop of a :class:`ColorRamp`.
+
+    Parameters
+    ----------
+    value : float
+        A height, or a percentage (0..100) of the height range when
+        ``percent`` is true.
+    rgba : (R, G, B, A)
+        Integers 0..255.
+    percent : bool
+        Whether ``value`` is a percentage of the min..max height range.
+    """
+
+    value: float
+    rgba: tuple[int, int, int, int]
+    percent: bool = False
+
+    def resolve(self, low: float, high: float) -> float:
+        """The stop's height, given the height range ``low..high``."""
+        if self.percent:
+            return low + self.value / 100.0 * (high - low)
+        return self.value
+
+
+def _stop(item, index: int) -> ColorStop:
+    if isinstance(item, ColorStop):
+        return item
+    try:
+        value, color = item
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"stops[{index}] must be (value, (R, G, B[, A])) or a ColorStop; got {item!r}"
+        ) from None
+    percent = False
+    if isinstance(value, str):
+        text = value.strip()
+        if not text.endswith("%"):
+            raise ValueError(f"stops[{index}]: a text value must be a percentage like '50%'; got {value!r}")
+        try:
+            value = float(text[:-1])
+        except ValueError:
+            raise ValueError(f"stops[{index}]: not a percentage: {value!r}") from None
+        percent = True
+        if not 0.0 <= value <= 100.0:
+            raise ValueError(f"stops[{index}]: a percentage must be within 0%..100%; got {text}")
+    else:
+        value = _real(f"stops[{index}] value", value)
+    return ColorStop(float(value), _rgba(color, f"stops[{index}] colour"), percent)
+
+
+class ColorRamp:
+    """Colours by height: stops with linear interpolation between them, clamped outside.
+
+    Stop values are heights or percentages of the heightmap's min..max
+    height range (``"N%"``), as in GDAL's color-relief files. Between two
+    stops the colour is interpolated linearly (per channel, alpha too);
+    below the first and above the last stop it is the end colour. Where two
+    stops share a value the colour steps there (a height exactly at the step
+    takes the first of them). NaN heights get the ``nodata`` colour.
+
+    Parameters
+    ----------
+    stops : sequence of (value, colour) or ColorStop
+        ``value`` a height or a string ``"N%"`` (0 ≤ N ≤ 100); ``colour``
+        ``(R, G, B)`` or ``(R, G, B, A)`` integers 0..255, or a named colour
+        (:data:`NAMED_COLORS`). At least one stop. They are kept sorted
+        (stably) by value; mixed height/percent stops are sorted once the
+        height range is known.
+    nodata : colour
+        The colour of nodata cells; default transparent black ``(0, 0, 0, 0)``.
+    name : str
+        A label, shown in messages.
+
+    Examples
+    --------
+    >>> ramp = ColorRamp([(0, (0, 0, 0)), (100, (255, 255, 255))])
+    >>> (ramp([[50.0, 200.0]]) * 255).round().tolist()
+    [[[128.0, 128.0, 128.0, 255.0], [255.0, 255.0, 255.0, 255.0]]]
+    >>> pct = ColorRamp([("0%", "black"), ("100%", "white")])
+    >>> (pct([[10.0, 15.0, 20.0]]) * 255).round()[0, :, 0].tolist()
+    [0.0, 128.0, 255.0]
+    """
+
+    def __init__(self, stops, nodata=(0, 0, 0, 0), name: str = "custom"):
+        if isinstance(stops, (str, bytes)):
+            raise TypeError("stops must be a sequence of (value, colour) pairs")
+        items = [_stop(item, i) for i, item in enumerate(stops)]
+        if not items:
+            raise ValueError("a colour ramp needs at least one stop")
+        if len({s.percent for s in items}) == 1:
+            items.sort(key=lambda s: s.value)
+        self.stops: tuple[ColorStop, ...] = tuple(items)
+        self.nodata: tuple[int, int, int, int] = _rgba(nodata, "nodata colour")
+        self.name = name
+
+    @classmethod
+    def flat(cls, color, nodata=(0, 0, 0, 0)) -> "ColorRamp":
+        """One colour for every height.
+
+        Examples
+        --------
+        >>> (ColorRamp.flat("orange")([[1.0]]) * 255).round().tolist()
+        [[[255.0, 127.0, 0.0, 255.0]]]
+        """
+        return cls([(0.0, color)], nodata=nodata, name=f"flat {color}")
+
+    @property
+    def uses_percent(self) -> bool:
+        """Whether any stop is a percentage of the height range."""
+        return any(s.percent for s in self.stops)
+
+    def __repr__(self) -> str:
+        return f"ColorRamp({self.name!r}, {len(self.stops)} stops)"
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, ColorRamp):
+            return NotImplemented
+        return self.stops == other.stops and self.nodata == other.nodata
+
+    def resolve(self, height_range=(0.0, 100.0)) -> tuple[np.ndarray, np.ndarray]:
+        """Stop heights and colours for a given height range.
+
+        Parameters
+        ----------
+        height_range : (low, high)
+            The range percentages refer to.
+
+        Returns
+        -------
+        values : ndarray of float64, shape (n,)
+            Stop heights, sorted (stably).
+        colors : ndarray of float64, shape (n, 4)
+            RGBA 0..255 of each stop.
+
+        Examples
+        --------
+        >>> v, c = ColorRamp([("50%", "red"), (0, "blue")]).resolve((0, 1000))
+        >>> v.tolist(), c[:, 0].tolist()
+        ([0.0, 500.0], [0.0, 255.0])
+        """
+        low, high = (float(v) for v in height_range)
+        values = np.array([s.resolve(low, high) for s in self.stops], dtype=np.float64)
+        colors = np.array([s.rgba for s in self.stops], dtype=np.float64)
+        order = np.argsort(values, kind="stable")
+        return values[order], colors[order]
+
+    def rgba255(self, z, height_range=None) -> np.ndarray:
+        """Colours of heights as float64 RGBA in 0..255 (unrounded).
+
+        Parameters
+        ----------
+        z : array_like of float
+            Heights; NaN gets the nodata colour.
+        height_range : (low, high), optional
+            What percentages refer to; default the min..max of ``z``.
+
+        Returns
+        -------
+        ndarray of float64, shape ``z.shape + (4,)``
+        """
+        heights = np.asarray(z, dtype=np.float64)
+        nan = np.isnan(heights)
+        out = np.empty(heights.shape + (4,), dtype=np.float64)
+        out[...] = self.nodata
+        if nan.all():
+            return out
+        if height_range is None:
+            valid = heights[~nan]
+            height_range = (valid.min(), valid.max())
+        values, colors = self.resolve(height_range)
+        v = heights[~nan]
+        n = len(values)
+        i = np.searchsorted(values, v, side="left")  # first stop not below v
+        hi = np.minimum(i, n - 1)
+        lo = np.clip(i - 1, 0, n - 1)
+        span = values[hi] - values[lo]
+        t = np.ones_like(v)
+        np.divide(v - values[lo], span, out=t, where=span > 0)
+        t = np.clip(t, 0.0, 1.0)[:, None]
+        out[~nan] = colors[lo] + t * (colors[hi] - colors[lo])
+        return out
+
+    def __call__(self, z, height_range=None) -> np.ndarray:
+        """Colours of heights as float32 RGBA in [0, 1].
+
+        Parameters
+        ----------
+        z : array_like of float
+            Heights; NaN gets the nodata colour.
+        height_range : (low, high), optional
+            What percentages refer to; default the min..max of ``z``.
+
+        Returns
+        -------
+        ndarray of float32, shape ``z.shape + (4,)``
+        """
+        return (self.rgba255(z, height_range) / 255.0).astype(np.float32)
+
+    def to_bytes(self, z, height_range=None) -> np.ndarray:
+        """Colours as uint8 RGBA, rounded half up as ``gdaldem color-relief`` does.
+
+        (GDAL 3.6 adds 0.45 instead of 0.5 before truncating, so an exact
+        ``.5`` can come out one level lower there.)
+
+        Examples
+        --------
+        >>> ColorRamp([(0, "black"), (2, "white")]).to_bytes([1.0]).tolist()
+        [[128, 128, 128, 255]]
+        """
+        return np.floor(self.rgba255(z, height_range) + 0.5).clip(0, 255).astype(np.uint8)
+
+
+def gray_ramp() -> ColorRamp:
+    """Flat white: :func:`shade_color` with it is :func:`shade` in three channels.
+
+    Examples
+    --------
+    >>> gray_ramp()([[0.0, 5.0]]).tolist()
+    [[[1.0, 1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0]]]
+    """
+    return ColorRamp([("0%", (255, 255, 255)), ("100%", (255, 255, 255))], name="gray")
+
+
+#: The built-in hypsometric tints, percent of the height range → RGB.
+HYPSOMETRIC_STOPS = (
+    ("0%", (62, 112, 64)),      # deep lowland green
+    ("12%", (94, 142, 74)),
+    ("25%", (140, 172, 96)),    # light green
+    ("38%", (196, 196, 128)),   # olive-yellow
+    ("50%", (222, 206, 154)),   # tan
+    ("62%", (200, 164, 112)),   # light brown
+    ("75%", (164, 122, 82)),    # brown
+    ("87%", (150, 130, 118)),   # bare rock
+    ("95%", (214, 208, 204)),
+    ("100%", (255, 255, 255)),  # snow
+)
+
+
+def hypsometric_ramp() -> ColorRamp:
+    """The built-in cartographic ramp: greens → tans → browns → white, by percent of height.
+
+    Examples
+    --------
+    >>> ramp = hypsometric_ramp()
+    >>> ramp.uses_percent, ramp.to_bytes([[0.0, 100.0]])[0, :, :3].tolist()
+    (True, [[62, 112, 64], [255, 255, 255]])
+    """
+    return ColorRamp(HYPSOMETRIC_STOPS, name="hypsometric")
+
+
+_SEPARATORS = re.compile(r"[ \t,:]+")
+_LINE_FORMAT = "expected 'elevation R G B [A]' or 'elevation colour-name [A]'"
+
+
+def _channel(token: str, where: str, what: str) -> int:
+    try:
+        value = int(token)
+    except ValueError:
+        raise IlmshadeError(f"{where}: {what} must be an integer 0..255; got {token!r}") from None
+    if not 0 <= value <= 255:
+        raise IlmshadeError(f"{where}: {what} must be within 0..255; got {value}")
+    return value
+
+
+def read_color_relief(path) -> ColorRamp:
+    """Read a GDAL color-relief text file (the format ``gdaldem color-relief`` reads).
+
+    Each line is ``elevation R G B [A]`` or ``elevation colour-name [A]``;
+    the elevation is a number, a percentage ``N%`` of the raster's min..max,
+    or ``nv`` (the nodata colour). Fields are separated by spaces, tabs,
+    commas or colons; lines starting with ``#`` (or ``/``) and blank lines
+    are skipped, and so is anything after a ``#`` on a line. Colour names
+    are GDAL's (:data:`NAMED_COLORS`); ``none`` (transparent) is an
+    ilmshade extension. Colours are interpolated linearly between entries
+    (gdaldem's default).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The text file.
+
+    Returns
+    -------
+    ColorRamp
+
+    Raises
+    ------
+    IlmshadeError
+        The file is missing or unreadable, or a line is malformed (the
+        message names the file and line), or it holds no colour entries.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "ramp.txt"
+    >>> _ = f.write_text("# a ramp\\n0 0 0 255\\n50% 255,255,0\\nnv 0 0 0 0\\n100% white\\n")
+    >>> ramp = read_color_relief(f)
+    >>> [(s.value, s.percent) for s in ramp.stops], ramp.nodata
+    ([(0.0, False), (50.0, True), (100.0, True)], (0, 0, 0, 0))
+    """
+    name = os.fspath(path)
+    if not os.path.exists(name):
+        raise IlmshadeError(f"colour file {name!r} does not exist")
+    if os.path.isdir(name):
+        raise IlmshadeError(f"colour file {name!r} is a folder, not a text file")
+    try:
+        with open(name, encoding="utf-8-sig") as fh:
+            lines = fh.read().splitlines()
+    except UnicodeDecodeError:
+        raise IlmshadeError(f"colour file {name!r} is not UTF-8 text") from None
+    except OSError as exc:
+        raise IlmshadeError(f"cannot read colour file {name!r}: {exc.strerror or exc}") from None
+
+    stops: list[ColorStop] = []
+    nodata = None
+    for number, raw in enumerate(lines, start=1):
+        where = f"{name}, line {number}"
+        line = raw.strip()
+        if not line or line[0] in "#/":
+            continue
+        line = line.split("#", 1)[0]
+        tokens = [t for t in _SEPARATORS.split(line.strip()) if t]
+        if len(tokens) < 2:
+            raise IlmshadeError(f"{where}: {_LINE_FORMAT}; got {raw.strip()!r}")
+        if len(tokens) > 5:
+            raise IlmshadeError(f"{where}: too many fields ({len(tokens)}); {_LINE_FORMAT}")
+        head, rest = tokens[0], tokens[1:]
+        if rest[0].lower() in NAMED_COLORS:
+            if len(rest) > 2:
+                raise IlmshadeError(f"{where}: a colour name takes at most an alpha after it; "
+                                    f"{_LINE_FORMAT}")
+            rgba = list(NAMED_COLORS[rest[0].lower()])
+            if len(rest) == 2:
+                rgba[3] = _channel(rest[1], where, "alpha")
+        elif re.fullmatch(r"[+-]?\d+", rest[0]):
+            if len(rest) < 3:
+                raise IlmshadeError(f"{where}: {len(rest)} colour value(s); {_LINE_FORMAT}")
+            rgba = [_channel(t, where, what) for t, what in zip(rest, ("red", "green", "blue", "alpha"))]
+            if len(rgba) == 3:
+                rgba.append(255)
+        else:
+            raise IlmshadeError(f"{where}: unknown colour {rest[0]!r}; use R G B numbers or one of "
+                                f"{', '.join(NAMED_COLORS)}")
+        rgba_t = tuple(rgba)
+        if head.lower() == "nv":
+            if nodata is None:
+                nodata = rgba_t
+            continue
+        if head.endswith("%"):
+            try:
+                pct = float(head[:-1])
+            except ValueError:
+                raise IlmshadeError(f"{where}: not a percentage: {head!r}") from None
+            if not 0.0 <= pct <= 100.0:
+                raise IlmshadeError(f"{where}: a percentage must be within 0%..100%; got {head}")
+            stops.append(ColorStop(pct, rgba_t, percent=True))
+            continue
+        try:
+            value = float(head)
+        except ValueError:
+            raise IlmshadeError(f"{where}: elevation must be a number, 'N%' or 'nv'; got {head!r}") from None
+        if not math.isfinite(value):
+            raise IlmshadeError(f"{where}: elevation must be finite; got {head!r}")
+        stops.append(ColorStop(value, rgba_t))
+    if not stops:
+        raise IlmshadeError(f"colour file {name!r} holds no colour entries ({_LINE_FORMAT})")
+    return ColorRamp(stops, nodata=nodata if nodata is not None else (0, 0, 0, 0),
+                     name=os.path.basename(name))
+
+
+#: The names :func:`resolve_color` accepts besides paths.
+COLOR_NAMES = ("gray", "hypsometric")
+
+
+def resolve_color(color) -> ColorRamp:
+    """Turn what ``--color`` accepts into a :class:`ColorRamp`.
+
+    Parameters
+    ----------
+    color : str, os.PathLike or ColorRamp
+        ``"gray"`` (or ``"grey"``): :func:`gray_ramp`; ``"hypsometric"``:
+        :func:`hypsometric_ramp`; a path to a GDAL color-relief text file
+        (:func:`read_color_relief`); or a ColorRamp, returned as it is.
+
+    Returns
+    -------
+    ColorRamp
+
+    Raises
+    ------
+    IlmshadeError
+        A string that is neither a known name nor an existing file, or a bad file.
+    TypeError
+        Anything else.
+
+    Examples
+    --------
+    >>> resolve_color("hypsometric").name
+    'hypsometric'
+    >>> resolve_color("GRAY") == gray_ramp()
+    True
+    """
+    if isinstance(color, ColorRamp):
+        return color
+    if isinstance(color, str):
+        key = color.strip().lower()
+        if key in ("gray", "grey"):
+            return gray_ramp()
+        if key == "hypsometric":
+            return hypsometric_ramp()
+        if not os.path.exists(color):
+            raise IlmshadeError(
+                f"color must be 'gray', 'hypsometric' or the path of a GDAL color-relief file; "
+                f"no file named {color!r}"
+            )
+        return read_color_relief(color)
+    if isinstance(color, os.PathLike):
+        return read_color_relief(color)
+    raise TypeError(
+        f"color must be 'gray', 'hypsometric', a path to a color-relief file or a ColorRamp; "
+        f"got {type(color).__name__}"
+    )
