@@ -18,8 +18,9 @@ def mountains_and_valleys(size=200, seed: int = DEFAULT_SEED, *, relief: float =
                           cellsize: float = 30.0) -> Heightmap:
     """A procedural "mountains and valleys" heightmap like the paper's (200×200).
 
-    Fractal (1/f²) noise from a seeded spectrum, sharpened into ridges and
-    valleys, with a few closed pits; heights from 0 to ``relief`` metres on a
+    Smooth fractal noise from a seeded spectrum for the mountains, the
+    absolute value of a second field for V-shaped valleys, and a few closed
+    pits; heights from 0 to ``relief`` metres on a
     square grid of ``cellsize`` metres.
 
     Parameters
@@ -49,21 +50,23 @@ def mountains_and_valleys(size=200, seed: int = DEFAULT_SEED, *, relief: float =
     fx = np.fft.rfftfreq(cols)[None, :]
     f = np.hypot(fy, fx)
     f[0, 0] = 1.0
-    amplitude = f ** -2.0
-    amplitude[0, 0] = 0.0
-    amplitude[f > 0.25] = 0.0
-    phase = rng.uniform(0.0, 2.0 * np.pi, size=amplitude.shape)
-    spectrum = amplitude * np.exp(1j * phase) * rng.normal(1.0, 0.25, size=amplitude.shape)
-    z = np.fft.irfft2(spectrum, s=(rows, cols))
-    z = (z - z.min()) / (np.ptp(z) or 1.0)
-    # Sharpen: steep-sided valleys between broad mountains.
-    z = z ** 1.5
+
+    def fractal(beta: float, cutoff: float) -> np.ndarray:
+        amplitude = f ** -beta
+        amplitude[0, 0] = 0.0
+        amplitude[f > cutoff] = 0.0  # no features smaller than 1/cutoff cells
+        phase = rng.uniform(0.0, 2.0 * np.pi, size=amplitude.shape)
+        noise = np.fft.irfft2(amplitude * np.exp(1j * phase), s=(rows, cols))
+        return noise / (noise.std() or 1.0)
+
+    # Broad mountains, plus V-shaped valleys where a second field crosses zero.
+    z = fractal(2.0, 0.05) + 0.9 * np.abs(fractal(1.8, 0.08))
     # A few closed pits (sinkholes), the case Lambert shading gets wrong.
     yy, xx = np.mgrid[0:rows, 0:cols]
     for _ in range(4):
         cy, cx = rng.uniform(0.15, 0.85) * rows, rng.uniform(0.15, 0.85) * cols
-        radius = rng.uniform(0.03, 0.06) * min(rows, cols)
-        z -= 0.15 * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * radius**2))
+        radius = rng.uniform(0.03, 0.05) * min(rows, cols)
+        z -= 1.2 * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * radius**2))
     z = (z - z.min()) / (np.ptp(z) or 1.0) * relief
     return Heightmap.from_array(z.astype(np.float32), cellsize=cellsize,
                                 source=f"procedural mountains and valleys {rows}×{cols}, seed {seed}")

@@ -8,7 +8,6 @@ terrain.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -207,15 +206,3 @@ def ilm_numba(heights, steps: Sequence[tuple[int, int]], weights, dy, dx, *,
             progress(stop, rows)
     return out
 
-
-def dark_fraction(ilm: np.ndarray) -> float:
-    """Share of the cells with data that the ILM darkens (ILM < 1).
-
-    Examples
-    --------
-    >>> dark_fraction(np.array([1.0, 0.5, np.nan, 1.0]))
-    0.3333333333333333
-    """
-    valid = ~np.isnan(ilm)
-    n = int(valid.sum())
-    return math.nan if n == 0 else float((ilm[valid] < 1.0).sum()) / n

@@ -46,7 +46,7 @@ def geographic_cellsize(lat_deg: np.ndarray, dlat_deg: float, dlon_deg: float):
     --------
     >>> dy, dx = geographic_cellsize([0.0, 60.0], 1 / 1200, 1 / 1200)
     >>> [round(float(v), 2) for v in dy], [round(float(v), 2) for v in dx]
-    ([92.13, 92.61], [92.77, 46.44])
+    ([92.15, 92.84], [92.77, 46.5])
     """
     lat = np.radians(np.asarray(lat_deg, dtype=np.float64))
     s2 = np.sin(lat) ** 2

@@ -1,0 +1,172 @@
+"""Options shared by the commands, error reporting and progress, in one place.
+
+Only click and the standard library are imported here: the heavy modules are
+imported by the commands when they run, so ``ilmshade --help`` is fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import sys
+import warnings
+from pathlib import Path
+
+import click
+
+
+def _compose(*decorators):
+    def apply(fn):
+        for decorator in reversed(decorators):
+            fn = decorator(fn)
+        return fn
+    return apply
+
+
+def _parse_creation_options(ctx, param, values):
+    options = {}
+    for item in values:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise click.BadParameter(f"expected NAME=VALUE, got {item!r}", ctx=ctx, param=param)
+        options[name.strip().upper()] = value.strip()
+    return options
+
+
+input_argument = click.argument("input", metavar="IN", type=click.Path(path_type=Path))
+output_argument = click.argument("output", metavar="OUT", type=click.Path(path_type=Path))
+
+quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+
+terrain_options = _compose(
+    click.option("-b", "--band", type=click.IntRange(min=1), default=None,
+                 help="Band holding the heights (1-based); needed for multi-band rasters."),
+    click.option("-z", "--zfactor", "z_factor", type=float, default=1.0, show_default=True,
+                 help="Vertical exaggeration: heights are multiplied by it first."),
+    click.option("-s", "--scale", type=float, default=None,
+                 help="Ratio of vertical to horizontal units, as gdaldem's -s "
+                      "(111120 for metres over degrees); replaces the per-row geographic conversion."),
+    click.option("--cellsize", nargs=2, type=float, default=None, metavar="DY DX",
+                 help="Cell size in height units, overriding the file's."),
+    click.option("--height-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+                 help="Heights of gray 0 and gray max for PNG heightmaps (default 0..gray max)."),
+)
+
+light_options = _compose(
+    click.option("-az", "--azimuth", type=float, default=315.0, show_default=True,
+                 help="Light azimuth, degrees clockwise from north (up the raster)."),
+    click.option("-alt", "--altitude", type=float, default=45.0, show_default=True,
+                 help="Light altitude, degrees above the horizon (90 = overhead)."),
+)
+
+ilm_options = _compose(
+    click.option("-D", "--directions", type=int, default=8, show_default=True,
+                 help="Directions looked along: 8 (with diagonals) or 4."),
+    click.option("-L", "--levels", type=int, default=5, show_default=True,
+                 help="Steps looked out along each direction (≥ 1)."),
+    click.option("--weights", default="uniform", show_default=True,
+                 help="Level weights: uniform, linear, inverse, or L comma-separated "
+                      "numbers summing to 1 (e.g. 0.4,0.3,0.2,0.1)."),
+)
+
+output_options = _compose(
+    click.option("--overwrite", is_flag=True, help="Replace OUT if it exists."),
+    click.option("--co", "creation_options", multiple=True, metavar="NAME=VALUE",
+                 callback=_parse_creation_options,
+                 help="GeoTIFF creation option (repeatable), e.g. --co COMPRESS=LZW."),
+)
+
+
+def output_type_option(default: str):
+    """``--output-type byte|float32`` with the command's default."""
+    return click.option("--output-type", type=click.Choice(["byte", "float32"]), default=default,
+                        show_default=True,
+                        help="GeoTIFF data type: Byte 1..255 with 0 = nodata (as gdaldem), or float32 0..1.")
+
+
+def reports_errors(fn):
+    """Turn bad input into one ``Error: ...`` line and a non-zero exit; show warnings as one line.
+
+    Warnings (for example "RGB converted to luminance") go to stderr unless
+    ``--quiet``. Ctrl-C exits with status 130; outputs are written atomically,
+    so nothing half-written is left behind.
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        quiet = kwargs.get("quiet", False)
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if not quiet:
+                click.echo(f"Warning: {message}", err=True)
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = show
+            try:
+                return fn(*args, **kwargs)
+            except click.ClickException:
+                raise
+            except KeyboardInterrupt:
+                click.echo("Interrupted: no output was written.", err=True)
+                sys.exit(130)
+            except (ValueError, TypeError, OSError, MemoryError) as exc:
+                message = " ".join(str(exc).split()) or type(exc).__name__
+                raise click.ClickException(message) from exc
+
+    return wrapper
+
+
+@contextlib.contextmanager
+def progress_bar(label: str, quiet: bool):
+    """A ``callback(done, total)`` drawing a bar on a terminal; ``None`` when quiet or piped."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    bar = None
+    shown = 0
+    try:
+        def update(done, total):
+            nonlocal bar, shown
+            if bar is None:
+                bar = click.progressbar(length=total, label=label, file=sys.stderr)
+                bar.__enter__()
+            bar.update(done - shown)
+            shown = done
+        yield update
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+def say(quiet: bool, message: str) -> None:
+    """Print a result line to stdout unless ``--quiet``."""
+    if not quiet:
+        click.echo(message)
+
+
+def read_input(path: Path, *, band, height_range, cellsize, scale):
+    """Read IN with the terrain options, refusing an input that is also the output."""
+    from ..io import read_heightmap
+
+    return read_heightmap(path, band=band, height_range=height_range,
+                          cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+
+
+def check_ilm_parameters(directions: int, levels: int, weights) -> None:
+    """Validate the ILM options before reading a possibly large input."""
+    from ..ilm import direction_steps, resolve_weights
+
+    direction_steps(directions)
+    resolve_weights(weights, levels)
+
+
+def prepare_output(input_path: Path, output_path: Path, overwrite: bool) -> None:
+    """Check OUT before any work: writable folder, supported format, not IN, not clobbering."""
+    from ..errors import OutputError
+    from ..io import check_output_path
+
+    if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
+        raise OutputError(f"{output_path} is also the input; write the result to another file")
+    check_output_path(output_path, overwrite=overwrite)

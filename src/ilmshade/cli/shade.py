@@ -1,0 +1,64 @@
+"""``ilmshade shade``: the main job, Lambert × Intensity Level Map."""
+
+from __future__ import annotations
+
+import click
+
+from .options import (check_ilm_parameters, ilm_options, input_argument, light_options, output_argument, output_options,
+                      output_type_option, prepare_output, progress_bar, quiet_option, read_input,
+                      reports_errors, say, terrain_options)
+
+
+@click.command("shade")
+@input_argument
+@output_argument
+@light_options
+@ilm_options
+@click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
+              help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)); 1 is the paper's.")
+@click.option("--color", "color", default="gray", show_default=True, metavar="gray|hypsometric|FILE",
+              help="Colour multiplied by the shading: gray, the built-in hypsometric ramp, "
+                   "or a gdaldem color-relief text file (elevation R G B per line).")
+@terrain_options
+@output_type_option("byte")
+@output_options
+@quiet_option
+@reports_errors
+def shade(input, output, azimuth, altitude, directions, levels, weights, strength, color, band,
+          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, quiet):
+    """Shade IN so that depth shows: Lambert × ILM, written to OUT.
+
+    Valleys and pits that plain hillshading lights like summits are darkened
+    by how much higher terrain encloses them ("dark means deep"). OUT keeps
+    IN's georeference: a Byte GeoTIFF like gdaldem's (1..255, 0 = nodata),
+    float32 with --output-type float32, an 8-bit PNG, or .npy. With --color
+    the output is RGB.
+
+    \b
+    Examples:
+      ilmshade shade dem.tif shaded.tif
+      ilmshade shade dem.tif shaded.png -alt 90 -L 10 --color hypsometric
+      ilmshade shade heightmap.png shaded.png --height-range 0 1200 --cellsize 30 30
+    """
+    from ..ilm import intensity_level_map
+    from ..io import write_raster
+    from ..lighting import combine, lambert, resolve_color, shade_color
+
+    prepare_output(input, output, overwrite)
+    check_ilm_parameters(directions, levels, weights)
+    ramp = None if color == "gray" else resolve_color(color)
+    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    with progress_bar("ILM", quiet) as progress:
+        ilm = intensity_level_map(hm, directions, levels, weights, z_factor=z_factor,
+                                  progress=progress)
+    if ramp is None:
+        result = combine(lambert(hm, azimuth, altitude, z_factor=z_factor), ilm, strength)
+        kind = "intensity"
+    else:
+        result = shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
+                             strength=strength, ilm=ilm)
+        kind = "rgb"
+    write_raster(output, result, like=hm, kind=kind, output_type=output_type,
+                 overwrite=overwrite, creation_options=creation_options)
+    say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
+               f"(D={directions}, L={levels}, light {azimuth:g}°/{altitude:g}°)")

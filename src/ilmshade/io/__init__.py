@@ -1,0 +1,505 @@
+"""Reading heightmaps and writing rasters, chosen by file extension.
+
+- ``.npy``: NumPy arrays (:mod:`ilmshade.io.npy`).
+- ``.png`` (and ``.jpg``, ``.bmp``, ``.gif``, ``.webp``): images via Pillow
+  (:mod:`ilmshade.io.png`).
+- anything else: any raster GDAL reads — GeoTIFF, ESRI ASCII grid ``.asc``,
+  ``.img``, ``.vrt``, ... — via rasterio (:mod:`ilmshade.io.geotiff`).
+
+Outputs are GeoTIFF (``.tif``/``.tiff``), PNG or ``.npy``, always written
+atomically (:mod:`ilmshade.io.atomic`). Every reader checks the size in the
+file's header against the available memory before allocating anything
+(:mod:`ilmshade.io.limits`).
+
+The format modules (and rasterio, Pillow) are imported on first use, so
+``import ilmshade.io`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..encoding import BYTE_NODATA, intensity_to_byte
+from ..errors import IlmshadeError, OutputError, RasterReadError
+from ..terrain import Heightmap, cellsize_from_transform, resolve_cellsize
+from .atomic import atomic_output
+from .limits import check_fits_in_memory
+
+__all__ = ["read_heightmap", "write_raster", "check_output_path", "check_fits_in_memory",
+           "atomic_output", "OUTPUT_FORMATS", "KINDS", "OUTPUT_TYPES"]
+
+#: Extensions read with Pillow; ``.npy`` is read with NumPy, everything else with GDAL.
+PILLOW_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".gif", ".webp")
+
+#: Output extensions and their formats.
+OUTPUT_FORMATS = {".tif": "GeoTIFF", ".tiff": "GeoTIFF", ".png": "PNG", ".npy": "NumPy"}
+
+#: What :func:`write_raster` can write.
+KINDS = ("intensity", "rgb", "height")
+
+#: GeoTIFF sample types for intensity and RGB output.
+OUTPUT_TYPES = ("byte", "float32")
+
+_OUTPUT_LIST = ".tif or .tiff (GeoTIFF), .png or .npy"
+
+
+@dataclass
+class RasterContent:
+    """What a format reader hands back: gray levels or heights plus georeference.
+
+    ``z`` is float32/float64 with nodata already NaN; ``gray_max`` is 255 or
+    65535 where the values are 8- or 16-bit gray levels a height range can
+    map; ``default_range`` is a height range the file itself records.
+    """
+
+    z: np.ndarray
+    nodata: float | None
+    transform: Any
+    crs: Any
+    meta: dict
+    gray_max: int | None = None
+    default_range: tuple[float, float] | None = None
+
+
+def warn_luminance(name: str) -> None:
+    """Warn that an RGB image's luminance is used as height (from a format reader)."""
+    warnings.warn(
+        f"{name} is an RGB image; using its luminance 0.299 R + 0.587 G + 0.114 B as the height "
+        "(save heights as one gray band, or pick a band with --band N)",
+        UserWarning,
+        stacklevel=4,
+    )
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _is_virtual(name: str) -> bool:
+    return name.startswith("/vsi") or "://" in name
+
+
+def _check_input_path(name: str) -> None:
+    if _is_virtual(name):
+        return
+    if not os.path.lexists(name):
+        raise RasterReadError(f"{name} does not exist; check the path")
+    if not os.path.exists(name):
+        raise RasterReadError(f"{name} is a broken link; check where it points")
+    if os.path.isdir(name):
+        raise RasterReadError(f"{name} is a folder, not a raster file; give the path of a file in it")
+    if not os.path.isfile(name):
+        raise RasterReadError(f"{name} is not a regular file; give the path of a raster file")
+    if not os.access(name, os.R_OK):
+        raise RasterReadError(f"{name} cannot be read: permission denied")
+
+
+def _number(value) -> bool:
+    return (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _check_height_range(name: str, height_range):
+    if height_range is None:
+        return None
+    try:
+        lo, hi = height_range
+    except (TypeError, ValueError):
+        lo = hi = None
+    if not (_number(lo) and _number(hi) and lo < hi):
+        raise IlmshadeError(
+            f"{name}: height range must be two numbers MIN MAX with MIN < MAX "
+            f"(--height-range MIN MAX); got {height_range!r}"
+        )
+    return float(lo), float(hi)
+
+
+def _check_scale(name: str, scale):
+    if scale is None:
+        return None
+    if not (_number(scale) and scale > 0):
+        raise IlmshadeError(f"{name}: scale (-s) must be a positive number; got {scale!r}")
+    return float(scale)
+
+
+def _given_cellsize(name: str, cellsize, rows: int):
+    try:
+        return resolve_cellsize(cellsize, rows)
+    except (TypeError, ValueError) as err:
+        raise IlmshadeError(
+            f"{name}: unusable --cellsize {cellsize!r} ({err}); give one or two positive numbers DY DX"
+        ) from None
+
+
+def _per_row(cellsize) -> bool:
+    """Whether ``cellsize`` is a pair of per-row arrays (checked once the rows are known)."""
+    return (isinstance(cellsize, (tuple, list)) and len(cellsize) == 2
+            and any(np.ndim(v) >= 1 for v in cellsize))
+
+
+def _sizes(values: np.ndarray) -> str:
+    lo, hi = float(values.min()), float(values.max())
+    return f"{lo:g}" if lo == hi else f"{lo:g}..{hi:g}"
+
+
+def _resolve_cellsize(name, rows, transform, crs, cellsize, scale):
+    """Per-row (dy, dx) and the sentence saying where they came from."""
+    if cellsize is not None:
+        dy, dx = _given_cellsize(name, cellsize, rows)
+        return dy, dx, f"given with --cellsize: {_sizes(dy)} × {_sizes(dx)}"
+    if transform is None:
+        if scale is not None:
+            dy, dx = resolve_cellsize(scale, rows)
+            return dy, dx, f"no georeference: 1 × 1 pixel × scale {scale:g} (-s)"
+        dy, dx = resolve_cellsize(1.0, rows)
+        return dy, dx, "no georeference: 1 × 1 (use --cellsize DY DX)"
+    try:
+        dy, dx, how = cellsize_from_transform(transform, crs, rows, scale=scale)
+    except IlmshadeError as err:
+        raise RasterReadError(f"{name}: {err}; or give the cell size with --cellsize DY DX") from None
+    except ValueError as err:  # resolve_cellsize on a degenerate transform
+        raise RasterReadError(
+            f"{name}: bad cell size from the transform ({err}); fix the georeference or give --cellsize DY DX"
+        ) from None
+    if scale is not None:
+        how = f"{how} (-s): {_sizes(dy)} × {_sizes(dx)}"
+    return dy, dx, how
+
+
+def _reader(name: str):
+    suffix = Path(name).suffix.lower()
+    if suffix == ".npy":
+        from . import npy
+
+        return npy
+    if suffix in PILLOW_SUFFIXES and not _is_virtual(name):
+        from . import png
+
+        return png
+    from . import geotiff
+
+    return geotiff
+
+
+def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=None) -> Heightmap:
+    """Read a heightmap from a raster, an image or a ``.npy`` array.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.npy`` (2-D numeric array), ``.png`` (8- or 16-bit gray; RGB and
+        palette images become luminance with a warning), or any raster
+        GDAL reads (GeoTIFF, ESRI ASCII grid ``.asc``, ...).
+    band : int, optional
+        1-based band to read from a multi-band file. Needed unless the file
+        has one band, one band plus alpha, or is an RGB(A) image (luminance).
+    height_range : (float, float), optional
+        ``(MIN, MAX)``: 8-/16-bit gray levels map linearly, 0 → MIN and
+        255 or 65535 → MAX. Default: the gray levels themselves ("gray
+        units"), or the range a 16-bit PNG written by :func:`write_raster`
+        records. Refused for files that hold real heights.
+    cellsize : float or (dy, dx), optional
+        Cell size in ground units; overrides everything else.
+    scale : float, optional
+        gdaldem's ``-s``: cell size = the transform's pixel size × scale, no
+        geographic conversion (1 × scale without georeference).
+
+    Returns
+    -------
+    Heightmap
+        Heights (float32, or float64 for 32-bit and wider sources) with
+        nodata as NaN; ``nodata`` is the source's nodata value;
+        ``cellsize_source`` says how the cell size was found; ``meta`` holds
+        ``driver``, ``dtype`` (of the source), ``bands``, ``band`` and, where
+        they apply, ``mode``, ``mask``, ``height_range`` and
+        ``height_range_source``.
+
+    Raises
+    ------
+    RasterReadError
+        Missing, unreadable or non-raster file, a band to choose, no data,
+        a bad georeference.
+    RasterTooLargeError
+        The raster would not fit in memory (checked before reading pixels).
+    IlmshadeError
+        A bad ``height_range``, ``cellsize`` or ``scale``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_raster(os.path.join(d, "z.npy"), np.ones((2, 3)), kind="height")
+    ...     hm = read_heightmap(path, cellsize=(10, 20))
+    >>> hm.shape, float(hm.dx[0]), hm.cellsize_source
+    ((2, 3), 20.0, 'given with --cellsize: 10 × 20')
+    """
+    name = os.fspath(path)
+    if isinstance(name, bytes):
+        name = os.fsdecode(name)
+    _check_input_path(name)
+    height_range = _check_height_range(name, height_range)
+    scale = _check_scale(name, scale)
+    if cellsize is not None and not _per_row(cellsize):
+        _given_cellsize(name, cellsize, 1)  # fail before reading the file
+
+    found = {}
+
+    def check_header(rows, cols, transform, crs):
+        if rows < 1 or cols < 1:
+            raise RasterReadError(f"{name} has no cells ({rows} × {cols})")
+        check_fits_in_memory(rows, cols, what=name)
+        found["cellsize"] = _resolve_cellsize(name, rows, transform, crs, cellsize, scale)
+
+    content = _reader(name).read(name, band=band, check_header=check_header)
+    z, meta = content.z, dict(content.meta)
+
+    mapping = height_range or content.default_range
+    if mapping is not None:
+        if content.gray_max is None:
+            raise IlmshadeError(
+                f"{name} holds {meta.get('dtype', 'real')} heights, not 8- or 16-bit gray levels; "
+                "--height-range applies to gray images only (use --zfactor to scale heights)"
+            )
+        lo, hi = mapping
+        gmax = content.gray_max
+        if (lo, hi) != (0.0, float(gmax)):
+            z *= z.dtype.type((hi - lo) / gmax)
+            z += z.dtype.type(lo)
+        meta["height_range"] = (lo, hi)
+        meta["height_range_source"] = (
+            "given with --height-range" if height_range is not None else "stored in the file"
+        )
+    elif content.gray_max is not None and "mode" in meta:  # an image read by Pillow
+        meta["height_range"] = (0.0, float(content.gray_max))
+        meta["height_range_source"] = "gray units (use --height-range MIN MAX)"
+
+    if np.isnan(z).all():
+        if content.nodata is not None:
+            what = f"value {content.nodata:g}"
+        elif meta.get("mask"):
+            what = meta["mask"]
+        else:
+            what = "NaN"
+        raise RasterReadError(f"{name} holds no data: every cell is nodata ({what})")
+
+    dy, dx, how = found["cellsize"]
+    return Heightmap(z, dy, dx, transform=content.transform, crs=content.crs, nodata=content.nodata,
+                     cellsize_source=how, source=name, meta=meta)
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def check_output_path(path, overwrite: bool = False) -> Path:
+    """Check, before any work, that ``path`` can be written.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file: ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``.
+    overwrite : bool
+        Allow replacing an existing file.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    OutputError
+        Unsupported extension, missing or unwritable folder, a folder given
+        as the file, or an existing file without ``overwrite``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     check_output_path(os.path.join(d, "shaded.tif")).name
+    'shaded.tif'
+    >>> check_output_path("shaded.jpg")
+    Traceback (most recent call last):
+    ...
+    ilmshade.errors.OutputError: shaded.jpg: cannot write '.jpg' files; the output must end in .tif or .tiff (GeoTIFF), .png or .npy
+    """
+    out = Path(os.fspath(path))
+    suffix = out.suffix.lower()
+    if suffix not in OUTPUT_FORMATS:
+        what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
+        raise OutputError(f"{out}: {what}; the output must end in {_OUTPUT_LIST}")
+    if out.is_dir():
+        raise OutputError(f"{out} is a folder; give the name of the file to write")
+    folder = out.parent
+    if not folder.exists():
+        raise OutputError(f"output folder {folder} does not exist; create it first")
+    if not folder.is_dir():
+        raise OutputError(f"output folder {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"output folder {folder} is not writable")
+    if not overwrite and os.path.lexists(out):
+        raise OutputError(f"{out} exists; pass --overwrite to replace it")
+    return out
+
+
+def _float_array(array, kind: str) -> np.ndarray:
+    arr = np.asarray(array)
+    if arr.dtype.kind not in "fiub":
+        raise TypeError(f"write_raster kind={kind!r} needs numbers; got an array of dtype {arr.dtype}")
+    if kind == "rgb":
+        if arr.ndim != 3 or arr.shape[2] != 3:
+            raise ValueError(f"write_raster kind='rgb' needs an array of shape (rows, cols, 3); got shape {arr.shape}")
+    elif arr.ndim != 2:
+        raise ValueError(f"write_raster kind={kind!r} needs a 2-D array (rows, cols); got shape {arr.shape}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(f"write_raster needs at least one cell; got shape {arr.shape}")
+    return arr
+
+
+def _height_nodata(like) -> float | None:
+    """The like's nodata value as float32 can hold it, or None (write NaN)."""
+    if like is None or like.nodata is None or np.isnan(like.nodata):
+        return None
+    with np.errstate(over="ignore"):
+        value = np.float32(like.nodata)
+    return float(value) if np.isfinite(value) else None
+
+
+def _height_to_uint16(name: str, z: np.ndarray):
+    """16-bit gray levels, min → 0 and max → 65535, and that (min, max)."""
+    valid = ~np.isnan(z)
+    if not valid.any():
+        raise OutputError(f"{name}: every cell is nodata; there is nothing to write as a PNG")
+    lo, hi = float(np.nanmin(z)), float(np.nanmax(z))
+    step = (hi - lo) / 65535.0
+    gray = np.zeros(z.shape, dtype=np.uint16)
+    if hi > lo:
+        gray[valid] = np.clip(np.rint((z[valid].astype(np.float64) - lo) / step), 0, 65535)
+    missing = int(z.size - np.count_nonzero(valid))
+    if missing:
+        warnings.warn(
+            f"{name}: PNG has no nodata; {missing} nodata cell(s) written as gray 0 (the lowest height); "
+            "write a .tif to keep them apart",
+            UserWarning,
+            stacklevel=3,
+        )
+    return gray, (lo, hi)
+
+
+def write_raster(path, array, *, like=None, kind: str = "intensity", output_type: str = "byte",
+                 overwrite: bool = False, creation_options=None) -> Path:
+    """Write an intensity, RGB or height raster atomically, by extension.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``.
+    array : ndarray or Heightmap
+        ``kind="intensity"``: 2-D floats in [0, 1], NaN = nodata.
+        ``kind="rgb"``: (rows, cols, 3) floats in [0, 1], NaN = nodata.
+        ``kind="height"``: 2-D heights (a Heightmap is taken as its heights
+        and, without ``like``, its own georeference).
+    like : Heightmap, optional
+        Source of the GeoTIFF's transform and CRS, and of the nodata value
+        of height output.
+    kind : {"intensity", "rgb", "height"}
+        What ``array`` holds.
+    output_type : {"byte", "float32"}
+        GeoTIFF sample type of intensity and RGB output. ``"byte"``: 1 + 254·I
+        rounded, nodata 0 (as ``gdaldem``). ``"float32"``: the values, NaN
+        nodata. PNG output is always 8-bit; ``.npy`` always float32; height
+        GeoTIFFs are always float32.
+    overwrite : bool
+        Replace an existing file.
+    creation_options : dict, optional
+        GeoTIFF creation options (``--co NAME=VALUE``), overriding the
+        defaults TILED=YES, COMPRESS=DEFLATE, BIGTIFF=IF_SAFER.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+
+    Raises
+    ------
+    OutputError
+        See :func:`check_output_path`; creation options for a non-GeoTIFF
+        output; float32 PNG; GDAL failing to write.
+    ValueError, TypeError
+        A bad ``kind``, ``output_type``, ``like`` or array shape.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = write_raster(os.path.join(d, "ilm.npy"), np.full((2, 2), 0.5))
+    ...     np.load(out).dtype
+    dtype('float32')
+    """
+    out = check_output_path(path, overwrite)
+    fmt = OUTPUT_FORMATS[out.suffix.lower()]
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}")
+    if output_type not in OUTPUT_TYPES:
+        raise ValueError(f"output_type must be one of {', '.join(OUTPUT_TYPES)}; got {output_type!r}")
+    if isinstance(array, Heightmap):
+        if like is None:
+            like = array
+        array = array.z
+    if like is not None and not isinstance(like, Heightmap):
+        raise TypeError(f"like must be a Heightmap (whose georeference is copied); got {type(like).__name__}")
+    arr = _float_array(array, kind)
+    if like is not None and like.shape != arr.shape[:2]:
+        raise ValueError(f"array of shape {arr.shape[:2]} does not match like's shape {like.shape}")
+    if creation_options and fmt != "GeoTIFF":
+        raise OutputError(f"{out}: creation options (--co) apply to GeoTIFF output only")
+    if fmt == "PNG" and output_type == "float32" and kind != "height":
+        raise OutputError(f"{out}: PNG output is 8-bit; write a .tif or .npy for float32 values")
+    name = str(out)
+
+    if fmt == "GeoTIFF":
+        from . import geotiff
+
+        options = geotiff.creation_options(creation_options)
+        rgb = kind == "rgb"
+        if kind == "height":
+            nodata = _height_nodata(like)
+            z = arr.astype(np.float32)
+            if nodata is not None:
+                z[np.isnan(z)] = np.float32(nodata)
+            bands, dtype = [z], "float32"
+            nodata = math.nan if nodata is None else nodata
+        elif output_type == "byte":
+            data = intensity_to_byte(arr)
+            bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
+            dtype, nodata = "uint8", BYTE_NODATA
+        else:
+            data = arr.astype(np.float32)
+            bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
+            dtype, nodata = "float32", math.nan
+        transform = like.transform if like is not None else None
+        crs = like.crs if like is not None else None
+        with atomic_output(out, overwrite=overwrite) as tmp:
+            geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
+                          rgb=rgb, options=options, final_name=name)
+    elif fmt == "PNG":
+        from . import png
+
+        height_range = None
+        if kind == "height":
+            data, height_range = _height_to_uint16(name, arr)
+        else:
+            data = intensity_to_byte(arr)
+        with atomic_output(out, overwrite=overwrite) as tmp:
+            png.write(tmp, data, height_range=height_range)
+    else:
+        from . import npy
+
+        data = arr if kind == "height" else arr.astype(np.float32)
+        with atomic_output(out, overwrite=overwrite) as tmp:
+            npy.write(tmp, data)
+    return out

@@ -1,0 +1,297 @@
+"""Every command through click's runner, checking the files it writes and how it fails."""
+
+import numpy as np
+import pytest
+import rasterio
+from click.testing import CliRunner
+from PIL import Image
+from rasterio.crs import CRS
+from affine import Affine
+
+from ilmshade import intensity_level_map, read_heightmap
+from ilmshade.cli import main
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.encoding import intensity_to_byte
+from ilmshade.lighting import combine, lambert
+
+NODATA = -9999.0
+
+
+def from_origin(west, north, xsize, ysize):
+    return Affine(xsize, 0.0, west, 0.0, -ysize, north)
+
+
+def run(*args):
+    result = CliRunner().invoke(main, [str(a) for a in args])
+    return result
+
+
+def write_dem(path, z, *, crs="EPSG:32617", transform=None, nodata=NODATA, count=1):
+    z = np.asarray(z, dtype=np.float32)
+    transform = transform or from_origin(500000.0, 4000000.0, 30.0, 30.0)
+    with rasterio.open(path, "w", driver="GTiff", width=z.shape[1], height=z.shape[0], count=count,
+                       dtype="float32", crs=CRS.from_string(crs), transform=transform,
+                       nodata=nodata) as dst:
+        for band in range(1, count + 1):
+            dst.write(z, band)
+    return path
+
+
+@pytest.fixture
+def dem(tmp_path):
+    z = mountains_and_valleys((60, 50), seed=5).z.copy()
+    z[10:14, 20:25] = NODATA  # a nodata hole
+    return write_dem(tmp_path / "dem.tif", z)
+
+
+def expected_heightmap(path):
+    """The heights as rasterio reads them, independently of ilmshade's reader."""
+    with rasterio.open(path) as src:
+        z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
+        return z, src.crs, src.transform
+
+
+def assert_failed_cleanly(result, *paths, match):
+    assert result.exit_code != 0
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines and lines[-1].startswith("Error: "), result.stderr
+    assert match in lines[-1], lines[-1]
+    assert "Traceback" not in result.output
+    for path in paths:
+        assert not path.exists(), f"{path} was written"
+
+
+# --- commands producing files --------------------------------------------------------------
+
+def test_ilm_writes_float32_geotiff_with_the_georeference(dem, tmp_path):
+    out = tmp_path / "ilm.tif"
+    result = run("ilm", dem, out, "-D", "4", "-L", "7", "--weights", "linear")
+    assert result.exit_code == 0, result.output
+    z, crs, transform = expected_heightmap(dem)
+    want = intensity_level_map(z, 4, 7, "linear", cellsize=30.0)
+    with rasterio.open(out) as src:
+        assert src.dtypes[0] == "float32"
+        assert src.crs == crs and src.transform == transform
+        got = src.read(1)
+    np.testing.assert_allclose(got, want, atol=1e-6, equal_nan=True)
+    assert np.isnan(got[11, 22]) and np.nanmin(got) < 0.95
+
+
+def test_hillshade_matches_lambert_as_bytes(dem, tmp_path):
+    out = tmp_path / "hs.tif"
+    result = run("hillshade", dem, out, "-az", "200", "-alt", "30", "-z", "2")
+    assert result.exit_code == 0, result.output
+    z, _, _ = expected_heightmap(dem)
+    want = intensity_to_byte(lambert(z, 200, 30, cellsize=30.0, z_factor=2.0))
+    with rasterio.open(out) as src:
+        assert src.dtypes[0] == "uint8" and src.nodata == 0
+        np.testing.assert_array_equal(src.read(1), want)
+
+
+def test_shade_is_lambert_times_ilm(dem, tmp_path):
+    out = tmp_path / "shaded.tif"
+    result = run("shade", dem, out, "-L", "6", "--strength", "0.5")
+    assert result.exit_code == 0, result.output
+    z, _, _ = expected_heightmap(dem)
+    want = combine(lambert(z, 315, 45, cellsize=30.0),
+                   intensity_level_map(z, 8, 6, cellsize=30.0), 0.5)
+    with rasterio.open(out) as src:
+        got = src.read(1)
+    np.testing.assert_array_equal(got, intensity_to_byte(want))
+    assert (got == 0).sum() == 20  # exactly the nodata hole
+
+
+def test_shade_float32_png_npy_and_colour(dem, tmp_path):
+    z, _, _ = expected_heightmap(dem)
+    want = combine(lambert(z, cellsize=30.0), intensity_level_map(z, cellsize=30.0))
+    assert run("shade", dem, tmp_path / "f.tif", "--output-type", "float32").exit_code == 0
+    with rasterio.open(tmp_path / "f.tif") as src:
+        np.testing.assert_allclose(src.read(1), want, atol=1e-6, equal_nan=True)
+    assert run("shade", dem, tmp_path / "s.png").exit_code == 0
+    np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / "s.png")), intensity_to_byte(want))
+    assert run("shade", dem, tmp_path / "s.npy").exit_code == 0
+    np.testing.assert_allclose(np.load(tmp_path / "s.npy"), want, atol=1e-6, equal_nan=True)
+    result = run("shade", dem, tmp_path / "c.tif", "--color", "hypsometric")
+    assert result.exit_code == 0, result.output
+    with rasterio.open(tmp_path / "c.tif") as src:
+        rgb = src.read()
+    assert rgb.shape == (3, 60, 50)
+    assert not np.array_equal(rgb[0], rgb[2])  # coloured, not gray
+    assert (rgb[:, 11, 22] == 0).all()
+
+
+def test_shade_reads_png_heightmap_with_height_range(tmp_path):
+    gray = (np.linspace(0, 1, 40)[None, :] * np.linspace(0, 1, 30)[:, None] * 65535).astype(np.uint16)
+    Image.fromarray(gray).save(tmp_path / "h.png")
+    out = tmp_path / "out.png"
+    result = run("shade", tmp_path / "h.png", out, "--height-range", "100", "600", "--cellsize", "10", "10")
+    assert result.exit_code == 0, result.output
+    heights = 100 + gray.astype(np.float64) / 65535 * 500
+    want = intensity_to_byte(combine(lambert(heights, cellsize=10.0),
+                                     intensity_level_map(heights, cellsize=10.0)))
+    got = np.asarray(Image.open(out)).astype(int)
+    assert np.abs(got - want.astype(int)).max() <= 1  # float32 vs float64 heights
+
+
+def test_info_describes_the_file(dem):
+    result = run("info", dem)
+    assert result.exit_code == 0, result.output
+    text = result.stdout
+    assert "60 rows × 50 columns" in text
+    assert "EPSG:32617" in text
+    assert "-9999" in text and "(20 cells)" in text
+    assert "dy 30, dx 30" in text
+
+
+def test_info_geographic_per_row(tmp_path):
+    z = np.arange(12.0).reshape(4, 3)
+    path = write_dem(tmp_path / "geo.tif", z, crs="EPSG:4326",
+                     transform=from_origin(10.0, 61.0, 0.5, 0.5))
+    result = run("info", path)
+    assert result.exit_code == 0, result.output
+    assert "per row" in result.stdout and "WGS84" in result.stdout
+
+
+def test_quiet_prints_nothing(dem, tmp_path):
+    result = run("shade", dem, tmp_path / "q.tif", "-q")
+    assert result.exit_code == 0 and result.output == ""
+
+
+def test_demo_writes_the_papers_figures(tmp_path):
+    outdir = tmp_path / "demo"
+    result = run("demo", outdir, "--size", "64")
+    assert result.exit_code == 0, result.output
+    pngs = sorted(outdir.glob("*.png"))
+    assert [p.name for p in pngs] == sorted(
+        f"{t}_{f}.png" for t in ("mountains", "jacksboro")
+        for f in ("fig1_lambert_vs_ilm", "fig3_heightmap_vs_ilm", "fig5_profile"))
+    for png in pngs:
+        with Image.open(png) as im:
+            assert im.format == "PNG" and im.size[0] > 500
+        assert str(png) in result.stdout
+    # A second run refuses to replace them without --overwrite, and changes nothing.
+    before = {p: p.read_bytes() for p in pngs}
+    again = run("demo", outdir, "--size", "64")
+    assert_failed_cleanly(again, match="--overwrite")
+    assert {p: p.read_bytes() for p in pngs} == before
+    assert run("demo", outdir, "--size", "64", "--overwrite", "-q").exit_code == 0
+
+
+def test_help_of_every_command_has_an_example():
+    for command in ("ilm", "hillshade", "shade", "info", "demo"):
+        result = run(command, "--help")
+        assert result.exit_code == 0
+        assert "Example" in result.output and "ilmshade " + command in result.output
+
+
+# --- bad inputs: one clear line, non-zero exit, nothing written ----------------------------
+
+def test_missing_input(tmp_path):
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", tmp_path / "nope.tif", out), out, match="nope.tif")
+
+
+def test_input_that_is_not_a_raster(tmp_path):
+    bad = tmp_path / "text.tif"
+    bad.write_text("this is not a GeoTIFF\n")
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", bad, out), out, match="text.tif")
+
+
+def test_multiband_needs_band(tmp_path):
+    path = write_dem(tmp_path / "two.tif", np.ones((5, 5)), count=2)
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("ilm", path, out), out, match="--band")
+    assert run("ilm", path, out, "--band", "2").exit_code == 0
+
+
+def test_all_nodata(tmp_path):
+    path = write_dem(tmp_path / "empty.tif", np.full((4, 4), NODATA))
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", path, out), out, match="nodata")
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 9)])
+def test_tiny_rasters_work(tmp_path, shape):
+    path = write_dem(tmp_path / "tiny.tif", np.arange(np.prod(shape), dtype=float).reshape(shape))
+    result = run("shade", path, tmp_path / "o.tif")
+    assert result.exit_code == 0, result.output
+    with rasterio.open(tmp_path / "o.tif") as src:
+        assert src.shape == shape
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["-L", "0"], "levels must be at least 1"),
+        (["-D", "6"], "directions must be 4 or 8"),
+        (["-L", "3", "--weights", "0.5,0.5"], "weights has 2 value"),
+        (["-L", "2", "--weights", "0.5,0.6"], "sum to 1"),
+        (["-L", "2", "--weights", "1.5,-0.5"], "positive"),
+        (["--cellsize", "0", "30"], "positive"),
+        (["--cellsize", "30", "-1"], "positive"),
+        (["-alt", "120"], "altitude"),
+    ],
+)
+def test_bad_parameters(dem, tmp_path, args, match):
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", dem, out, *args), out, match=match)
+
+
+def test_geographic_latitude_outside_90(tmp_path):
+    path = write_dem(tmp_path / "polar.tif", np.ones((4, 4)), crs="EPSG:4326",
+                     transform=from_origin(0.0, 95.0, 1.0, 1.0))
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", path, out), out, match="90")
+
+
+def test_output_folder_missing(dem, tmp_path):
+    out = tmp_path / "no" / "such" / "o.tif"
+    assert_failed_cleanly(run("shade", dem, out), out, match="does not exist")
+
+
+def test_existing_output_is_kept_without_overwrite(dem, tmp_path):
+    out = tmp_path / "o.tif"
+    out.write_bytes(b"precious")
+    result = run("shade", dem, out)
+    assert result.exit_code != 0 and "--overwrite" in result.stderr
+    assert out.read_bytes() == b"precious"
+    assert run("shade", dem, out, "--overwrite").exit_code == 0
+    with rasterio.open(out) as src:
+        assert src.count == 1
+
+
+def test_output_may_not_replace_input(dem):
+    before = dem.read_bytes()
+    result = run("shade", dem, dem, "--overwrite")
+    assert result.exit_code != 0 and "also the input" in result.stderr
+    assert dem.read_bytes() == before
+
+
+def test_unsupported_output_format(dem, tmp_path):
+    out = tmp_path / "o.jpg"
+    assert_failed_cleanly(run("shade", dem, out), out, match=".tif")
+
+
+def test_raster_too_large_is_refused_before_reading(tmp_path):
+    path = tmp_path / "huge.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=300_000, height=300_000, count=1,
+                       dtype="float32", tiled=True, compress="deflate", sparse_ok=True,
+                       crs=CRS.from_epsg(32617), transform=from_origin(0, 0, 1, 1)):
+        pass
+    assert path.stat().st_size < 50_000_000
+    out = tmp_path / "o.tif"
+    assert_failed_cleanly(run("shade", path, out), out, match="300000")
+
+
+def test_no_temporary_files_are_left(dem, tmp_path):
+    run("shade", dem, tmp_path / "a.tif")
+    run("shade", dem, tmp_path / "a.tif")  # refused
+    run("shade", dem, tmp_path / "b.tif", "-L", "0")  # bad parameter
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.tif", "dem.tif"]
+
+
+def test_read_heightmap_matches_the_cli_view(dem):
+    hm = read_heightmap(dem)
+    z, _, _ = expected_heightmap(dem)
+    np.testing.assert_array_equal(hm.z, z.astype(np.float32))

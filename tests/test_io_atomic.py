@@ -1,0 +1,202 @@
+"""Atomic output: an existing file is never touched without overwrite, and failures leave nothing."""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+
+import numpy as np
+import pytest
+
+import ilmshade.io.atomic as atomic_module
+from ilmshade.errors import OutputError
+from ilmshade.io import atomic_output, check_output_path, geotiff, npy, png, write_raster
+
+
+@pytest.fixture
+def intensity():
+    return np.linspace(0.0, 1.0, 12).reshape(3, 4)
+
+
+def names(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("name", ["out.tif", "out.tiff", "out.png", "out.npy"])
+def test_existing_output_is_kept_without_overwrite(tmp_path, intensity, name):
+    target = tmp_path / name
+    target.write_bytes(b"precious")
+    with pytest.raises(OutputError, match=rf"{name} exists; pass --overwrite to replace it"):
+        write_raster(target, intensity)
+    assert target.read_bytes() == b"precious"
+    assert names(tmp_path) == [name]
+
+
+@pytest.mark.parametrize("name", ["out.tif", "out.png", "out.npy"])
+def test_overwrite_replaces(tmp_path, intensity, name):
+    target = tmp_path / name
+    target.write_bytes(b"old")
+    target.chmod(0o640)
+    write_raster(target, intensity, overwrite=True)
+    assert target.read_bytes() != b"old" and target.stat().st_size > 20
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640  # the replaced file's permissions are kept
+    assert names(tmp_path) == [name]
+
+
+def test_new_file_gets_umask_permissions(tmp_path, intensity):
+    old = os.umask(0o027)
+    try:
+        out = write_raster(tmp_path / "out.tif", intensity)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o640  # not mkstemp's 0600
+
+
+def test_missing_folder(tmp_path, intensity):
+    with pytest.raises(OutputError, match=r"output folder .*missing does not exist; create it first"):
+        write_raster(tmp_path / "missing" / "out.tif", intensity)
+    assert names(tmp_path) == []
+
+
+def test_parent_is_a_file_or_path_is_a_folder(tmp_path, intensity):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError, match=r"output folder .*file is not a folder"):
+        check_output_path(tmp_path / "file" / "out.tif")
+    (tmp_path / "dir.tif").mkdir()
+    with pytest.raises(OutputError, match=r"dir\.tif is a folder; give the name of the file to write"):
+        write_raster(tmp_path / "dir.tif", intensity, overwrite=True)
+
+
+@pytest.mark.parametrize("name, message", [
+    ("out.jpg", r"out\.jpg: cannot write '\.jpg' files; the output must end in \.tif or \.tiff \(GeoTIFF\), \.png or \.npy"),
+    ("out", r"out: has no file extension; the output must end in"),
+    ("out.asc", r"cannot write '\.asc' files"),
+])
+def test_unsupported_extension(tmp_path, intensity, name, message):
+    with pytest.raises(OutputError, match=message):
+        write_raster(tmp_path / name, intensity)
+    assert names(tmp_path) == []
+
+
+def test_upper_case_extension(tmp_path, intensity):
+    assert write_raster(tmp_path / "OUT.TIF", intensity).exists()
+
+
+def test_check_output_path(tmp_path):
+    assert check_output_path(tmp_path / "a.tif") == tmp_path / "a.tif"
+    (tmp_path / "a.tif").write_bytes(b"x")
+    with pytest.raises(OutputError, match="exists"):
+        check_output_path(tmp_path / "a.tif")
+    assert check_output_path(tmp_path / "a.tif", overwrite=True) == tmp_path / "a.tif"
+
+
+def _failing_after_temp_exists(tmp_path, real_name_pattern):
+    """A writer stand-in that checks the temporary file is there, writes junk, and fails."""
+    seen = []
+
+    def fail(*args, **kwargs):
+        temps = [p for p in tmp_path.iterdir() if p.name.startswith(".out.") and p.name.endswith(real_name_pattern)]
+        assert len(temps) == 1, names(tmp_path)
+        temps[0].write_bytes(b"half written")
+        seen.append(temps[0])
+        raise RuntimeError("disk on fire")
+
+    return fail, seen
+
+
+def test_geotiff_failure_leaves_nothing(tmp_path, intensity, monkeypatch):
+    fail, seen = _failing_after_temp_exists(tmp_path, ".tmp.tif")
+    monkeypatch.setattr(geotiff, "_write_bands", fail)
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        write_raster(tmp_path / "out.tif", intensity)
+    assert seen and names(tmp_path) == []
+
+
+def test_geotiff_failure_keeps_the_existing_file(tmp_path, intensity, monkeypatch):
+    (tmp_path / "out.tif").write_bytes(b"precious")
+    fail, seen = _failing_after_temp_exists(tmp_path, ".tmp.tif")
+    monkeypatch.setattr(geotiff, "_write_bands", fail)
+    with pytest.raises(RuntimeError):
+        write_raster(tmp_path / "out.tif", intensity, overwrite=True)
+    assert seen and names(tmp_path) == ["out.tif"]
+    assert (tmp_path / "out.tif").read_bytes() == b"precious"
+
+
+def test_png_and_npy_failures_leave_nothing(tmp_path, intensity, monkeypatch):
+    fail, seen = _failing_after_temp_exists(tmp_path, ".tmp.png")
+    monkeypatch.setattr("PIL.Image.Image.save", fail)
+    with pytest.raises(RuntimeError):
+        write_raster(tmp_path / "out.png", intensity)
+    assert seen and names(tmp_path) == []
+    fail, seen = _failing_after_temp_exists(tmp_path, ".tmp.npy")
+    monkeypatch.setattr(np, "save", fail)
+    with pytest.raises(RuntimeError):
+        write_raster(tmp_path / "out.npy", intensity)
+    assert seen and names(tmp_path) == []
+
+
+def test_keyboard_interrupt_removes_temp(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_output(tmp_path / "out.tif") as tmp:
+            tmp.write_bytes(b"partial")
+            (tmp.parent / (tmp.name + ".aux.xml")).write_text("<PAMDataset/>")
+            raise KeyboardInterrupt
+    assert names(tmp_path) == []
+
+
+def test_temp_name_and_location(tmp_path):
+    with atomic_output(tmp_path / "shaded.tif") as tmp:
+        assert tmp.parent == tmp_path
+        assert tmp.name.startswith(".shaded.") and tmp.name.endswith(".tmp.tif")
+        assert tmp.exists() and not (tmp_path / "shaded.tif").exists()
+        tmp.write_bytes(b"data")
+    assert names(tmp_path) == ["shaded.tif"]
+    assert (tmp_path / "shaded.tif").read_bytes() == b"data"
+
+
+def test_side_files_travel_with_the_output(tmp_path):
+    with atomic_output(tmp_path / "out.tif") as tmp:
+        tmp.write_bytes(b"data")
+        (tmp.parent / (tmp.name + ".aux.xml")).write_text("<PAMDataset/>")
+    assert names(tmp_path) == ["out.tif", "out.tif.aux.xml"]
+
+
+def test_file_appearing_meanwhile_is_not_replaced(tmp_path):
+    with pytest.raises(OutputError, match="exists; pass --overwrite"):
+        with atomic_output(tmp_path / "out.npy") as tmp:
+            tmp.write_bytes(b"mine")
+            (tmp_path / "out.npy").write_bytes(b"theirs")
+    assert (tmp_path / "out.npy").read_bytes() == b"theirs"
+    assert names(tmp_path) == ["out.npy"]
+
+
+def test_without_hard_links(tmp_path, monkeypatch):
+    def no_link(src, dst):
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(atomic_module.os, "link", no_link)
+    with atomic_output(tmp_path / "out.npy") as tmp:
+        tmp.write_bytes(b"mine")
+    assert (tmp_path / "out.npy").read_bytes() == b"mine"
+    assert names(tmp_path) == ["out.npy"]
+
+
+def test_existing_file_refused_before_any_temp(tmp_path):
+    (tmp_path / "out.tif").write_bytes(b"x")
+    entered = False
+    with pytest.raises(OutputError):
+        with atomic_output(tmp_path / "out.tif"):
+            entered = True
+    assert not entered and names(tmp_path) == ["out.tif"]
+
+
+def test_format_writers_write_to_the_given_name(tmp_path):
+    # the temporary name must not confuse format detection (GTiff is named explicitly)
+    target = tmp_path / "x.weird"
+    geotiff.write(target, [np.zeros((2, 2), np.uint8)], dtype="uint8", nodata=0)
+    assert target.read_bytes()[:2] in (b"II", b"MM")
+    png.write(tmp_path / "y.weird", np.zeros((2, 2), np.uint8))
+    assert (tmp_path / "y.weird").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    npy.write(tmp_path / "z.weird", np.zeros((2, 2)))
+    assert (tmp_path / "z.weird").read_bytes()[:6] == b"\x93NUMPY"
