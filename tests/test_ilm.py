@@ -79,11 +79,12 @@ def ilm_cases(draw):
     return z, directions, weights, dy, dx
 
 
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("backend, skip", [("numba", False), ("numba", True), ("numpy", "auto")])
 @given(case=ilm_cases())
-def test_equals_equation_4_evaluated_literally(backend, case):
+def test_equals_equation_4_evaluated_literally(backend, skip, case):
     z, directions, weights, dy, dx = case
-    got = intensity_level_map(z, directions, len(weights), weights, cellsize=(dy, dx), backend=backend)
+    got = intensity_level_map(z, directions, len(weights), weights, cellsize=(dy, dx),
+                              backend=backend, skip=skip)
     want = ilm_literal(z.astype(np.float64).tolist(), directions, weights, dy, dx)
     assert got.dtype == np.float32
     np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
@@ -97,6 +98,61 @@ def test_numba_equals_numpy_reference(case):
     fast = intensity_level_map(*args, backend="numba")
     ref = intensity_level_map(*args, backend="numpy")
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-5, equal_nan=True)
+
+
+@st.composite
+def plateau_terrain(draw):
+    """Terrain with flats, plateaus and nodata: many cells that nothing occludes."""
+    rows, cols = draw(st.integers(1, 40)), draw(st.integers(1, 70))
+    z = draw(arrays(np.float32, (rows, cols), elements=st.sampled_from([0.0, 0.0, 0.0, 1.0, 2.0, 5.0, np.nan])))
+    return z, draw(st.sampled_from([4, 8])), draw(st.integers(1, 12))
+
+
+@given(case=plateau_terrain())
+def test_skipping_unoccluded_cells_changes_nothing(case):
+    z, d, L = case
+    skipped = intensity_level_map(z, d, L, skip=True)
+    np.testing.assert_array_equal(skipped, intensity_level_map(z, d, L, skip=False))
+    np.testing.assert_array_equal(skipped, intensity_level_map(z, d, L, skip="auto"))
+
+
+@given(case=plateau_terrain(), radius=st.integers(0, 6))
+def test_square_max_is_the_highest_cell_within_the_square(case, radius):
+    from ilmshade.kernels.ilm_numba import square_max
+
+    z = case[0]
+    got = np.empty_like(z)
+    square_max(z, radius, got)
+    padded = np.pad(np.where(np.isnan(z), -np.inf, z), radius, constant_values=-np.inf)
+    rows, cols = z.shape
+    want = np.max([padded[radius + a:radius + a + rows, radius + b:radius + b + cols]
+                   for a in range(-radius, radius + 1) for b in range(-radius, radius + 1)], axis=0)
+    np.testing.assert_array_equal(got, want)
+
+
+def test_skipping_pays_on_flat_ground():
+    from ilmshade.ilm import unoccluded_bound
+
+    z = np.zeros((50, 60), dtype=np.float32)
+    z[20:25, 30:34] = 3.0  # a hill on a plain: most of the plain is out of the hill's reach
+    assert unoccluded_bound(z, 5, "auto").shape == z.shape
+    rough = np.random.default_rng(0).random((50, 60)).astype(np.float32)
+    assert unoccluded_bound(rough, 5, "auto").size == 0  # too few cells qualify: no skipping
+    assert unoccluded_bound(rough, 5, True).shape == rough.shape
+    assert unoccluded_bound(rough, 5, False).size == 0
+
+
+def test_sampled_share_estimates_the_skippable_share():
+    from ilmshade.kernels.ilm_numba import sampled_unoccluded_share, square_max
+
+    rng = np.random.default_rng(1)
+    for flat in (0.0, 0.3, 0.9):
+        z = rng.random((120, 130)).astype(np.float32)
+        z[: int(flat * 120)] = 0.0  # a plain: those rows, bar the border with the hills, qualify
+        bound = np.empty_like(z)
+        square_max(z, 3, bound)
+        share = float(np.mean(z >= bound))
+        assert abs(sampled_unoccluded_share(z, 3, 512) - share) < 0.08
 
 
 def test_numba_equals_reference_on_real_dem():
@@ -263,6 +319,7 @@ def test_transposing_the_grid_permutes_directions_only(case, dy, dx):
         (dict(weights="cubic"), "unknown weights 'cubic'"),
         (dict(levels=2, weights="0.5,abc"), "not a list of numbers"),
         (dict(backend="cuda"), "backend must be one of"),
+        (dict(skip="sometimes"), "skip must be"),
         (dict(cellsize=0.0), "must be a positive number"),
         (dict(cellsize=(1.0, -2.0)), "must be a positive number"),
         (dict(z_factor=0), "z_factor must be a positive number"),

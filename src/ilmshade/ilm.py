@@ -31,6 +31,13 @@ BACKENDS = ("numba", "numpy")
 #: Sum-of-weights tolerance (SPEC §2).
 WEIGHT_SUM_TOLERANCE = 1e-6
 
+#: With ``skip="auto"``, cells that nothing can occlude are skipped when at
+#: least this share of the cells qualifies (below it the test costs more than it saves).
+SKIP_MIN_FRACTION = 0.05
+
+#: Cells sampled to estimate that share before computing the full bound.
+SKIP_SAMPLES = 256
+
 #: Rows per kernel call when progress is reported.
 PROGRESS_BLOCK_ROWS = 256
 
@@ -129,6 +136,7 @@ def direction_steps(directions: int) -> tuple[tuple[int, int], ...]:
 
 def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="uniform",
                         cellsize=None, z_factor: float = 1.0, *, backend: str = "numba",
+                        skip="auto",
                         progress: Callable[[int, int], None] | None = None) -> np.ndarray:
     """The Intensity Level Map of a heightmap (SPEC §2, equations 2–5).
 
@@ -149,6 +157,11 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
         Vertical exaggeration applied to the heights first (default 1).
     backend : {"numba", "numpy"}
         The parallel numba kernel (default) or the plain numpy reference.
+    skip : {"auto", True, False}
+        Skip cells that nothing within reach can occlude — a cell not lower
+        than any cell in the square of radius L around it has ILM = 1 (the
+        paper's "reduce the test points"). ``"auto"`` skips when at least 5%
+        of the cells qualify. The result is the same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
 
@@ -175,10 +188,12 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
     w = resolve_weights(weights, levels)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if skip not in ("auto", True, False):
+        raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     if backend == "numpy":
         return ilm_numpy(heights, steps, w, dy, dx)
-    return ilm_numba(heights, steps, w, dy, dx, progress=progress)
+    return ilm_numba(heights, steps, w, dy, dx, skip=skip, progress=progress)
 
 
 def ilm_numpy(heights, steps, weights, dy, dx) -> np.ndarray:
@@ -189,20 +204,42 @@ def ilm_numpy(heights, steps, weights, dy, dx) -> np.ndarray:
 
 
 def ilm_numba(heights, steps: Sequence[tuple[int, int]], weights, dy, dx, *,
-              progress=None) -> np.ndarray:
+              skip="auto", progress=None) -> np.ndarray:
     """Validated inputs → ILM by the numba kernel, in blocks of rows when reporting progress."""
     from .kernels.ilm_numba import ilm_rows
 
     rows = heights.shape[0]
     drows = np.array([s[0] for s in steps], dtype=np.int64)
     dcols = np.array([s[1] for s in steps], dtype=np.int64)
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    bound = unoccluded_bound(heights, len(weights), skip)
     out = np.empty(heights.shape, dtype=np.float32)
     block = rows if progress is None else PROGRESS_BLOCK_ROWS
     for start in range(0, rows, block):
         stop = min(rows, start + block)
-        ilm_rows(heights, drows, dcols, np.ascontiguousarray(weights, dtype=np.float64),
-                 dy, dx, out, start, stop)
+        ilm_rows(heights, drows, dcols, weights, dy, dx, out, start, stop, bound)
         if progress is not None:
             progress(stop, rows)
     return out
 
+
+def unoccluded_bound(heights: np.ndarray, levels: int, skip) -> np.ndarray:
+    """The kernel's ``bound``: the highest height within reach, or empty for no skipping.
+
+    With ``skip="auto"`` the bound is kept only if at least
+    :data:`SKIP_MIN_FRACTION` of the cells are not lower than it; a sample of
+    :data:`SKIP_SAMPLES` cells decides first whether computing it is worth it.
+    """
+    from .kernels.ilm_numba import sampled_unoccluded_share, square_max
+
+    empty = np.empty((0, 0), dtype=heights.dtype)
+    if skip is False:
+        return empty
+    if (skip == "auto" and heights.size > 4 * SKIP_SAMPLES
+            and sampled_unoccluded_share(heights, levels, SKIP_SAMPLES) < SKIP_MIN_FRACTION):
+        return empty
+    bound = np.empty_like(heights)
+    square_max(heights, levels, bound)
+    if skip == "auto" and np.count_nonzero(heights >= bound) < SKIP_MIN_FRACTION * heights.size:
+        return empty
+    return bound
