@@ -277,7 +277,7 @@ def test_raster_too_large_is_refused_before_reading(tmp_path):
     path = tmp_path / "huge.tif"
     with rasterio.open(path, "w", driver="GTiff", width=300_000, height=300_000, count=1,
                        dtype="float32", tiled=True, compress="deflate", sparse_ok=True,
-                       crs=CRS.from_epsg(32617), transform=from_origin(0, 0, 1, 1)):
+                       crs=CRS.from_epsg(32617), transform=from_origin(5e5, 4e6, 1, 1)):
         pass
     assert path.stat().st_size < 50_000_000
     out = tmp_path / "o.tif"
@@ -295,3 +295,13 @@ def test_read_heightmap_matches_the_cli_view(dem):
     hm = read_heightmap(dem)
     z, _, _ = expected_heightmap(dem)
     np.testing.assert_array_equal(hm.z, z.astype(np.float32))
+
+
+def test_hillshade_streamed_in_tiles_equals_in_memory(dem, tmp_path):
+    whole, tiled = tmp_path / "whole.tif", tmp_path / "tiled.tif"
+    assert run("hillshade", dem, whole, "-az", "120").exit_code == 0
+    result = run("hillshade", dem, tiled, "-az", "120", "--chunks", "32")
+    assert result.exit_code == 0, result.output
+    with rasterio.open(whole) as a, rasterio.open(tiled) as b:
+        np.testing.assert_array_equal(a.read(1), b.read(1))
+        assert b.crs == a.crs and b.transform == a.transform

@@ -573,8 +573,9 @@ def test_huge_message_with_system_memory(tmp_path, monkeypatch, no_memory_limit)
         read_heightmap(path)
     assert str(info.value) == (
         f"{path}: 300000 × 300000 cells need about 2.0 TiB to shade in memory, but only 20.1 GiB is "
-        "available; rasters larger than memory are not supported yet: crop or downsample it first "
-        "(gdal_translate -srcwin / -outsize), or set ILMSHADE_MEMORY_LIMIT"
+        "available; stream it tile by tile instead (ilmshade shade --chunks 2048, or a chunked "
+        "dask/xarray array in Python), crop or downsample it (gdal_translate -srcwin / -outsize), "
+        "or set ILMSHADE_MEMORY_LIMIT"
     )
 
 

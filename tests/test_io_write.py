@@ -235,3 +235,22 @@ def test_output_matches_gdaldem_byte_convention(tmp_path):
     values = np.array([[0.0, 1.0, 0.5 / 254]])
     data, _, _, _, _ = read_raw(write_raster(tmp_path / "e.tif", values))
     assert data[0].tolist() == [[1, 255, 2]]
+
+
+def test_encoded_bytes_are_written_as_they_are(tmp_path):
+    import rasterio
+
+    from ilmshade.encoding import byte_to_intensity
+
+    data = np.array([[0, 1, 128], [200, 255, 7]], dtype=np.uint8)
+    write_raster(tmp_path / "b.tif", data)
+    with rasterio.open(tmp_path / "b.tif") as src:
+        np.testing.assert_array_equal(src.read(1), data)
+        assert src.nodata == 0
+    write_raster(tmp_path / "f.tif", data, output_type="float32")
+    with rasterio.open(tmp_path / "f.tif") as src:
+        np.testing.assert_array_equal(src.read(1), byte_to_intensity(data))
+    write_raster(tmp_path / "b.png", data)
+    from PIL import Image
+
+    np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / "b.png")), data)

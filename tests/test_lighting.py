@@ -477,3 +477,58 @@ def test_shade_color_rejects_unknown_colour(terrain):
 
     with pytest.raises(IlmshadeError, match="gray"):
         shade_color(terrain, "no-such-ramp-or-file")
+
+
+# --- the numba kernel against the numpy reference ------------------------------------------
+
+from hypothesis import given as _given
+from hypothesis import strategies as _st
+from hypothesis.extra.numpy import arrays as _arrays
+
+
+@_st.composite
+def _lambert_cases(draw):
+    rows, cols = draw(_st.integers(1, 12)), draw(_st.integers(1, 12))
+    z = draw(_arrays(np.float64, (rows, cols), elements=_st.floats(-50, 50, allow_nan=False)))
+    if draw(_st.booleans()):
+        z[draw(_arrays(np.bool_, (rows, cols), elements=_st.booleans()))] = np.nan
+    z = z.astype(draw(_st.sampled_from([np.float32, np.float64])))
+    dy = np.array(draw(_st.lists(_st.floats(0.1, 10), min_size=rows, max_size=rows)))
+    dx = np.array(draw(_st.lists(_st.floats(0.1, 10), min_size=rows, max_size=rows)))
+    return z, dy, dx, draw(_st.floats(0, 360)), draw(_st.floats(0, 90))
+
+
+@_given(case=_lambert_cases())
+def test_numba_kernel_equals_numpy_reference(case):
+    from ilmshade.kernels.horn import lambert_kernel, lambert_reference
+
+    z, dy, dx, az, alt = case
+    fast = lambert_kernel(z, dy, dx, az, alt)
+    ref = lambert_reference(z, dy, dx, az, alt)
+    np.testing.assert_array_equal(np.isnan(fast), np.isnan(z))
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
+
+
+@_given(values=_arrays(np.float32, _st.integers(1, 300_000),
+                       elements=_st.floats(-0.5, 1.5, width=32) | _st.just(float("nan"))))
+def test_byte_kernel_equals_numpy_rounding(values):
+    from ilmshade.encoding import intensity_to_byte
+    from ilmshade.kernels.bytes_numba import intensity_bytes
+
+    want = np.rint(1.0 + 254.0 * np.clip(values.astype(np.float64), 0.0, 1.0))
+    want[np.isnan(values)] = 0
+    got = np.empty(values.shape, dtype=np.uint8)
+    intensity_bytes(values, got)
+    np.testing.assert_array_equal(got, want.astype(np.uint8))
+    np.testing.assert_array_equal(intensity_to_byte(values), want.astype(np.uint8))
+
+
+@_given(case=_lambert_cases())
+def test_lambert_bytes_equal_encoded_lambert(case):
+    from ilmshade.encoding import intensity_to_byte
+    from ilmshade.lighting import lambert, lambert_bytes
+
+    z, dy, dx, az, alt = case
+    got = lambert_bytes(z, az, alt, cellsize=(dy, dx))
+    assert got.dtype == np.uint8
+    np.testing.assert_array_equal(got, intensity_to_byte(lambert(z, az, alt, cellsize=(dy, dx))))

@@ -11,6 +11,10 @@ import numpy as np
 #: The byte value that marks nodata in 8-bit outputs.
 BYTE_NODATA = 0
 
+#: Arrays of at least this many values are converted by the parallel numba
+#: kernel (the same rounding), smaller ones by numpy.
+LARGE = 1 << 16
+
 
 def intensity_to_byte(intensity) -> np.ndarray:
     """Map intensities in [0, 1] to bytes 1..255, NaN to 0 (nodata).
@@ -29,8 +33,19 @@ def intensity_to_byte(intensity) -> np.ndarray:
     >>> intensity_to_byte([0.0, 0.5, 1.0, float("nan")]).tolist()
     [1, 128, 255, 0]
     """
-    values = np.asarray(intensity, dtype=np.float64)
-    out = np.rint(1.0 + 254.0 * np.clip(values, 0.0, 1.0))
+    values = np.asarray(intensity)
+    if values.dtype not in (np.float32, np.float64):
+        values = values.astype(np.float64)
+    if values.size >= LARGE:
+        from .kernels.bytes_numba import intensity_bytes
+        from .kernels.jit import threads_for
+
+        flat = np.ascontiguousarray(values).reshape(-1)
+        out = np.empty(flat.shape, dtype=np.uint8)
+        with threads_for(flat.size * 4):
+            intensity_bytes(flat, out)
+        return out.reshape(values.shape)
+    out = np.rint(1.0 + 254.0 * np.clip(values.astype(np.float64), 0.0, 1.0))
     out[np.isnan(values)] = BYTE_NODATA
     return out.astype(np.uint8)
 

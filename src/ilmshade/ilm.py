@@ -182,7 +182,18 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
     (0.35777, 0.35777)
     >>> float(ilm[0, 0])  # a corner sees nothing higher
     1.0
+
+    A dask array or xarray DataArray gives a lazy result of the same values,
+    computed tile by tile with a halo of L cells (:mod:`ilmshade.tiled`);
+    ``progress`` does not apply there (use dask's progress bars).
     """
+    from .tiled import is_lazy
+
+    if is_lazy(z):
+        from . import tiled
+
+        return tiled.intensity_level_map(z, directions, levels, weights, cellsize, z_factor,
+                                         backend=backend)
     steps = direction_steps(directions)
     levels = _check_int("levels", levels, 1)
     w = resolve_weights(weights, levels)
@@ -207,19 +218,21 @@ def ilm_numba(heights, steps: Sequence[tuple[int, int]], weights, dy, dx, *,
               skip="auto", progress=None) -> np.ndarray:
     """Validated inputs → ILM by the numba kernel, in blocks of rows when reporting progress."""
     from .kernels.ilm_numba import ilm_rows
+    from .kernels.jit import threads_for
 
     rows = heights.shape[0]
     drows = np.array([s[0] for s in steps], dtype=np.int64)
     dcols = np.array([s[1] for s in steps], dtype=np.int64)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
-    bound = unoccluded_bound(heights, len(weights), skip)
-    out = np.empty(heights.shape, dtype=np.float32)
-    block = rows if progress is None else PROGRESS_BLOCK_ROWS
-    for start in range(0, rows, block):
-        stop = min(rows, start + block)
-        ilm_rows(heights, drows, dcols, weights, dy, dx, out, start, stop, bound)
-        if progress is not None:
-            progress(stop, rows)
+    with threads_for(heights.size * len(steps) * len(weights)):
+        bound = unoccluded_bound(heights, len(weights), skip)
+        out = np.empty(heights.shape, dtype=np.float32)
+        block = rows if progress is None else PROGRESS_BLOCK_ROWS
+        for start in range(0, rows, block):
+            stop = min(rows, start + block)
+            ilm_rows(heights, drows, dcols, weights, dy, dx, out, start, stop, bound)
+            if progress is not None:
+                progress(stop, rows)
     return out
 
 

@@ -26,6 +26,7 @@ from .terrain import Heightmap, as_grid, float_heights
 
 __all__ = [
     "lambert",
+    "lambert_bytes",
     "combine",
     "shade",
     "shade_color",
@@ -133,13 +134,52 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     0.0
     >>> lambert(np.zeros((2, 2)), altitude=90).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
+
+    A dask array or xarray DataArray gives a lazy result of the same values,
+    computed tile by tile with a halo of one cell (:mod:`ilmshade.tiled`).
     """
+    from .tiled import is_lazy
+
+    if is_lazy(z):
+        from . import tiled
+
+        return tiled.lambert(z, azimuth, altitude, cellsize, z_factor)
     azimuth = _check_azimuth(azimuth)
     altitude = _check_altitude(altitude)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
     return lambert_kernel(heights, dy, dx, azimuth, altitude)
+
+
+def lambert_bytes(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
+                  z_factor: float = 1.0) -> np.ndarray:
+    """:func:`lambert` encoded as ``gdaldem hillshade`` writes it, in one pass.
+
+    Equal to ``intensity_to_byte(lambert(...))`` (1 + 254·I rounded, 0 =
+    nodata) without the float intermediate: a quarter of the memory.
+
+    Parameters
+    ----------
+    z, azimuth, altitude, cellsize, z_factor
+        As :func:`lambert`.
+
+    Returns
+    -------
+    ndarray of uint8
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lambert_bytes(np.zeros((1, 2)), altitude=90).tolist()
+    [[255, 255]]
+    """
+    azimuth = _check_azimuth(azimuth)
+    altitude = _check_altitude(altitude)
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
+    from .kernels.horn import lambert_kernel
+
+    return lambert_kernel(heights, dy, dx, azimuth, altitude, dtype=np.uint8)
 
 
 def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
@@ -172,17 +212,25 @@ def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
     [0.6]
     """
     strength = _check_strength(strength)
-    light = np.asarray(lambert, dtype=np.float64)
-    level = np.asarray(ilm, dtype=np.float64)
+    light = np.array(lambert, dtype=np.float32)  # a copy: the result
+    level = np.asarray(ilm, dtype=np.float32)
     if light.shape != level.shape:
         raise ValueError(
             f"ilm must have the shape of the Lambert intensity {light.shape}; got {level.shape}"
         )
+    return _combine_into(light, level, strength)
+
+
+def _combine_into(light: np.ndarray, level: np.ndarray, strength: float) -> np.ndarray:
+    """``light ×= 1 − s·(1 − level)`` in place, in float32 (no full-size temporaries for s = 1)."""
     if strength == 1.0:
-        out = light * level
+        light *= level
     else:
-        out = light * (1.0 - strength * (1.0 - level))
-    return out.astype(np.float32)
+        factor = level - np.float32(1.0)
+        factor *= np.float32(strength)
+        factor += np.float32(1.0)
+        light *= factor
+    return light
 
 
 def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
@@ -228,7 +276,18 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     True
     >>> float(shade(np.zeros((3, 3)), altitude=90, ilm=np.full((3, 3), 0.5))[0, 0])
     0.5
+
+    A dask array or xarray DataArray gives a lazy result of the same values,
+    computed tile by tile with a halo of L cells (:mod:`ilmshade.tiled`).
     """
+    from .tiled import is_lazy
+
+    if is_lazy(z):
+        from . import tiled
+
+        return tiled.shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
+                           levels=levels, weights=weights, strength=strength, ilm=ilm,
+                           backend=backend)
     azimuth = _check_azimuth(azimuth)
     altitude = _check_altitude(altitude)
     strength = _check_strength(strength)
@@ -258,7 +317,7 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     from .kernels.horn import lambert_kernel
 
     light = lambert_kernel(heights, dy, dx, azimuth, altitude)
-    return combine(light, level, strength)
+    return _combine_into(light, np.asarray(level, dtype=np.float32), strength)
 
 
 def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import click
 
-from .options import (input_argument, light_options, output_argument, output_options,
-                      output_type_option, prepare_output, quiet_option, read_input, reports_errors,
-                      say, terrain_options)
+from .options import (input_argument, interruptible_by_sigterm, light_options, output_argument,
+                      output_options, output_type_option, prepare_output, progress_bar, quiet_option,
+                      read_input, reports_errors, say, streaming_options, streaming_plan,
+                      terrain_options)
 
 
 @click.command("hillshade")
@@ -16,26 +17,48 @@ from .options import (input_argument, light_options, output_argument, output_opt
 @terrain_options
 @output_type_option("byte")
 @output_options
+@streaming_options
 @quiet_option
 @reports_errors
 def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize, height_range,
-              output_type, overwrite, creation_options, quiet):
+              output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
     """Shade IN with Lambert's law alone (N·L) and write OUT, as gdaldem hillshade.
 
     Horn's gradient, the same options and the same Byte output (1..255,
     0 = nodata) as `gdaldem hillshade`; interior cells agree with it to
     within one level. Use `ilmshade shade` for the depth-aware version.
 
+    Rasters too large for memory are streamed tile by tile (--chunks N,
+    --cog, --scheduler as for `ilmshade shade`).
+
     \b
     Example:
       ilmshade hillshade dem.tif hillshade.tif -az 315 -alt 45 -z 2
     """
     from ..io import write_raster
-    from ..lighting import lambert
+    from ..lighting import lambert, lambert_bytes
 
     prepare_output(input, output, overwrite)
+    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    if plan is not None:
+        from ..tiled import WindowProduct, stream_raster
+
+        source, tile = plan
+        product = WindowProduct("lambert", azimuth=azimuth, altitude=altitude,
+                                z_factor=z_factor).validate()
+        with progress_bar("Shading tiles", quiet) as progress, interruptible_by_sigterm():
+            summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
+                                    creation_options=creation_options, cog=cog, overwrite=overwrite,
+                                    scheduler=scheduler, progress=progress)
+        rows, cols = source.shape
+        say(quiet, f"wrote {output}: Lambert shading of {rows}×{cols} cells, light azimuth "
+                   f"{azimuth:g}°, altitude {altitude:g}° ({summary.how})")
+        return
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
-    result = lambert(hm, azimuth, altitude, z_factor=z_factor)
+    # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
+    as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
+    result = (lambert_bytes if as_bytes else lambert)(hm, azimuth, altitude, z_factor=z_factor)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: Lambert shading of {hm.shape[0]}×{hm.shape[1]} cells, "

@@ -6,7 +6,8 @@ import click
 
 from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, output_options,
                       output_type_option, prepare_output, progress_bar, quiet_option, read_input,
-                      reports_errors, say, terrain_options)
+                      reports_errors, say, streaming_options, streaming_plan, terrain_options,
+                      interruptible_by_sigterm)
 
 
 @click.command("ilm")
@@ -16,10 +17,11 @@ from .options import (check_ilm_parameters, ilm_options, input_argument, output_
 @terrain_options
 @output_type_option("float32")
 @output_options
+@streaming_options
 @quiet_option
 @reports_errors
 def ilm(input, output, directions, levels, weights, band, z_factor, scale, cellsize, height_range,
-        output_type, overwrite, creation_options, quiet):
+        output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
     The ILM is 1 where nothing within reach is higher and darker the more
@@ -28,9 +30,14 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
     OUT is a GeoTIFF (float32 by default, keeping IN's georeference), a PNG
     (8-bit) or a .npy file.
 
+    Rasters too large for memory are streamed tile by tile into a GeoTIFF
+    (--chunks N to choose the tile side, --scheduler to use a dask cluster);
+    the result is the same, cell for cell.
+
     \b
-    Example:
+    Examples:
       ilmshade ilm dem.tif dem_ilm.tif -D 8 -L 10 --weights linear
+      ilmshade ilm big_dem.tif big_ilm.tif --chunks 2048 --cog
     """
     import numpy as np
 
@@ -39,6 +46,22 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
 
     prepare_output(input, output, overwrite)
     check_ilm_parameters(directions, levels, weights)
+    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    if plan is not None:
+        from ..tiled import WindowProduct, stream_raster
+
+        source, tile = plan
+        product = WindowProduct("ilm", directions=directions, levels=levels, weights=weights,
+                                z_factor=z_factor).validate()
+        with progress_bar("ILM tiles", quiet) as progress, interruptible_by_sigterm():
+            summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
+                                    creation_options=creation_options, cog=cog, overwrite=overwrite,
+                                    scheduler=scheduler, progress=progress)
+        rows, cols = source.shape
+        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, D={directions} L={levels}, "
+                   f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
+        return
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
         result = intensity_level_map(hm, directions, levels, weights, z_factor=z_factor,
@@ -47,4 +70,3 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, D={directions} L={levels}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")
-

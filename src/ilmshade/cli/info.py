@@ -15,6 +15,9 @@ def info(input, band, z_factor, scale, cellsize, height_range):
     """Describe IN as ilmshade reads it: size, cell size and how it was derived, CRS, nodata, heights.
 
     Pass the same terrain options you would give `shade` to see their effect.
+    The last line says whether `shade` and `ilm` will hold IN in memory or
+    stream it tile by tile (rasters too large to hold comfortably in memory;
+    the heights are then summarised tile by tile too).
 
     \b
     Example:
@@ -24,13 +27,40 @@ def info(input, band, z_factor, scale, cellsize, height_range):
     import numpy as np
 
     from ..io import read_heightmap
-    from ..io.limits import BYTES_PER_CELL
+    from ..io.limits import BYTES_PER_CELL, format_bytes, processing_mode
+    from ..tiled import DEFAULT_CHUNKS, WHOLE_FILE_SUFFIXES, open_source, raster_statistics
 
-    hm = read_heightmap(input, band=band, height_range=height_range,
-                        cellsize=tuple(cellsize) if cellsize else None, scale=scale)
-    rows, cols = hm.shape
-    nodata_cells = int(np.isnan(hm.z).sum())
-    lo, hi = hm.height_range()
+    streamable = input.suffix.lower() not in WHOLE_FILE_SUFFIXES and input.is_file()
+    terrain = dict(band=band, height_range=height_range,
+                   cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    source = open_source(input, **terrain, warn=False) if streamable else None
+    mode, need, available = processing_mode(*source.shape) if source is not None else ("memory", 0, None)
+    have = "" if available is None else f" of the {format_bytes(available)} available"
+    if mode == "memory":
+        hm = read_heightmap(input, **terrain)
+        rows, cols = hm.shape
+        nodata_cells = int(np.isnan(hm.z).sum())
+        lo, hi = hm.height_range()
+        processing = (f"in memory (about {format_bytes(need)}{have}; --chunks N streams it in tiles)"
+                      if source is not None else "in memory (PNG and .npy files are read whole)")
+    elif mode == "stream":
+        if source.raster.luminance:
+            from ..io import warn_luminance
+
+            warn_luminance(str(input))
+        hm = source
+        rows, cols = source.shape
+        valid, lo, hi = raster_statistics(source)  # tile by tile, like the shading
+        nodata_cells = rows * cols - valid
+        processing = (f"streamed in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles (in memory it would "
+                      f"need about {format_bytes(need)}, more than half{have})")
+    else:
+        hm = source
+        rows, cols = source.shape
+        nodata_cells, lo, hi = None, None, None
+        only = "" if available is None else f", but only {format_bytes(available)} is available"
+        processing = (f"refused unless asked for with --chunks N (in memory it would need about "
+                      f"{format_bytes(need)}{only}; at {rows * cols:,} cells it does not stream unasked)")
     meta = ", ".join(f"{k} {v}" for k, v in hm.meta.items())
     lines = [
         ("file", f"{input}" + (f" ({meta})" if meta else "")),
@@ -40,9 +70,12 @@ def info(input, band, z_factor, scale, cellsize, height_range):
         ("CRS", _crs(hm.crs)),
         ("transform", "none" if hm.transform is None else
          f"origin ({hm.transform.c:g}, {hm.transform.f:g}), pixel ({hm.transform.a:g}, {hm.transform.e:g})"),
-        ("nodata", ("none" if hm.nodata is None else f"{hm.nodata:g}") + f" ({nodata_cells:,} cells)"),
-        ("heights", f"{lo:g} .. {hi:g}" + (f" (× z-factor {z_factor:g} when shading)" if z_factor != 1 else "")),
+        ("nodata", ("none" if hm.nodata is None else f"{hm.nodata:g}")
+         + (f" ({nodata_cells:,} cells)" if nodata_cells is not None else " (cells not counted)")),
+        ("heights", ("not read" if lo is None else f"{lo:g} .. {hi:g}")
+         + (f" (× z-factor {z_factor:g} when shading)" if z_factor != 1 else "")),
         ("in memory", f"about {rows * cols * BYTES_PER_CELL / 2**20:,.1f} MiB to shade"),
+        ("processing", processing),
     ]
     width = max(len(k) for k, _ in lines)
     for key, value in lines:

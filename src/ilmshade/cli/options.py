@@ -77,6 +77,21 @@ output_options = _compose(
 )
 
 
+streaming_options = _compose(
+    click.option("--chunks", type=click.IntRange(min=16), default=None, metavar="N",
+                 help="Stream IN tile by tile: read N×N-cell windows with their halo and write each "
+                      "finished one into OUT (a tiled GeoTIFF), so memory stays at a few tiles "
+                      "whatever the raster's size. Default: only rasters too large to hold "
+                      "comfortably in memory stream, in 2048-cell tiles (see `ilmshade info`)."),
+    click.option("--cog", is_flag=True,
+                 help="Write OUT as a Cloud-Optimized GeoTIFF with overviews (streams)."),
+    click.option("--scheduler", default=None, metavar="ADDRESS|local:N",
+                 help="Run the tiles on a dask.distributed cluster (streams): a scheduler address "
+                      "(tcp://HOST:8786) whose workers can read IN at the same path, or local:N "
+                      "for N worker processes on this machine."),
+)
+
+
 def output_type_option(default: str):
     """``--output-type byte|float32`` with the command's default."""
     return click.option("--output-type", type=click.Choice(["byte", "float32"]), default=default,
@@ -170,3 +185,75 @@ def prepare_output(input_path: Path, output_path: Path, overwrite: bool) -> None
     if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
         raise OutputError(f"{output_path} is also the input; write the result to another file")
     check_output_path(output_path, overwrite=overwrite)
+
+
+def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
+                   height_range, cellsize, scale, quiet: bool):
+    """Decide how IN is processed: ``None`` (read whole, in memory) or ``(source, chunks)`` to stream.
+
+    ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL raster
+    too large to hold comfortably in memory (more than half the available
+    memory, see :func:`ilmshade.io.limits.fits_comfortably`) streams in
+    2048-cell tiles, with a note on stderr; anything else is read whole.
+    """
+    from ..errors import OutputError
+    from ..io.limits import format_bytes, processing_mode, too_large_to_stream_unasked
+    from ..tiled import DEFAULT_CHUNKS, WHOLE_FILE_SUFFIXES, open_source
+
+    explicit = chunks is not None or scheduler is not None or cog
+    terrain = dict(band=band, height_range=height_range,
+                   cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    if not explicit:
+        if input_path.suffix.lower() in WHOLE_FILE_SUFFIXES or not input_path.is_file():
+            return None  # read whole; the in-memory reader reports any problem
+        source = open_source(input_path, **terrain, warn=False)  # warned once, below or by the reader
+        rows, cols = source.shape
+        mode, need, available = processing_mode(rows, cols)
+        if mode == "memory":
+            return None
+        if mode == "refuse":
+            raise too_large_to_stream_unasked(rows, cols, need, available, what=str(input_path))
+        why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
+               f"memory, more than half of the {format_bytes(available)} available")
+        if output_path.suffix.lower() not in (".tif", ".tiff"):
+            raise OutputError(f"{why}; only GeoTIFF output can be streamed tile by tile: write a .tif")
+        if not quiet:
+            click.echo(f"{why}: streaming it in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles "
+                       "(--chunks N to choose)", err=True)
+        if source.raster.luminance:
+            from ..io import warn_luminance
+
+            warn_luminance(str(input_path))
+        return source, DEFAULT_CHUNKS
+    flags = " / ".join(name for name, given in (("--chunks", chunks is not None), ("--cog", cog),
+                                                ("--scheduler", scheduler is not None)) if given)
+    if output_path.suffix.lower() not in (".tif", ".tiff"):
+        raise OutputError(f"{flags} stream{'s' * (' / ' not in flags)} into a GeoTIFF; "
+                          f"{output_path} must end in .tif or .tiff")
+    return open_source(input_path, **terrain), chunks or DEFAULT_CHUNKS
+
+
+
+@contextlib.contextmanager
+def interruptible_by_sigterm():
+    """Treat SIGTERM (``kill``, ``timeout``, batch schedulers) like Ctrl-C while streaming.
+
+    A streamed run can take hours; when it is stopped, the temporary output
+    (which can be gigabytes) must be removed like after Ctrl-C, not left behind.
+    Only the main thread can set signal handlers; elsewhere this does nothing.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

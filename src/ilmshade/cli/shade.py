@@ -6,7 +6,8 @@ import click
 
 from .options import (check_ilm_parameters, ilm_options, input_argument, light_options, output_argument, output_options,
                       output_type_option, prepare_output, progress_bar, quiet_option, read_input,
-                      reports_errors, say, terrain_options)
+                      reports_errors, say, streaming_options, streaming_plan, terrain_options,
+                      interruptible_by_sigterm)
 
 
 @click.command("shade")
@@ -22,10 +23,12 @@ from .options import (check_ilm_parameters, ilm_options, input_argument, light_o
 @terrain_options
 @output_type_option("byte")
 @output_options
+@streaming_options
 @quiet_option
 @reports_errors
 def shade(input, output, azimuth, altitude, directions, levels, weights, strength, color, band,
-          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, quiet):
+          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, chunks,
+          cog, scheduler, quiet):
     """Shade IN so that depth shows: Lambert × ILM, written to OUT.
 
     Valleys and pits that plain hillshading lights like summits are darkened
@@ -34,28 +37,50 @@ def shade(input, output, azimuth, altitude, directions, levels, weights, strengt
     float32 with --output-type float32, an 8-bit PNG, or .npy. With --color
     the output is RGB.
 
+    Rasters too large for memory are streamed tile by tile into a GeoTIFF
+    (--chunks N to choose the tile side, --cog for a Cloud-Optimized GeoTIFF,
+    --scheduler to use a dask cluster); the result is the same, cell for cell.
+
     \b
     Examples:
       ilmshade shade dem.tif shaded.tif
       ilmshade shade dem.tif shaded.png -alt 90 -L 10 --color hypsometric
       ilmshade shade heightmap.png shaded.png --height-range 0 1200 --cellsize 30 30
+      ilmshade shade county_lidar.tif shaded.tif --chunks 2048 --scheduler local:4
     """
     from ..ilm import intensity_level_map
     from ..io import write_raster
-    from ..lighting import combine, lambert, resolve_color, shade_color
+    from .. import lighting
 
     prepare_output(input, output, overwrite)
     check_ilm_parameters(directions, levels, weights)
-    ramp = None if color == "gray" else resolve_color(color)
+    ramp = None if color == "gray" else lighting.resolve_color(color)
+    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    if plan is not None:
+        from ..tiled import WindowProduct, stream_raster
+
+        source, tile = plan
+        product = WindowProduct("shade", directions=directions, levels=levels, weights=weights,
+                                azimuth=azimuth, altitude=altitude, strength=strength,
+                                z_factor=z_factor, ramp=ramp).validate()
+        with progress_bar("Shading tiles", quiet) as progress, interruptible_by_sigterm():
+            summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
+                                    creation_options=creation_options, cog=cog, overwrite=overwrite,
+                                    scheduler=scheduler, progress=progress)
+        rows, cols = source.shape
+        say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
+                   f"(D={directions}, L={levels}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
+        return
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
         ilm = intensity_level_map(hm, directions, levels, weights, z_factor=z_factor,
                                   progress=progress)
     if ramp is None:
-        result = combine(lambert(hm, azimuth, altitude, z_factor=z_factor), ilm, strength)
+        result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength, ilm=ilm)
         kind = "intensity"
     else:
-        result = shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
+        result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
                              strength=strength, ilm=ilm)
         kind = "rgb"
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,

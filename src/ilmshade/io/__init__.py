@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..encoding import BYTE_NODATA, intensity_to_byte
+from ..encoding import BYTE_NODATA, byte_to_intensity, intensity_to_byte
 from ..errors import IlmshadeError, OutputError, RasterReadError
 from ..terrain import Heightmap, cellsize_from_transform, resolve_cellsize
 from .atomic import atomic_output
@@ -401,6 +401,8 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
     array : ndarray or Heightmap
         ``kind="intensity"``: 2-D floats in [0, 1], NaN = nodata.
         ``kind="rgb"``: (rows, cols, 3) floats in [0, 1], NaN = nodata.
+        For both, a uint8 array is taken as already encoded (1..255, 0 =
+        nodata; see :func:`ilmshade.encoding.intensity_to_byte`).
         ``kind="height"``: 2-D heights (a Heightmap is taken as its heights
         and, without ``like``, its own georeference).
     like : Heightmap, optional
@@ -417,7 +419,8 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
         Replace an existing file.
     creation_options : dict, optional
         GeoTIFF creation options (``--co NAME=VALUE``), overriding the
-        defaults TILED=YES, COMPRESS=DEFLATE, BIGTIFF=IF_SAFER.
+        defaults TILED=YES, COMPRESS=DEFLATE (ZLEVEL=1 with PREDICTOR=2 for
+        Byte, 3 for float32), BIGTIFF=IF_SAFER, NUM_THREADS=ALL_CPUS.
 
     Returns
     -------
@@ -453,6 +456,7 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
     if like is not None and not isinstance(like, Heightmap):
         raise TypeError(f"like must be a Heightmap (whose georeference is copied); got {type(like).__name__}")
     arr = _float_array(array, kind)
+    encoded = arr.dtype == np.uint8 and kind != "height"  # bytes 1..255 with 0 = nodata
     if like is not None and like.shape != arr.shape[:2]:
         raise ValueError(f"array of shape {arr.shape[:2]} does not match like's shape {like.shape}")
     if creation_options and fmt != "GeoTIFF":
@@ -474,11 +478,11 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
             bands, dtype = [z], "float32"
             nodata = math.nan if nodata is None else nodata
         elif output_type == "byte":
-            data = intensity_to_byte(arr)
+            data = arr if encoded else intensity_to_byte(arr)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "uint8", BYTE_NODATA
         else:
-            data = arr.astype(np.float32)
+            data = byte_to_intensity(arr) if encoded else arr.astype(np.float32, copy=False)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "float32", math.nan
         transform = like.transform if like is not None else None
@@ -493,13 +497,14 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
         if kind == "height":
             data, height_range = _height_to_uint16(name, arr)
         else:
-            data = intensity_to_byte(arr)
+            data = arr if encoded else intensity_to_byte(arr)
         with atomic_output(out, overwrite=overwrite) as tmp:
             png.write(tmp, data, height_range=height_range)
     else:
         from . import npy
 
-        data = arr if kind == "height" else arr.astype(np.float32)
+        data = arr if kind == "height" else (
+            byte_to_intensity(arr) if encoded else arr.astype(np.float32))
         with atomic_output(out, overwrite=overwrite) as tmp:
             npy.write(tmp, data)
     return out

@@ -8,12 +8,21 @@ import numpy as np
 import rasterio
 from rasterio.enums import ColorInterp, MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
+from rasterio.windows import Window
 
 from ..errors import OutputError, RasterReadError
 from . import RasterContent, warn_luminance
 
 #: Creation options every GeoTIFF gets unless ``--co`` overrides them.
-DEFAULT_CREATION_OPTIONS = {"TILED": "YES", "COMPRESS": "DEFLATE", "BIGTIFF": "IF_SAFER"}
+DEFAULT_CREATION_OPTIONS = {"TILED": "YES", "COMPRESS": "DEFLATE", "BIGTIFF": "IF_SAFER",
+                            "NUM_THREADS": "ALL_CPUS"}
+
+#: With the default DEFLATE: fast level 1 plus a predictor (2 for integers, 3 for floats)
+#: compresses shaded relief smaller than level 6 without one, about 10 times faster.
+DEFLATE_DEFAULTS = {"ZLEVEL": "1"}
+
+#: GDAL configuration for every read and write: decompress and compress tiles on all cores.
+GDAL_ENV = {"GDAL_NUM_THREADS": "ALL_CPUS"}
 
 #: Dataset properties that are not creation options (``--co COUNT=3`` is refused).
 _PROFILE_KEYS = {"DRIVER", "WIDTH", "HEIGHT", "COUNT", "DTYPE", "CRS", "TRANSFORM", "NODATA"}
@@ -81,80 +90,164 @@ def _apply_mask(z, mask):
         z[mask == 0] = np.nan
 
 
+class WindowedRaster:
+    """One band of a GDAL raster (or the luminance of its RGB bands), read window by window.
+
+    Opening reads the header only: size, georeference, which band holds the
+    heights and how its nodata is marked. :meth:`read` then reads any window
+    with the same rules as :func:`read` (nodata value, alpha band, mask band,
+    RGB luminance), so a raster read in windows is, cell for cell, the raster
+    read whole. The object holds no open file (each read opens the file), so
+    it can be sent to other threads, processes or dask workers that see the
+    same path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Any raster GDAL reads.
+    band : int, optional
+        1-based band; see :func:`ilmshade.io.read_heightmap`.
+
+    Raises
+    ------
+    RasterReadError
+        Not a raster GDAL can read, a band to choose, or a band that is not numbers.
+    """
+
+    def __init__(self, path, *, band=None):
+        self.path = str(path)
+        name = self.path
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            try:
+                src = rasterio.open(path)
+            except RasterioError as err:
+                raise RasterReadError(f"{name} is not a raster GDAL can read ({_one_line(err)})") from None
+            with src:
+                self.rows, self.cols = src.height, src.width
+                self.crs = src.crs
+                transform = src.transform
+                if transform.is_identity:
+                    # GDAL's stand-in when there is no geotransform (a real one is never
+                    # south-up with unit pixels at 0, 0).
+                    transform = None
+                self.transform = transform
+                b, alpha = _choose_band(name, src, band)
+                self.band, self.alpha = b, alpha
+                self.bands = [b] if b is not None else [1, 2, 3]
+                dtype = src.dtypes[self.bands[0] - 1]
+                self.dtype = dtype
+                try:
+                    self.out_dtype = _out_dtype(dtype)
+                except TypeError:
+                    raise RasterReadError(
+                        f"{name}: band {self.bands[0]} holds {dtype} values; heights must be real numbers "
+                        "(convert it with gdal_translate -ot Float32)"
+                    ) from None
+                self.meta = {
+                    "driver": src.driver,
+                    "dtype": dtype,
+                    "bands": src.count,
+                    "band": b if b is not None else "1-3 (luminance of RGB)",
+                }
+                # How nodata is marked: "alpha", "nodata" (a value), "mask" (a mask band) or None.
+                self.nodata = None
+                self.masking = None
+                if alpha is not None:
+                    self.masking = "alpha"
+                    self.meta["mask"] = f"alpha band {alpha}"
+                elif b is not None:
+                    flags = src.mask_flag_enums[b - 1]
+                    if MaskFlags.nodata in flags:
+                        self.masking = "nodata"
+                        self.nodata = float(src.nodatavals[b - 1])
+                    elif MaskFlags.all_valid not in flags:
+                        self.masking = "mask"
+                        self.meta["mask"] = "mask band"
+                elif any(MaskFlags.all_valid not in src.mask_flag_enums[i - 1] for i in self.bands):
+                    self.masking = "mask"
+                    self.nodata = None if src.nodata is None else float(src.nodata)
+                    self.meta["mask"] = "nodata in every band" if self.nodata is not None else "mask band"
+
+    @property
+    def luminance(self) -> bool:
+        """Whether the heights are the luminance of RGB bands."""
+        return self.band is None
+
+    @property
+    def gray_max(self) -> int | None:
+        """255 or 65535 for 8- and 16-bit bands (gray levels a height range can map), else None."""
+        return _gray_max(self.dtype)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols)."""
+        return self.rows, self.cols
+
+    def read(self, window=None) -> np.ndarray:
+        """The heights of a window as floats, nodata as NaN.
+
+        Parameters
+        ----------
+        window : (row_start, row_stop, col_start, col_stop), optional
+            The cells to read; default the whole raster.
+
+        Returns
+        -------
+        ndarray, float32 or float64 (see :func:`ilmshade.terrain.float_heights`)
+        """
+        name = self.path
+        if window is None:
+            win = None
+            shape = (self.rows, self.cols)
+        else:
+            r0, r1, c0, c1 = (int(v) for v in window)
+            win = Window(c0, r0, c1 - c0, r1 - r0)
+            shape = (r1 - r0, c1 - c0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            try:
+                with rasterio.Env(**GDAL_ENV), rasterio.open(self.path) as src:
+                    if not self.luminance:
+                        z = src.read(self.band, out_dtype=self.out_dtype, window=win)
+                        if self.masking == "alpha":
+                            _apply_mask(z, src.read(self.alpha, window=win))
+                        elif self.masking == "nodata":
+                            if not np.isnan(self.nodata):
+                                for value in _nodata_values(self.nodata, self.dtype):
+                                    z[z == value] = np.nan
+                        elif self.masking == "mask":
+                            _apply_mask(z, src.read_masks(self.band, window=win))
+                    else:
+                        z = np.zeros(shape, dtype=np.float64)
+                        for weight, i in zip((0.299, 0.587, 0.114), self.bands):
+                            z += weight * src.read(i, out_dtype=np.float64, window=win)
+                        z = z.astype(self.out_dtype)
+                        if self.masking == "alpha":
+                            _apply_mask(z, src.read(self.alpha, window=win))
+                        elif self.masking == "mask":
+                            _apply_mask(z, src.dataset_mask(window=win))
+            except RasterioError as err:
+                raise RasterReadError(
+                    f"{name}: cannot read the pixels ({_one_line(err)}); the file may be truncated or corrupt"
+                ) from None
+        return z
+
+
 def read(path, *, band=None, check_header=None) -> RasterContent:
     """Read one band (or the luminance of RGB bands) of a GDAL raster.
 
     ``check_header(rows, cols, transform, crs)`` is called after the header
     is read and before any pixel is, so it can refuse the raster.
     """
-    name = str(path)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NotGeoreferencedWarning)
-        try:
-            src = rasterio.open(path)
-        except RasterioError as err:
-            raise RasterReadError(f"{name} is not a raster GDAL can read ({_one_line(err)})") from None
-        with src:
-            rows, cols = src.height, src.width
-            crs = src.crs
-            transform = src.transform
-            if transform.is_identity:
-                # GDAL's stand-in when there is no geotransform (a real one is never
-                # south-up with unit pixels at 0, 0).
-                transform = None
-            b, alpha = _choose_band(name, src, band)
-            bands = [b] if b is not None else [1, 2, 3]
-            dtype = src.dtypes[bands[0] - 1]
-            try:
-                out_dtype = _out_dtype(dtype)
-            except TypeError:
-                raise RasterReadError(
-                    f"{name}: band {bands[0]} holds {dtype} values; heights must be real numbers "
-                    "(convert it with gdal_translate -ot Float32)"
-                ) from None
-            if check_header is not None:
-                check_header(rows, cols, transform, crs)
-            meta = {
-                "driver": src.driver,
-                "dtype": dtype,
-                "bands": src.count,
-                "band": b if b is not None else "1-3 (luminance of RGB)",
-            }
-            nodata = None
-            try:
-                if b is not None:
-                    z = src.read(b, out_dtype=out_dtype)
-                    flags = src.mask_flag_enums[b - 1]
-                    if alpha is not None:
-                        _apply_mask(z, src.read(alpha))
-                        meta["mask"] = f"alpha band {alpha}"
-                    elif MaskFlags.nodata in flags:
-                        nodata = float(src.nodatavals[b - 1])
-                        if not np.isnan(nodata):
-                            for value in _nodata_values(nodata, dtype):
-                                z[z == value] = np.nan
-                    elif MaskFlags.all_valid not in flags:
-                        _apply_mask(z, src.read_masks(b))
-                        meta["mask"] = "mask band"
-                else:
-                    warn_luminance(name)
-                    z = np.zeros((rows, cols), dtype=np.float64)
-                    for weight, i in zip((0.299, 0.587, 0.114), bands):
-                        z += weight * src.read(i, out_dtype=np.float64)
-                    z = z.astype(out_dtype)
-                    if alpha is not None:
-                        _apply_mask(z, src.read(alpha))
-                        meta["mask"] = f"alpha band {alpha}"
-                    elif any(MaskFlags.all_valid not in src.mask_flag_enums[i - 1] for i in bands):
-                        _apply_mask(z, src.dataset_mask())
-                        nodata = None if src.nodata is None else float(src.nodata)
-                        meta["mask"] = "nodata in every band" if nodata is not None else "mask band"
-            except RasterioError as err:
-                raise RasterReadError(
-                    f"{name}: cannot read the pixels ({_one_line(err)}); the file may be truncated or corrupt"
-                ) from None
-    return RasterContent(z=z, nodata=nodata, transform=transform, crs=crs, meta=meta,
-                         gray_max=_gray_max(dtype))
+    raster = WindowedRaster(path, band=band)
+    if check_header is not None:
+        check_header(raster.rows, raster.cols, raster.transform, raster.crs)
+    if raster.luminance:
+        warn_luminance(raster.path)
+    z = raster.read()
+    return RasterContent(z=z, nodata=raster.nodata, transform=raster.transform, crs=raster.crs,
+                         meta=dict(raster.meta), gray_max=raster.gray_max)
 
 
 def creation_options(user=None) -> dict:
@@ -176,6 +269,23 @@ def creation_options(user=None) -> dict:
     return opts
 
 
+def deflate_defaults(opts: dict, dtype) -> dict:
+    """Add :data:`DEFLATE_DEFAULTS` and the predictor for ``dtype`` when compressing with DEFLATE.
+
+    Examples
+    --------
+    >>> deflate_defaults({"COMPRESS": "DEFLATE"}, "uint8")["PREDICTOR"]
+    '2'
+    >>> deflate_defaults({"COMPRESS": "LZW"}, "float32")
+    {'COMPRESS': 'LZW'}
+    """
+    if str(opts.get("COMPRESS", "")).upper() == "DEFLATE":
+        for key, value in DEFLATE_DEFAULTS.items():
+            opts.setdefault(key, value)
+        opts.setdefault("PREDICTOR", "3" if np.dtype(dtype).kind == "f" else "2")
+    return opts
+
+
 def _write_bands(dst, bands) -> None:
     """Write each 2-D array of ``bands`` to band 1, 2, ..."""
     for i, data in enumerate(bands, start=1):
@@ -187,16 +297,127 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
     """Write 2-D arrays as the bands of a GeoTIFF at ``path`` (driver GTiff, always)."""
     rows, cols = bands[0].shape
     opts = creation_options(options)
+    deflate_defaults(opts, dtype)
     if rgb and dtype == "uint8":
         opts.setdefault("PHOTOMETRIC", "RGB")
     name = final_name or str(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            with rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=len(bands),
-                               dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts) as dst:
+            with rasterio.Env(**GDAL_ENV), rasterio.open(
+                    path, "w", driver="GTiff", width=cols, height=rows, count=len(bands),
+                    dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts) as dst:
                 if rgb:
                     dst.colorinterp = _RGB
                 _write_bands(dst, bands)
     except RasterioError as err:
         raise OutputError(f"{name}: GDAL cannot write it ({_one_line(err)})") from None
+
+
+#: Side of the internal tiles of streamed GeoTIFFs unless ``--co BLOCKXSIZE/BLOCKYSIZE`` say otherwise.
+STREAM_BLOCK = 256
+
+
+def stream_block_shape(options, chunks: int) -> tuple[int, int]:
+    """The internal tile (rows, cols) of a streamed GeoTIFF written in ``chunks``-sided windows.
+
+    The user's ``BLOCKYSIZE``/``BLOCKXSIZE`` if given; else 256, or for
+    windows smaller than that the window side rounded up to a multiple of
+    16 (TIFF tiles are multiples of 16). Windows are then made multiples of
+    the tile, so every tile is written once, whole.
+
+    Examples
+    --------
+    >>> stream_block_shape({}, 2048), stream_block_shape({}, 100), stream_block_shape({"BLOCKXSIZE": "512"}, 2048)
+    ((256, 256), (112, 112), (256, 512))
+    """
+    opts = {str(k).upper(): v for k, v in (options or {}).items()}
+    default = STREAM_BLOCK if chunks >= STREAM_BLOCK else max(16, -(-int(chunks) // 16) * 16)
+    shape = []
+    for key in ("BLOCKYSIZE", "BLOCKXSIZE"):
+        value = opts.get(key)
+        if value is None:
+            shape.append(default)
+            continue
+        try:
+            size = int(value)
+        except ValueError:
+            raise OutputError(f"--co {key}={value}: must be a whole number of cells (a multiple of 16)") from None
+        if size < 16 or size % 16:
+            raise OutputError(f"--co {key}={value}: GeoTIFF tiles must be a multiple of 16 cells")
+        shape.append(size)
+    return shape[0], shape[1]
+
+
+def open_for_windows(path, *, rows, cols, count, dtype, nodata, transform=None, crs=None, rgb=False,
+                     options=None, block=(STREAM_BLOCK, STREAM_BLOCK), final_name=None):
+    """Create a tiled GeoTIFF at ``path`` to be written window by window; returns the open dataset.
+
+    Creation options as :func:`write` (defaults TILED=YES, COMPRESS=DEFLATE,
+    BIGTIFF=IF_SAFER, updated with ``options``), with internal tiles of
+    ``block`` (rows, cols). Write windows that are whole tiles (or reach the
+    raster's edge) and each tile is compressed and written once.
+    """
+    opts = creation_options(options)
+    opts.setdefault("BLOCKYSIZE", str(block[0]))
+    opts.setdefault("BLOCKXSIZE", str(block[1]))
+    if rgb and dtype == "uint8":
+        opts.setdefault("PHOTOMETRIC", "RGB")
+    name = final_name or str(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            dst = rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=count,
+                                dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts)
+    except RasterioError as err:
+        raise OutputError(f"{name}: GDAL cannot write it ({_one_line(err)})") from None
+    if rgb:
+        dst.colorinterp = _RGB
+    return dst
+
+
+def write_window(dst, data, window, *, final_name=None) -> None:
+    """Write ``data`` (bands, rows, cols) at ``window`` = (row0, row1, col0, col1) of ``dst``."""
+    r0, r1, c0, c1 = window
+    try:
+        dst.write(data, window=Window(c0, r0, c1 - c0, r1 - r0))
+    except RasterioError as err:
+        raise OutputError(f"{final_name or dst.name}: GDAL cannot write it ({_one_line(err)})") from None
+
+
+#: Creation options of the COG driver that differ from GTiff's: tiles are square (BLOCKSIZE).
+_NOT_COG_OPTIONS = ("TILED", "BLOCKXSIZE", "BLOCKYSIZE", "PHOTOMETRIC", "PREDICTOR_OVERVIEW")
+
+
+def cog_options(user=None) -> dict:
+    """Creation options of a Cloud-Optimized GeoTIFF: the defaults and ``--co`` as the COG driver takes them.
+
+    Examples
+    --------
+    >>> opts = cog_options({"BLOCKXSIZE": "256", "COMPRESS": "LZW"})
+    >>> opts["BLOCKSIZE"], opts["COMPRESS"], opts["RESAMPLING"], "TILED" in opts
+    ('256', 'LZW', 'AVERAGE', False)
+    """
+    opts = creation_options(user)
+    block = opts.get("BLOCKXSIZE") or opts.get("BLOCKYSIZE")
+    for key in _NOT_COG_OPTIONS:
+        opts.pop(key, None)
+    if block is not None:
+        opts.setdefault("BLOCKSIZE", block)
+    opts.setdefault("BLOCKSIZE", "512")
+    opts.setdefault("RESAMPLING", "AVERAGE")  # overviews of shading: averages, not every n-th cell
+    opts.setdefault("OVERVIEWS", "AUTO")
+    return opts
+
+
+def copy_to_cog(source, path, *, options=None, final_name=None) -> None:
+    """Copy the GeoTIFF ``source`` to a Cloud-Optimized GeoTIFF (with overviews) at ``path``."""
+    from rasterio.shutil import copy as gdal_copy
+
+    name = final_name or str(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            gdal_copy(str(source), str(path), driver="COG", **cog_options(options))
+    except RasterioError as err:
+        raise OutputError(f"{name}: GDAL cannot write the Cloud-Optimized GeoTIFF ({_one_line(err)})") from None

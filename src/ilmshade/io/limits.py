@@ -192,7 +192,98 @@ def check_fits_in_memory(rows: int, cols: int, *, what: str,
             hint = f"or set {MEMORY_LIMIT_ENV}"
         raise RasterTooLargeError(
             f"{what}: {rows} × {cols} cells need about {format_bytes(need)} to shade in memory, "
-            f"but {have}; rasters larger than memory are not supported yet: crop or downsample it "
-            f"first (gdal_translate -srcwin / -outsize), {hint}"
+            f"but {have}; stream it tile by tile instead (ilmshade shade --chunks 2048, or a "
+            f"chunked dask/xarray array in Python), crop or downsample it (gdal_translate -srcwin / "
+            f"-outsize), {hint}"
         )
     return need
+
+
+#: A raster is processed in memory when it needs at most this fraction of the
+#: available memory; larger rasters are streamed tile by tile (``--chunks``).
+COMFORTABLE_FRACTION = 0.5
+
+
+def fits_comfortably(rows: int, cols: int, *, bytes_per_cell: int = BYTES_PER_CELL):
+    """Whether a raster is small enough to shade in memory, or should be streamed.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Dimensions, as the file's header gives them.
+    bytes_per_cell : int
+        Memory needed per cell; default :data:`BYTES_PER_CELL`.
+
+    Returns
+    -------
+    fits : bool
+        True when the estimate is at most :data:`COMFORTABLE_FRACTION` of the
+        available memory (see :func:`available_memory`), or that is unknown.
+    need : int
+        The estimated bytes to shade in memory.
+    available : int or None
+        The available bytes, where known.
+
+    Examples
+    --------
+    >>> fits, need, available = fits_comfortably(100, 200)
+    >>> need
+    480000
+    """
+    need = int(rows) * int(cols) * int(bytes_per_cell)
+    available, _ = available_memory()
+    fits = available is None or need <= COMFORTABLE_FRACTION * available
+    return fits, need, available
+
+
+#: Rasters larger than memory stream automatically up to this many cells
+#: (65,536² — a 1 m lidar DEM of a large county); beyond it a run of hours and
+#: tens of GB of output is only started when asked for with ``--chunks N``.
+MAX_AUTO_STREAM_CELLS = 2**32
+
+
+def too_large_to_stream_unasked(rows: int, cols: int, need: int, available, what: str):
+    """The error for a raster that neither fits in memory nor streams without ``--chunks``.
+
+    Examples
+    --------
+    >>> err = too_large_to_stream_unasked(300000, 300000, 2**41, 2**34, what="huge.tif")
+    >>> str(err).split(";")[0]
+    'huge.tif: 300000 × 300000 cells need about 2.0 TiB to shade in memory, but only 16.0 GiB is available'
+    """
+    have = "an unknown amount" if available is None else format_bytes(available)
+    return RasterTooLargeError(
+        f"{what}: {rows} × {cols} cells need about {format_bytes(need)} to shade in memory, but only "
+        f"{have} is available; at {rows * cols:,} cells (more than {MAX_AUTO_STREAM_CELLS:,}) it is "
+        f"streamed only when asked: pass --chunks 2048 to shade it tile by tile, or crop it first "
+        f"(gdal_translate -srcwin)"
+    )
+
+
+def processing_mode(rows: int, cols: int, *, bytes_per_cell: int = BYTES_PER_CELL):
+    """How the command line processes a raster it could stream, unless told otherwise.
+
+    Returns
+    -------
+    mode : {"memory", "stream", "refuse"}
+        ``"memory"`` when it fits comfortably (:func:`fits_comfortably`), or
+        fits at all but is too large to stream unasked; ``"stream"`` when it
+        does not fit comfortably and has at most :data:`MAX_AUTO_STREAM_CELLS`
+        cells; ``"refuse"`` otherwise (``--chunks`` streams it anyway).
+    need : int
+        The estimated bytes to shade it in memory.
+    available : int or None
+
+    Examples
+    --------
+    >>> processing_mode(10, 10)[0]
+    'memory'
+    """
+    fits, need, available = fits_comfortably(rows, cols, bytes_per_cell=bytes_per_cell)
+    if fits:
+        return "memory", need, available
+    if int(rows) * int(cols) <= MAX_AUTO_STREAM_CELLS:
+        return "stream", need, available
+    if available is not None and need <= available:
+        return "memory", need, available
+    return "refuse", need, available

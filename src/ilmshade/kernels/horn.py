@@ -17,6 +17,10 @@ and Horn's gradient, as ``gdaldem hillshade`` computes it, is::
 Window cells outside the grid take the nearest in-grid cell (edge padding);
 NaN window cells of a valid centre take the centre's height. The result is
 NaN exactly where the centre is NaN.
+
+:func:`horn_gradient` and :func:`lambert_from_gradient` are the plain numpy
+reference; :func:`lambert_kernel` runs the numba kernel :func:`lambert_rows`,
+which computes the same in one parallel pass without temporaries.
 """
 
 from __future__ import annotations
@@ -134,7 +138,7 @@ def lambert_from_gradient(p: np.ndarray, q: np.ndarray, light) -> np.ndarray:
 
 
 def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
-                   azimuth: float, altitude: float) -> np.ndarray:
+                   azimuth: float, altitude: float, dtype=np.float32) -> np.ndarray:
     """Lambertian intensity ``max(0, N·L)`` of every cell (validated inputs).
 
     Parameters
@@ -146,15 +150,49 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     azimuth, altitude : float
         Light direction in degrees (see :func:`light_vector`).
 
+    dtype : float32 or uint8
+        float32 intensities, or the bytes gdaldem writes (1 + 254·I rounded,
+        0 = nodata), computed in the same pass.
+
     Returns
     -------
-    ndarray of float32 in [0, 1], NaN where ``z`` is NaN.
+    ndarray of float32 in [0, 1], NaN where ``z`` is NaN (or uint8, see ``dtype``).
 
     Examples
     --------
     >>> z = np.zeros((2, 2))
+    >>> lambert_kernel(z, np.ones(2), np.ones(2), 315.0, 90.0, dtype=np.uint8).tolist()
+    [[255, 255], [255, 255]]
     >>> lambert_kernel(z, np.ones(2), np.ones(2), 315.0, 90.0).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
     """
+    from .jit import threads_for
+
+    out = np.empty(z.shape, dtype=dtype)
+    lx, ly, lz = light_vector(azimuth, altitude)
+    with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
+        _numba().lambert_rows(np.ascontiguousarray(z), np.ascontiguousarray(dy, dtype=np.float64),
+                              np.ascontiguousarray(dx, dtype=np.float64), lx, ly, lz, out,
+                              out.dtype == np.uint8)
+    return out
+
+
+def lambert_reference(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
+                      azimuth: float, altitude: float) -> np.ndarray:
+    """:func:`lambert_kernel` by the plain numpy reference (the tests' oracle).
+
+    Examples
+    --------
+    >>> z = np.tile(np.arange(4.0), (3, 1))
+    >>> k = lambert_kernel(z, np.ones(3), np.ones(3), 200.0, 30.0)
+    >>> bool(np.allclose(k, lambert_reference(z, np.ones(3), np.ones(3), 200.0, 30.0), atol=1e-6))
+    True
+    """
     p, q = horn_gradient(z, dy, dx)
     return lambert_from_gradient(p, q, light_vector(azimuth, altitude))
+
+
+def _numba():
+    from . import horn_numba
+
+    return horn_numba

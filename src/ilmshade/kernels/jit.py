@@ -3,26 +3,26 @@
 Kernels compile lazily on first call (no eager signatures, which make imports
 slow) and cache the machine code on disk, so a second run starts fast.
 
-Two options make the inner loops vectorise:
+``error_model="numpy"`` makes the inner loops vectorise: a float division by
+zero gives inf/NaN as in numpy instead of raising, so there is no branch in
+the loop.
 
-- ``error_model="numpy"``: a float division by zero gives inf/NaN as in numpy
-  instead of raising, so there is no branch in the loop;
-- a *subset* of fast-math: reciprocal and approximate functions (``arcp``,
-  ``afn``: ``x / sqrt(y)`` becomes a refined vector reciprocal square root),
-  fused multiply-add (``contract``), ``reassoc`` and ``nsz``. Never ``nnan``
-  or ``ninf``: the kernels rely on IEEE comparisons with NaN (nodata) and
-  −inf, which those flags would let the compiler assume away.
+No fast-math flags, on purpose. Approximate
+reciprocal square roots (``afn``, ``arcp``) would make the ILM about 1.5×
+faster, but their vector and scalar forms round differently, so a cell's
+value would depend on where it falls in a vectorised row — and tiled results
+would no longer equal the whole-raster result bit for bit. ``nnan``/``ninf``
+are out regardless: the kernels rely on IEEE comparisons with NaN (nodata)
+and −inf. Note that numba's on-disk cache is keyed on the kernel's source
+file, not on these options: clear ``__pycache__/*.nbi`` after changing them.
 """
 
 from __future__ import annotations
 
 import numba
 
-#: Fast-math flags that keep NaN and infinity semantics.
-FASTMATH = frozenset()
-
-#: Options of every serial kernel.
-SERIAL = dict(cache=True, nogil=True, error_model="numpy", fastmath=set(FASTMATH))
+#: Options of every serial kernel (no fast-math: see the module docstring).
+SERIAL = dict(cache=True, nogil=True, error_model="numpy")
 #: Options of every parallel kernel.
 PARALLEL = dict(SERIAL, parallel=True)
 
@@ -35,3 +35,36 @@ def serial(fn):
 def parallel(fn):
     """Compile ``fn`` as a parallel kernel (``numba.prange`` loops run on all cores)."""
     return numba.njit(**PARALLEL)(fn)
+
+
+#: Parallel kernels run on one thread below this many inner-loop steps: waking the
+#: other threads costs more than it saves there, and on a busy machine a parallel
+#: region waits for a core to come free (milliseconds).
+PARALLEL_MIN_WORK = 1 << 22
+
+
+class threads_for:
+    """Context manager: run parallel kernels on one thread when ``work`` is small.
+
+    Examples
+    --------
+    >>> import numba
+    >>> with threads_for(10):
+    ...     numba.get_num_threads()
+    1
+    """
+
+    def __init__(self, work: int):
+        self.work = work
+        self.saved = None
+
+    def __enter__(self):
+        if self.work < PARALLEL_MIN_WORK:
+            self.saved = numba.get_num_threads()
+            numba.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            numba.set_num_threads(self.saved)
+        return False

@@ -1,0 +1,259 @@
+"""Streaming from the command line: ``--chunks``, ``--cog``, automatic streaming, and what is left behind."""
+
+import hashlib
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+from click.testing import CliRunner
+from rasterio.crs import CRS
+
+from ilmshade import tiled
+from ilmshade.cli import main
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.io import limits
+
+NODATA = -9999.0
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def write_dem(path, z, *, crs="EPSG:32633", transform=None, nodata=NODATA, dtype="float32"):
+    transform = transform or Affine(10.0, 0.0, 400000.0, 0.0, -10.0, 6600000.0)
+    data = np.where(np.isnan(z), nodata, z).astype(dtype) if nodata is not None else z.astype(dtype)
+    with rasterio.open(path, "w", driver="GTiff", width=z.shape[1], height=z.shape[0], count=1,
+                       dtype=dtype, crs=CRS.from_string(crs), transform=transform, nodata=nodata,
+                       tiled=True, compress="deflate") as dst:
+        dst.write(data, 1)
+    return path
+
+
+def holey(rows, cols, seed):
+    z = mountains_and_valleys((rows, cols), seed=seed).z.astype(np.float32)
+    z[rows // 3: rows // 3 + 9, cols // 2 - 4: cols // 2 + 5] = np.nan  # straddles tile borders
+    z[:, 0] = np.nan
+    return z
+
+
+@pytest.fixture(scope="module")
+def big_dem(tmp_path_factory):
+    """A few thousand cells a side, projected, with nodata holes."""
+    path = tmp_path_factory.mktemp("big") / "dem.tif"
+    return write_dem(path, holey(2100, 1900, seed=11))
+
+
+@pytest.fixture
+def geo_dem(tmp_path):
+    """Geographic (per-row dx), odd sizes."""
+    return write_dem(tmp_path / "geo.tif", holey(333, 271, seed=12), crs="EPSG:4326",
+                     transform=Affine(0.002, 0.0, 15.0, 0.0, -0.002, 68.0))
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def assert_same_raster(streamed, in_memory):
+    with rasterio.open(streamed) as a, rasterio.open(in_memory) as b:
+        assert a.crs == b.crs and a.transform == b.transform
+        assert a.count == b.count and a.dtypes == b.dtypes
+        assert (a.nodata == b.nodata) or (np.isnan(a.nodata) and np.isnan(b.nodata))
+        assert a.read().tobytes() == b.read().tobytes()
+
+
+def test_streamed_shade_equals_in_memory_on_a_large_raster(big_dem, tmp_path):
+    before = digest(big_dem)
+    memory, streamed = tmp_path / "memory.tif", tmp_path / "streamed.tif"
+    assert run("shade", big_dem, memory, "-L", "7", "-q").exit_code == 0
+    result = run("shade", big_dem, streamed, "-L", "7", "--chunks", "512")
+    assert result.exit_code == 0, result.output
+    assert "streamed in 20 tiles of 512 × 512" in result.stdout
+    assert_same_raster(streamed, memory)
+    with rasterio.open(streamed) as src:
+        assert src.profile["tiled"] and src.profile["compress"] == "deflate"
+        assert src.block_shapes[0] == (256, 256)
+    assert digest(big_dem) == before  # the input is never modified
+
+
+@pytest.mark.parametrize("chunks", ["16", "100", "300"])
+def test_streamed_ilm_equals_in_memory_geographic(geo_dem, tmp_path, chunks):
+    memory, streamed = tmp_path / "m.tif", tmp_path / "s.tif"
+    args = ("-L", "12", "-D", "4", "-z", "2", "--weights", "inverse")
+    assert run("ilm", geo_dem, memory, *args, "-q").exit_code == 0
+    result = run("ilm", geo_dem, streamed, *args, "--chunks", chunks)
+    assert result.exit_code == 0, result.output
+    assert_same_raster(streamed, memory)
+    # The result line is the in-memory one plus how it was streamed.
+    assert "range " in result.stdout and "streamed in" in result.stdout
+
+
+@pytest.mark.parametrize("extra", [("--color", "hypsometric"), ("--output-type", "float32"),
+                                   ("--strength", "0.3", "-alt", "90"), ("--strength", "0")])
+def test_streamed_variants_equal_in_memory(geo_dem, tmp_path, extra):
+    memory, streamed = tmp_path / "m.tif", tmp_path / "s.tif"
+    assert run("shade", geo_dem, memory, *extra, "-q").exit_code == 0
+    result = run("shade", geo_dem, streamed, *extra, "--chunks", "64", "-q")
+    assert result.exit_code == 0, result.output
+    assert_same_raster(streamed, memory)
+
+
+def test_streamed_gray_levels_with_height_range(tmp_path):
+    gray = (mountains_and_valleys((150, 120), seed=2).z / 1000 * 65535).astype(np.uint16)
+    path = write_dem(tmp_path / "gray.tif", gray, nodata=None, dtype="uint16")
+    memory, streamed = tmp_path / "m.tif", tmp_path / "s.tif"
+    args = ("--height-range", "100", "900", "-L", "6")
+    assert run("shade", path, memory, *args, "-q").exit_code == 0
+    assert run("shade", path, streamed, *args, "--chunks", "32", "-q").exit_code == 0
+    assert_same_raster(streamed, memory)
+
+
+def test_cog_has_overviews_and_the_same_cells(big_dem, tmp_path):
+    memory, cog = tmp_path / "m.tif", tmp_path / "cog.tif"
+    assert run("shade", big_dem, memory, "-q").exit_code == 0
+    result = run("shade", big_dem, cog, "--cog", "--co", "COMPRESS=LZW", "-q")
+    assert result.exit_code == 0, result.output
+    with rasterio.open(cog) as src:
+        assert src.tags(ns="IMAGE_STRUCTURE").get("LAYOUT") == "COG"
+        assert src.overviews(1) and src.compression.name.upper() == "LZW"
+        assert src.block_shapes[0] == (512, 512)
+    assert_same_raster(cog, memory)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cog.tif", "m.tif"]  # no intermediate left
+
+
+def test_creation_options_apply_to_streamed_output(geo_dem, tmp_path):
+    out = tmp_path / "s.tif"
+    result = run("shade", geo_dem, out, "--chunks", "100", "--co", "COMPRESS=LZW",
+                 "--co", "BLOCKXSIZE=64", "--co", "BLOCKYSIZE=32", "-q")
+    assert result.exit_code == 0, result.output
+    with rasterio.open(out) as src:
+        assert src.compression.name.upper() == "LZW" and src.block_shapes[0] == (32, 64)
+    bad = run("shade", geo_dem, tmp_path / "b.tif", "--chunks", "100", "--co", "BLOCKXSIZE=50")
+    assert bad.exit_code != 0 and "multiple of 16" in bad.stderr
+
+
+def test_rasters_too_large_for_memory_stream_automatically(geo_dem, tmp_path, monkeypatch):
+    memory, auto = tmp_path / "m.tif", tmp_path / "auto.tif"
+    assert run("shade", geo_dem, memory, "-q").exit_code == 0
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1M")  # 333 × 271 cells need about 2 MiB
+    info = run("info", geo_dem)
+    assert info.exit_code == 0, info.output
+    assert "processing: streamed in 2048 × 2048 tiles" in info.stdout
+    assert "333 rows × 271 columns" in info.stdout and "cells)" in info.stdout
+    result = run("shade", geo_dem, auto)
+    assert result.exit_code == 0, result.output
+    assert "streaming it in 2048 × 2048 tiles" in result.stderr
+    assert_same_raster(auto, memory)
+    png = run("shade", geo_dem, tmp_path / "auto.png")
+    assert png.exit_code != 0 and "only GeoTIFF output can be streamed" in png.stderr
+    assert not (tmp_path / "auto.png").exists()
+
+
+def test_info_counts_the_same_when_streamed(geo_dem, monkeypatch):
+    small = run("info", geo_dem)
+    assert small.exit_code == 0 and "processing: in memory" in small.stdout
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1M")
+    streamed = run("info", geo_dem)
+    keep = ("size", "cell size", "derived", "CRS", "nodata", "heights")
+    pick = lambda text: [ln for ln in text.splitlines() if ln.split(":")[0] in keep]
+    assert pick(streamed.stdout) == pick(small.stdout)
+
+
+def test_interrupted_run_leaves_nothing_and_keeps_the_input(big_dem, tmp_path, monkeypatch):
+    before = digest(big_dem)
+    out = tmp_path / "out.tif"
+    calls = []
+    original = tiled._run_tile
+
+    def interrupting(task):
+        calls.append(task.tile.index)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return original(task)
+
+    monkeypatch.setattr(tiled, "_run_tile", interrupting)
+    result = run("shade", big_dem, out, "--chunks", "256")
+    assert result.exit_code == 130
+    assert "no output was written" in result.stderr
+    assert list(tmp_path.iterdir()) == []  # neither the output nor a temporary file
+    assert digest(big_dem) == before
+
+
+def test_failing_tile_leaves_nothing(geo_dem, tmp_path, monkeypatch):
+    out = tmp_path / "out.tif"
+
+    def failing(task):
+        raise OSError("disk on fire")
+
+    monkeypatch.setattr(tiled, "_run_tile", failing)
+    for extra in ((), ("--cog",)):
+        result = run("ilm", geo_dem, out, "--chunks", "64", *extra)
+        assert result.exit_code == 1 and "disk on fire" in result.stderr
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["geo.tif"]
+
+
+def test_all_nodata_streamed_is_refused_without_output(tmp_path):
+    path = write_dem(tmp_path / "empty.tif", np.full((40, 30), np.nan, dtype=np.float32))
+    result = run("shade", path, tmp_path / "o.tif", "--chunks", "16")
+    assert result.exit_code == 1 and "holds no data" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.tif"]
+
+
+def test_streaming_refusals(geo_dem, tmp_path):
+    existing = tmp_path / "exists.tif"
+    existing.write_bytes(b"keep me")
+    result = run("shade", geo_dem, existing, "--chunks", "64")
+    assert result.exit_code == 1 and "--overwrite" in result.stderr
+    assert existing.read_bytes() == b"keep me"
+    assert run("shade", geo_dem, existing, "--chunks", "64", "--overwrite", "-q").exit_code == 0
+    png_out = run("shade", geo_dem, tmp_path / "o.png", "--chunks", "64")
+    assert png_out.exit_code == 1 and "must end in .tif or .tiff" in png_out.stderr
+    npy = tmp_path / "z.npy"
+    np.save(npy, np.zeros((5, 5), dtype=np.float32))
+    npy_in = run("shade", npy, tmp_path / "o.tif", "--chunks", "64")
+    assert npy_in.exit_code == 1 and "read whole, not in tiles" in npy_in.stderr
+    small = run("shade", geo_dem, tmp_path / "o.tif", "--chunks", "8")
+    assert small.exit_code == 2 and "--chunks" in small.output
+
+
+def test_stream_raster_reports_progress_over_tiles(geo_dem, tmp_path):
+    source = tiled.open_source(geo_dem)
+    product = tiled.WindowProduct("ilm", levels=3).validate()
+    seen = []
+    summary = tiled.stream_raster(source, tmp_path / "p.tif", product, chunks=128, output_type="float32",
+                                  progress=lambda done, total: seen.append((done, total)))
+    assert summary.tile_shape == (128, 128) and summary.tiles == 9  # 333 × 271 cells
+    assert seen == [(i, summary.tiles) for i in range(1, summary.tiles + 1)]
+    assert 0 <= summary.low <= summary.high <= 1
+
+
+def test_streamed_rgb_luminance_and_alpha_masks_equal_in_memory(tmp_path):
+    from rasterio.enums import ColorInterp
+
+    z = mountains_and_valleys((90, 70), seed=4).z
+    gray = (z / 1000 * 255).astype(np.uint8)
+    alpha = np.full(gray.shape, 255, np.uint8)
+    alpha[30:40, 20:50] = 0
+    profile = dict(driver="GTiff", width=70, height=90, dtype="uint8",
+                   transform=Affine(5.0, 0, 0, 0, -5.0, 450.0), crs=CRS.from_epsg(32633))
+    rgb = tmp_path / "rgb.tif"
+    with rasterio.open(rgb, "w", count=4, **profile) as dst:
+        for i, band in enumerate((gray, gray // 2, 255 - gray, alpha), start=1):
+            dst.write(band, i)
+        dst.colorinterp = (ColorInterp.red, ColorInterp.green, ColorInterp.blue, ColorInterp.alpha)
+    gray_alpha = tmp_path / "ga.tif"
+    with rasterio.open(gray_alpha, "w", count=2, **profile) as dst:
+        dst.write(gray, 1)
+        dst.write(alpha, 2)
+        dst.colorinterp = (ColorInterp.gray, ColorInterp.alpha)
+    for path in (rgb, gray_alpha):
+        memory, streamed = tmp_path / f"m_{path.name}", tmp_path / f"s_{path.name}"
+        assert run("shade", path, memory, "-L", "4", "-q").exit_code == 0
+        result = run("shade", path, streamed, "-L", "4", "--chunks", "16")
+        assert result.exit_code == 0, result.output
+        assert result.stderr.count("is an RGB image") == (path == rgb)  # warned once, RGB only
+        assert_same_raster(streamed, memory)
+        with rasterio.open(streamed) as src:
+            assert (src.read(1)[30:40, 20:50] == 0).all()  # transparent cells are nodata
