@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import click
 
-from .options import (input_argument, interruptible_by_sigterm, light_options, output_argument,
-                      output_options, output_type_option, prepare_output, progress_bar, quiet_option,
-                      read_input, reports_errors, say, streaming_options, streaming_plan,
-                      terrain_options)
+from .options import (input_argument, light_options, output_argument, output_options,
+                      output_type_option, prepare_output, quiet_option, read_input, reports_errors,
+                      say, stream, streaming_options, streaming_plan, terrain_options)
 
 
 @click.command("hillshade")
@@ -42,16 +41,10 @@ def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize,
     plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
                           height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
-        from ..tiled import WindowProduct, stream_raster
-
-        source, tile = plan
-        product = WindowProduct("lambert", azimuth=azimuth, altitude=altitude,
-                                z_factor=z_factor).validate()
-        with progress_bar("Shading tiles", quiet) as progress, interruptible_by_sigterm():
-            summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
-                                    creation_options=creation_options, cog=cog, overwrite=overwrite,
-                                    scheduler=scheduler, progress=progress)
-        rows, cols = source.shape
+        (rows, cols), summary = stream(
+            plan, output, "lambert", label="Shading tiles", output_type=output_type,
+            creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
+            quiet=quiet, azimuth=azimuth, altitude=altitude, z_factor=z_factor)
         say(quiet, f"wrote {output}: Lambert shading of {rows}×{cols} cells, light azimuth "
                    f"{azimuth:g}°, altitude {altitude:g}° ({summary.how})")
         return

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, output_options,
-                      output_type_option, prepare_output, progress_bar, quiet_option, read_input,
-                      reports_errors, say, streaming_options, streaming_plan, terrain_options,
-                      interruptible_by_sigterm)
+from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument,
+                      output_options, output_type_option, prepare_output, progress_bar,
+                      quiet_option, read_input, reports_errors, say, stream, streaming_options,
+                      streaming_plan, terrain_options)
 
 
 @click.command("ilm")
@@ -49,16 +49,10 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
     plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
                           height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
-        from ..tiled import WindowProduct, stream_raster
-
-        source, tile = plan
-        product = WindowProduct("ilm", directions=directions, levels=levels, weights=weights,
-                                z_factor=z_factor).validate()
-        with progress_bar("ILM tiles", quiet) as progress, interruptible_by_sigterm():
-            summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
-                                    creation_options=creation_options, cog=cog, overwrite=overwrite,
-                                    scheduler=scheduler, progress=progress)
-        rows, cols = source.shape
+        (rows, cols), summary = stream(
+            plan, output, "ilm", label="ILM tiles", output_type=output_type,
+            creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
+            quiet=quiet, directions=directions, levels=levels, weights=weights, z_factor=z_factor)
         say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, D={directions} L={levels}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return

@@ -257,3 +257,21 @@ def interruptible_by_sigterm():
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
+           cog: bool, overwrite: bool, scheduler, quiet: bool, **params):
+    """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
+
+    ``kind`` and ``params`` make the :class:`ilmshade.tiled.WindowProduct`.
+    Returns ``((rows, cols), summary)``.
+    """
+    from ..tiled import WindowProduct, stream_raster
+
+    source, tile = plan
+    product = WindowProduct(kind, **params).validate()
+    with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
+        summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
+                                creation_options=creation_options, cog=cog, overwrite=overwrite,
+                                scheduler=scheduler, progress=progress)
+    return source.shape, summary
