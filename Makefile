@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test clean
+.PHONY: run test bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,6 +17,13 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest src tests
+
+# Several minutes: rewrites docs/benchmarks.md and the scaling plot. The peer rows need RVT
+# (installed here; its GDAL dependency is not needed for rvt.vis) and gdaldem (gdal-bin).
+bench: $(STAMP)
+	$(PY) -m pip install --quiet scipy
+	$(PY) -m pip install --quiet --no-deps rvt-py
+	$(VENV)/bin/ilmshade bench --output docs/benchmarks.md --plot docs/images/scaling.png --overwrite
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

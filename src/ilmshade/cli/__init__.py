@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .bench import bench
 from .demo import demo
 from .hillshade import hillshade
 from .ilm import ilm
@@ -25,5 +26,5 @@ def main():
     """
 
 
-for command in (shade, ilm, hillshade, info, demo):
+for command in (shade, ilm, hillshade, info, demo, bench):
     main.add_command(command)

@@ -1,0 +1,377 @@
+"""Reproducible speed and memory measurements: the paper's Tables 1 and 2, peers, scaling.
+
+``ilmshade bench`` runs these and prints Markdown tables (and writes them with
+``--output``). Every number is a median of several runs after a warm-up;
+speed-ups are ratios against a baseline run in the same process, because the
+machines these run on are shared and noisy. Nothing here is a test.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: The paper's Table 1 (ms, C#, Pentium 4 2.4 GHz): (n, D) → {L: ms}.
+PAPER_TABLE1 = {
+    (10_000, 4): {5: 47, 10: 63}, (40_000, 4): {5: 146, 10: 256},
+    (90_000, 4): {5: 302, 10: 537}, (160_000, 4): {5: 559, 10: 985},
+    (10_000, 8): {5: 84, 10: 127}, (40_000, 8): {5: 262, 10: 466},
+    (90_000, 8): {5: 600, 10: 1112}, (160_000, 8): {5: 1115, 10: 2000},
+}
+#: The paper's Table 2 (ms): n → (Lambert, Lambert with ILM).
+PAPER_TABLE2 = {10_000: (62, 63), 40_000: (246, 250), 90_000: (551, 560), 160_000: (994, 1000)}
+
+
+@dataclass
+class Table:
+    """A titled table of rows, printed as Markdown."""
+
+    title: str
+    header: list[str]
+    rows: list[list[str]] = field(default_factory=list)
+    note: str = ""
+
+    def markdown(self) -> str:
+        lines = [f"### {self.title}", "", "| " + " | ".join(self.header) + " |",
+                 "|" + "|".join("---" for _ in self.header) + "|"]
+        lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in self.rows]
+        if self.note:
+            lines += ["", self.note]
+        return "\n".join(lines) + "\n"
+
+
+def median_time(fn, repeats: int = 5, warmup: int = 1) -> float:
+    """Median wall time of ``fn()`` in seconds, after ``warmup`` untimed calls."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def machine() -> dict:
+    """CPU model, cores, library versions and date: stated beside every table."""
+    import numba
+    import rasterio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    flags = ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            text = f.read()
+        flags = "AVX-512" if "avx512f" in text else ("AVX2" if "avx2" in text else "")
+    except OSError:
+        pass
+    return {
+        "date": _dt.date.today().isoformat(),
+        "cpu": f"{cpu} ({flags})" if flags else cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "rasterio": rasterio.__version__,
+        "gdal": rasterio.__gdal_version__,
+    }
+
+
+def _terrain(side: int, seed: int = 11):
+    from .datasets import mountains_and_valleys
+
+    return mountains_and_valleys(side, seed=seed).z
+
+
+def table1(sides=(100, 200, 300, 400), repeats: int = 5) -> Table:
+    """The paper's Table 1: ILM build time for n = side² points, D ∈ {4, 8}, L ∈ {5, 10}."""
+    from .ilm import intensity_level_map
+
+    table = Table("Table 1 — ILM build time (ms)",
+                  ["n points", "D", "L", "paper (C#, P4 2.4 GHz)", "ilmshade numba", "numpy reference",
+                   "speed-up vs reference"])
+    for d in (4, 8):
+        for side in sides:
+            z = _terrain(side)
+            for L in (5, 10):
+                fast = median_time(lambda: intensity_level_map(z, d, L), repeats)
+                ref = median_time(lambda: intensity_level_map(z, d, L, backend="numpy"),
+                                  max(3, repeats // 2))
+                paper = PAPER_TABLE1.get((side * side, d), {}).get(L)
+                table.rows.append([f"{side * side:,}", d, L, "—" if paper is None else paper,
+                                   f"{fast * 1e3:.2f}", f"{ref * 1e3:.1f}", f"{ref / fast:.0f}×"])
+    return table
+
+
+def table2(sides=(100, 200, 300, 400), repeats: int = 15) -> Table:
+    """The paper's Table 2 in 2-D: Lambert alone vs Lambert × a stored ILM, per frame."""
+    from .ilm import intensity_level_map
+    from .lighting import lambert, shade
+
+    table = Table("Table 2 — lighting one frame, ILM precomputed (ms)",
+                  ["n points", "paper Lambert", "paper with ILM", "ilmshade Lambert",
+                   "ilmshade Lambert × ILM", "ratio with/without"])
+    for side in sides:
+        z = _terrain(side)
+        ilm = intensity_level_map(z)
+        plain = median_time(lambda: lambert(z), repeats)
+        with_ilm = median_time(lambda: shade(z, ilm=ilm), repeats)
+        paper = PAPER_TABLE2.get(side * side, ("—", "—"))
+        table.rows.append([f"{side * side:,}", paper[0], paper[1], f"{plain * 1e3:.3f}",
+                           f"{with_ilm * 1e3:.3f}", f"{with_ilm / plain:.2f}"])
+    return table
+
+
+def peers_rvt(sides=(1000, 2000, 4000), repeats: int = 3) -> Table:
+    """ilmshade's ILM against RVT's sky-view factor, 8 directions, radius 10 cells."""
+    from .ilm import intensity_level_map
+
+    table = Table("Peers — ILM (D = 8, L = 10) vs RVT sky-view factor (8 directions, radius 10)",
+                  ["n cells", "ilmshade ILM (ms)", "RVT sky_view_factor (ms)", "speed-up"])
+    try:
+        import rvt.vis
+    except ImportError:
+        table.note = ("RVT not installed: `pip install --no-deps rvt-py scipy` to include it.")
+        return table
+    for side in sides:
+        z = _terrain(side)
+        ours = median_time(lambda: intensity_level_map(z, 8, 10), repeats)
+        theirs = median_time(lambda: rvt.vis.sky_view_factor(
+            z, 1.0, compute_svf=True, svf_n_dir=8, svf_r_max=10, svf_noise=0), max(1, repeats - 2),
+            warmup=0)
+        table.rows.append([f"{side * side:,}", f"{ours * 1e3:.0f}", f"{theirs * 1e3:.0f}",
+                           f"{theirs / ours:.0f}×"])
+    table.note = (f"rvt-py {_version('rvt-py')}; RVT pads by reflection and samples radii in "
+                  "1/3-cell steps, so the work per direction is comparable, not identical.")
+    return table
+
+
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "?"
+
+
+def _write_geotiff(path: Path, z: np.ndarray) -> None:
+    import rasterio
+    from affine import Affine
+
+    with rasterio.open(path, "w", driver="GTiff", width=z.shape[1], height=z.shape[0], count=1,
+                       dtype="float32", crs="EPSG:32617", transform=Affine(10, 0, 5e5, 0, -10, 4e6),
+                       tiled=True, compress="deflate", predictor=3) as dst:
+        dst.write(z.astype(np.float32), 1)
+
+
+def _run(args, env=None) -> float:
+    start = time.perf_counter()
+    subprocess.run(args, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def _ilmshade() -> list[str]:
+    exe = shutil.which("ilmshade") or str(Path(sys.executable).with_name("ilmshade"))
+    return [exe] if Path(exe).exists() else [sys.executable, "-m", "ilmshade.cli"]
+
+
+def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
+    """End to end from the command line: read, shade, write a Byte GeoTIFF, against gdaldem."""
+    table = Table(f"Peers — command line on a {side}×{side} float32 GeoTIFF (s, read + shade + write)",
+                  ["command", "median (s)", "ratio to gdaldem hillshade"])
+    gdaldem = shutil.which("gdaldem")
+    if gdaldem is None:
+        table.note = "gdaldem not installed (apt-get install gdal-bin) — skipped."
+        return table
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "dem.tif"
+        _write_geotiff(src, _terrain(side, seed=2))
+        out = Path(tmp) / "out.tif"
+        commands = {
+            "gdaldem hillshade -compute_edges": [gdaldem, "hillshade", "-q", "-compute_edges", str(src), str(out)],
+            "ilmshade hillshade": _ilmshade() + ["hillshade", "-q", "--overwrite", str(src), str(out)],
+            "ilmshade shade (D = 8, L = 5)": _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(out)],
+        }
+        times = {name: [] for name in commands}
+        for name, args in commands.items():  # warm-up: page cache, JIT cache
+            _run(args)
+            out.unlink(missing_ok=True)
+        for _ in range(repeats):  # interleaved, so drift in machine load hits all alike
+            for name, args in commands.items():
+                times[name].append(_run(args))
+                out.unlink(missing_ok=True)
+    base = statistics.median(times["gdaldem hillshade -compute_edges"])
+    for name, ts in times.items():
+        med = statistics.median(ts)
+        table.rows.append([f"`{name}`", f"{med:.2f}", f"{med / base:.2f}"])
+    table.note = "gdaldem writes an uncompressed striped GeoTIFF; ilmshade a tiled DEFLATE one."
+    return table
+
+
+def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_side: int = 1000,
+            repeats: int = 5):
+    """ns per cell·direction·level against n (D = 8, L = 10) and against L (n = L_side²)."""
+    from .ilm import intensity_level_map
+
+    by_n, by_L = [], []
+    for side in sides:
+        z = _terrain(side)
+        t = median_time(lambda: intensity_level_map(z, 8, 10), repeats)
+        by_n.append((side * side, t * 1e9 / (side * side * 8 * 10)))
+    z = _terrain(L_side)
+    for L in levels:
+        t = median_time(lambda: intensity_level_map(z, 8, L), repeats)
+        by_L.append((L, t * 1e9 / (L_side * L_side * 8 * L)))
+    table = Table("Scaling — ns per cell·direction·level (D = 8)",
+                  ["against", "value", "ns per cell·direction·level"])
+    table.rows += [["n (L = 10)", f"{n:,}", f"{ns:.3f}"] for n, ns in by_n]
+    table.rows += [[f"L (n = {L_side * L_side:,})", L, f"{ns:.3f}"] for L, ns in by_L]
+    spread = [ns for _, ns in by_n] + [ns for _, ns in by_L]
+    table.note = (f"Spread around the median: {min(spread) / statistics.median(spread) - 1:+.0%} .. "
+                  f"{max(spread) / statistics.median(spread) - 1:+.0%}.")
+    return table, by_n, by_L
+
+
+def scaling_plot(by_n, by_L, path, info: dict) -> Path:
+    """The scaling table as a PNG: flat lines mean work grows linearly with n·D·L."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    left.semilogx([n for n, _ in by_n], [ns for _, ns in by_n], "o-")
+    left.set_xlabel("cells n (D = 8, L = 10)")
+    right.plot([L for L, _ in by_L], [ns for _, ns in by_L], "o-", color="tab:green")
+    right.set_xlabel("levels L (D = 8)")
+    for ax in (left, right):
+        ax.set_ylabel("ns per cell·direction·level")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"ILM cost per unit of work — {info['cpu']}, {info['cores']} cores, "
+                 f"numba {info['numba']}, {info['date']}", fontsize=9)
+    fig.savefig(path, dpi=100)
+    return Path(path)
+
+
+def skipping(repeats: int = 5, side: int = 1000) -> Table:
+    """What skipping cells that nothing can occlude saves (SPEC §6, "reduce the test points")."""
+    from .datasets import jacksboro_dem
+    from .ilm import intensity_level_map, unoccluded_bound
+
+    mountains = _terrain(side)
+    island = mountains.copy()
+    island = np.maximum(island, np.float32(np.quantile(island, 0.5)))  # a flat sea over half of it
+    terrains = {
+        "USGS Jacksboro DEM (344×403)": jacksboro_dem().z,
+        f"procedural mountains ({side}×{side})": mountains,
+        f"island: the same, sea level at the median ({side}×{side})": island,
+    }
+    table = Table("Reduce the test points — skipping cells nothing can occlude (D = 8, L = 10)",
+                  ["terrain", "cells skippable", "skip off (ms)", "skip on (ms)", "auto (ms)",
+                   "saved by auto"])
+    for name, z in terrains.items():
+        bound = unoccluded_bound(z, 10, True)
+        share = float(np.mean(~(z < bound)))
+        off = median_time(lambda: intensity_level_map(z, 8, 10, skip=False), repeats)
+        on = median_time(lambda: intensity_level_map(z, 8, 10, skip=True), repeats)
+        auto = median_time(lambda: intensity_level_map(z, 8, 10, skip="auto"), repeats)
+        table.rows.append([name, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
+                           f"{auto * 1e3:.1f}", f"{1 - auto / off:+.0%}"])
+    table.note = ("A cell not lower than the highest cell of the square of radius L around it has "
+                  "ILM = 1; `auto` computes that bound only when a 256-cell sample says at least 5% "
+                  "of the cells qualify.")
+    return table
+
+
+_MEMORY_PROBE = r"""
+import sys, numpy as np
+from ilmshade import intensity_level_map
+side = int(sys.argv[1])
+def status(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key):
+            return int(line.split()[1]) * 1024
+z = np.random.default_rng(0).random((side, side), dtype=np.float32) * 1000
+intensity_level_map(z[:64, :64], 8, 10)  # compile/load the kernels first
+open("/proc/self/clear_refs", "w").write("5")  # reset the peak to the current RSS
+base = status("VmRSS")
+intensity_level_map(z, 8, 10, skip=True)
+print(status("VmHWM") - base)
+"""
+
+
+def memory(side: int = 4000) -> Table:
+    """Peak resident memory of computing the ILM, above the input, in units of the input's size."""
+    table = Table(f"Memory — peak resident memory above the input while computing the ILM "
+                  f"({side}×{side} float32, D = 8, L = 10, skipping on)",
+                  ["input (MiB)", "peak above input (MiB)", "× input size", "target"])
+    out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(side)], check=True,
+                         capture_output=True, text=True)
+    extra = int(out.stdout.split()[-1])
+    size = side * side * 4
+    table.rows.append([f"{size / 2**20:.0f}", f"{extra / 2**20:.0f}", f"{extra / size:.2f}", "< 4"])
+    return table
+
+
+def startup(repeats: int = 5) -> Table:
+    """Start-up: `ilmshade --help`, and `ilmshade shade` on a 400×400 file cold and warm."""
+    table = Table("Start-up (s, wall, whole process)", ["command", "median (s)", "target"])
+    cli = _ilmshade()
+    table.rows.append(["`ilmshade --help`", f"{statistics.median(_run(cli + ['--help']) for _ in range(repeats)):.2f}",
+                       "< 0.5"])
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "dem.tif"
+        _write_geotiff(src, _terrain(400))
+        out = str(Path(tmp) / "out.tif")
+        args = cli + ["shade", "-q", "--overwrite", str(src), out]
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "jit-cache"))
+        cold = _run(args, env)  # empty JIT cache: compiles
+        warm = statistics.median(_run(args, env) for _ in range(repeats))
+    table.rows.append(["`ilmshade shade` 400×400, empty JIT cache (cold)", f"{cold:.2f}", "—"])
+    table.rows.append(["`ilmshade shade` 400×400, second and later runs (warm)", f"{warm:.2f}", "< 1.5"])
+    return table
+
+
+def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
+    """Run the benchmarks, echo each table as it finishes, return the whole Markdown report."""
+    info = machine()
+    parts = [f"Machine: {info['cpu']}, {info['cores']} cores; Python {info['python']}, numpy "
+             f"{info['numpy']}, numba {info['numba']}, rasterio {info['rasterio']} (GDAL "
+             f"{info['gdal']}); {info['date']}. Medians of ≥ 5 runs after a warm-up.\n"]
+    echo(parts[0])
+    if quick:
+        steps = [lambda: table1((50, 100), repeats=3), lambda: table2((50, 100), repeats=3),
+                 lambda: scaling((50, 100), (5, 10), L_side=100, repeats=3),
+                 lambda: skipping(repeats=3, side=200)]
+    else:
+        steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, skipping, memory, startup]
+    curves = None
+    for step in steps:
+        table = step()
+        if isinstance(table, tuple):  # scaling: the table and its two curves
+            table, *curves = table
+        text = table.markdown()
+        echo(text)
+        parts.append(text)
+    if plot is not None:
+        scaling_plot(*curves, plot, info)
+    return "\n".join(parts)
