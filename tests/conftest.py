@@ -1,6 +1,9 @@
-"""Shared test settings."""
+"""Shared test settings and fixtures."""
 
 import os
+import shutil
+
+import pytest
 
 from hypothesis import HealthCheck, settings
 
@@ -10,3 +13,19 @@ settings.register_profile("default", deadline=None, max_examples=60,
 settings.register_profile("ci", deadline=None, max_examples=150, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("ci" if os.environ.get("CI") == "true" else "default")
+
+
+def require(available: bool, reason: str) -> None:
+    """Skip a test whose optional system tool is missing — but fail under CI, which installs it."""
+    if not available:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{reason}; CI (.ci/run) must install it")
+        pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def gdaldem():
+    """Path of ``gdaldem`` (GDAL's command-line tools, apt package gdal-bin)."""
+    path = shutil.which("gdaldem")
+    require(path is not None, "gdaldem is not installed")
+    return path

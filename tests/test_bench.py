@@ -36,3 +36,10 @@ def test_table_markdown_and_median():
     calls = []
     assert median_time(lambda: calls.append(1), repeats=3, warmup=2) >= 0
     assert len(calls) == 5
+
+
+def test_bench_quick_render_table(tmp_path):
+    report = tmp_path / "bench.md"
+    result = CliRunner().invoke(main, ["bench", "--quick", "--render", "--output", str(report)])
+    assert result.exit_code == 0, result.output
+    assert "on/off" in report.read_text()

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
 import pathlib
-import shutil
 import subprocess
 
 import numpy as np
@@ -24,16 +22,6 @@ from ilmshade.lighting import (
     resolve_color,
 )
 
-
-@pytest.fixture(scope="module")
-def gdaldem():
-    """Path of ``gdaldem``; skip without it, but fail in CI where it must exist."""
-    path = shutil.which("gdaldem")
-    if path is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("gdaldem is not installed; CI must install GDAL's command-line tools")
-        pytest.skip("gdaldem is not installed")
-    return path
 
 
 def write_text(tmp_path, text, name="ramp.txt") -> pathlib.Path:

@@ -13,8 +13,6 @@ not asserted to be small.
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 
 import numpy as np
@@ -37,16 +35,6 @@ LIGHTS = [  # azimuth, altitude, z-factor
     (10, 5, 3),
 ]
 
-
-@pytest.fixture(scope="module")
-def gdaldem():
-    """Path of ``gdaldem``; skip without it, but fail in CI where it must exist."""
-    path = shutil.which("gdaldem")
-    if path is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("gdaldem is not installed; CI must install GDAL's command-line tools")
-        pytest.skip("gdaldem is not installed")
-    return path
 
 
 def north_up(west, north, dx, dy):

@@ -10,7 +10,10 @@ from .demo import demo
 from .hillshade import hillshade
 from .ilm import ilm
 from .info import info
+from .orbit import orbit
+from .render import render
 from .shade import shade
+from .view import view
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -26,5 +29,5 @@ def main():
     """
 
 
-for command in (shade, ilm, hillshade, info, demo, bench):
+for command in (shade, ilm, hillshade, info, demo, render, orbit, view, bench):
     main.add_command(command)

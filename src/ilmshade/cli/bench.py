@@ -15,9 +15,12 @@ from .options import reports_errors
               help="Also write the report as Markdown to this file (e.g. docs/benchmarks.md).")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the scaling plot (ns per cell·direction·level) as a PNG.")
+@click.option("--render", "render", is_flag=True,
+              help="Also Table 2 in 3-D: frame time of the rendered mesh with the ILM off and on "
+                   "(needs EGL; see docs/rendering.md).")
 @click.option("--overwrite", is_flag=True, help="Replace --output / --plot if they exist.")
 @reports_errors
-def bench(quick, output, plot, overwrite):
+def bench(quick, output, plot, render, overwrite):
     """Measure ilmshade on this machine and print Markdown tables.
 
     Table 1 (ILM build time beside the paper's, and the speed-up over the
@@ -31,6 +34,7 @@ def bench(quick, output, plot, overwrite):
     \b
     Examples:
       ilmshade bench --quick
+      ilmshade bench --render
       ilmshade bench --output docs/benchmarks.md --plot docs/images/scaling.png --overwrite
     """
     import contextlib
@@ -49,6 +53,14 @@ def bench(quick, output, plot, overwrite):
     with contextlib.ExitStack() as stack:
         plot_tmp = None if plot is None else stack.enter_context(atomic_output(plot, overwrite=overwrite))
         report = run_all(quick, plot=plot_tmp, echo=click.echo)
+        if render:
+            from ..render3d.benchmark import table_2
+
+            sides = (50, 100) if quick else (100, 200, 300, 400, 1000, 2048)
+            text = table_2(sides, frames=5 if quick else 30, warmup=2 if quick else 5,
+                           size=(320, 240) if quick else (800, 600))[0]
+            click.echo(text)
+            report += "\n" + text
         if output is not None:
             out_tmp = stack.enter_context(atomic_output(output, overwrite=overwrite))
             Path(out_tmp).write_text("# Benchmarks\n\n" + report, encoding="utf-8")

@@ -11,6 +11,10 @@ from .options import quiet_option, reports_errors, say
 #: Output files per terrain: figure number → file name suffix.
 FIGURES = {1: "fig1_lambert_vs_ilm", 3: "fig3_heightmap_vs_ilm", 5: "fig5_profile"}
 
+#: Figure 4 (with --3d), for the procedural terrain only: file name suffix and panel size.
+FIGURE_4 = "fig4_3d_lambert_vs_ilm"
+FIGURE_4_SIZE = (640, 480)
+
 
 @click.command("demo")
 @click.argument("outdir", metavar="[OUTDIR]", required=False, default="ilmshade-demo",
@@ -22,10 +26,13 @@ FIGURES = {1: "fig1_lambert_vs_ilm", 3: "fig3_heightmap_vs_ilm", 5: "fig5_profil
               help="Light azimuth, degrees clockwise from north.")
 @click.option("-alt", "--altitude", type=float, default=90.0, show_default=True,
               help="Light altitude; 90 is the paper's light from above.")
+@click.option("--3d", "with_3d", is_flag=True,
+              help="Also figure 4 for the procedural terrain: the same 3-D view without and with "
+                   "the ILM (rendered headless through EGL, as `ilmshade render --compare`).")
 @click.option("--overwrite", is_flag=True, help="Replace figures left by an earlier run.")
 @quiet_option
 @reports_errors
-def demo(outdir, size, seed, azimuth, altitude, overwrite, quiet):
+def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
     """Write the paper's figures for the default terrains into OUTDIR (default ./ilmshade-demo).
 
     Two terrains: a seeded procedural "mountains and valleys" heightmap of
@@ -33,11 +40,13 @@ def demo(outdir, size, seed, azimuth, altitude, overwrite, quiet):
     that matplotlib ships. For each: figure 1 (Lambert beside Lambert × ILM),
     figure 3 (heightmap beside ILM) and figure 5 (one row's height, ILM,
     Lambert and Lambert × ILM against position), with D = 8, L = 5 and
-    uniform weights, the paper's settings.
+    uniform weights, the paper's settings. With --3d, also figure 4 for the
+    procedural terrain: a perspective view without and with the ILM.
 
     \b
-    Example:
+    Examples:
       ilmshade demo out/ --size 400 --seed 3
+      ilmshade demo out/ --3d
     """
     import numpy as np
 
@@ -53,9 +62,15 @@ def demo(outdir, size, seed, azimuth, altitude, overwrite, quiet):
     }
     planned = {(name, n): outdir / f"{name}_{suffix}.png"
                for name in terrains for n, suffix in FIGURES.items()}
+    if with_3d:
+        planned["mountains", 4] = outdir / f"mountains_{FIGURE_4}.png"
     outdir.mkdir(parents=True, exist_ok=True)
     for path in planned.values():  # refuse before drawing anything
         check_output_path(path, overwrite=overwrite)
+    if with_3d:
+        from ..render3d.offscreen import create_context
+
+        create_context().release()  # no EGL: say so before drawing anything
 
     light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
     for name, make in terrains.items():
@@ -73,5 +88,23 @@ def demo(outdir, size, seed, azimuth, altitude, overwrite, quiet):
                    f"reach) on {100 * np.mean(ilm == 1):.1f}% of the cells; in the darkest tenth "
                    f"brightness falls from {np.nanmean(lam[darkest]):.2f} (Lambert) to "
                    f"{np.nanmean(shaded[darkest]):.2f} (Lambert × ILM)")
-        for n in FIGURES:
+        if (name, 4) in planned:
+            _figure_4(hm, ilm, planned[name, 4], azimuth, altitude, overwrite)
+        for n in sorted(n for (terrain, n) in planned if terrain == name):
             say(quiet, f"  figure {n}: {planned[name, n]}")
+
+
+def _figure_4(hm, ilm, path, azimuth, altitude, overwrite):
+    """Figure 4: the terrain in 3-D from the south, without and with the ILM."""
+    from ..render3d.figure import figure_render_compare
+    from ..render3d.lod import terrain_geometry
+    from ..render3d.offscreen import OffscreenRenderer
+    from ..render3d.scene import Shading
+
+    with OffscreenRenderer(terrain_geometry(hm, ilm), FIGURE_4_SIZE) as renderer:
+        camera = renderer.default_camera()
+        plain = renderer.render(camera, Shading(azimuth, altitude, ilm=False))
+        deep = renderer.render(camera, Shading(azimuth, altitude, ilm=True))
+    caption = (f"camera from the south, {camera.elevation:g}° up; light azimuth {azimuth:g}°, "
+               f"altitude {altitude:g}°; ILM D = 8, L = 5, uniform")
+    figure_render_compare(plain, deep, path, title=hm.source, caption=caption, overwrite=overwrite)

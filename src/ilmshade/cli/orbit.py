@@ -1,0 +1,113 @@
+"""``ilmshade orbit``: a turntable animation of the terrain in 3-D (GIF or MP4)."""
+
+from __future__ import annotations
+
+import click
+
+from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, progress_bar,
+                      quiet_option, read_input, reports_errors, say, terrain_options)
+from .render import (LOD_CHOICE, camera_options, check_media_output, picture_options, shading_options,
+                     terrain_ilm, view_caption)
+
+#: Animation formats by extension.
+ANIMATION_FORMATS = {".gif": "GIF", ".mp4": "MP4"}
+
+
+def _write_gif(path, frames, fps: float) -> None:
+    import imageio.v3 as iio
+    import numpy as np
+
+    iio.imwrite(path, np.stack(frames), extension=".gif", duration=round(1000.0 / fps), loop=0)
+
+
+def _require_ffmpeg() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("imageio_ffmpeg") is None:  # imageio's FFMPEG plugin needs it
+        raise click.ClickException(
+            "MP4 output needs imageio-ffmpeg: pip install imageio-ffmpeg (or write a .gif)")
+
+
+def _mp4_writer(path, fps: float):
+    import imageio.v2 as iio2
+
+    return iio2.get_writer(str(path), format="FFMPEG", fps=fps, codec="libx264", quality=8,
+                           macro_block_size=2, ffmpeg_log_level="error")
+
+
+@click.command("orbit")
+@input_argument
+@output_argument
+@click.option("--frames", type=click.IntRange(2, 3600), default=120, show_default=True,
+              help="Frames in one full turn.")
+@click.option("--fps", type=click.FloatRange(1.0, 60.0), default=30.0, show_default=True,
+              help="Frames per second of the animation.")
+@camera_options
+@shading_options
+@click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
+@ilm_options
+@terrain_options
+@picture_options
+@click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
+@quiet_option
+@reports_errors
+def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
+          strength, color, no_ilm, directions, levels, weights, band, z_factor, scale, cellsize,
+          height_range, size, samples, lod, overwrite, quiet):
+    """Render a turntable animation of IN: the camera circles the terrain once.
+
+    The light stays fixed to the terrain while the camera turns clockwise
+    from --azimuth, so the valleys' darkness from the ILM can be seen from
+    every side. OUT is a looping GIF, or an MP4 (H.264, needs imageio-ffmpeg;
+    --size must be even both ways). A progress bar shows on a terminal.
+
+    \b
+    Examples:
+      ilmshade orbit dem.tif turn.gif --size 480 360
+      ilmshade orbit dem.tif turn.mp4 --frames 240 -z 2 --color hypsometric
+    """
+    from ..io.atomic import atomic_output
+    from ..lighting import resolve_color
+    from ..render3d.lod import terrain_geometry
+    from ..render3d.offscreen import OffscreenRenderer, create_context
+    from ..render3d.scene import Shading
+
+    kind = check_media_output(input, output, ANIMATION_FORMATS, overwrite)
+    if kind == "MP4" and (size[0] % 2 or size[1] % 2):
+        raise click.UsageError(f"MP4 needs an even width and height; got --size {size[0]} {size[1]}")
+    if kind == "MP4":
+        _require_ffmpeg()
+    check_ilm_parameters(directions, levels, weights)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
+    ramp = resolve_color(color)
+    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    ctx = create_context()
+    try:
+        ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed=not no_ilm)
+        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
+            start = renderer.default_camera(azimuth, elevation, distance, fov)
+            with atomic_output(output, overwrite=overwrite) as tmp, \
+                    progress_bar("rendering", quiet) as progress:
+                writer = _mp4_writer(tmp, fps) if kind == "MP4" else None
+                pictures = []
+                try:
+                    for i in range(frames):
+                        camera = start.orbit(360.0 * i / frames, 0.0)
+                        picture = renderer.render(camera, shading)
+                        if writer is not None:
+                            writer.append_data(picture)
+                        else:
+                            pictures.append(picture)
+                        if progress is not None:
+                            progress(i + 1, frames)
+                finally:
+                    if writer is not None:
+                        writer.close()
+                if writer is None:
+                    _write_gif(tmp, pictures, fps)
+    finally:
+        ctx.release()
+    lit = "Lambert" if no_ilm else f"Lambert × ILM (D={directions}, L={levels})"
+    say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
+               f"{view_caption(start, shading, lit)}")

@@ -1,0 +1,197 @@
+"""``ilmshade render``: one picture of the terrain in 3-D, lit with Lambert × ILM (or figure 4).
+
+The options shared by the 3-D commands (``render``, ``orbit``, ``view``) are
+defined here; moderngl and numpy are imported only when a command runs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import click
+
+from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, progress_bar,
+                      quiet_option, read_input, reports_errors, say, terrain_options)
+
+
+def _compose(*decorators):
+    def apply(fn):
+        for decorator in reversed(decorators):
+            fn = decorator(fn)
+        return fn
+    return apply
+
+
+camera_options = _compose(
+    click.option("--azimuth", type=float, default=180.0, show_default=True,
+                 help="Camera direction seen from the terrain's centre, degrees clockwise from "
+                      "north (180 = from the south, north at the top)."),
+    click.option("--elevation", type=click.FloatRange(-89.0, 90.0), default=40.0, show_default=True,
+                 help="Camera height above the horizon, degrees (90 = straight down)."),
+    click.option("--distance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+                 help="Camera distance from the terrain's centre, ground units "
+                      "(default: just far enough to see all of it)."),
+    click.option("--fov", type=click.FloatRange(5.0, 120.0), default=35.0, show_default=True,
+                 help="Vertical field of view, degrees."),
+)
+
+shading_options = _compose(
+    click.option("--light-azimuth", type=float, default=315.0, show_default=True,
+                 help="Light azimuth, degrees clockwise from north."),
+    click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
+                 help="Light altitude, degrees above the horizon (90 = overhead)."),
+    click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
+                 help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)); 1 is the paper's."),
+    click.option("--color", "color", default="gray", show_default=True, metavar="gray|hypsometric|FILE",
+                 help="Colour multiplied by the shading: white, the built-in hypsometric ramp, "
+                      "or a gdaldem color-relief text file."),
+)
+
+picture_options = _compose(
+    click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=(800, 600),
+                 show_default=True, metavar="W H", help="Picture size in pixels."),
+    click.option("--samples", type=click.IntRange(0, 16), default=4, show_default=True,
+                 help="Multisample anti-aliasing samples (0 = off)."),
+    click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
+                 help="Tiles with level of detail: beyond 4096×4096 points (auto), always, or never."),
+)
+
+LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
+
+
+def check_media_output(input_path: Path, output_path: Path, suffixes: dict, overwrite: bool) -> str:
+    """Check OUT before any work; return its format (a value of ``suffixes``).
+
+    Parameters
+    ----------
+    input_path, output_path : Path
+    suffixes : dict
+        Accepted lower-case extensions → format name, e.g. ``{".png": "PNG"}``.
+    overwrite : bool
+        Allow replacing OUT.
+
+    Raises
+    ------
+    OutputError
+        A wrong extension, a missing or unwritable folder, OUT is a folder or
+        the input, or OUT exists without ``overwrite``.
+    """
+    from ..errors import OutputError
+
+    suffix = output_path.suffix.lower()
+    if suffix not in suffixes:
+        what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
+        accepted = " or ".join(f"{s} ({name})" for s, name in suffixes.items())
+        raise OutputError(f"{output_path}: {what}; the output must end in {accepted}")
+    if output_path.is_dir():
+        raise OutputError(f"{output_path} is a folder; give the name of the file to write")
+    if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
+        raise OutputError(f"{output_path} is also the input; write the result to another file")
+    folder = output_path.parent
+    if not folder.exists():
+        raise OutputError(f"output folder {folder} does not exist; create it first")
+    if not folder.is_dir():
+        raise OutputError(f"output folder {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"output folder {folder} is not writable")
+    if not overwrite and os.path.lexists(output_path):
+        raise OutputError(f"{output_path} exists; pass --overwrite to replace it")
+    return suffixes[suffix]
+
+
+def terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed: bool = True):
+    """The ILM of a heightmap with a progress bar, or None when it is not needed."""
+    if not needed:
+        return None
+    from ..ilm import intensity_level_map
+
+    with progress_bar("ILM", quiet) as progress:
+        return intensity_level_map(hm, directions, levels, weights, z_factor=z_factor, progress=progress)
+
+
+def view_caption(camera, shading, ilm_text: str) -> str:
+    """One line saying how a view was made."""
+    return (f"camera {camera.azimuth:g}°/{camera.elevation:g}° at {camera.distance:,.0f}, "
+            f"light {shading.light_azimuth:g}°/{shading.light_altitude:g}°, {ilm_text}")
+
+
+def write_png(path: Path, pixels, overwrite: bool) -> None:
+    """Write uint8 RGB pixels as a PNG, atomically."""
+    from PIL import Image
+
+    from ..io.atomic import atomic_output
+
+    with atomic_output(path, overwrite=overwrite) as tmp:
+        Image.fromarray(pixels, mode="RGB").save(tmp, format="PNG")
+
+
+@click.command("render")
+@input_argument
+@output_argument
+@camera_options
+@shading_options
+@click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
+@click.option("--compare", is_flag=True,
+              help="The paper's figure 4: the same view without and with the ILM, side by side.")
+@ilm_options
+@terrain_options
+@picture_options
+@click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
+@quiet_option
+@reports_errors
+def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
+           color, no_ilm, compare, directions, levels, weights, band, z_factor, scale, cellsize,
+           height_range, size, samples, lod, overwrite, quiet):
+    """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
+
+    The heightmap becomes a triangle mesh (two triangles per grid square)
+    with the ILM as a per-vertex attribute; the light is Lambert per pixel
+    times the ILM, so valleys and pits read as deep. Rendering is headless
+    (EGL; Mesa's llvmpipe on machines without a GPU). By default the camera
+    looks from the south, 40° up, from just far enough to see the whole
+    terrain; north is at the top.
+
+    \b
+    Examples:
+      ilmshade render dem.tif view.png
+      ilmshade render dem.tif view.png -z 3 --elevation 30 --light-altitude 60 --color hypsometric
+      ilmshade render dem.tif fig4.png --compare      # without and with ILM, side by side
+    """
+    from ..render3d.figure import figure_render_compare
+    from ..render3d.lod import terrain_geometry
+    from ..render3d.offscreen import OffscreenRenderer, create_context
+    from ..render3d.scene import Shading
+
+    if compare and no_ilm:
+        raise click.UsageError("--compare shows the view both without and with the ILM; leave out --no-ilm")
+    check_media_output(input, output, {".png": "PNG"}, overwrite)
+    check_ilm_parameters(directions, levels, weights)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
+    from ..lighting import resolve_color
+
+    ramp = resolve_color(color)
+    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    ctx = create_context()  # fail early, before the ILM, if there is no EGL
+    try:
+        ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed=compare or not no_ilm)
+        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
+            camera = renderer.default_camera(azimuth, elevation, distance, fov)
+            ilm_text = f"D={directions}, L={levels}"
+            if compare:
+                plain = renderer.render(camera, Shading(light_azimuth, light_altitude, ilm=False))
+                deep = renderer.render(camera, shading)
+                caption = view_caption(camera, shading, f"ILM {ilm_text}, {weights}")
+                figure_render_compare(plain, deep, output, title=hm.source or str(input),
+                                      caption=caption, overwrite=overwrite)
+                what = "figure 4 (without and with ILM)"
+            else:
+                write_png(output, renderer.render(camera, shading), overwrite)
+                what = f"{size[0]}×{size[1]} view"
+            drawn = renderer.scene.stats.triangles
+    finally:
+        ctx.release()
+    lit = "Lambert" if no_ilm else f"Lambert × ILM ({ilm_text})"
+    say(quiet, f"wrote {output}: {what} of {hm.shape[0]}×{hm.shape[1]} points ({drawn:,} triangles), "
+               f"{view_caption(camera, shading, lit)}")

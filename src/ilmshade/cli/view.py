@@ -1,0 +1,100 @@
+"""``ilmshade view``: the interactive desktop viewer (moderngl-window, ``pip install 'ilmshade[viewer]'``)."""
+
+from __future__ import annotations
+
+import click
+
+from .options import (check_ilm_parameters, ilm_options, input_argument, quiet_option, read_input,
+                      reports_errors, say, terrain_options)
+from .render import LOD_CHOICE, terrain_ilm
+
+# The key list is written out here (not imported) so that ``--help`` stays fast; a test holds
+# it equal to ilmshade.render3d.viewer.KEYS.
+_HELP = """Open IN in an interactive 3-D window, lit with Lambert × ILM.
+
+\b
+Mouse:
+  left drag     orbit around the terrain
+  right drag    pan (also middle drag, or shift + left drag)
+  wheel         zoom
+\b
+Keys:
+  I   switch the ILM on / off (Lambert × ILM vs Lambert alone)
+  ←   turn the light 15° anticlockwise (azimuth − 15°)
+  →   turn the light 15° clockwise (azimuth + 15°)
+  ↑   raise the light 5° (altitude + 5°, at most 90° = overhead)
+  ↓   lower the light 5° (altitude − 5°)
+  Z   more vertical exaggeration (z_factor × 1.25; mesh and ILM recomputed)
+  X   less vertical exaggeration (z_factor ÷ 1.25; mesh and ILM recomputed)
+  D   ILM directions D: 8 ↔ 4 (recomputed in the background)
+  L   ILM levels L + 1 (recomputed in the background)
+  K   ILM levels L − 1, at least 1
+  C   colour: gray ↔ hypsometric
+  R   back to the first view
+  Esc quit
+
+D, L and z_factor changes recompute the ILM in a background thread: the
+window keeps drawing meanwhile and switches when the new ILM is ready. A
+line at the top shows the settings and the frame time. Needs a display and
+moderngl-window (pip install 'ilmshade[viewer]').
+
+\b
+Examples:
+  ilmshade view dem.tif
+  ilmshade view dem.tif -z 2 -L 10 --color hypsometric --light-altitude 60
+"""
+
+
+@click.command("view", help=_HELP)
+@input_argument
+@click.option("--light-azimuth", type=float, default=315.0, show_default=True,
+              help="Light azimuth, degrees clockwise from north.")
+@click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
+              help="Light altitude, degrees above the horizon (90 = overhead).")
+@click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
+              help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)).")
+@click.option("--color", type=click.Choice(["gray", "hypsometric"]), default="gray", show_default=True,
+              help="Colour multiplied by the shading (C switches it).")
+@click.option("--no-ilm", is_flag=True, help="Start with Lambert alone (I switches).")
+@ilm_options
+@terrain_options
+@click.option("--size", nargs=2, type=click.IntRange(64, 8192), default=(1280, 800), show_default=True,
+              metavar="W H", help="Window size in pixels.")
+@click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
+              help="Tiles with level of detail: beyond 4096×4096 points (auto), always, or never.")
+@click.option("--window", "window", default="pyglet", show_default=True,
+              type=click.Choice(["pyglet", "glfw", "sdl2", "pygame2", "pyqt5", "pyside2", "tk", "headless"]),
+              help="Window library of moderngl-window (headless: offscreen, for scripts).")
+@click.option("--frames", type=click.IntRange(min=1), default=None,
+              help="Close after this many frames (default: when the window is closed).")
+@quiet_option
+@reports_errors
+def view(input, light_azimuth, light_altitude, strength, color, no_ilm, directions, levels, weights,
+         band, z_factor, scale, cellsize, height_range, size, lod, window, frames, quiet):
+    from ..render3d.lod import terrain_geometry
+    from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
+
+    check_ilm_parameters(directions, levels, weights)
+    try:
+        check_display(window)  # before reading and computing anything
+    except NoDisplayError as exc:
+        raise click.ClickException(str(exc)) from None
+    if weights.strip().lower() not in ("uniform", "linear", "inverse") and not quiet:
+        # Explicit weights fit one L only.
+        click.echo("Warning: explicit --weights fit L = {levels} only; the L and K keys will report "
+                   "an error (use a preset: uniform, linear, inverse)".format(levels=levels), err=True)
+    settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
+                              strength=strength, z_factor=z_factor, directions=directions, levels=levels,
+                              weights=weights, color=color)
+    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet)
+    geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+    try:
+        viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
+                            lod=LOD_CHOICE[lod], frames=frames)
+    except NoDisplayError as exc:
+        raise click.ClickException(str(exc)) from None
+    s = viewer.settings
+    say(quiet, f"viewed {hm.shape[0]}×{hm.shape[1]} points for {viewer.frames} frames; last settings: "
+               f"light {s.light_azimuth:g}°/{s.light_altitude:g}°, ILM {'on' if s.ilm else 'off'} "
+               f"(D={s.directions}, L={s.levels}), z_factor {s.z_factor:.3g}")

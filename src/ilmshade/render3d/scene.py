@@ -1,0 +1,392 @@
+"""The terrain's GPU resources in one moderngl context, and drawing them.
+
+:class:`TerrainScene` is used both by the headless renderer
+(:mod:`ilmshade.render3d.offscreen`) and by the desktop viewer; it takes the
+context it is given (never a global one) and draws a full
+:class:`~ilmshade.render3d.mesh.TerrainMesh` with one call, or a tiled
+:class:`~ilmshade.render3d.lod.LodTerrain` with one call per visible tile at
+the level :func:`~ilmshade.render3d.lod.select_levels` picks.
+
+Each vertex attribute has its own buffer, so switching the ILM parameters
+rewrites only the ILM buffer; switching the ILM on or off, moving the light
+or the camera changes uniforms only — nothing per vertex (Table 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from .lod import DEFAULT_TOLERANCE, LodTerrain, level_indices, select_levels, variant_keys
+from .mesh import TerrainMesh
+
+__all__ = ["Shading", "TerrainScene", "DrawStats", "load_program", "shader_source",
+           "BACKGROUND", "RAMP_SIZE", "ATTRIBUTES"]
+
+#: Colour of the sky behind the terrain (RGB in 0..1).
+BACKGROUND = (0.80, 0.85, 0.91)
+
+#: Tile index lists kept before the cache is emptied (the tiled path makes them on first use).
+MAX_INDEX_LISTS = 256
+
+#: GL_RENDERER names of CPU renderers (anisotropic filtering off by default there).
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
+
+#: Entries of the colour-ramp texture.
+RAMP_SIZE = 1024
+
+#: Vertex attributes: shader name, mesh field, components.
+ATTRIBUTES = (("in_position", "positions", 3), ("in_normal", "normals", 3), ("in_ilm", "ilm", 1),
+              ("in_height", "heights", 1), ("in_valid", "valid", 1))
+
+
+def shader_source(name: str) -> str:
+    """The text of ``shaders/<name>.glsl``."""
+    path = resources.files("ilmshade.render3d").joinpath("shaders", f"{name}.glsl")
+    return path.read_text(encoding="utf-8")
+
+
+def _stage(source: str, define: str) -> str:
+    """The source with ``#define <define>`` right after its ``#version`` line."""
+    head, sep, rest = source.partition("\n")
+    if not head.startswith("#version"):
+        raise ValueError("a shader file must start with its #version line")
+    return f"{head}\n#define {define}\n{rest}"
+
+
+def load_program(ctx, name: str):
+    """Compile ``shaders/<name>.glsl``: one file, its vertex and fragment parts chosen by defines.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+    name : str
+        ``"terrain"`` or ``"overlay"``.
+
+    Returns
+    -------
+    moderngl.Program
+    """
+    source = shader_source(name)
+    return ctx.program(vertex_shader=_stage(source, "VERTEX_SHADER"),
+                       fragment_shader=_stage(source, "FRAGMENT_SHADER"))
+
+
+def _number(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number; got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Shading:
+    """What the fragment shader is told each frame (all uniforms, nothing per vertex).
+
+    Parameters
+    ----------
+    light_azimuth : float
+        Degrees clockwise from north the light comes from (SPEC §3); default 315.
+    light_altitude : float
+        Degrees above the horizon, 0..90; default 45.
+    ilm : bool
+        Multiply by the ILM (True) or show Lambert alone.
+    strength : float
+        ``s`` in [0, 1]: ``I = I_L × (1 − s·(1 − ILM))`` (SPEC §4); 1 is the paper's.
+
+    Examples
+    --------
+    >>> Shading(ilm=False).ilm_strength, Shading(strength=0.5).ilm_strength
+    (0.0, 0.5)
+    """
+
+    light_azimuth: float = 315.0
+    light_altitude: float = 45.0
+    ilm: bool = True
+    strength: float = 1.0
+
+    def __post_init__(self):
+        _number("light azimuth", self.light_azimuth)
+        altitude = _number("light altitude", self.light_altitude)
+        if not 0.0 <= altitude <= 90.0:
+            raise ValueError(f"light altitude must be in [0, 90] degrees (90 = overhead); got {altitude:g}")
+        strength = _number("strength", self.strength)
+        if not 0.0 <= strength <= 1.0:
+            raise ValueError(f"strength must be in [0, 1]; got {strength:g}")
+
+    @property
+    def ilm_strength(self) -> float:
+        """The shader's ``ilm_strength``: 0 when the ILM is off."""
+        return float(self.strength) if self.ilm else 0.0
+
+    @property
+    def light(self) -> tuple[float, float, float]:
+        """Unit vector towards the light (east, north, up)."""
+        from ..kernels.horn import light_vector
+
+        return light_vector(float(self.light_azimuth), float(self.light_altitude))
+
+
+@dataclass
+class DrawStats:
+    """What the last draw call drew."""
+
+    triangles: int = 0
+    tiles: int = 0
+    calls: int = 0
+
+
+def ramp_colors(color, height_range) -> np.ndarray:
+    """:data:`RAMP_SIZE` RGB colours (float32) of a ramp evenly over ``height_range``.
+
+    Examples
+    --------
+    >>> ramp_colors("gray", (0.0, 1.0))[[0, -1]].tolist()
+    [[1.0, 1.0, 1.0], [1.0, 1.0, 1.0]]
+    """
+    from ..lighting import resolve_color
+
+    ramp = resolve_color(color)
+    low, high = (float(v) for v in height_range)
+    heights = np.linspace(low, high, RAMP_SIZE) if high > low else np.full(RAMP_SIZE, low)
+    return np.ascontiguousarray(ramp(heights, height_range=(low, high))[:, :3], dtype=np.float32)
+
+
+class _Part:
+    """The attribute buffers of one drawable piece (the whole mesh, or one tile) and its vertex arrays.
+
+    A piece has one vertex array per index list it is drawn with (one for the
+    full mesh; one per neighbour configuration for a tile), made on first use.
+    """
+
+    def __init__(self, ctx, program, arrays, texture_points: int | None = None,
+                 anisotropy: float = 1.0):
+        self.ctx = ctx
+        self.program = program
+        self.texture = None
+        if texture_points:  # a tile: normals and ILM also as a mipmapped texture
+            self.texture = ctx.texture((texture_points, texture_points), 4, dtype="f2")
+            self.texture.repeat_x = False
+            self.texture.repeat_y = False
+            self.texture.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
+            self.texture.anisotropy = anisotropy
+            self._write_texture(arrays)
+        self.buffers = {}
+        self.content = []
+        for attr, field, comps in ATTRIBUTES:
+            data = np.ascontiguousarray(arrays[field], dtype=np.float32)
+            self.buffers[field] = ctx.buffer(data.tobytes())
+            self.content.append((self.buffers[field], f"{comps}f", attr))
+        self.vaos = {}
+
+    def vao(self, key, index_buffer):
+        vao = self.vaos.get(key)
+        if vao is None:
+            vao = self.ctx.vertex_array(self.program, self.content, index_buffer=index_buffer,
+                                        index_element_size=4)
+            self.vaos[key] = vao
+        return vao
+
+    def forget_vaos(self) -> None:
+        for vao in self.vaos.values():
+            vao.release()
+        self.vaos = {}
+
+    def _write_texture(self, arrays) -> None:
+        texels = np.empty((len(arrays["ilm"]), 4), dtype=np.float16)
+        texels[:, :3] = arrays["normals"]
+        texels[:, 3] = arrays["ilm"]
+        self.texture.write(texels.tobytes())
+        self.texture.build_mipmaps()
+
+    def write(self, arrays, fields) -> None:
+        for field in fields:
+            self.buffers[field].write(np.ascontiguousarray(arrays[field], dtype=np.float32).tobytes())
+        if self.texture is not None and {"normals", "ilm"} & set(fields):
+            self._write_texture(arrays)
+
+    def release(self) -> None:
+        self.forget_vaos()
+        for buf in self.buffers.values():
+            buf.release()
+        if self.texture is not None:
+            self.texture.release()
+
+
+def _arrays(obj) -> dict:
+    return {field: getattr(obj, field) for _, field, _ in ATTRIBUTES}
+
+
+class TerrainScene:
+    """A terrain uploaded to a moderngl context, drawn with Lambert × ILM.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        The context to use (the caller owns it).
+    geometry : TerrainMesh or LodTerrain
+        What to draw.
+    color : str, path or ColorRamp
+        ``"gray"`` (white), ``"hypsometric"``, a color-relief file or a
+        ColorRamp (see :func:`ilmshade.lighting.resolve_color`).
+    lod_tolerance : float
+        Screen-space error of the tiled path, pixels.
+    anisotropy : float, optional
+        Anisotropic filtering of the tiled path's shading textures; default 8
+        on a GPU and 1 (off: trilinear only) on a software renderer such as
+        llvmpipe, where it would double the frame time.
+    """
+
+    def __init__(self, ctx, geometry, color="gray", *, lod_tolerance: float = DEFAULT_TOLERANCE,
+                 anisotropy: float | None = None):
+        self.ctx = ctx
+        if anisotropy is None:
+            renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+            software = any(name in renderer for name in SOFTWARE_RENDERERS)
+            anisotropy = 1.0 if software else 8.0
+        self.anisotropy = float(min(max(anisotropy, 1.0), float(ctx.max_anisotropy or 1.0)))
+        self.program = load_program(ctx, "terrain")
+        self.ramp = ctx.texture((RAMP_SIZE, 1), 3, dtype="f4")
+        self.ramp.repeat_x = False
+        self.ramp.repeat_y = False
+        self.lod_tolerance = float(lod_tolerance)
+        self.geometry = None
+        self._parts: list[_Part] = []
+        self._index_buffers: dict = {}  # index list key -> (buffer, number of indices)
+        self._color = color
+        self.stats = DrawStats()
+        self.set_geometry(geometry)
+
+    # --- what is drawn ---------------------------------------------------------------------
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """Box of the terrain's valid vertices."""
+        return self.geometry.bounds
+
+    def set_color(self, color) -> None:
+        """Change the colour ramp."""
+        self._color = color
+        self.ramp.write(ramp_colors(color, self.geometry.height_range).tobytes())
+
+    def set_geometry(self, geometry, fields=None) -> None:
+        """Upload a new mesh or tiled terrain; with ``fields`` (e.g. ``("ilm",)``) rewrite only those.
+
+        Buffers are reused when the new geometry has the same layout, so a
+        new ILM or z_factor costs one buffer write per attribute.
+        """
+        if not isinstance(geometry, (TerrainMesh, LodTerrain)):
+            raise TypeError(f"geometry must be a TerrainMesh or LodTerrain; got {type(geometry).__name__}")
+        old = self.geometry
+        same = (old is not None and type(old) is type(geometry) and old.shape == geometry.shape
+                and (not isinstance(geometry, TerrainMesh) or np.array_equal(old.indices, geometry.indices))
+                and (not isinstance(geometry, LodTerrain) or old.tile_size == geometry.tile_size))
+        if same and self._parts:
+            fields = tuple(fields) if fields else tuple(f for _, f, _ in ATTRIBUTES)
+            if isinstance(geometry, TerrainMesh):
+                self._parts[0].write(_arrays(geometry), fields)
+            else:
+                for part, tile in zip(self._parts, geometry.tiles):
+                    part.write(_arrays(tile), fields)
+            self.geometry = geometry
+        else:
+            self._release_parts()
+            self.geometry = geometry
+            if isinstance(geometry, TerrainMesh):
+                if geometry.triangle_count:
+                    data = np.ascontiguousarray(geometry.indices, dtype=np.uint32)
+                    self._index_buffers["full"] = (self.ctx.buffer(data.tobytes()), data.size)
+                    self._parts = [_Part(self.ctx, self.program, _arrays(geometry))]
+            else:
+                self._parts = [_Part(self.ctx, self.program, _arrays(t), geometry.tile_size,
+                                     self.anisotropy) for t in geometry.tiles]
+        self.set_color(self._color)
+
+    # --- drawing ---------------------------------------------------------------------------
+
+    def draw(self, camera, viewport: tuple[int, int], shading: Shading) -> DrawStats:
+        """Draw into the bound framebuffer (depth test on, no culling).
+
+        Parameters
+        ----------
+        camera : OrbitCamera
+        viewport : (width, height)
+            Pixels of the target, for the aspect ratio and the LOD.
+        shading : Shading
+
+        Returns
+        -------
+        DrawStats
+        """
+        ctx = self.ctx
+        width, height = viewport
+        prog = self.program
+        prog["view_projection"].write(
+            np.ascontiguousarray(camera.view_projection(width / height).T, dtype=np.float32).tobytes())
+        prog["light"].value = tuple(float(v) for v in shading.light)
+        prog["ilm_strength"].value = shading.ilm_strength
+        prog["height_range"].value = tuple(float(v) for v in self.geometry.height_range)
+        prog["ramp"].value = 0
+        self.ramp.use(0)
+        tiled = isinstance(self.geometry, LodTerrain)
+        prog["shade_from_texture"].value = tiled
+        if tiled:
+            prog["tile_points"].value = int(self.geometry.tile_size)
+            prog["shading"].value = 1
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE)
+        stats = DrawStats()
+        if isinstance(self.geometry, TerrainMesh):
+            for part in self._parts:
+                buffer, count = self._index_buffers["full"]
+                part.vao("full", buffer).render(ctx.TRIANGLES, vertices=count)
+                stats.triangles += count // 3
+                stats.calls += 1
+        else:
+            lod = self.geometry
+            levels = select_levels(lod, camera, (width, height), self.lod_tolerance)
+            keys = variant_keys(lod, levels)
+            if len(self._index_buffers) > MAX_INDEX_LISTS:
+                self._forget_index_lists()
+            for part, key in zip(self._parts, keys):
+                if key is None:
+                    continue
+                buffer, count = self._index_list(key)
+                part.texture.use(1)
+                part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
+                stats.triangles += count // 3
+                stats.tiles += 1
+                stats.calls += 1
+        self.stats = stats
+        return stats
+
+    def _index_list(self, key):
+        """The shared index buffer of a tile variant ``(level, north, south, west, east)``."""
+        found = self._index_buffers.get(key)
+        if found is None:
+            data = level_indices(self.geometry.tile_size, key[0], sides=key[1:])
+            found = (self.ctx.buffer(data.tobytes()), data.size)
+            self._index_buffers[key] = found
+        return found
+
+    def _forget_index_lists(self) -> None:
+        for part in self._parts:
+            part.forget_vaos()
+        for buffer, _ in self._index_buffers.values():
+            buffer.release()
+        self._index_buffers = {}
+
+    def _release_parts(self) -> None:
+        self._forget_index_lists()
+        for part in self._parts:
+            part.release()
+        self._parts = []
+
+    def release(self) -> None:
+        """Free the GPU resources (the context stays the caller's)."""
+        self._release_parts()
+        self.ramp.release()
+        self.program.release()

@@ -1,0 +1,86 @@
+#version 330 core
+// The terrain: Lambert from the light direction per fragment, times the ILM, times a colour
+// (SPEC §3-§5). One file per program: ilmshade.render3d.scene.load_program compiles the
+// VERTEX_SHADER and FRAGMENT_SHADER parts.
+//
+//   I = max(0, N . L) * (1 - ilm_strength * (1 - ILM)) ; colour = ramp(height) * I
+//
+// ilm_strength = 0 switches the ILM off (the factor is exactly 1); 1 is the paper's Lambert x ILM.
+//
+// The full mesh takes N and the ILM from its vertices. The tiled level-of-detail path takes them
+// from each tile's mipmapped texture instead (shade_from_texture), so a tile drawn with few
+// triangles far away is still shaded from every grid point, filtered to the pixel.
+
+#if defined VERTEX_SHADER
+
+uniform mat4 view_projection;
+uniform bool shade_from_texture;
+uniform int tile_points;   // T: a tile's vertex r * T + c is its grid point (r, c)
+
+in vec3 in_position;   // x east, y north, z up (ground units, z_factor applied)
+in vec3 in_normal;     // unit vertex normal (Horn's, as the 2-D shading)
+in float in_ilm;       // the Intensity Level Map at this vertex
+in float in_height;    // true height, for the colour ramp
+in float in_valid;     // 1 where the vertex holds data
+
+out vec3 v_normal;
+out float v_ilm;
+out float v_height;
+out float v_valid;
+out vec2 v_uv;
+
+void main() {
+    gl_Position = view_projection * vec4(in_position, 1.0);
+    v_normal = in_normal;
+    v_ilm = in_ilm;
+    v_height = in_height;
+    v_valid = in_valid;
+    v_uv = vec2(0.0);
+    if (shade_from_texture) {
+        int id = gl_VertexID;  // indexed draws: the vertex number within the tile
+        v_uv = (vec2(float(id % tile_points), float(id / tile_points)) + 0.5) / float(tile_points);
+    }
+}
+
+#elif defined FRAGMENT_SHADER
+
+uniform vec3 light;            // unit vector towards the light (east, north, up)
+uniform float ilm_strength;    // 0 = ILM off, s in (0, 1]
+uniform vec2 height_range;     // true heights at the two ends of the colour ramp
+uniform sampler2D ramp;        // RAMP_SIZE x 1 colours, low to high
+uniform bool shade_from_texture;
+uniform sampler2D shading;     // tiled path: xyz = normal, w = ILM, row 0 = the tile's north row
+
+in vec3 v_normal;
+in float v_ilm;
+in float v_height;
+in float v_valid;
+in vec2 v_uv;
+
+out vec4 f_color;
+
+void main() {
+    // A triangle touching a nodata vertex (tiled level-of-detail path only; the full
+    // mesh leaves such triangles out) is not drawn.
+    if (v_valid < 0.999) {
+        discard;
+    }
+    vec3 n = v_normal;
+    float ilm = v_ilm;
+    if (shade_from_texture) {
+        vec4 texel = texture(shading, v_uv);
+        n = texel.xyz;
+        ilm = texel.w;
+    }
+    n = normalize(n);
+    float lambert = max(dot(n, light), 0.0);
+    float level = 1.0 - ilm_strength * (1.0 - ilm);
+    float span = height_range.y - height_range.x;
+    float t = span > 0.0 ? clamp((v_height - height_range.x) / span, 0.0, 1.0) : 0.0;
+    // Texel centres: t = 0 samples the first colour, t = 1 the last.
+    float size = float(textureSize(ramp, 0).x);
+    vec3 color = texture(ramp, vec2((t * (size - 1.0) + 0.5) / size, 0.5)).rgb;
+    f_color = vec4(color * lambert * level, 1.0);
+}
+
+#endif

@@ -1,0 +1,502 @@
+"""The interactive desktop viewer (moderngl-window): orbit, zoom and pan a terrain lit with Lambert × ILM.
+
+:class:`TerrainViewer` is the viewer itself: it takes a moderngl-window
+*window* (a desktop one such as pyglet's, or the headless one in the tests),
+hooks its callbacks, and draws with the same :class:`~.scene.TerrainScene`
+as the headless renderer. Input handling lives here; the camera
+(:class:`~.camera.OrbitCamera`) is only maths. No global context: the window's
+own context is used, shaders are compiled from ``shaders/`` directly (no
+moderngl-window resource registry).
+
+Mouse: drag with the left button to orbit, with the right (or middle) button
+to pan, wheel to zoom. Keys: see :data:`KEYS`. Changing D, L or z_factor
+recomputes the ILM (and, for z_factor, the mesh) in a background thread —
+the numba kernel releases the GIL — while the window keeps drawing the old
+one; the result is uploaded when it is ready.
+
+moderngl-window is imported only by :func:`run_viewer`, so this module (and
+:class:`TerrainViewer`, which takes any window object) imports without it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .camera import OrbitCamera
+from .scene import BACKGROUND, Shading, TerrainScene, load_program
+
+__all__ = ["KEYS", "ViewerSettings", "TerrainViewer", "run_viewer", "check_display", "keys_help",
+           "WINDOW_CLASSES", "NoDisplayError"]
+
+#: Key bindings: moderngl-window key name, action, what it does (shown by ``ilmshade view --help``).
+KEYS = (
+    ("I", "toggle_ilm", "switch the ILM on / off (Lambert × ILM vs Lambert alone)"),
+    ("LEFT", "light_left", "turn the light 15° anticlockwise (azimuth − 15°)"),
+    ("RIGHT", "light_right", "turn the light 15° clockwise (azimuth + 15°)"),
+    ("UP", "light_up", "raise the light 5° (altitude + 5°, at most 90° = overhead)"),
+    ("DOWN", "light_down", "lower the light 5° (altitude − 5°)"),
+    ("Z", "z_up", "more vertical exaggeration (z_factor × 1.25; mesh and ILM recomputed)"),
+    ("X", "z_down", "less vertical exaggeration (z_factor ÷ 1.25; mesh and ILM recomputed)"),
+    ("D", "toggle_directions", "ILM directions D: 8 ↔ 4 (recomputed in the background)"),
+    ("L", "levels_up", "ILM levels L + 1 (recomputed in the background)"),
+    ("K", "levels_down", "ILM levels L − 1, at least 1"),
+    ("C", "toggle_color", "colour: gray ↔ hypsometric"),
+    ("R", "reset_view", "back to the first view"),
+)
+
+#: Window backends of moderngl-window that ``ilmshade view --window`` accepts.
+WINDOW_CLASSES = ("pyglet", "glfw", "sdl2", "pygame2", "pyqt5", "pyside2", "tk", "headless")
+
+#: Degrees of orbit per pixel of mouse drag; zoom factor per wheel step.
+ORBIT_PER_PIXEL = 0.3
+ZOOM_PER_STEP = 0.9
+
+#: Seconds between updates of the on-screen line.
+STATUS_INTERVAL = 0.25
+
+
+class NoDisplayError(RuntimeError):
+    """The desktop viewer cannot open a window (no display, no window library)."""
+
+
+def keys_help() -> str:
+    """The key bindings as lines for ``--help``."""
+    names = {"LEFT": "←", "RIGHT": "→", "UP": "↑", "DOWN": "↓"}
+    return "\n".join(f"  {names.get(key, key):<3} {text}" for key, _, text in KEYS)
+
+
+@dataclass(frozen=True)
+class ViewerSettings:
+    """Everything the keys change.
+
+    ``z_factor``, ``directions``, ``levels`` and ``weights`` define the mesh
+    and its ILM (changing them starts a background job); the rest are
+    uniforms.
+    """
+
+    light_azimuth: float = 315.0
+    light_altitude: float = 45.0
+    ilm: bool = True
+    strength: float = 1.0
+    z_factor: float = 1.0
+    directions: int = 8
+    levels: int = 5
+    weights: str = "uniform"
+    color: str = "gray"
+
+    @property
+    def shading(self) -> Shading:
+        """The uniforms of these settings."""
+        return Shading(self.light_azimuth, self.light_altitude, self.ilm, self.strength)
+
+    @property
+    def terrain_key(self) -> tuple:
+        """What the mesh and ILM depend on."""
+        return (self.z_factor, self.directions, self.levels, self.weights)
+
+
+def _build(hm, settings: ViewerSettings, lod, tile_size):
+    """The geometry for these settings: ILM then mesh (runs in the background thread)."""
+    from ..ilm import intensity_level_map
+    from .lod import terrain_geometry
+
+    ilm = intensity_level_map(hm, settings.directions, settings.levels, settings.weights,
+                              z_factor=settings.z_factor)
+    return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size)
+
+
+class TextOverlay:
+    """One line of text drawn over the view (rasterised with Pillow when it changes)."""
+
+    def __init__(self, ctx, font_size: int = 14):
+        from PIL import ImageFont
+
+        self.ctx = ctx
+        self.program = load_program(ctx, "overlay")
+        corners = np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype=np.float32)
+        self._vbo = ctx.buffer(corners.tobytes())
+        self.vao = ctx.vertex_array(self.program, [(self._vbo, "2f", "in_corner")])
+        try:
+            self.font = ImageFont.load_default(size=font_size)
+        except (TypeError, OSError):  # Pillow without FreeType: the small bitmap font
+            self.font = ImageFont.load_default()
+        self.text = None
+        self.texture = None
+        self.size = (0, 0)
+
+    def set_text(self, text: str) -> None:
+        if text == self.text:
+            return
+        from PIL import Image, ImageDraw
+
+        self.text = text
+        probe = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
+        left, top, right, bottom = probe.textbbox((0, 0), text, font=self.font)
+        width, height = int(right - left) + 12, int(bottom - top) + 10
+        image = Image.new("RGBA", (width, height), (0, 0, 0, 150))
+        ImageDraw.Draw(image).text((6 - left, 5 - top), text, font=self.font, fill=(255, 255, 255, 255))
+        if self.texture is None or self.texture.size != (width, height):
+            if self.texture is not None:
+                self.texture.release()
+            self.texture = self.ctx.texture((width, height), 4)
+        self.texture.write(image.tobytes())
+        self.size = (width, height)
+
+    def draw(self, viewport: tuple[int, int], margin: int = 8) -> None:
+        if self.texture is None:
+            return
+        ctx = self.ctx
+        ctx.disable(ctx.DEPTH_TEST)
+        ctx.enable(ctx.BLEND)
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
+        self.program["viewport"].value = (float(viewport[0]), float(viewport[1]))
+        self.program["rect"].value = (float(margin), float(margin), float(self.size[0]), float(self.size[1]))
+        self.program["text"].value = 0
+        self.texture.use(0)
+        self.vao.render(ctx.TRIANGLE_STRIP)
+        ctx.disable(ctx.BLEND)
+
+    def release(self) -> None:
+        self.vao.release()
+        self._vbo.release()
+        self.program.release()
+        if self.texture is not None:
+            self.texture.release()
+
+
+class TerrainViewer:
+    """An interactive view of a terrain in a moderngl-window window.
+
+    Parameters
+    ----------
+    wnd : moderngl_window BaseWindow
+        The window (pyglet, glfw, ..., or headless); its context is used and
+        its callbacks are set to this viewer's methods.
+    hm : Heightmap
+        The terrain.
+    settings : ViewerSettings
+        Starting light, ILM and z_factor.
+    geometry : TerrainMesh or LodTerrain, optional
+        Already built for ``settings`` (saves computing the ILM again).
+    lod : {"auto", True, False}
+        Tiles with level of detail (see :func:`~.lod.terrain_geometry`).
+    tile_size : int, optional
+        Points per tile side of the tiled path.
+    camera : OrbitCamera, optional
+        Default: the whole terrain from the south, 40° up.
+    """
+
+    def __init__(self, wnd, hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None,
+                 lod="auto", tile_size=None, camera: OrbitCamera | None = None):
+        self.wnd = wnd
+        self.ctx = wnd.ctx
+        self.hm = hm
+        self.settings = settings
+        self.lod = lod
+        self.tile_size = tile_size
+        if geometry is None:
+            geometry = _build(hm, settings, lod, tile_size)
+        self._built_key = settings.terrain_key
+        self.scene = TerrainScene(self.ctx, geometry, settings.color)
+        width, height = self.viewport
+        self.camera = camera or OrbitCamera.framing(geometry.bounds, width / height,
+                                                    points=geometry.framing_points())
+        self.overlay = TextOverlay(self.ctx)
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ilmshade-ilm")
+        self._job: Future | None = None
+        self._job_key = None
+        self._failed_key = None
+        self.error: str | None = None
+        self.frame_ms = 0.0
+        self.draw_ms = 0.0
+        self.frames = 0
+        self._status_at = -math.inf
+        self._actions = {action: getattr(self, "_" + action) for _, action, _ in KEYS}
+        self._keymap = self._bind_keys(wnd)
+        for name in ("render", "resize", "close", "key_event", "mouse_drag_event", "mouse_scroll_event"):
+            setattr(wnd, f"{name}_func", getattr(self, f"on_{name}"))
+
+    # --- state ------------------------------------------------------------------------------
+
+    @property
+    def viewport(self) -> tuple[int, int]:
+        """Framebuffer size in pixels."""
+        width, height = self.wnd.buffer_size
+        return max(int(width), 1), max(int(height), 1)
+
+    @property
+    def busy(self) -> bool:
+        """Whether an ILM / mesh computation is running or waiting to be uploaded."""
+        return self._job is not None
+
+    def status_line(self) -> str:
+        """The on-screen line: what is shown (and what is being computed), light, frame time."""
+        s = self.settings
+        z, d, l, _ = self._built_key  # what the terrain on screen was built with
+        ilm = f"ILM on (D={d}, L={l})" if s.ilm else "ILM off"
+        if self.busy:
+            jz, jd, jl, _ = self._job_key
+            ilm += f" - computing D={jd}, L={jl}" + (f", z x{jz:.3g}" if jz != z else "") + "..."
+        if self.error:
+            ilm += f" - {self.error}"
+        fps = 1000.0 / self.frame_ms if self.frame_ms > 0 else 0.0
+        # Plain ASCII besides the degree sign: Pillow's default font has few other symbols.
+        return (f"{ilm} | light {s.light_azimuth % 360:g}°/{s.light_altitude:g}° | z x{z:.3g} | "
+                f"{s.color} | {self.scene.stats.triangles:,} triangles | "
+                f"frame {self.frame_ms:.1f} ms ({fps:.0f} fps), draw {self.draw_ms:.1f} ms")
+
+    # --- actions (what the keys do; public for scripts and tests) ------------------------------
+
+    def act(self, action: str) -> None:
+        """Do what a key does, by action name (see :data:`KEYS`)."""
+        try:
+            self._actions[action]()
+        except KeyError:
+            raise ValueError(f"unknown viewer action {action!r}; known: {', '.join(self._actions)}") from None
+
+    def _set(self, **changes) -> None:
+        self.settings = replace(self.settings, **changes)
+        self._start_job()
+
+    def _toggle_ilm(self):
+        self._set(ilm=not self.settings.ilm)
+
+    def _light_left(self):
+        self._set(light_azimuth=(self.settings.light_azimuth - 15.0) % 360.0)
+
+    def _light_right(self):
+        self._set(light_azimuth=(self.settings.light_azimuth + 15.0) % 360.0)
+
+    def _light_up(self):
+        self._set(light_altitude=min(90.0, self.settings.light_altitude + 5.0))
+
+    def _light_down(self):
+        self._set(light_altitude=max(0.0, self.settings.light_altitude - 5.0))
+
+    def _z_up(self):
+        self._set(z_factor=self.settings.z_factor * 1.25)
+
+    def _z_down(self):
+        self._set(z_factor=self.settings.z_factor / 1.25)
+
+    def _toggle_directions(self):
+        self._set(directions=4 if self.settings.directions == 8 else 8)
+
+    def _levels_up(self):
+        self._set(levels=self.settings.levels + 1)
+
+    def _levels_down(self):
+        self._set(levels=max(1, self.settings.levels - 1))
+
+    def _toggle_color(self):
+        color = "hypsometric" if self.settings.color == "gray" else "gray"
+        self.settings = replace(self.settings, color=color)
+        self.scene.set_color(color)
+
+    def _reset_view(self):
+        self.camera = self.camera.home()
+
+    # --- background ILM ----------------------------------------------------------------------
+
+    def _start_job(self) -> None:
+        """Compute the mesh and ILM of the current settings if they need it and nothing runs."""
+        if self._job is not None:
+            return  # a newer request is picked up when this one ends
+        settings = self.settings
+        if settings.terrain_key in (self._built_key, self._failed_key):
+            return
+        self._job_key = settings.terrain_key
+        self._job = self._executor.submit(_build, self.hm, settings, self.lod, self.tile_size)
+
+    def poll(self) -> bool:
+        """Upload a finished background result (call once a frame); True if one was uploaded."""
+        job = self._job
+        if job is None or not job.done():
+            return False
+        self._job = None
+        key = self._job_key
+        try:
+            geometry = job.result()
+        except Exception as exc:  # a bad setting: keep the old terrain, say why on screen
+            self.error = " ".join(str(exc).split())
+            self._failed_key = key
+            uploaded = False
+        else:
+            self.error = None
+            self._failed_key = None
+            z_same = key[0] == self._built_key[0]
+            self.scene.set_geometry(geometry, fields=("ilm",) if z_same else None)
+            self._built_key = key
+            uploaded = True
+        self._start_job()  # the keys may have moved on while it ran
+        return uploaded
+
+    def wait(self, timeout: float = 60.0) -> None:
+        """Block until no background job is left (for scripts and tests)."""
+        from concurrent.futures import wait
+
+        deadline = time.monotonic() + timeout
+        while self._job is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("the background ILM computation did not finish in time")
+            wait([self._job], timeout=left)
+            self.poll()
+
+    # --- window callbacks ---------------------------------------------------------------------
+
+    def _bind_keys(self, wnd) -> dict:
+        keys = wnd.keys
+        undefined = "undefined"  # moderngl-window's value for keys a window library lacks
+        mapping = {}
+        for name, action, _ in KEYS:
+            code = getattr(keys, name, undefined)
+            if code is not None and code != undefined and code not in mapping:
+                mapping[code] = action
+        return mapping
+
+    def on_key_event(self, key, action, modifiers) -> None:
+        if action == self.wnd.keys.ACTION_PRESS and key in self._keymap:
+            self.act(self._keymap[key])
+
+    def on_mouse_drag_event(self, x: int, y: int, dx: int, dy: int) -> None:
+        buttons = self.wnd.mouse_states
+        if buttons.left and not (self.wnd.modifiers.shift):
+            self.camera = self.camera.orbit(-dx * ORBIT_PER_PIXEL, dy * ORBIT_PER_PIXEL)
+        elif buttons.right or buttons.middle or buttons.left:
+            height = self.viewport[1]
+            self.camera = self.camera.pan(-dx / height, dy / height)
+
+    def on_mouse_scroll_event(self, x_offset: float, y_offset: float) -> None:
+        self.camera = self.camera.zoom(ZOOM_PER_STEP ** float(y_offset))
+
+    def on_resize(self, width: int, height: int) -> None:
+        pass  # the viewport is read from the window every frame
+
+    def on_close(self) -> None:
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+    def on_render(self, t: float, frame_time: float) -> None:
+        """Draw one frame into the window's framebuffer."""
+        start = time.perf_counter()
+        self.poll()
+        viewport = self.viewport
+        self.ctx.viewport = (0, 0) + viewport
+        self.wnd.clear(*BACKGROUND, 1.0)
+        self.scene.draw(self.camera, viewport, self.settings.shading)
+        self.frames += 1
+        if frame_time > 0:  # smoothed, so the number is readable
+            self.frame_ms = 1000.0 * frame_time if self.frame_ms == 0 else \
+                0.9 * self.frame_ms + 100.0 * frame_time
+        self.draw_ms = 1000.0 * (time.perf_counter() - start)
+        now = time.monotonic()
+        if now - self._status_at >= STATUS_INTERVAL or self.overlay.text is None:
+            self._status_at = now
+            self.overlay.set_text(self.status_line())
+        self.overlay.draw(viewport)
+
+    def release(self) -> None:
+        """Stop the background thread and free the GPU resources (the window stays)."""
+        self._executor.shutdown(wait=True, cancel_futures=True)
+        self.overlay.release()
+        self.scene.release()
+
+
+def _window_class(name: str):
+    if name not in WINDOW_CLASSES:
+        raise ValueError(f"window must be one of {', '.join(WINDOW_CLASSES)}; got {name!r}")
+    try:
+        import moderngl_window
+    except ImportError:
+        raise NoDisplayError(
+            "the viewer needs moderngl-window: pip install 'ilmshade[viewer]'") from None
+    try:
+        return moderngl_window.get_window_cls(f"moderngl_window.context.{name}.Window")
+    except ImportError as exc:
+        raise NoDisplayError(f"window library {name!r} is not usable here ({exc}); "
+                             f"pip install {name} or choose another --window") from None
+
+
+def check_display(window: str = "pyglet"):
+    """The window class to use; raise :class:`NoDisplayError` (one line) if there is no display for it."""
+    import os
+    import sys
+
+    if window != "headless" and sys.platform.startswith("linux") \
+            and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise NoDisplayError("no display to open a window on (DISPLAY is not set); "
+                             "use 'ilmshade render' or 'ilmshade orbit' for pictures without one")
+    return _window_class(window)
+
+
+def run_viewer(hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None, window: str = "pyglet",
+               size=(1280, 800), lod="auto", frames: int | None = None, samples: int = 4) -> TerrainViewer:
+    """Open a window on the terrain and run until it is closed (or for ``frames`` frames).
+
+    Parameters
+    ----------
+    hm : Heightmap
+    settings : ViewerSettings
+    geometry : optional
+        Built for ``settings`` already.
+    window : str
+        moderngl-window backend (:data:`WINDOW_CLASSES`); ``"headless"`` draws
+        offscreen through EGL (for tests and scripts).
+    size : (width, height)
+    lod : {"auto", True, False}
+    frames : int, optional
+        Stop after this many frames.
+    samples : int
+        Multisampling of the window's framebuffer.
+
+    Returns
+    -------
+    TerrainViewer
+        The (released) viewer, with its last settings and camera.
+
+    Raises
+    ------
+    NoDisplayError
+        No display, no moderngl-window, or the window cannot be opened.
+    """
+    cls = check_display(window)
+    options = dict(title="ilmshade view", size=tuple(size), gl_version=(3, 3), vsync=True,
+                   resizable=True, samples=samples, aspect_ratio=None)
+    if window == "headless":
+        options["backend"] = "egl"
+    try:
+        try:
+            wnd = cls(**options)
+        except Exception:
+            if not samples:
+                raise
+            wnd = cls(**dict(options, samples=0))  # no multisampled framebuffer offered
+    except Exception as exc:
+        raise NoDisplayError(f"cannot open a {window} window ({' '.join(str(exc).split()) or type(exc).__name__}); "
+                             "use 'ilmshade render' or 'ilmshade orbit' for pictures without one") from None
+    from moderngl_window.timers.clock import Timer
+
+    viewer = None
+    try:
+        viewer = TerrainViewer(wnd, hm, settings, geometry=geometry, lod=lod)
+        timer = Timer()
+        timer.start()
+        count = 0
+        while not wnd.is_closing and (frames is None or count < frames):
+            current, delta = timer.next_frame()
+            wnd.use()
+            wnd.render(current, delta)
+            if not wnd.is_closing:
+                wnd.swap_buffers()
+            count += 1
+        timer.stop()
+    finally:
+        if viewer is not None:
+            viewer.release()
+        wnd.destroy()
+    return viewer

@@ -1,0 +1,212 @@
+"""``ilmshade render``, ``orbit``, ``view`` and ``demo --3d`` through click's runner.
+
+Each command must write a valid picture or animation, and fail with one
+``Error:`` line, a non-zero exit and nothing written on bad input. Under CI
+(``CI=true``) a missing EGL or moderngl-window fails these tests; elsewhere
+the tests that need them are skipped with the reason.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from ilmshade.cli import main
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.render3d.offscreen import headless_unavailable
+
+from conftest import require as require_tool
+
+
+def require(what: str):
+    """Skip (or, under CI, fail) without EGL ("egl") or an importable module."""
+    if what == "egl":
+        reason = headless_unavailable()
+    else:
+        reason = None if importlib.util.find_spec(what) else f"{what} is not installed"
+    require_tool(not reason, reason)
+
+
+def run(*args, env=None):
+    return CliRunner().invoke(main, [str(a) for a in args], env=env)
+
+
+def assert_failed_cleanly(result, *unwritten, match=None):
+    assert result.exit_code != 0, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert lines and lines[-1].startswith("Error:"), result.output
+    assert sum(line.startswith("Error:") for line in lines) == 1
+    assert "Traceback" not in result.output
+    if match:
+        assert match in lines[-1], lines[-1]
+    for path in unwritten:
+        assert not path.exists()
+        assert not list(path.parent.glob(f".{path.stem}.*"))  # no temporary left
+
+
+@pytest.fixture(scope="module")
+def dem(tmp_path_factory):
+    path = tmp_path_factory.mktemp("dem") / "terrain.npy"
+    np.save(path, mountains_and_valleys(40).z)
+    return path
+
+
+# --- pictures ---------------------------------------------------------------------------------
+
+def test_render_writes_a_png_of_the_size_asked(dem, tmp_path):
+    require("egl")
+    out = tmp_path / "view.png"
+    result = run("render", dem, out, "--size", 64, 48, "--cellsize", 30, 30, "-z", 2,
+                 "--light-azimuth", 270, "--light-altitude", 60, "--elevation", 35, "--azimuth", 200)
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (64, 48) and im.mode == "RGB"
+        pixels = np.asarray(im)
+    assert pixels.std() > 10  # not a blank picture
+    assert f"wrote {out}" in result.output and "Lambert × ILM (D=8, L=5)" in result.output
+    assert "camera 200°/35°" in result.output and "light 270°/60°" in result.output
+
+
+def test_render_without_ilm_and_with_a_ramp(dem, tmp_path):
+    require("egl")
+    plain, deep = tmp_path / "plain.png", tmp_path / "deep.png"
+    common = ("--size", 48, 36, "--cellsize", 30, 30, "--light-altitude", 90, "--samples", 0)
+    assert run("render", dem, plain, "--no-ilm", *common, "-q").exit_code == 0
+    assert run("render", dem, deep, *common, "-q", "--color", "hypsometric").exit_code == 0
+    a, b = np.asarray(Image.open(plain)), np.asarray(Image.open(deep))
+    assert a.shape == b.shape == (36, 48, 3)
+    from ilmshade.render3d.scene import BACKGROUND
+
+    ground = np.any(np.abs(a.astype(int) - [round(255 * c) for c in BACKGROUND]) > 1, axis=-1)
+    assert ground.mean() > 0.3
+    assert np.ptp(a[ground].astype(int), axis=-1).max() <= 1  # gray
+    assert np.ptp(b[ground].astype(int), axis=-1).max() > 30  # coloured
+
+
+def test_render_compare_is_figure_4(dem, tmp_path):
+    require("egl")
+    out = tmp_path / "fig4.png"
+    result = run("render", dem, out, "--compare", "--size", 64, 48, "--cellsize", 30, 30)
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size[0] > 2 * 64 and im.size[0] > im.size[1]
+    assert "figure 4" in result.output
+
+
+def test_orbit_writes_a_looping_gif(dem, tmp_path):
+    require("egl")
+    out = tmp_path / "turn.gif"
+    result = run("orbit", dem, out, "--frames", 4, "--size", 40, 30, "--cellsize", 30, 30, "--fps", 10)
+    assert result.exit_code == 0, result.output
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.n_frames == 4 and im.size == (40, 30)
+        assert im.info.get("loop") == 0 and im.info.get("duration") == 100
+        frames = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            frames.append(np.asarray(im.convert("RGB")))
+    assert not np.array_equal(frames[0], frames[1])  # the camera turned
+    assert "GIF of 4 frames" in result.output
+
+
+def test_orbit_writes_an_mp4(dem, tmp_path):
+    require("egl")
+    require("imageio_ffmpeg")
+    import imageio.v2 as iio2
+
+    out = tmp_path / "turn.mp4"
+    result = run("orbit", dem, out, "--frames", 6, "--size", 48, 32, "--cellsize", 30, 30, "-q")
+    assert result.exit_code == 0, result.output
+    reader = iio2.get_reader(str(out), format="FFMPEG")
+    frames = [frame for frame in reader]
+    reader.close()
+    assert len(frames) == 6 and frames[0].shape == (32, 48, 3)
+
+
+def test_view_runs_a_few_frames_headless(dem):
+    require("egl")
+    require("moderngl_window")
+    result = run("view", dem, "--window", "headless", "--frames", 3, "--size", 96, 64,
+                 "--cellsize", 30, 30, "-L", 3)
+    assert result.exit_code == 0, result.output
+    assert "for 3 frames" in result.output and "D=8, L=3" in result.output
+
+
+def test_demo_3d_adds_figure_4_for_the_default_terrain(tmp_path):
+    require("egl")
+    result = run("demo", tmp_path, "--size", 32, "--3d")
+    assert result.exit_code == 0, result.output
+    figure = tmp_path / "mountains_fig4_3d_lambert_vs_ilm.png"
+    with Image.open(figure) as im:
+        assert im.format == "PNG" and im.size[0] > 1000
+    assert not (tmp_path / "jacksboro_fig4_3d_lambert_vs_ilm.png").exists()
+    assert f"figure 4: {figure}" in result.output
+    assert len(list(tmp_path.glob("*.png"))) == 7
+
+
+# --- errors: one line, non-zero exit, nothing written -----------------------------------------
+
+def test_render_refuses_other_formats_and_existing_files(dem, tmp_path):
+    jpg = tmp_path / "view.jpg"
+    assert_failed_cleanly(run("render", dem, jpg), jpg, match=".png")
+    gif = tmp_path / "x.png"
+    assert_failed_cleanly(run("orbit", dem, gif), gif, match=".gif (GIF) or .mp4 (MP4)")
+    existing = tmp_path / "exists.png"
+    existing.write_bytes(b"keep")
+    assert_failed_cleanly(run("render", dem, existing), match="--overwrite")
+    assert existing.read_bytes() == b"keep"
+    missing = tmp_path / "nope" / "v.png"
+    assert_failed_cleanly(run("render", dem, missing), missing, match="does not exist")
+    out = tmp_path / "v.png"
+    assert_failed_cleanly(run("render", tmp_path / "none.npy", out), out, match="none.npy")
+    assert_failed_cleanly(run("render", dem, out, "--compare", "--no-ilm"), out, match="--no-ilm")
+    assert_failed_cleanly(run("render", dem, out, "-L", 0), out, match="levels")
+    assert_failed_cleanly(run("render", dem, out, "--light-altitude", 95), out)
+    mp4 = tmp_path / "odd.mp4"
+    assert_failed_cleanly(run("orbit", dem, mp4, "--size", 41, 30), mp4, match="even")
+
+
+def test_without_egl_one_clear_line_and_nothing_written(dem, tmp_path):
+    require("egl")
+    out = tmp_path / "v.png"
+    result = run("render", dem, out, env={"GLCONTEXT_LINUX_LIBEGL": "/nonexistent/libEGL.so.1"})
+    assert_failed_cleanly(result, out, match="cannot create a headless OpenGL 3.3 context with EGL")
+    gif = tmp_path / "t.gif"
+    result = run("orbit", dem, gif, env={"GLCONTEXT_LINUX_LIBEGL": "/nonexistent/libEGL.so.1"})
+    assert_failed_cleanly(result, gif, match="apt-get install")
+
+
+def test_view_without_a_display_says_so(dem, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if sys.platform.startswith("linux"):
+        assert_failed_cleanly(run("view", dem), match="no display")
+
+
+# --- help -------------------------------------------------------------------------------------
+
+def test_help_has_examples_and_the_viewer_keys():
+    for command in ("render", "orbit", "view"):
+        result = run(command, "--help")
+        assert result.exit_code == 0
+        assert "Example" in result.output and f"ilmshade {command}" in result.output
+    text = run("view", "--help").output
+    from ilmshade.render3d.viewer import KEYS, keys_help
+
+    for line in keys_help().splitlines():
+        assert line.strip() in text  # the help lists exactly the bindings the viewer has
+    assert len(KEYS) == 12 and "Esc" in text and "left drag" in text
+    assert "figure 4" in run("demo", "--help").output
+
+
+def test_the_command_line_starts_without_opengl():
+    code = ("import sys, ilmshade.cli; print(sorted(m for m in ('moderngl', 'moderngl_window', 'glcontext', "
+            "'imageio', 'ilmshade.render3d.scene') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
