@@ -278,13 +278,13 @@ def skipping(repeats: int = 5, side: int = 1000) -> Table:
     from .ilm import intensity_level_map, unoccluded_bound
 
     mountains = _terrain(side)
-    island = mountains.copy()
-    island = np.maximum(island, np.float32(np.quantile(island, 0.5)))  # a flat sea over half of it
     terrains = {
         "USGS Jacksboro DEM (344×403)": jacksboro_dem().z,
         f"procedural mountains ({side}×{side})": mountains,
-        f"island: the same, sea level at the median ({side}×{side})": island,
     }
+    for sea in (0.5, 0.7, 0.9):  # islands: a flat sea over that share of the terrain
+        terrains[f"island, {sea:.0%} sea ({side}×{side})"] = np.maximum(
+            mountains, np.float32(np.quantile(mountains, sea)))
     table = Table("Reduce the test points — skipping cells nothing can occlude (D = 8, L = 10)",
                   ["terrain", "cells skippable", "skip off (ms)", "skip on (ms)", "auto (ms)",
                    "saved by auto"])
@@ -297,8 +297,8 @@ def skipping(repeats: int = 5, side: int = 1000) -> Table:
         table.rows.append([name, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
                            f"{auto * 1e3:.1f}", f"{1 - auto / off:+.0%}"])
     table.note = ("A cell not lower than the highest cell of the square of radius L around it has "
-                  "ILM = 1; `auto` computes that bound only when a 256-cell sample says at least 5% "
-                  "of the cells qualify.")
+                  "ILM = 1; `auto` computes that bound only when a 256-cell sample says at least 60% "
+                  "of the cells qualify (break-even measured near 60%).")
     return table
 
 

@@ -32,8 +32,11 @@ BACKENDS = ("numba", "numpy")
 WEIGHT_SUM_TOLERANCE = 1e-6
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
-#: least this share of the cells qualifies (below it the test costs more than it saves).
-SKIP_MIN_FRACTION = 0.05
+#: least this share of the cells qualifies. Measured (docs/benchmarks.md, 1000×1000,
+#: D = 8, L = 10): skipping 42% of the cells costs 4% more than not skipping,
+#: 63% saves 6%, 85% saves 42% — computing the bound and breaking rows into
+#: runs eat most of the gain below about 60%.
+SKIP_MIN_FRACTION = 0.6
 
 #: Cells sampled to estimate that share before computing the full bound.
 SKIP_SAMPLES = 256
@@ -160,8 +163,8 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
     skip : {"auto", True, False}
         Skip cells that nothing within reach can occlude — a cell not lower
         than any cell in the square of radius L around it has ILM = 1 (the
-        paper's "reduce the test points"). ``"auto"`` skips when at least 5%
-        of the cells qualify. The result is the same either way (numba backend).
+        paper's "reduce the test points"). ``"auto"`` skips when at least 60%
+        of the cells qualify (below that it does not pay). The result is the same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
 
