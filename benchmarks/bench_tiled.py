@@ -42,15 +42,9 @@ ILMSHADE = str(Path(sys.executable).with_name("ilmshade"))
 
 
 def machine() -> dict:
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    from ilmshade.bench import cpu_model
+
+    cpu = cpu_model()
     import dask
     import distributed
     import numba

@@ -63,30 +63,30 @@ def median_time(fn, repeats: int = 5, warmup: int = 1) -> float:
     return statistics.median(times)
 
 
+def cpu_model() -> str:
+    """The CPU's model name and widest vector unit, e.g. ``"AMD EPYC (AVX-512)"``."""
+    cpu, flags = platform.processor() or platform.machine(), ""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            text = f.read()
+    except OSError:
+        return cpu
+    for line in text.splitlines():
+        if line.startswith("model name"):
+            cpu = line.split(":", 1)[1].strip()
+            break
+    flags = "AVX-512" if "avx512f" in text else ("AVX2" if "avx2" in text else "")
+    return f"{cpu} ({flags})" if flags else cpu
+
+
 def machine() -> dict:
     """CPU model, cores, library versions and date: stated beside every table."""
     import numba
     import rasterio
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    flags = ""
-    try:
-        with open("/proc/cpuinfo") as f:
-            text = f.read()
-        flags = "AVX-512" if "avx512f" in text else ("AVX2" if "avx2" in text else "")
-    except OSError:
-        pass
     return {
         "date": _dt.date.today().isoformat(),
-        "cpu": f"{cpu} ({flags})" if flags else cpu,
+        "cpu": cpu_model(),
         "cores": os.cpu_count(),
         "python": platform.python_version(),
         "numpy": np.__version__,

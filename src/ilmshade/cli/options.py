@@ -177,14 +177,17 @@ def check_ilm_parameters(directions: int, levels: int, weights) -> None:
     resolve_weights(weights, levels)
 
 
-def prepare_output(input_path: Path, output_path: Path, overwrite: bool) -> None:
-    """Check OUT before any work: writable folder, supported format, not IN, not clobbering."""
+def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None) -> None:
+    """Check OUT before any work: writable folder, supported format, not IN, not clobbering.
+
+    ``formats`` (extension → name) replaces the raster formats for other outputs.
+    """
     from ..errors import OutputError
     from ..io import check_output_path
 
     if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
         raise OutputError(f"{output_path} is also the input; write the result to another file")
-    check_output_path(output_path, overwrite=overwrite)
+    check_output_path(output_path, overwrite=overwrite, formats=formats)
 
 
 def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,

@@ -6,12 +6,11 @@ defined here; moderngl and numpy are imported only when a command runs.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, progress_bar,
+from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
                       quiet_option, read_input, reports_errors, say, terrain_options)
 
 
@@ -77,27 +76,8 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
         A wrong extension, a missing or unwritable folder, OUT is a folder or
         the input, or OUT exists without ``overwrite``.
     """
-    from ..errors import OutputError
-
-    suffix = output_path.suffix.lower()
-    if suffix not in suffixes:
-        what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
-        accepted = " or ".join(f"{s} ({name})" for s, name in suffixes.items())
-        raise OutputError(f"{output_path}: {what}; the output must end in {accepted}")
-    if output_path.is_dir():
-        raise OutputError(f"{output_path} is a folder; give the name of the file to write")
-    if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
-        raise OutputError(f"{output_path} is also the input; write the result to another file")
-    folder = output_path.parent
-    if not folder.exists():
-        raise OutputError(f"output folder {folder} does not exist; create it first")
-    if not folder.is_dir():
-        raise OutputError(f"output folder {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"output folder {folder} is not writable")
-    if not overwrite and os.path.lexists(output_path):
-        raise OutputError(f"{output_path} exists; pass --overwrite to replace it")
-    return suffixes[suffix]
+    prepare_output(input_path, output_path, overwrite, formats=suffixes)
+    return suffixes[output_path.suffix.lower()]
 
 
 def terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed: bool = True):

@@ -296,7 +296,7 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
 # --------------------------------------------------------------------------- writing
 
 
-def check_output_path(path, overwrite: bool = False) -> Path:
+def check_output_path(path, overwrite: bool = False, formats=None) -> Path:
     """Check, before any work, that ``path`` can be written.
 
     Parameters
@@ -305,6 +305,9 @@ def check_output_path(path, overwrite: bool = False) -> Path:
         Output file: ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``.
     overwrite : bool
         Allow replacing an existing file.
+    formats : dict, optional
+        Accepted lower-case extensions → format name, for outputs other than
+        rasters (e.g. ``{".gif": "GIF"}``); default :data:`OUTPUT_FORMATS`.
 
     Returns
     -------
@@ -329,9 +332,12 @@ def check_output_path(path, overwrite: bool = False) -> Path:
     """
     out = Path(os.fspath(path))
     suffix = out.suffix.lower()
-    if suffix not in OUTPUT_FORMATS:
+    accepted = _OUTPUT_LIST
+    if formats is not None:
+        accepted = " or ".join(f"{s} ({name})" for s, name in formats.items())
+    if suffix not in (OUTPUT_FORMATS if formats is None else formats):
         what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
-        raise OutputError(f"{out}: {what}; the output must end in {_OUTPUT_LIST}")
+        raise OutputError(f"{out}: {what}; the output must end in {accepted}")
     if out.is_dir():
         raise OutputError(f"{out} is a folder; give the name of the file to write")
     folder = out.parent

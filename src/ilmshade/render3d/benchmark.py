@@ -36,21 +36,13 @@ INTERACTIVE_MS = 1000.0 / 30.0
 
 def machine() -> dict:
     """CPU, cores, library versions and the date."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
     import moderngl
     import numba
 
     from .. import __version__
+    from ..bench import cpu_model
 
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "numba": numba.__version__, "moderngl": moderngl.__version__,
             "ilmshade": __version__, "date": datetime.date.today().isoformat()}
 
