@@ -10,16 +10,8 @@ from pathlib import Path
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
+from .options import (_compose, check_ilm_parameters, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
                       quiet_option, read_input, reports_errors, say, terrain_options)
-
-
-def _compose(*decorators):
-    def apply(fn):
-        for decorator in reversed(decorators):
-            fn = decorator(fn)
-        return fn
-    return apply
 
 
 camera_options = _compose(
