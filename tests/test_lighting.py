@@ -421,7 +421,7 @@ def test_shade_validates(terrain):
     with pytest.raises(ValueError, match="altitude"):
         shade(terrain, altitude=-5)
     with pytest.raises(ValueError, match="directions"):
-        shade(terrain, directions=5, strength=0)
+        shade(terrain, directions=0, strength=0)
     with pytest.raises(ValueError, match="backend"):
         shade(terrain, backend="fortran")
 

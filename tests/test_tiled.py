@@ -145,8 +145,8 @@ def test_errors_are_raised_at_call_time_not_compute_time():
     lazy = da.from_array(terrain(), chunks=7)
     with pytest.raises(ValueError, match="levels must be at least 1"):
         intensity_level_map(lazy, levels=0)
-    with pytest.raises(ValueError, match="directions must be 4 or 8"):
-        intensity_level_map(lazy, directions=6)
+    with pytest.raises(ValueError, match="directions must be at least 1"):
+        intensity_level_map(lazy, directions=0)
     with pytest.raises(ValueError, match="altitude"):
         lambert(lazy, altitude=95)
     with pytest.raises(ValueError, match="strength"):

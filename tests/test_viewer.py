@@ -117,10 +117,10 @@ def test_ilm_and_z_factor_change_in_the_background(viewer):
     viewer.wait(timeout=60)
     frame(viewer)
     s = viewer.settings
-    assert (s.levels, s.directions, s.z_factor) == (4, 4, 1.25)
+    assert (s.levels, s.directions, s.z_factor) == (4, 16, 1.25)
     assert viewer.scene.geometry.z_factor == 1.25
     assert viewer.scene.geometry.positions[:, 2].max() == pytest.approx(1.25 * z_before, rel=1e-6)
-    assert "ILM on (D=4, L=4)" in viewer.status_line() and "z x1.25" in viewer.status_line()
+    assert "ILM on (D=16, L=4)" in viewer.status_line() and "z x1.25" in viewer.status_line()
     viewer.act("z_down")
     viewer.act("levels_down")
     viewer.act("levels_down")

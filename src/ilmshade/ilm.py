@@ -8,7 +8,8 @@ terrain.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,8 +23,27 @@ WEIGHT_PRESETS: dict[str, Callable[[int], np.ndarray]] = {
     "inverse": lambda L: 1.0 / np.arange(1, L + 1, dtype=np.float64),
 }
 
-#: The directions the grid-exact ILM supports, and their grid steps.
+#: The paper's grid directions (SPEC §2 order); other D are angle sectors (SPEC §6).
 DIRECTION_STEPS = {8: STEPS_8, 4: STEPS_4}
+
+#: Most directions accepted (one every 0.35°: far more than any grid can tell apart).
+MAX_DIRECTIONS = 1024
+
+#: Rules for condition (b) of v(i): ``height`` (the paper: a level below an earlier
+#: level does not count) and ``angle`` (a level below the horizon seen so far does not count).
+RULES = ("height", "angle")
+
+#: How levels are sampled along a ray: every one, or sparse (:func:`level_distances`).
+SAMPLINGS = ("auto", "every", "sparse")
+
+#: Sparse sampling takes every level up to this one, then levels that grow by
+#: :data:`SPARSE_RATIO` each, so a ray of L levels costs O(log L) samples.
+SPARSE_DENSE = 16
+SPARSE_RATIO = 1.2
+
+#: Offsets closer than this to a whole number of cells are that whole number, so
+#: the axes and diagonals land exactly on cells (cos 90° is 6e-17, not 0).
+SNAP = 1e-9
 
 #: Backends of :func:`intensity_level_map`.
 BACKENDS = ("numba", "numpy")
@@ -122,7 +142,7 @@ def resolve_weights(weights, levels: int) -> np.ndarray:
 
 
 def direction_steps(directions: int) -> tuple[tuple[int, int], ...]:
-    """Grid steps (drow, dcol) of the D directions, in SPEC §2 order.
+    """Grid steps (drow, dcol) of the paper's D = 4 or 8 directions, in SPEC §2 order.
 
     Examples
     --------
@@ -132,25 +152,233 @@ def direction_steps(directions: int) -> tuple[tuple[int, int], ...]:
     directions = _check_int("directions", directions, 1)
     if directions not in DIRECTION_STEPS:
         raise ValueError(
-            f"directions must be 4 or 8 (the grid directions of the paper); got {directions}"
+            f"directions must be 4 or 8 for grid steps; got {directions} (other D are angle sectors: "
+            "see direction_vectors)"
         )
     return DIRECTION_STEPS[directions]
 
 
-def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="uniform",
-                        cellsize=None, z_factor: float = 1.0, *, backend: str = "numba",
+def _snap(values: np.ndarray) -> np.ndarray:
+    nearest = np.round(values)
+    return np.where(np.abs(values - nearest) < SNAP, nearest, values) + 0.0  # no −0
+
+
+def direction_vectors(directions: int) -> np.ndarray:
+    """One step (drow, dcol) along each of D evenly spaced azimuths (SPEC §6), shape (D, 2).
+
+    Direction k points at the angle 2πk/D clockwise from east on the map
+    (east, then south-east, south, ...: the order of SPEC §2). A step is one
+    cell along the ray's major axis, as a line-drawing algorithm steps: it
+    reaches the next row or column, so for D = 4 and 8 the steps are exactly
+    the paper's grid steps, and level i lands on the i-th cell along them.
+
+    Examples
+    --------
+    >>> direction_vectors(8).astype(int).tolist() == [list(s) for s in direction_steps(8)]
+    True
+    >>> direction_vectors(16)[1].round(4).tolist()  # east-south-east, 22.5° below east
+    [0.4142, 1.0]
+    """
+    directions = _check_int("directions", directions, 1)
+    if directions > MAX_DIRECTIONS:
+        raise ValueError(f"directions must be at most {MAX_DIRECTIONS}; got {directions}")
+    angle = 2.0 * np.pi * np.arange(directions) / directions
+    unit = np.stack([np.sin(angle), np.cos(angle)], axis=1)
+    return _snap(unit / np.abs(unit).max(axis=1, keepdims=True))
+
+
+def resolve_levels(levels) -> tuple[int, ...]:
+    """L as a tuple of scales: one int for the paper's ILM, several for a multi-scale ILM.
+
+    Accepts an int, a sequence of ints or a comma-separated string (``"5,20,80"``).
+
+    Examples
+    --------
+    >>> resolve_levels(5), resolve_levels("80, 5,20")
+    ((5,), (5, 20, 80))
+    """
+    if isinstance(levels, str):
+        try:
+            levels = [int(part) for part in levels.split(",")]
+        except ValueError:
+            raise ValueError(
+                f"levels {levels!r} is not a whole number or a list of them: give L, e.g. 10, "
+                "or several scales, e.g. 5,20,80"
+            ) from None
+    if isinstance(levels, (int, np.integer)) and not isinstance(levels, bool):
+        return (_check_int("levels", levels, 1),)
+    try:
+        scales = [_check_int("levels", value, 1) for value in levels]
+    except TypeError:
+        raise TypeError(f"levels must be an integer or a sequence of integers; got {levels!r}") from None
+    if not scales:
+        raise ValueError("levels must hold at least one scale")
+    if len(set(scales)) != len(scales):
+        raise ValueError(f"levels {scales} names a scale twice; give each scale once")
+    return tuple(sorted(scales))
+
+
+def level_distances(longest: int, sampling: str) -> np.ndarray:
+    """The levels a ray samples, in steps: every level 1..L, or sparse ones.
+
+    Sparse sampling takes every level up to :data:`SPARSE_DENSE`, then levels
+    that grow by :data:`SPARSE_RATIO` each (rounded to whole steps) up to L,
+    so a ray costs O(log L) samples; each sample stands for the levels nearest
+    to it (:func:`ray_plan` adds up their weights).
+
+    Examples
+    --------
+    >>> level_distances(5, "every").tolist()
+    [1, 2, 3, 4, 5]
+    >>> level_distances(40, "sparse").tolist()
+    [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 19, 23, 28, 34, 40]
+    """
+    if sampling == "every" or longest <= SPARSE_DENSE:
+        return np.arange(1, longest + 1)
+    distances = list(range(1, SPARSE_DENSE + 1))
+    while distances[-1] < longest:
+        distances.append(min(longest, max(distances[-1] + 1, round(distances[-1] * SPARSE_RATIO))))
+    return np.array(distances)
+
+
+def _bucket_weights(distances: np.ndarray, level_weights: np.ndarray) -> np.ndarray:
+    """Weights of sampled levels: each level 1..L gives its weight to the nearest sample."""
+    levels = np.arange(1, level_weights.size + 1)
+    above = np.searchsorted(distances, levels)  # distances[above] >= level
+    below = np.maximum(above - 1, 0)
+    nearer_below = (levels - distances[below]) < (distances[above] - levels)
+    nearest = np.where(nearer_below, below, above)
+    return np.bincount(nearest, weights=level_weights, minlength=distances.size)
+
+
+@dataclass(frozen=True)
+class RayPlan:
+    """Where every ray samples and what each sample weighs: what the kernels compute from.
+
+    ``row_off[d, k]``, ``col_off[d, k]``: the k-th sample of direction d, in
+    cells from the test point (fractional offsets are interpolated bilinearly);
+    ``weights[k]``: its weight w_k (all directions alike); ``rule``: condition
+    (b) of v(i). Build one with :func:`ray_plan`.
+    """
+
+    row_off: np.ndarray
+    col_off: np.ndarray
+    weights: np.ndarray
+    rule: str = "height"
+
+    @property
+    def directions(self) -> int:
+        return self.row_off.shape[0]
+
+    @property
+    def reach(self) -> int:
+        """Cells from the test point to the farthest cell any sample reads (the tiling halo)."""
+        far = max(np.abs(self.row_off).max(initial=0.0), np.abs(self.col_off).max(initial=0.0))
+        return int(np.ceil(far))
+
+    @property
+    def samples(self) -> int:
+        """Samples per ray (K)."""
+        return self.row_off.shape[1]
+
+
+def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "height",
+             step: float = 1.0, sampling: str = "auto") -> RayPlan:
+    """Validate the ILM's parameters and lay out its rays (SPEC §2 and §6).
+
+    Parameters
+    ----------
+    directions : int
+        D ≥ 1 evenly spaced azimuths (:func:`direction_vectors`); 4 and 8 are the paper's.
+    levels : int, sequence of int or str
+        L, or several scales (e.g. ``(5, 20, 80)``) for a multi-scale ILM: the
+        mean of the ILMs of every scale, computed in one pass (a level's v(i)
+        does not depend on L, so the scales share their levels; each level
+        weighs the mean of its weights in every scale that reaches it).
+    weights : str or sequence of float
+        As for :func:`resolve_weights`; with several scales, a preset name
+        applied to each scale.
+    rule : {"height", "angle"}
+        Condition (b) of v(i): ``"height"`` (the paper) — a level lower than
+        an earlier level of the ray does not count; ``"angle"`` (the horizon
+        rule) — a level whose elevation angle is lower than an earlier
+        level's, i.e. below the horizon seen so far, does not count.
+    step : float
+        Levels are ``i·step`` steps out (default 1: every cell); a step is one
+        cell along the ray's major axis (:func:`direction_vectors`).
+    sampling : {"auto", "every", "sparse"}
+        Sample every level, or sparse levels (:func:`level_distances`; far
+        levels stand for their neighbours). ``"auto"``: every level for one
+        L, sparse for several scales.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Any parameter out of range, naming it and what it accepts.
+
+    Examples
+    --------
+    >>> plan = ray_plan(8, 3)
+    >>> plan.row_off[1].tolist(), plan.col_off[1].tolist()  # south-east: (1, 1), (2, 2), (3, 3)
+    ([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    >>> ray_plan(16, (5, 20, 80)).samples, ray_plan(16, (5, 20, 80)).reach
+    (25, 80)
+    """
+    vectors = direction_vectors(directions)
+    scales = resolve_levels(levels)
+    if rule not in RULES:
+        raise ValueError(f"rule must be one of {', '.join(RULES)}; got {rule!r}")
+    if sampling not in SAMPLINGS:
+        raise ValueError(f"sampling must be one of {', '.join(SAMPLINGS)}; got {sampling!r}")
+    try:
+        step = float(step)
+    except (TypeError, ValueError):
+        raise TypeError(f"step must be a number of cells; got {step!r}") from None
+    if not (np.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a positive number of cells; got {step}")
+    longest = scales[-1]
+    if len(scales) == 1:
+        level_weights = resolve_weights(weights, longest)
+    else:
+        if not (isinstance(weights, str) and weights.strip().lower() in WEIGHT_PRESETS):
+            raise ValueError(
+                f"with several scales ({', '.join(map(str, scales))}) weights must be a preset "
+                f"({', '.join(WEIGHT_PRESETS)}), applied to each scale; got {weights!r}"
+            )
+        level_weights = np.zeros(longest)
+        for scale in scales:
+            level_weights[:scale] += resolve_weights(weights, scale) / len(scales)
+    if sampling == "auto":
+        sampling = "every" if len(scales) == 1 else "sparse"
+    distances = level_distances(longest, sampling)
+    if longest * step > 1e6:
+        raise ValueError(f"levels × step reach {longest * step:g} cells; keep the reach below a million")
+    along = distances[None, :, None] * step * vectors[:, None, :]  # (D, K, 2)
+    along = _snap(along)
+    return RayPlan(row_off=np.ascontiguousarray(along[..., 0]),
+                   col_off=np.ascontiguousarray(along[..., 1]),
+                   weights=_bucket_weights(distances, level_weights), rule=rule)
+
+
+def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
+                        cellsize=None, z_factor: float = 1.0, *, rule: str = "height",
+                        step: float = 1.0, sampling: str = "auto", backend: str = "numba",
                         skip="auto",
                         progress: Callable[[int, int], None] | None = None) -> np.ndarray:
-    """The Intensity Level Map of a heightmap (SPEC §2, equations 2–5).
+    """The Intensity Level Map of a heightmap (SPEC §2, equations 2–5, and §6).
 
     Parameters
     ----------
     z : ndarray or Heightmap
         Heights, 2-D; NaN is nodata.
     directions : int
-        D, 8 (E, SE, S, SW, W, NW, N, NE; the default) or 4 (E, S, W, N).
-    levels : int
-        L ≥ 1, how many steps each direction looks out (default 5).
+        D: 8 (E, SE, S, SW, W, NW, N, NE; the default) or 4 (E, S, W, N) are
+        the paper's grid directions; any other D ≥ 1 gives evenly spaced
+        azimuths ("angle sectors") sampled by bilinear interpolation.
+    levels : int, sequence of int or str
+        L ≥ 1, how many steps each direction looks out (default 5); several
+        scales (e.g. ``(5, 20, 80)``) give the multi-scale ILM, the mean of the
+        ILMs of every scale (see :func:`ray_plan`).
     weights : str or sequence of float
         ``"uniform"`` (default, the paper's), ``"linear"``, ``"inverse"``, or
         L positive numbers summing to 1 (see :func:`resolve_weights`).
@@ -158,13 +386,22 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
         Cell size in height units; default the Heightmap's, or 1.
     z_factor : float
         Vertical exaggeration applied to the heights first (default 1).
+    rule : {"height", "angle"}
+        Condition (b) of v(i): the paper's height rule (default) or the
+        horizon rule, where a level counts only above the horizon seen so far.
+    step : float
+        Level i is i·step cells out along the ray's major axis (default 1).
+    sampling : {"auto", "every", "sparse"}
+        Every level, or sparse far levels (O(log L) samples per ray); ``"auto"``
+        is every level for one L and sparse for several scales.
     backend : {"numba", "numpy"}
         The parallel numba kernel (default) or the plain numpy reference.
     skip : {"auto", True, False}
         Skip cells that nothing within reach can occlude — a cell not lower
         than any cell in the square of radius L around it has ILM = 1 (the
         paper's "reduce the test points"). ``"auto"`` skips when at least 60%
-        of the cells qualify (below that it does not pay). The result is the same either way (numba backend).
+        of the cells qualify (below that it does not pay). The result is the
+        same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
 
@@ -196,51 +433,59 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
         from . import tiled
 
         return tiled.intensity_level_map(z, directions, levels, weights, cellsize, z_factor,
-                                         backend=backend)
-    steps = direction_steps(directions)
-    levels = _check_int("levels", levels, 1)
-    w = resolve_weights(weights, levels)
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+                                         rule=rule, step=step, sampling=sampling, backend=backend)
+    plan = ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+    check_backend(backend)
     if skip not in ("auto", True, False):
         raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     heights, dy, dx = as_grid(z, cellsize, z_factor)
+    return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
+                    progress=progress)
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` if it is one of :data:`BACKENDS`, else a ValueError naming them."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    return backend
+
+
+#: Kernel modes (:func:`ilmshade.kernels.ilm_numba.ray_rows`) of the two rules.
+RULE_MODES = {"height": 0, "angle": 1}
+
+
+def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, *, backend: str = "numba",
+             skip=False, progress=None) -> np.ndarray:
+    """Validated heights and rays → the kernel's product.
+
+    ``mode``: 0 and 1 the ILM by the height and angle rules, 2 the sky-view
+    factor, 3 positive openness (:mod:`ilmshade.horizon`). The numba kernel
+    runs in blocks of rows when reporting progress.
+    """
     if backend == "numpy":
-        return ilm_numpy(heights, steps, w, dy, dx)
-    return ilm_numba(heights, steps, w, dy, dx, skip=skip, progress=progress)
+        from .kernels.reference import rays_reference
 
-
-def ilm_numpy(heights, steps, weights, dy, dx) -> np.ndarray:
-    """Validated inputs → ILM by the numpy reference kernel."""
-    from .kernels.reference import ilm_reference
-
-    return ilm_reference(heights, steps, weights, dy, dx)
-
-
-def ilm_numba(heights, steps: Sequence[tuple[int, int]], weights, dy, dx, *,
-              skip="auto", progress=None) -> np.ndarray:
-    """Validated inputs → ILM by the numba kernel, in blocks of rows when reporting progress."""
-    from .kernels.ilm_numba import ilm_rows
+        return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, mode)
+    from .kernels.ilm_numba import ray_rows
     from .kernels.jit import threads_for
 
     rows = heights.shape[0]
-    drows = np.array([s[0] for s in steps], dtype=np.int64)
-    dcols = np.array([s[1] for s in steps], dtype=np.int64)
-    weights = np.ascontiguousarray(weights, dtype=np.float64)
-    with threads_for(heights.size * len(steps) * len(weights)):
-        bound = unoccluded_bound(heights, len(weights), skip)
+    weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
+    with threads_for(heights.size * plan.directions * plan.samples):
+        bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False)
         out = np.empty(heights.shape, dtype=np.float32)
         block = rows if progress is None else PROGRESS_BLOCK_ROWS
         for start in range(0, rows, block):
             stop = min(rows, start + block)
-            ilm_rows(heights, drows, dcols, weights, dy, dx, out, start, stop, bound)
+            ray_rows(heights, plan.row_off, plan.col_off, weights, dy, dx, mode, out, start, stop,
+                     bound)
             if progress is not None:
                 progress(stop, rows)
     return out
 
 
-def unoccluded_bound(heights: np.ndarray, levels: int, skip) -> np.ndarray:
-    """The kernel's ``bound``: the highest height within reach, or empty for no skipping.
+def unoccluded_bound(heights: np.ndarray, reach: int, skip) -> np.ndarray:
+    """The kernel's ``bound``: the highest height within ``reach`` cells, or empty for no skipping.
 
     With ``skip="auto"`` the bound is kept only if at least
     :data:`SKIP_MIN_FRACTION` of the cells are not lower than it; a sample of
@@ -252,10 +497,10 @@ def unoccluded_bound(heights: np.ndarray, levels: int, skip) -> np.ndarray:
     if skip is False:
         return empty
     if (skip == "auto" and heights.size > 4 * SKIP_SAMPLES
-            and sampled_unoccluded_share(heights, levels, SKIP_SAMPLES) < SKIP_MIN_FRACTION):
+            and sampled_unoccluded_share(heights, reach, SKIP_SAMPLES) < SKIP_MIN_FRACTION):
         return empty
     bound = np.empty_like(heights)
-    square_max(heights, levels, bound)
+    square_max(heights, reach, bound)
     if skip == "auto" and np.count_nonzero(heights >= bound) < SKIP_MIN_FRACTION * heights.size:
         return empty
     return bound

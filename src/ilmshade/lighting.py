@@ -234,7 +234,8 @@ def _combine_into(light: np.ndarray, level: np.ndarray, strength: float) -> np.n
 
 
 def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
-          z_factor: float = 1.0, *, directions: int = 8, levels: int = 5, weights="uniform",
+          z_factor: float = 1.0, *, directions: int = 8, levels=5, weights="uniform",
+          rule: str = "height", step: float = 1.0, sampling: str = "auto",
           strength: float = 1.0, ilm=None, backend: str = "numba") -> np.ndarray:
     """Shaded intensity with depth: Lambert × ILM (SPEC §3, §4).
 
@@ -249,7 +250,7 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     z_factor : float
         Vertical exaggeration applied to the heights first (default 1); used
         by both the light and the ILM.
-    directions, levels, weights
+    directions, levels, weights, rule, step, sampling
         ILM parameters (see :func:`ilmshade.ilm.intensity_level_map`);
         ignored when ``ilm`` is given.
     strength : float
@@ -286,8 +287,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
         from . import tiled
 
         return tiled.shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
-                           levels=levels, weights=weights, strength=strength, ilm=ilm,
-                           backend=backend)
+                           levels=levels, weights=weights, rule=rule, step=step,
+                           sampling=sampling, strength=strength, ilm=ilm, backend=backend)
     azimuth = _check_azimuth(azimuth)
     altitude = _check_altitude(altitude)
     strength = _check_strength(strength)
@@ -299,12 +300,10 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
                 f"ilm must have the heightmap's shape {heights.shape}; got {level.shape}"
             )
     else:
-        from .ilm import BACKENDS, direction_steps, intensity_level_map, resolve_weights
+        from .ilm import check_backend, intensity_level_map, ray_plan
 
-        direction_steps(directions)
-        resolve_weights(weights, levels)
-        if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+        ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+        check_backend(backend)
     if ilm is None and strength == 0.0:
         # Lambert alone: the ILM would be multiplied by zero.
         level = np.ones(heights.shape, dtype=np.float32)
@@ -312,8 +311,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
 
         # Heights already carry z_factor; pass the per-row cell sizes as they are.
         level = intensity_level_map(heights, directions=directions, levels=levels,
-                                    weights=weights, cellsize=(dy, dx), z_factor=1.0,
-                                    backend=backend)
+                                    weights=weights, cellsize=(dy, dx), z_factor=1.0, rule=rule,
+                                    step=step, sampling=sampling, backend=backend)
     from .kernels.horn import lambert_kernel
 
     light = lambert_kernel(heights, dy, dx, azimuth, altitude)
@@ -321,8 +320,9 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
 
 
 def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
-                cellsize=None, z_factor: float = 1.0, *, directions: int = 8, levels: int = 5,
-                weights="uniform", strength: float = 1.0, ilm=None,
+                cellsize=None, z_factor: float = 1.0, *, directions: int = 8, levels=5,
+                weights="uniform", rule: str = "height", step: float = 1.0,
+                sampling: str = "auto", strength: float = 1.0, ilm=None,
                 backend: str = "numba") -> np.ndarray:
     """A colour per cell, by height, times the shaded intensity (SPEC §4).
 
@@ -339,7 +339,7 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
         channels), ``"hypsometric"`` (:func:`hypsometric_ramp`), the path of a
         GDAL color-relief text file, or a :class:`ColorRamp`
         (see :func:`resolve_color`).
-    azimuth, altitude, cellsize, z_factor, directions, levels, weights, strength, ilm, backend
+    azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step, sampling, strength, ilm, backend
         As for :func:`shade`.
 
     Returns
@@ -366,8 +366,8 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     ramp = resolve_color(color)
     heights = z.z if isinstance(z, Heightmap) else float_heights(z)
     intensity = shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
-                      levels=levels, weights=weights, strength=strength, ilm=ilm,
-                      backend=backend)
+                      levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
+                      strength=strength, ilm=ilm, backend=backend)
     rgb = ramp(heights)[..., :3]
     # NaN cells: the intensity is NaN there, so all three channels are NaN.
     return (rgb * intensity[..., None]).astype(np.float32)

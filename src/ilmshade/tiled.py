@@ -147,7 +147,7 @@ class WindowProduct:
     ----------
     kind : {"ilm", "lambert", "shade"}
         What to compute.
-    directions, levels, weights, backend
+    directions, levels, weights, rule, step, sampling, backend
         ILM parameters (see :func:`ilmshade.ilm.intensity_level_map`).
     azimuth, altitude, strength
         Light parameters (see :func:`ilmshade.lighting.shade`).
@@ -166,8 +166,11 @@ class WindowProduct:
 
     kind: str
     directions: int = 8
-    levels: int = 5
+    levels: Any = 5
     weights: Any = "uniform"
+    rule: str = "height"
+    step: float = 1.0
+    sampling: str = "auto"
     azimuth: float = 315.0
     altitude: float = 45.0
     strength: float = 1.0
@@ -179,10 +182,18 @@ class WindowProduct:
 
     @property
     def halo(self) -> int:
-        """Cells a window needs beyond the cells it computes: L for the ILM, 1 for Horn."""
+        """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for Horn."""
         if self.kind == "lambert" or (self.kind == "shade" and self.strength == 0.0):
             return 1
-        return max(1, int(self.levels))
+        from .ilm import ray_plan
+
+        return max(1, ray_plan(**self.ilm_parameters).reach)
+
+    @property
+    def ilm_parameters(self) -> dict:
+        """The ILM's parameters, as keywords of :func:`ilmshade.ilm.intensity_level_map`."""
+        return dict(directions=self.directions, levels=self.levels, weights=self.weights,
+                    rule=self.rule, step=self.step, sampling=self.sampling)
 
     @property
     def bands(self) -> int:
@@ -221,16 +232,15 @@ class WindowProduct:
         if self.kind == "ilm":
             from .ilm import intensity_level_map as ilm
 
-            return ilm(heights, self.directions, self.levels, self.weights, cellsize=cellsize,
-                       z_factor=self.z_factor, backend=self.backend)
+            return ilm(heights, **self.ilm_parameters, cellsize=cellsize, z_factor=self.z_factor,
+                       backend=self.backend)
         from . import lighting
 
         if self.kind == "lambert":
             return lighting.lambert(heights, self.azimuth, self.altitude, cellsize=cellsize,
                                     z_factor=self.z_factor)
-        common = dict(cellsize=cellsize, z_factor=self.z_factor, directions=self.directions,
-                      levels=self.levels, weights=self.weights, strength=self.strength,
-                      backend=self.backend)
+        common = dict(cellsize=cellsize, z_factor=self.z_factor, **self.ilm_parameters,
+                      strength=self.strength, backend=self.backend)
         if self.ramp is None:
             return lighting.shade(heights, self.azimuth, self.altitude, **common)
         return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, **common)
@@ -440,8 +450,9 @@ def _nodata_of(arr) -> float | None:
     return None
 
 
-def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="uniform", cellsize=None,
-                        z_factor: float = 1.0, *, backend: str = "numba"):
+def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform", cellsize=None,
+                        z_factor: float = 1.0, *, rule: str = "height", step: float = 1.0,
+                        sampling: str = "auto", backend: str = "numba"):
     """The ILM of a dask array or DataArray, lazily (see :func:`ilmshade.ilm.intensity_level_map`).
 
     Parameters
@@ -450,7 +461,7 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
         Heights, 2-D (a DataArray may also be one band: ``(band, y, x)``);
         NaN is nodata, and so is a DataArray's nodata value
         (``rio.nodata`` / ``_FillValue``).
-    directions, levels, weights, z_factor, backend
+    directions, levels, weights, z_factor, rule, step, sampling, backend
         As for :func:`ilmshade.ilm.intensity_level_map`.
     cellsize : optional
         Overrides the cell size; default, for a DataArray, from its
@@ -462,7 +473,8 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
     dask.array.Array or xarray.DataArray of float32
         Lazy where the input is; a DataArray keeps the input's dimensions,
         coordinates (CRS included) and attributes. Blocks that are smaller
-        than the halo L are merged with their neighbours first.
+        than the halo (the rays' reach: L cells for the paper's ILM) are
+        merged with their neighbours first.
 
     Examples
     --------
@@ -474,7 +486,8 @@ def intensity_level_map(z, directions: int = 8, levels: int = 5, weights="unifor
     True
     """
     product = WindowProduct("ilm", directions=directions, levels=levels, weights=weights,
-                            z_factor=z_factor, backend=backend).validate()
+                            rule=rule, step=step, sampling=sampling, z_factor=z_factor,
+                            backend=backend).validate()
     grid = _LazyGrid.of(z, cellsize)
     return grid.wrap(grid.compute(product), "ilm", "Intensity Level Map")
 
@@ -499,7 +512,8 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_
 
 
 def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_factor: float = 1.0, *,
-          directions: int = 8, levels: int = 5, weights="uniform", strength: float = 1.0, ilm=None,
+          directions: int = 8, levels=5, weights="uniform", rule: str = "height",
+          step: float = 1.0, sampling: str = "auto", strength: float = 1.0, ilm=None,
           backend: str = "numba"):
     """Lambert × ILM of a dask array or DataArray, lazily (see :func:`ilmshade.lighting.shade`).
 
@@ -518,8 +532,9 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_fa
     grid = _LazyGrid.of(z, cellsize)
     if ilm is None:
         product = WindowProduct("shade", directions=directions, levels=levels, weights=weights,
-                                azimuth=azimuth, altitude=altitude, strength=strength,
-                                z_factor=z_factor, backend=backend).validate()
+                                rule=rule, step=step, sampling=sampling, azimuth=azimuth,
+                                altitude=altitude, strength=strength, z_factor=z_factor,
+                                backend=backend).validate()
         return grid.wrap(grid.compute(product), "shade", "shaded intensity (Lambert × ILM)")
     from .lighting import _check_strength, combine
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument,
+from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument,
                       output_options, output_type_option, prepare_output, progress_bar,
                       quiet_option, read_input, reports_errors, say, stream, streaming_options,
                       streaming_plan, terrain_options)
@@ -20,7 +20,7 @@ from .options import (check_ilm_parameters, ilm_options, input_argument, output_
 @streaming_options
 @quiet_option
 @reports_errors
-def ilm(input, output, directions, levels, weights, band, z_factor, scale, cellsize, height_range,
+def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range,
         output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
@@ -37,6 +37,7 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
     \b
     Examples:
       ilmshade ilm dem.tif dem_ilm.tif -D 8 -L 10 --weights linear
+      ilmshade ilm dem.tif dem_ilm.tif -D 32 -L 5,20,80   # multi-scale, no star artefacts
       ilmshade ilm big_dem.tif big_ilm.tif --chunks 2048 --cog
     """
     import numpy as np
@@ -45,22 +46,21 @@ def ilm(input, output, directions, levels, weights, band, z_factor, scale, cells
     from ..io import write_raster
 
     prepare_output(input, output, overwrite)
-    check_ilm_parameters(directions, levels, weights)
+    check_ilm_parameters(ilm_params)
     plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
                           height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, directions=directions, levels=levels, weights=weights, z_factor=z_factor)
-        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, D={directions} L={levels}, "
+            quiet=quiet, **ilm_params, z_factor=z_factor)
+        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, {describe_ilm(ilm_params)}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
-        result = intensity_level_map(hm, directions, levels, weights, z_factor=z_factor,
-                                     progress=progress)
+        result = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
-    say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, D={directions} L={levels}, "
+    say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, {describe_ilm(ilm_params)}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")

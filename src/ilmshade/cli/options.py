@@ -59,15 +59,59 @@ light_options = _compose(
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
 
-ilm_options = _compose(
+#: The ILM options' parameter names, as keywords of :func:`ilmshade.ilm.intensity_level_map`.
+ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
+
+_ilm_option_list = _compose(
     click.option("-D", "--directions", type=int, default=8, show_default=True,
-                 help="Directions looked along: 8 (with diagonals) or 4."),
-    click.option("-L", "--levels", type=int, default=5, show_default=True,
-                 help="Steps looked out along each direction (≥ 1)."),
+                 help="Directions looked along: 8 (with diagonals) or 4 are the paper's grid "
+                      "directions; any other number gives evenly spaced azimuths sampled between "
+                      "cells (16 or 32 remove the star around isolated peaks)."),
+    click.option("-L", "--levels", default="5", show_default=True, metavar="L|L1,L2,...",
+                 help="Steps looked out along each direction (≥ 1); several, e.g. 5,20,80, for a "
+                      "multi-scale ILM (the mean of every scale's ILM) in which valleys of every "
+                      "size read as deep."),
     click.option("--weights", default="uniform", show_default=True,
                  help="Level weights: uniform, linear, inverse, or L comma-separated "
                       "numbers summing to 1 (e.g. 0.4,0.3,0.2,0.1)."),
+    click.option("--rule", type=click.Choice(["height", "angle"]), default="height",
+                 show_default=True,
+                 help="Which levels count: height (the paper: none lower than an earlier level) "
+                      "or angle (the horizon rule: none below the horizon seen so far)."),
+    click.option("--step", type=float, default=1.0, show_default=True,
+                 help="Cells between levels along a ray (a diagonal step is one diagonal cell)."),
+    click.option("--sampling", type=click.Choice(["auto", "every", "sparse"]), default="auto",
+                 show_default=True,
+                 help="Sample every level, or far levels sparsely (fast for large L); auto: "
+                      "every level for one L, sparse for several."),
 )
+
+
+def ilm_options(fn):
+    """The ILM's options, handed to the command as one dict ``ilm_params`` (:data:`ILM_PARAMETERS`)."""
+
+    @functools.wraps(fn)
+    def collect(*args, **kwargs):
+        kwargs["ilm_params"] = {name: kwargs.pop(name) for name in ILM_PARAMETERS}
+        levels = kwargs["ilm_params"]["levels"]
+        if isinstance(levels, str) and levels.strip().isdigit():
+            kwargs["ilm_params"]["levels"] = int(levels)
+        return fn(*args, **kwargs)
+
+    return _ilm_option_list(collect)
+
+
+def describe_ilm(params: dict) -> str:
+    """``D=8, L=5`` and whatever else differs from the paper's settings, for result lines."""
+    levels = params["levels"]
+    if not isinstance(levels, (int, str)):
+        levels = ",".join(map(str, levels))
+    text = f"D={params['directions']}, L={str(levels).replace(' ', '')}"
+    for name, paper in (("rule", "height"), ("step", 1.0), ("sampling", "auto")):
+        if params.get(name, paper) != paper:
+            text += f", {name} {params[name]:g}" if name == "step" else f", {name} {params[name]}"
+    return text
+
 
 output_options = _compose(
     click.option("--overwrite", is_flag=True, help="Replace OUT if it exists."),
@@ -169,12 +213,11 @@ def read_input(path: Path, *, band, height_range, cellsize, scale):
                           cellsize=tuple(cellsize) if cellsize else None, scale=scale)
 
 
-def check_ilm_parameters(directions: int, levels: int, weights) -> None:
+def check_ilm_parameters(ilm_params: dict) -> None:
     """Validate the ILM options before reading a possibly large input."""
-    from ..ilm import direction_steps, resolve_weights
+    from ..ilm import ray_plan
 
-    direction_steps(directions)
-    resolve_weights(weights, levels)
+    ray_plan(**ilm_params)
 
 
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, output_argument, progress_bar,
+from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument, progress_bar,
                       quiet_option, read_input, reports_errors, say, terrain_options)
 from .render import (LOD_CHOICE, camera_options, check_media_output, picture_options, shading_options,
                      terrain_ilm, view_caption)
@@ -52,7 +52,7 @@ def _mp4_writer(path, fps: float):
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
-          strength, color, no_ilm, directions, levels, weights, band, z_factor, scale, cellsize,
+          strength, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
           height_range, size, samples, lod, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
@@ -77,13 +77,13 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         raise click.UsageError(f"MP4 needs an even width and height; got --size {size[0]} {size[1]}")
     if kind == "MP4":
         _require_ffmpeg()
-    check_ilm_parameters(directions, levels, weights)
+    check_ilm_parameters(ilm_params)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ctx = create_context()
     try:
-        ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed=not no_ilm)
+        ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             start = renderer.default_camera(azimuth, elevation, distance, fov)
@@ -108,6 +108,6 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
                     _write_gif(tmp, pictures, fps)
     finally:
         ctx.release()
-    lit = "Lambert" if no_ilm else f"Lambert × ILM (D={directions}, L={levels})"
+    lit = "Lambert" if no_ilm else f"Lambert × ILM ({describe_ilm(ilm_params)})"
     say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
                f"{view_caption(start, shading, lit)}")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from .options import (_compose, check_ilm_parameters, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
+from .options import (_compose, check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
                       quiet_option, read_input, reports_errors, say, terrain_options)
 
 
@@ -72,14 +72,14 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
     return suffixes[output_path.suffix.lower()]
 
 
-def terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed: bool = True):
+def terrain_ilm(hm, ilm_params: dict, z_factor, quiet, needed: bool = True):
     """The ILM of a heightmap with a progress bar, or None when it is not needed."""
     if not needed:
         return None
     from ..ilm import intensity_level_map
 
     with progress_bar("ILM", quiet) as progress:
-        return intensity_level_map(hm, directions, levels, weights, z_factor=z_factor, progress=progress)
+        return intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
 
 
 def view_caption(camera, shading, ilm_text: str) -> str:
@@ -113,7 +113,7 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
-           color, no_ilm, compare, directions, levels, weights, band, z_factor, scale, cellsize,
+           color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
@@ -138,7 +138,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     if compare and no_ilm:
         raise click.UsageError("--compare shows the view both without and with the ILM; leave out --no-ilm")
     check_media_output(input, output, {".png": "PNG"}, overwrite)
-    check_ilm_parameters(directions, levels, weights)
+    check_ilm_parameters(ilm_params)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
     from ..lighting import resolve_color
 
@@ -146,15 +146,15 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
-        ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet, needed=compare or not no_ilm)
+        ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
-            ilm_text = f"D={directions}, L={levels}"
+            ilm_text = describe_ilm(ilm_params)
             if compare:
                 plain = renderer.render(camera, Shading(light_azimuth, light_altitude, ilm=False))
                 deep = renderer.render(camera, shading)
-                caption = view_caption(camera, shading, f"ILM {ilm_text}, {weights}")
+                caption = view_caption(camera, shading, f"ILM {ilm_text}, {ilm_params['weights']}")
                 figure_render_compare(plain, deep, output, title=hm.source or str(input),
                                       caption=caption, overwrite=overwrite)
                 what = "figure 4 (without and with ILM)"

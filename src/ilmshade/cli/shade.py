@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, light_options,
+from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, light_options,
                       output_argument, output_options, output_type_option, prepare_output,
                       progress_bar, quiet_option, read_input, reports_errors, say, stream,
                       streaming_options, streaming_plan, terrain_options)
@@ -26,7 +26,7 @@ from .options import (check_ilm_parameters, ilm_options, input_argument, light_o
 @streaming_options
 @quiet_option
 @reports_errors
-def shade(input, output, azimuth, altitude, directions, levels, weights, strength, color, band,
+def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
           z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, chunks,
           cog, scheduler, quiet):
     """Shade IN so that depth shows: Lambert × ILM, written to OUT.
@@ -53,7 +53,7 @@ def shade(input, output, azimuth, altitude, directions, levels, weights, strengt
     from .. import lighting
 
     prepare_output(input, output, overwrite)
-    check_ilm_parameters(directions, levels, weights)
+    check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else lighting.resolve_color(color)
     plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
                           height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
@@ -61,15 +61,14 @@ def shade(input, output, azimuth, altitude, directions, levels, weights, strengt
         (rows, cols), summary = stream(
             plan, output, "shade", label="Shading tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, directions=directions, levels=levels, weights=weights, azimuth=azimuth,
+            quiet=quiet, **ilm_params, azimuth=azimuth,
             altitude=altitude, strength=strength, z_factor=z_factor, ramp=ramp)
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
-                   f"(D={directions}, L={levels}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
+                   f"({describe_ilm(ilm_params)}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
         return
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
-        ilm = intensity_level_map(hm, directions, levels, weights, z_factor=z_factor,
-                                  progress=progress)
+        ilm = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
     if ramp is None:
         result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength, ilm=ilm)
         kind = "intensity"
@@ -80,4 +79,4 @@ def shade(input, output, azimuth, altitude, directions, levels, weights, strengt
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
-               f"(D={directions}, L={levels}, light {azimuth:g}°/{altitude:g}°)")
+               f"({describe_ilm(ilm_params)}, light {azimuth:g}°/{altitude:g}°)")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, ilm_options, input_argument, quiet_option, read_input,
+from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, quiet_option, read_input,
                       reports_errors, say, terrain_options)
 from .render import LOD_CHOICE, terrain_ilm
 
@@ -26,9 +26,9 @@ Keys:
   ↓   lower the light 5° (altitude − 5°)
   Z   more vertical exaggeration (z_factor × 1.25; mesh and ILM recomputed)
   X   less vertical exaggeration (z_factor ÷ 1.25; mesh and ILM recomputed)
-  D   ILM directions D: 8 ↔ 4 (recomputed in the background)
-  L   ILM levels L + 1 (recomputed in the background)
-  K   ILM levels L − 1, at least 1
+  D   ILM directions D: 4 → 8 → 16 → 32 → 4 (recomputed in the background)
+  L   ILM levels L + 1, every scale (recomputed in the background)
+  K   ILM levels L − 1, every scale, at least 1
   C   colour: gray ↔ hypsometric
   R   back to the first view
   Esc quit
@@ -69,25 +69,26 @@ Examples:
               help="Close after this many frames (default: when the window is closed).")
 @quiet_option
 @reports_errors
-def view(input, light_azimuth, light_altitude, strength, color, no_ilm, directions, levels, weights,
+def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_params,
          band, z_factor, scale, cellsize, height_range, size, lod, window, frames, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
 
-    check_ilm_parameters(directions, levels, weights)
+    check_ilm_parameters(ilm_params)
     try:
         check_display(window)  # before reading and computing anything
     except NoDisplayError as exc:
         raise click.ClickException(str(exc)) from None
+    weights = ilm_params["weights"]
     if weights.strip().lower() not in ("uniform", "linear", "inverse") and not quiet:
         # Explicit weights fit one L only.
         click.echo("Warning: explicit --weights fit L = {levels} only; the L and K keys will report "
-                   "an error (use a preset: uniform, linear, inverse)".format(levels=levels), err=True)
+                   "an error (use a preset: uniform, linear, inverse)".format(levels=ilm_params["levels"]),
+                   err=True)
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
-                              strength=strength, z_factor=z_factor, directions=directions, levels=levels,
-                              weights=weights, color=color)
+                              strength=strength, z_factor=z_factor, color=color, **ilm_params)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
-    ilm = terrain_ilm(hm, directions, levels, weights, z_factor, quiet)
+    ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
     try:
         viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
@@ -97,4 +98,4 @@ def view(input, light_azimuth, light_altitude, strength, color, no_ilm, directio
     s = viewer.settings
     say(quiet, f"viewed {hm.shape[0]}×{hm.shape[1]} points for {viewer.frames} frames; last settings: "
                f"light {s.light_azimuth:g}°/{s.light_altitude:g}°, ILM {'on' if s.ilm else 'off'} "
-               f"(D={s.directions}, L={s.levels}), z_factor {s.z_factor:.3g}")
+               f"({describe_ilm(s.ilm_parameters)}), z_factor {s.z_factor:.3g}")

@@ -1,4 +1,8 @@
-"""The numba parallel kernel of the Intensity Level Map (SPEC §2), the default backend.
+"""The numba parallel ray kernel: the Intensity Level Map (SPEC §2, §6), the default backend.
+
+One kernel walks the rays of every ILM variant — the paper's grid levels,
+angle sectors with bilinear samples, sparse far levels, the height and angle
+rules — and of the horizon products (sky-view factor, positive openness).
 
 Rows run in parallel. For each row, direction and level the inner loop runs
 along the row over contiguous slices with no branches (selects only) and no
@@ -60,34 +64,67 @@ def _segments(z0, bound, starts, stops):
         count += 1
 
 
+@jit.serial
+def _bilinear(z, rr, tr, tc, shift, c_start, c_stop, sample):
+    """``sample[c]`` = z at ``(rr + tr, c + shift + tc)`` by bilinear interpolation, for c in the run.
+
+    ``a + t·(b − a)``: exact where the cells it mixes are equal, NaN where a
+    cell it mixes (with a weight above zero) is nodata.
+    """
+    n = c_stop - c_start
+    top = z[rr, c_start + shift:c_stop + shift + 1]
+    line = sample[c_start:c_stop]
+    if tc > 0:
+        for j in range(n):
+            line[j] = top[j] + tc * (top[j + 1] - top[j])
+    else:
+        for j in range(n):
+            line[j] = top[j]
+    if tr > 0:
+        low = z[rr + 1, c_start + shift:c_stop + shift + 1]
+        if tc > 0:
+            for j in range(n):
+                below = low[j] + tc * (low[j + 1] - low[j])
+                line[j] = line[j] + tr * (below - line[j])
+        else:
+            for j in range(n):
+                line[j] = line[j] + tr * (low[j] - line[j])
+
+
 @jit.parallel
-def ilm_rows(z, drows, dcols, weights, dy, dx, out, row_start, row_stop, bound):
-    """ILM of rows ``row_start:row_stop`` of ``z`` into the same rows of ``out``.
+def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_stop, bound):
+    """The ILM (or a horizon product) of rows ``row_start:row_stop`` of ``z`` into ``out``.
 
     Parameters
     ----------
     z : 2-D float32 or float64, C-contiguous
         Heights (after z_factor); NaN is nodata.
-    drows, dcols : 1-D int64
-        The grid step of every direction.
-    weights : 1-D float64
-        w_1..w_L.
+    row_off, col_off : 2-D float64, (D, K)
+        The k-th sample of direction d, in cells from the test point, in
+        order of distance; fractional offsets are interpolated bilinearly,
+        whole ones read the cell (the paper's grid levels).
+    weights : 1-D float64, (K,)
+        w_1..w_K (ILM modes).
     dy, dx : 1-D float64, one per row
         Cell size of every row.
+    mode : int
+        0: ILM by the height rule; 1: ILM by the angle rule; 2: sky-view
+        factor; 3: positive openness, degrees (see
+        :func:`ilmshade.kernels.reference.rays_reference`, which this equals).
     out : 2-D float32, same shape as z
-        Receives the ILM; NaN where z is NaN.
+        Receives the result; NaN where z is NaN.
     row_start, row_stop : int
         The block of rows to compute (the whole grid is read as needed).
     bound : 2-D array like z, or of shape (0, 0)
         The highest height within reach of each cell (:func:`square_max`):
         cells not lower than it get ILM = 1 without computing. Empty: compute
-        every cell.
+        every cell. Only for the ILM modes.
     """
     rows, cols = z.shape
-    ndir = drows.shape[0]
-    nlev = weights.shape[0]
+    ndir, nsamp = row_off.shape
     ftype = z.dtype.type
     zero = ftype(0.0)
+    one = ftype(1.0)
     skipping = bound.shape[0] > 0
     whole_rows = np.empty(0, dtype=z.dtype)
     for k in prange(row_stop - row_start):
@@ -95,47 +132,88 @@ def ilm_rows(z, drows, dcols, weights, dy, dx, out, row_start, row_stop, bound):
         z0 = z[r]
         total = np.zeros(cols, dtype=z.dtype)
         highest = np.empty(cols, dtype=z.dtype)
+        sample = np.empty(cols, dtype=z.dtype)
         starts = np.empty(cols + 1, dtype=np.int64)
         stops = np.empty(cols + 1, dtype=np.int64)
         nseg = _segments(z0, bound[r] if skipping else whole_rows, starts, stops)
         for d in range(ndir):
-            drow = drows[d]
-            dcol = dcols[d]
-            unit = math.hypot(drow * dy[r], dcol * dx[r])
-            highest[:] = -np.inf
-            for i in range(1, nlev + 1):
-                rr = r + i * drow
-                if rr < 0 or rr >= rows:
-                    break  # the ray has left the grid: no later level is inside either
-                w = ftype(weights[i - 1])
-                dist2 = ftype((i * unit) * (i * unit))
-                shift = i * dcol
+            highest[:] = -np.inf  # highest earlier sample: its height (mode 0) or tan γ
+            for i in range(nsamp):
+                ro = row_off[d, i]
+                co = col_off[d, i]
+                ir = int(math.floor(ro))
+                ic = int(math.floor(co))
+                tr = ro - ir
+                tc = co - ic
+                rr = r + ir
+                if rr < 0 or rr >= rows or (tr > 0 and rr + 1 >= rows):
+                    continue  # outside the grid: contributes nothing, is no earlier level
+                w = ftype(weights[i])
+                dist = math.hypot(ro * dy[r], co * dx[r])
+                dist2 = ftype(dist * dist)
+                fdist = ftype(dist)
+                wide = 1 if tc > 0 else 0
                 for s in range(nseg):
-                    c_start = max(starts[s], -shift)
-                    c_stop = min(stops[s], cols - shift)
+                    c_start = max(starts[s], -ic)
+                    c_stop = min(stops[s], cols - ic - wide)
                     if c_stop <= c_start:
                         continue
-                    # Slices, so the loop index is provably in range: no wraparound branch.
-                    zi_row = z[rr, c_start + shift:c_stop + shift]
+                    if tr > 0 or tc > 0:
+                        _bilinear(z, rr, tr, tc, ic, c_start, c_stop, sample)
+                        zi_row = sample[c_start:c_stop]
+                    else:
+                        # Slices, so the loop index is provably in range: no wraparound branch.
+                        zi_row = z[rr, c_start + ic:c_stop + ic]
                     z0_row = z0[c_start:c_stop]
                     top_row = highest[c_start:c_stop]
                     sum_row = total[c_start:c_stop]
-                    for j in range(c_stop - c_start):
-                        zi = zi_row[j]
-                        h0 = z0_row[j]
-                        top = top_row[j]
-                        dh = zi - h0
-                        contribution = w * dh / np.sqrt(dh * dh + dist2)
-                        # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level;
-                        # NaN (nodata) fails every comparison: it neither counts nor blocks.
-                        visible = (zi >= h0) & (zi >= top)
-                        sum_row[j] += contribution if visible else zero
-                        top_row[j] = zi if zi > top else top
+                    n = c_stop - c_start
+                    # NaN (nodata) fails every comparison: it neither counts nor blocks.
+                    if mode == 0:
+                        for j in range(n):
+                            zi = zi_row[j]
+                            h0 = z0_row[j]
+                            top = top_row[j]
+                            dh = zi - h0
+                            contribution = w * dh / np.sqrt(dh * dh + dist2)
+                            # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level.
+                            visible = (zi >= h0) & (zi >= top)
+                            sum_row[j] += contribution if visible else zero
+                            top_row[j] = zi if zi > top else top
+                    elif mode == 1:
+                        for j in range(n):
+                            zi = zi_row[j]
+                            h0 = z0_row[j]
+                            top = top_row[j]
+                            dh = zi - h0
+                            tangent = dh / fdist
+                            contribution = w * dh / np.sqrt(dh * dh + dist2)
+                            # ... or (b) zi below the horizon of the earlier levels.
+                            visible = (zi >= h0) & (tangent >= top)
+                            sum_row[j] += contribution if visible else zero
+                            top_row[j] = tangent if tangent > top else top
+                    else:
+                        for j in range(n):
+                            tangent = (zi_row[j] - z0_row[j]) / fdist
+                            top = top_row[j]
+                            top_row[j] = tangent if tangent > top else top
+            if mode == 2:
+                for c in range(cols):
+                    rise = highest[c] if highest[c] > zero else zero
+                    total[c] += one - rise / np.sqrt(one + rise * rise)
+            elif mode == 3:
+                for c in range(cols):
+                    if highest[c] > -np.inf:
+                        total[c] += math.atan(highest[c])
         for c in range(cols):
             if math.isnan(z0[c]):
                 out[r, c] = np.nan
-            else:
+            elif mode <= 1:
                 out[r, c] = 1.0 - total[c] / ndir
+            elif mode == 2:
+                out[r, c] = total[c] / ndir
+            else:
+                out[r, c] = math.degrees(math.pi / 2 - total[c] / ndir)
 
 
 @jit.parallel

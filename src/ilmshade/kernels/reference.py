@@ -1,12 +1,18 @@
-"""The plain numpy reference of the Intensity Level Map (SPEC §2).
+"""The plain numpy reference of the ray kernels: the ILM (SPEC §2, §6) and horizon products.
 
 Written to be obviously right rather than fast: one whole-grid array
-operation per direction and level. Every other backend is tested against it.
+operation per direction and sample. Every other backend is tested against it.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+#: What :func:`rays_reference` computes: the ILM by the height rule (the paper)
+#: or the angle (horizon) rule, the sky-view factor, or positive openness.
+MODES = {0: "ilm-height", 1: "ilm-angle", 2: "sky-view factor", 3: "positive openness"}
 
 
 def shifted(z: np.ndarray, drow: int, dcol: int) -> np.ndarray:
@@ -26,24 +32,58 @@ def shifted(z: np.ndarray, drow: int, dcol: int) -> np.ndarray:
     return out
 
 
-def ilm_reference(z, steps, weights, dy, dx) -> np.ndarray:
-    """Intensity Level Map by equations (2)–(5), whole-grid numpy operations.
+def sampled(z: np.ndarray, row_off: float, col_off: float) -> np.ndarray:
+    """``out[r, c]`` = z at ``(r + row_off, c + col_off)``, interpolated bilinearly.
+
+    NaN where that point is outside the hull of the cell centres, or where a
+    cell it is interpolated from (with a weight above zero) is nodata. A whole
+    offset reads the cell itself, exactly.
+
+    Examples
+    --------
+    >>> z = np.array([[0.0, 10.0], [20.0, 30.0]])
+    >>> sampled(z, 0.5, 0.25)[0, 0], sampled(z, 0, 1).tolist()
+    (12.5, [[10.0, nan], [30.0, nan]])
+    """
+    ir, ic = math.floor(row_off), math.floor(col_off)
+    tr, tc = row_off - ir, col_off - ic
+    a = shifted(z, ir, ic)
+    if tc > 0:
+        a = a + tc * (shifted(z, ir, ic + 1) - a)
+    if tr > 0:
+        b = shifted(z, ir + 1, ic)
+        if tc > 0:
+            b = b + tc * (shifted(z, ir + 1, ic + 1) - b)
+        a = a + tr * (b - a)
+    return a
+
+
+def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.ndarray:
+    """The ILM or a horizon product along the given rays, whole-grid numpy operations.
 
     Parameters
     ----------
     z : ndarray, 2-D float
         Heights (already multiplied by z_factor); NaN is nodata.
-    steps : sequence of (drow, dcol)
-        One grid step per direction.
-    weights : sequence of float
-        w_1..w_L, positive, summing to 1.
+    row_off, col_off : ndarray, shape (D, K)
+        The k-th sample of direction d, in cells from the test point, in
+        order of distance along the ray.
+    weights : sequence of float, length K
+        w_1..w_K, positive, summing to 1 (ILM modes).
     dy, dx : ndarray, shape (rows,)
-        Cell size of every row, in the heights' units.
+        Cell size of every row, in the heights' units; a sample's distance is
+        ``hypot(row_off·dy, col_off·dx)`` with the test point's row's sizes.
+    mode : int
+        0: ILM, v(i) by the height rule (SPEC §2); 1: ILM by the angle rule
+        (a sample counts when not below the highest elevation angle of the
+        earlier samples); 2: sky-view factor, ``1 − mean_d sin(max(γ_d, 0))``
+        with γ_d the horizon angle (the highest elevation angle of the
+        samples); 3: positive openness in degrees, ``90 − mean_d γ_d``. A
+        direction with no sample in the grid has γ_d = 0.
 
     Returns
     -------
-    ndarray of float32
-        ILM in [0, 1]; NaN where z is NaN.
+    ndarray of float32; NaN where z is NaN.
 
     Examples
     --------
@@ -52,27 +92,52 @@ def ilm_reference(z, steps, weights, dy, dx) -> np.ndarray:
 
     >>> z = np.array([[1.0, 1, 1], [1, 0, 1], [1, 1, 1]])
     >>> one = np.ones(3)
-    >>> ilm = ilm_reference(z, [(0, 1), (1, 0), (0, -1), (-1, 0)], [1.0], one, one)
+    >>> axes = np.array([[0.0], [1.0], [0.0], [-1.0]]), np.array([[1.0], [0.0], [-1.0], [0.0]])
+    >>> ilm = rays_reference(z, *axes, [1.0], one, one)
     >>> round(float(ilm[1, 1]), 6), round(1 - 2 ** -0.5, 6)
     (0.292893, 0.292893)
     """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {sorted(MODES)}; got {mode!r}")
     z = np.asarray(z, dtype=np.float64)
+    row_off = np.asarray(row_off, dtype=np.float64)
+    col_off = np.asarray(col_off, dtype=np.float64)
     dy = np.asarray(dy, dtype=np.float64)[:, None]
     dx = np.asarray(dx, dtype=np.float64)[:, None]
+    directions, samples = row_off.shape
     total = np.zeros(z.shape, dtype=np.float64)
-    with np.errstate(invalid="ignore"):
-        for drow, dcol in steps:
-            unit = np.hypot(drow * dy, dcol * dx)  # distance of one step, test point's row
-            highest = np.full(z.shape, -np.inf)  # highest earlier level with data
-            for i, w in enumerate(weights, start=1):
-                zi = shifted(z, i * drow, i * dcol)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for d in range(directions):
+            highest = np.full(z.shape, -np.inf)  # highest earlier sample: height, or tan γ
+            for k in range(samples):
+                zi = sampled(z, row_off[d, k], col_off[d, k])
                 has_data = ~np.isnan(zi)
                 dh = zi - z
-                sin_theta = dh / np.sqrt(dh * dh + (i * unit) ** 2)
-                # v(i) = 1 unless (a) z0 > zi or (b) zi is below an earlier level.
-                visible = has_data & (zi >= z) & (zi >= highest)
-                total += np.where(visible, w * sin_theta, 0.0)
-                highest = np.where(has_data, np.fmax(highest, zi), highest)
-    ilm = 1.0 - total / len(steps)
-    ilm[np.isnan(z)] = np.nan
-    return ilm.astype(np.float32)
+                dist = np.hypot(row_off[d, k] * dy, col_off[d, k] * dx)  # test point's row
+                tangent = dh / dist
+                if mode == 0:
+                    # v(i) = 1 unless (a) z0 > zi or (b) zi is below an earlier level.
+                    visible = has_data & (zi >= z) & (zi >= highest)
+                    highest = np.where(has_data, np.fmax(highest, zi), highest)
+                elif mode == 1:
+                    # ... or (b) zi is below the horizon of the earlier levels.
+                    visible = has_data & (zi >= z) & (tangent >= highest)
+                if mode <= 1:
+                    sin_theta = dh / np.sqrt(dh * dh + dist * dist)
+                    total += np.where(visible, weights[k] * sin_theta, 0.0)
+                if mode >= 1:
+                    highest = np.where(has_data, np.fmax(highest, tangent), highest)
+            if mode == 2:
+                rise = np.maximum(highest, 0.0)
+                total += 1.0 - rise / np.sqrt(1.0 + rise * rise)  # 1 − sin(max(γ, 0))
+            elif mode == 3:
+                total += np.where(np.isneginf(highest), 0.0, np.arctan(highest))
+    if mode <= 1:
+        result = 1.0 - total / directions
+    elif mode == 2:
+        result = total / directions
+    else:
+        result = np.degrees(np.pi / 2 - total / directions)
+    result[np.isnan(z)] = np.nan
+    return result.astype(np.float32)
+

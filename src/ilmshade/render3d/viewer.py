@@ -24,6 +24,7 @@ import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -42,9 +43,9 @@ KEYS = (
     ("DOWN", "light_down", "lower the light 5° (altitude − 5°)"),
     ("Z", "z_up", "more vertical exaggeration (z_factor × 1.25; mesh and ILM recomputed)"),
     ("X", "z_down", "less vertical exaggeration (z_factor ÷ 1.25; mesh and ILM recomputed)"),
-    ("D", "toggle_directions", "ILM directions D: 8 ↔ 4 (recomputed in the background)"),
-    ("L", "levels_up", "ILM levels L + 1 (recomputed in the background)"),
-    ("K", "levels_down", "ILM levels L − 1, at least 1"),
+    ("D", "toggle_directions", "ILM directions D: 4 → 8 → 16 → 32 → 4 (recomputed in the background)"),
+    ("L", "levels_up", "ILM levels L + 1, every scale (recomputed in the background)"),
+    ("K", "levels_down", "ILM levels L − 1, every scale, at least 1"),
     ("C", "toggle_color", "colour: gray ↔ hypsometric"),
     ("R", "reset_view", "back to the first view"),
 )
@@ -74,9 +75,9 @@ def keys_help() -> str:
 class ViewerSettings:
     """Everything the keys change.
 
-    ``z_factor``, ``directions``, ``levels`` and ``weights`` define the mesh
-    and its ILM (changing them starts a background job); the rest are
-    uniforms.
+    ``z_factor`` and the ILM's parameters (``directions``, ``levels``,
+    ``weights``, ``rule``, ``step``, ``sampling``) define the mesh and its
+    ILM (changing them starts a background job); the rest are uniforms.
     """
 
     light_azimuth: float = 315.0
@@ -85,8 +86,11 @@ class ViewerSettings:
     strength: float = 1.0
     z_factor: float = 1.0
     directions: int = 8
-    levels: int = 5
+    levels: Any = 5
     weights: str = "uniform"
+    rule: str = "height"
+    step: float = 1.0
+    sampling: str = "auto"
     color: str = "gray"
 
     @property
@@ -97,7 +101,18 @@ class ViewerSettings:
     @property
     def terrain_key(self) -> tuple:
         """What the mesh and ILM depend on."""
-        return (self.z_factor, self.directions, self.levels, self.weights)
+        return (self.z_factor, self.directions, self.levels, self.weights, self.rule, self.step,
+                self.sampling)
+
+    @property
+    def ilm_parameters(self) -> dict:
+        """Keywords of :func:`ilmshade.ilm.intensity_level_map`."""
+        return dict(directions=self.directions, levels=self.levels, weights=self.weights,
+                    rule=self.rule, step=self.step, sampling=self.sampling)
+
+
+def _levels_text(levels) -> str:
+    return str(levels) if isinstance(levels, (int, str)) else ",".join(map(str, levels))
 
 
 def _build(hm, settings: ViewerSettings, lod, tile_size):
@@ -105,8 +120,7 @@ def _build(hm, settings: ViewerSettings, lod, tile_size):
     from ..ilm import intensity_level_map
     from .lod import terrain_geometry
 
-    ilm = intensity_level_map(hm, settings.directions, settings.levels, settings.weights,
-                              z_factor=settings.z_factor)
+    ilm = intensity_level_map(hm, **settings.ilm_parameters, z_factor=settings.z_factor)
     return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size)
 
 
@@ -237,11 +251,12 @@ class TerrainViewer:
     def status_line(self) -> str:
         """The on-screen line: what is shown (and what is being computed), light, frame time."""
         s = self.settings
-        z, d, l, _ = self._built_key  # what the terrain on screen was built with
-        ilm = f"ILM on (D={d}, L={l})" if s.ilm else "ILM off"
+        z, d, l = self._built_key[:3]  # what the terrain on screen was built with
+        ilm = f"ILM on (D={d}, L={_levels_text(l)})" if s.ilm else "ILM off"
         if self.busy:
-            jz, jd, jl, _ = self._job_key
-            ilm += f" - computing D={jd}, L={jl}" + (f", z x{jz:.3g}" if jz != z else "") + "..."
+            jz, jd, jl = self._job_key[:3]
+            ilm += (f" - computing D={jd}, L={_levels_text(jl)}" + (f", z x{jz:.3g}" if jz != z else "")
+                    + "...")
         if self.error:
             ilm += f" - {self.error}"
         fps = 1000.0 / self.frame_ms if self.frame_ms > 0 else 0.0
@@ -285,13 +300,24 @@ class TerrainViewer:
         self._set(z_factor=self.settings.z_factor / 1.25)
 
     def _toggle_directions(self):
-        self._set(directions=4 if self.settings.directions == 8 else 8)
+        cycle = (4, 8, 16, 32)
+        current = self.settings.directions
+        self._set(directions=cycle[(cycle.index(current) + 1) % 4] if current in cycle else 8)
+
+    def _shift_levels(self, delta: int):
+        from ..ilm import resolve_levels
+
+        scales = resolve_levels(self.settings.levels)
+        if min(scales) + delta < 1:
+            return
+        shifted = tuple(scale + delta for scale in scales)
+        self._set(levels=shifted[0] if len(shifted) == 1 else shifted)
 
     def _levels_up(self):
-        self._set(levels=self.settings.levels + 1)
+        self._shift_levels(1)
 
     def _levels_down(self):
-        self._set(levels=max(1, self.settings.levels - 1))
+        self._shift_levels(-1)
 
     def _toggle_color(self):
         color = "hypsometric" if self.settings.color == "gray" else "gray"

@@ -1,0 +1,136 @@
+"""Horizon-based depth cues with the ILM's ray machinery: sky-view factor and positive openness.
+
+Both look along D evenly spaced directions out to a radius and take, in each
+direction, the horizon angle γ_d — the highest elevation angle of the terrain
+seen along that ray. The sky-view factor is the share of the sky left visible,
+``1 − (1/D) Σ_d sin(max(γ_d, 0))`` (1 on a plane or a summit, lower in a
+valley); positive openness is ``90° − (1/D) Σ_d γ_d`` (90° on a plane, more on a
+ridge, less in a valley). They are computed by the same kernel as the ILM
+(:func:`ilmshade.kernels.ilm_numba.ray_rows`), along the same rays
+(:func:`ilmshade.ilm.direction_vectors`), so they sit beside it in
+``ilmshade compare`` measured the same way.
+
+The ``"rvt"`` sampling reproduces the Relief Visualization Toolbox's rays: the
+radii 1, 1⅓, 1⅔, … up to the radius, each point rounded to the nearest whole
+cell (half to even), repeated cells dropped; its directions start at north and
+turn the other way, which for D divisible by 4 is the same set of rays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .ilm import RayPlan, _check_int, check_backend, direction_vectors, run_plan
+from .terrain import as_grid
+
+#: Horizon products and their kernel modes.
+PRODUCTS = {"svf": 2, "openness": 3}
+
+#: Ray samplings: every step (bilinear, as the ILM) or RVT's rounded 1/3-cell radii.
+HORIZON_SAMPLINGS = ("every", "rvt")
+
+
+def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "every") -> RayPlan:
+    """The rays of a horizon product: D directions out to ``radius`` cells.
+
+    ``"every"`` samples steps 1..radius along :func:`ilmshade.ilm.direction_vectors`
+    (bilinear between cells); ``"rvt"`` samples whole cells at radii in 1/3-cell
+    steps (see the module docstring). Directions with fewer distinct cells
+    repeat their last one, which changes no horizon.
+
+    Examples
+    --------
+    >>> plan = horizon_plan(4, 2, sampling="rvt")
+    >>> plan.row_off[1].tolist(), plan.samples
+    ([1.0, 2.0], 2)
+    """
+    directions = _check_int("directions", directions, 1)
+    radius = _check_int("radius", radius, 1)
+    if sampling not in HORIZON_SAMPLINGS:
+        raise ValueError(f"sampling must be one of {', '.join(HORIZON_SAMPLINGS)}; got {sampling!r}")
+    if sampling == "every":
+        along = np.arange(1, radius + 1)[None, :, None] * direction_vectors(directions)[:, None, :]
+        rows, cols = along[..., 0], along[..., 1]
+    else:
+        radii = 1.0 + np.arange(3 * (radius - 1) + 1) / 3.0
+        angle = 2.0 * np.pi * np.arange(directions) / directions
+        rays = []
+        for a in angle:
+            cells = np.stack([np.round(np.sin(a) * radii), np.round(np.cos(a) * radii)], axis=1)
+            cells = np.unique(cells, axis=0)
+            cells = cells[np.argsort(np.hypot(cells[:, 0], cells[:, 1]), kind="stable")]
+            rays.append(cells)
+        samples = max(len(ray) for ray in rays)
+        padded = np.array([np.concatenate([ray, np.repeat(ray[-1:], samples - len(ray), axis=0)])
+                           for ray in rays])
+        rows, cols = padded[..., 0] + 0.0, padded[..., 1] + 0.0
+    samples = rows.shape[1]
+    return RayPlan(row_off=np.ascontiguousarray(rows, dtype=np.float64),
+                   col_off=np.ascontiguousarray(cols, dtype=np.float64),
+                   weights=np.full(samples, 1.0 / samples))
+
+
+def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend):
+    plan = horizon_plan(directions, radius, sampling=sampling)
+    check_backend(backend)
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
+    return run_plan(heights, plan, dy, dx, PRODUCTS[product], backend=backend)
+
+
+def sky_view_factor(z, directions: int = 16, radius: int = 10, cellsize=None,
+                    z_factor: float = 1.0, *, sampling: str = "every",
+                    backend: str = "numba") -> np.ndarray:
+    """The sky-view factor: the share of the sky a cell sees, ``1 − mean_d sin(max(γ_d, 0))``.
+
+    Parameters
+    ----------
+    z : ndarray or Heightmap
+        Heights, 2-D; NaN is nodata (it neither blocks the sky nor is shaded).
+    directions : int
+        D ≥ 1 evenly spaced azimuths (default 16).
+    radius : int
+        How far each ray looks, in cells (default 10).
+    cellsize, z_factor
+        As for :func:`ilmshade.ilm.intensity_level_map`.
+    sampling : {"every", "rvt"}
+        Every step along the ray (bilinear), or the Relief Visualization
+        Toolbox's rounded 1/3-cell radii (see :func:`horizon_plan`).
+    backend : {"numba", "numpy"}
+        The numba kernel or the plain numpy reference.
+
+    Returns
+    -------
+    ndarray of float32 in [0, 1]; 1 where nothing within reach rises above
+    the horizontal, NaN where z is NaN. Near the grid's edge rays end early:
+    what lies beyond is taken as open sky.
+
+    Examples
+    --------
+    The floor of a pit with walls rising at 45° in every direction sees
+    1 − sin 45° of the sky:
+
+    >>> z = np.ones((3, 3)); z[1, 1] = 0
+    >>> round(float(sky_view_factor(z, 4, 1)[1, 1]), 4), round(1 - 2 ** -0.5, 4)
+    (0.2929, 0.2929)
+    """
+    return _horizon("svf", z, directions, radius, cellsize, z_factor, sampling, backend)
+
+
+def positive_openness(z, directions: int = 16, radius: int = 10, cellsize=None,
+                      z_factor: float = 1.0, *, sampling: str = "every",
+                      backend: str = "numba") -> np.ndarray:
+    """Positive openness in degrees: ``90 − mean_d γ_d``, γ_d the horizon angle of direction d.
+
+    90° on a plane, above 90° on ridges and summits (the horizon lies below),
+    below 90° in valleys and pits. Parameters as for :func:`sky_view_factor`; a
+    direction whose ray leaves the grid at once has a horizon of 0°.
+
+    Examples
+    --------
+    >>> z = np.ones((3, 3)); z[1, 1] = 0
+    >>> float(positive_openness(z, 4, 1)[1, 1])  # walls at 45° all round
+    45.0
+    >>> float(positive_openness(np.zeros((5, 5)), 8, 2)[2, 2])
+    90.0
+    """
+    return _horizon("openness", z, directions, radius, cellsize, z_factor, sampling, backend)
