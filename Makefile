@@ -6,10 +6,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	# The sky-view factor is cross-checked against RVT's; rvt.vis needs neither GDAL nor rvt-py's pins.
+	$(PY) -m pip install --quiet --no-deps rvt-py
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -19,10 +21,8 @@ test: $(STAMP)
 	$(PY) -m pytest src tests
 
 # Several minutes: rewrites docs/benchmarks.md and the scaling plot. The peer rows need RVT
-# (installed here; its GDAL dependency is not needed for rvt.vis) and gdaldem (gdal-bin).
+# (installed with the test dependencies) and gdaldem (gdal-bin).
 bench: $(STAMP)
-	$(PY) -m pip install --quiet scipy
-	$(PY) -m pip install --quiet --no-deps rvt-py
 	$(VENV)/bin/ilmshade bench --output docs/benchmarks.md --plot docs/images/scaling.png --overwrite
 
 clean:

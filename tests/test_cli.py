@@ -77,6 +77,23 @@ def test_ilm_writes_float32_geotiff_with_the_georeference(dem, tmp_path):
     assert np.isnan(got[11, 22]) and np.nanmin(got) < 0.95
 
 
+def test_ilm_variants_from_the_command_line(dem, tmp_path):
+    z, _, _ = expected_heightmap(dem)
+    for args, kw in [(("-D", "16", "-L", "5,20", "--rule", "angle"),
+                      dict(directions=16, levels=(5, 20), rule="angle")),
+                     (("-D", "6", "-L", "30", "--sampling", "sparse", "--step", "0.5"),
+                      dict(directions=6, levels=30, sampling="sparse", step=0.5))]:
+        out = tmp_path / "v.tif"
+        result = run("ilm", dem, out, *args, "--overwrite")
+        assert result.exit_code == 0, result.output
+        with rasterio.open(out) as src:
+            got = src.read(1)
+        np.testing.assert_allclose(got, intensity_level_map(z, cellsize=30.0, **kw), atol=1e-6,
+                                   equal_nan=True)
+        assert f"D={kw['directions']}" in result.output
+    assert "rule angle" in run("shade", dem, tmp_path / "s.tif", "--rule", "angle").output
+
+
 def test_hillshade_matches_lambert_as_bytes(dem, tmp_path):
     out = tmp_path / "hs.tif"
     result = run("hillshade", dem, out, "-az", "200", "-alt", "30", "-z", "2")

@@ -91,7 +91,9 @@ def test_streamed_ilm_equals_in_memory_geographic(geo_dem, tmp_path, chunks):
 
 
 @pytest.mark.parametrize("extra", [("--color", "hypsometric"), ("--output-type", "float32"),
-                                   ("--strength", "0.3", "-alt", "90"), ("--strength", "0")])
+                                   ("--strength", "0.3", "-alt", "90"), ("--strength", "0"),
+                                   ("-D", "16", "-L", "3,9", "--rule", "angle"),
+                                   ("-D", "7", "--step", "0.6", "--sampling", "every")])
 def test_streamed_variants_equal_in_memory(geo_dem, tmp_path, extra):
     memory, streamed = tmp_path / "m.tif", tmp_path / "s.tif"
     assert run("shade", geo_dem, memory, *extra, "-q").exit_code == 0

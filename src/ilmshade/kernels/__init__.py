@@ -1,11 +1,18 @@
 """Kernels: plain arrays and scalars in, arrays out; no metadata objects.
 
-- :mod:`ilmshade.kernels.reference` — the plain numpy reference of the ILM,
-  obvious and vectorised: the oracle the tests hold every fast path to.
-- :mod:`ilmshade.kernels.ilm_numba` — the numba parallel kernel, the default.
+- :mod:`ilmshade.kernels.reference` — the plain numpy reference of the ray
+  kernels (the ILM and its variants, sky-view factor, openness), obvious and
+  vectorised: the oracle the tests hold every fast path to.
+- :mod:`ilmshade.kernels.ilm_numba` — the numba parallel ray kernel, the default.
 - :mod:`ilmshade.kernels.jit` — the one place JIT options are set.
 """
 
 #: Grid steps (drow, dcol) of the paper's directions, in SPEC §2 order.
 STEPS_8 = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1))
 STEPS_4 = ((0, 1), (1, 0), (0, -1), (-1, 0))
+
+#: The angle rule counts a level whose elevation angle's tangent is within this
+#: share of the horizon's as on the horizon: a uniform slope's levels are
+#: mathematically tied, and rounding (which differs between float32 and float64,
+#: and between ways of computing a distance) must not decide which of them count.
+HORIZON_TOLERANCE = 1e-5

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import prange
 
-from . import jit
+from . import HORIZON_TOLERANCE, jit
 
 #: Skipped runs shorter than this many cells are computed anyway: short gaps
 #: would cost more in broken vector loops than they save.
@@ -125,6 +125,7 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
     ftype = z.dtype.type
     zero = ftype(0.0)
     one = ftype(1.0)
+    tolerance = ftype(HORIZON_TOLERANCE)
     skipping = bound.shape[0] > 0
     whole_rows = np.empty(0, dtype=z.dtype)
     for k in prange(row_stop - row_start):
@@ -188,8 +189,9 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
                             dh = zi - h0
                             tangent = dh / fdist
                             contribution = w * dh / np.sqrt(dh * dh + dist2)
-                            # ... or (b) zi below the horizon of the earlier levels.
-                            visible = (zi >= h0) & (tangent >= top)
+                            # ... or (b) zi below the horizon of the earlier levels (a level
+                            # within the tolerance is on it: rounding must not cut up a slope).
+                            visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
                             sum_row[j] += contribution if visible else zero
                             top_row[j] = tangent if tangent > top else top
                     else:

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from . import HORIZON_TOLERANCE
+
 #: What :func:`rays_reference` computes: the ILM by the height rule (the paper)
 #: or the angle (horizon) rule, the sky-view factor, or positive openness.
 MODES = {0: "ilm-height", 1: "ilm-angle", 2: "sky-view factor", 3: "positive openness"}
@@ -76,7 +78,8 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.nd
     mode : int
         0: ILM, v(i) by the height rule (SPEC §2); 1: ILM by the angle rule
         (a sample counts when not below the highest elevation angle of the
-        earlier samples); 2: sky-view factor, ``1 − mean_d sin(max(γ_d, 0))``
+        earlier samples, within a relative tolerance of
+        :data:`HORIZON_TOLERANCE` on its tangent); 2: sky-view factor, ``1 − mean_d sin(max(γ_d, 0))``
         with γ_d the horizon angle (the highest elevation angle of the
         samples); 3: positive openness in degrees, ``90 − mean_d γ_d``. A
         direction with no sample in the grid has γ_d = 0.
@@ -120,8 +123,10 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.nd
                     visible = has_data & (zi >= z) & (zi >= highest)
                     highest = np.where(has_data, np.fmax(highest, zi), highest)
                 elif mode == 1:
-                    # ... or (b) zi is below the horizon of the earlier levels.
-                    visible = has_data & (zi >= z) & (tangent >= highest)
+                    # ... or (b) zi is below the horizon of the earlier levels (within a
+                    # tolerance: the levels of a uniform slope are tied).
+                    visible = (has_data & (zi >= z)
+                               & (tangent >= highest - HORIZON_TOLERANCE * np.abs(highest)))
                 if mode <= 1:
                     sin_theta = dh / np.sqrt(dh * dh + dist * dist)
                     total += np.where(visible, weights[k] * sin_theta, 0.0)
