@@ -142,11 +142,14 @@ def table2(sides=(100, 200, 300, 400), repeats: int = 15) -> Table:
 
 
 def peers_rvt(sides=(1000, 2000, 4000), repeats: int = 3) -> Table:
-    """ilmshade's ILM against RVT's sky-view factor, 8 directions, radius 10 cells."""
+    """ilmshade's ILM and sky-view factor against RVT's sky-view factor, 8 directions, radius 10 cells."""
+    from .horizon import sky_view_factor
     from .ilm import intensity_level_map
 
-    table = Table("Peers — ILM (D = 8, L = 10) vs RVT sky-view factor (8 directions, radius 10)",
-                  ["n cells", "ilmshade ILM (ms)", "RVT sky_view_factor (ms)", "speed-up"])
+    table = Table("Peers — ILM (D = 8, L = 10) and sky-view factor vs RVT sky-view factor "
+                  "(8 directions, radius 10)",
+                  ["n cells", "ilmshade ILM (ms)", "ilmshade SVF, RVT's rays (ms)",
+                   "RVT sky_view_factor (ms)", "speed-up ILM", "speed-up SVF"])
     try:
         import rvt.vis
     except ImportError:
@@ -155,13 +158,16 @@ def peers_rvt(sides=(1000, 2000, 4000), repeats: int = 3) -> Table:
     for side in sides:
         z = _terrain(side)
         ours = median_time(lambda: intensity_level_map(z, 8, 10), repeats)
+        svf = median_time(lambda: sky_view_factor(z, 8, 10, sampling="rvt"), repeats)
         theirs = median_time(lambda: rvt.vis.sky_view_factor(
             z, 1.0, compute_svf=True, svf_n_dir=8, svf_r_max=10, svf_noise=0), max(1, repeats - 2),
             warmup=0)
-        table.rows.append([f"{side * side:,}", f"{ours * 1e3:.0f}", f"{theirs * 1e3:.0f}",
-                           f"{theirs / ours:.0f}×"])
-    table.note = (f"rvt-py {_version('rvt-py')}; RVT pads by reflection and samples radii in "
-                  "1/3-cell steps, so the work per direction is comparable, not identical.")
+        table.rows.append([f"{side * side:,}", f"{ours * 1e3:.0f}", f"{svf * 1e3:.0f}",
+                           f"{theirs * 1e3:.0f}", f"{theirs / ours:.0f}×", f"{theirs / svf:.0f}×"])
+    table.note = (f"rvt-py {_version('rvt-py')}. The SVF column is the same computation as RVT's "
+                  "(its rays: radii in 1/3-cell steps rounded to whole cells; equal within 1e-3, "
+                  "tests/test_horizon.py); RVT also pads the edge by reflection. The ILM does "
+                  "comparable work per direction, not identical.")
     return table
 
 
@@ -360,6 +366,7 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
     echo(parts[0])
     if quick:
         steps = [lambda: table1((50, 100), repeats=3), lambda: table2((50, 100), repeats=3),
+                 lambda: peers_rvt((100,), repeats=1),
                  lambda: scaling((50, 100), (5, 10), L_side=100, repeats=3),
                  lambda: skipping(repeats=3, side=200)]
     else:

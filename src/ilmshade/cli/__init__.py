@@ -6,6 +6,7 @@ import click
 
 from .. import __version__
 from .bench import bench
+from .compare import compare
 from .demo import demo
 from .hillshade import hillshade
 from .ilm import ilm
@@ -29,5 +30,5 @@ def main():
     """
 
 
-for command in (shade, ilm, hillshade, info, demo, render, orbit, view, bench):
+for command in (shade, ilm, hillshade, info, demo, compare, render, orbit, view, bench):
     main.add_command(command)

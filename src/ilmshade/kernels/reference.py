@@ -44,7 +44,7 @@ def sampled(z: np.ndarray, row_off: float, col_off: float) -> np.ndarray:
     Examples
     --------
     >>> z = np.array([[0.0, 10.0], [20.0, 30.0]])
-    >>> sampled(z, 0.5, 0.25)[0, 0], sampled(z, 0, 1).tolist()
+    >>> float(sampled(z, 0.5, 0.25)[0, 0]), sampled(z, 0, 1).tolist()
     (12.5, [[10.0, nan], [30.0, nan]])
     """
     ir, ic = math.floor(row_off), math.floor(col_off)
