@@ -14,24 +14,33 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ilmshade import intensity_level_map
-from ilmshade.ilm import (SPARSE_DENSE, direction_steps, direction_vectors, level_distances,
+from ilmshade.ilm import (SPARSE_DENSE, blocker_distances, direction_steps, direction_vectors, level_distances,
                           ray_plan, resolve_levels, resolve_weights)
 from ilmshade.kernels import HORIZON_TOLERANCE
 
 
-def bilinear(z, r, c):
-    """z at the point (r, c) of a list-of-lists grid; None outside the cell centres' hull."""
+def bilinear(z, r, c, ro, co):
+    """z at the offset (ro, co) from cell (r, c), in a list-of-lists grid; None outside the grid.
+
+    "Outside" is beyond the outermost cell centres. The interpolation weights
+    are the offset's fractions (the same for every cell). Linear
+    interpolation along the columns, then along the rows, each as
+    ``a + t·(b − a)``: exact where the cells mixed are equal (a weighted sum
+    ``(1 − t)·a + t·b`` may be off by an ulp there, which would break the
+    ties rule (b) depends on). A cell with weight 0 is not read at all.
+    """
     rows, cols = len(z), len(z[0])
-    if not (0 <= r <= rows - 1 and 0 <= c <= cols - 1):
+    r0, c0 = r + math.floor(ro), c + math.floor(co)
+    tr, tc = ro - math.floor(ro), co - math.floor(co)
+    if not (0 <= r0 and r0 + (tr > 0) <= rows - 1 and 0 <= c0 and c0 + (tc > 0) <= cols - 1):
         return None
-    r0, c0 = math.floor(r), math.floor(c)
-    tr, tc = r - r0, c - c0
-    value = 0.0
-    for rr, wr in ((r0, 1 - tr), (r0 + 1, tr)):
-        for cc, wc in ((c0, 1 - tc), (c0 + 1, tc)):
-            if wr * wc > 0:
-                value += wr * wc * z[rr][cc]  # NaN spreads: the sample is nodata
-    return value
+
+    def along_row(rr):
+        a = z[rr][c0]
+        return a if tc == 0 else a + tc * (z[rr][c0 + 1] - a)  # NaN spreads: nodata
+
+    top = along_row(r0)
+    return top if tr == 0 else top + tr * (along_row(r0 + 1) - top)
 
 
 def ilm_along_rays(z, directions, weights, dy, dx, *, rule="height", step=1.0):
@@ -59,7 +68,7 @@ def ilm_along_rays(z, directions, weights, dy, dx, *, rule="height", step=1.0):
                     ro, co = i * step * vr, i * step * vc
                     ro = round(ro) if abs(ro - round(ro)) < 1e-9 else ro
                     co = round(co) if abs(co - round(co)) < 1e-9 else co
-                    zi = bilinear(z, r + ro, c + co)
+                    zi = bilinear(z, r, c, ro, co)
                     if zi is None or math.isnan(zi):
                         continue
                     dist = math.hypot(ro * dy[r], co * dx[r])
@@ -243,18 +252,58 @@ def test_sparse_levels_grow_geometrically_and_keep_the_weights():
         assert d[0] == 1 and d[-1] == longest and np.all(np.diff(d) >= 1)
         assert np.all(d[SPARSE_DENSE:] <= np.ceil(d[SPARSE_DENSE - 1:-1] * 1.2) + 1)
         plan = ray_plan(8, longest, sampling="sparse")
-        assert plan.weights.sum() == pytest.approx(1.0) and np.all(plan.weights > 0)
-    # O(log L): ten times the reach costs a dozen more samples, not ten times as many.
-    assert ray_plan(8, 320, sampling="sparse").samples < ray_plan(8, 32, sampling="sparse").samples + 15
-    assert ray_plan(8, 320, sampling="sparse").samples < 40
+        weighted = plan.weights > 0
+        assert plan.weights.sum() == pytest.approx(1.0) and weighted.sum() == d.size
+        assert plan.col_off[0][weighted].tolist() == d.tolist()  # east: column offsets = levels
+        assert np.all(np.diff(plan.col_off[0]) > 0)  # blockers in order between them
+    # O(log L): ten times the reach costs a few dozen more samples, not ten times as many.
+    assert ray_plan(8, 320, sampling="sparse").samples < ray_plan(8, 32, sampling="sparse").samples + 50
+    assert ray_plan(8, 320, sampling="sparse").samples < 80
+
+
+def test_blockers_fill_the_gaps_without_weight():
+    gaps = np.array([1, 2, 3, 7, 8, 20])
+    assert blocker_distances(gaps).tolist() == [4, 6, 12, 16]
+    plan = ray_plan(4, 20, sampling="sparse")  # weighted 1..16, 19, 20; a blocker at 17 or 18
+    east = plan.col_off[0].tolist()
+    assert east[:16] == list(range(1, 17)) and east[-1] == 20 and 19 in east
+    blockers = [c for c, w in zip(east, plan.weights) if w == 0]
+    assert blockers and all(16 < b < 19 for b in blockers)
 
 
 def test_sparse_weights_go_to_the_nearest_sample():
-    plan = ray_plan(4, 20, sampling="sparse")  # samples 1..16, 19, 20
-    assert plan.col_off[0].tolist() == list(range(1, 17)) + [19, 20]
-    w = plan.weights * 20
+    plan = ray_plan(4, 20, sampling="sparse")
+    weighted = plan.weights > 0
+    assert plan.col_off[0][weighted].tolist() == list(range(1, 17)) + [19, 20]
+    w = plan.weights[weighted] * 20
     # Level 17 is nearest 16, 18 and 19 go to 19, 20 to itself.
     assert w.tolist()[-3:] == pytest.approx([2.0, 2.0, 1.0])
+
+
+def test_blockers_hide_later_levels():
+    """A ridge between two sparse samples hides the ground beyond it, as with every level.
+
+    East of the test cell (L = 40): the weighted samples nearest the ridge are
+    28 and 34; 30 is read between them for condition (b) only. The ground
+    from 34 on is higher than the test cell but lower than the ridge: with
+    the blocker it is hidden (nothing counts: ILM 1); without it, sample 34
+    would count with the weight of levels 32..37.
+    """
+    from ilmshade.ilm import RayPlan, run_plan
+
+    z = np.zeros((1, 60))
+    z[0, 30] = 50.0
+    z[0, 34:] = 10.0
+    plan = ray_plan(4, 40, sampling="sparse")
+    assert 30 in plan.col_off[0][plan.weights == 0].tolist()
+    assert intensity_level_map(z, 4, 40, sampling="sparse")[0, 0] == 1.0
+    weighted = plan.weights > 0
+    bare = RayPlan(np.ascontiguousarray(plan.row_off[:, weighted]),
+                   np.ascontiguousarray(plan.col_off[:, weighted]), plan.weights[weighted])
+    one = np.ones(1)
+    assert run_plan(z, bare, one, one, 0)[0, 0] < 0.995  # sample 34 counts without the blocker
+    every = intensity_level_map(z, 4, 40, sampling="every")[0, 0]
+    assert every == pytest.approx(1 - (50 / math.hypot(50, 30)) / 40 / 4, abs=1e-7)  # the ridge only
 
 
 def test_sparse_sampling_is_close_to_every_level():

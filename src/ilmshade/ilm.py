@@ -41,6 +41,13 @@ SAMPLINGS = ("auto", "every", "sparse")
 SPARSE_DENSE = 16
 SPARSE_RATIO = 1.2
 
+#: Between two sparse levels, this many levels (evenly spread) are read only as
+#: "earlier levels" for condition (b), with no weight of their own: without them
+#: a far sample is hidden by fewer earlier levels than it would be with every
+#: level, and the ILM comes out darker (by 11% of the mean darkening at L = 80,
+#: D = 16; with them 2%, at a fraction of a weighted sample's cost).
+SPARSE_BLOCKERS = 2
+
 #: Offsets closer than this to a whole number of cells are that whole number, so
 #: the axes and diagonals land exactly on cells (cos 90° is 6e-17, not 0).
 SNAP = 1e-9
@@ -219,12 +226,13 @@ def resolve_levels(levels) -> tuple[int, ...]:
 
 
 def level_distances(longest: int, sampling: str) -> np.ndarray:
-    """The levels a ray samples, in steps: every level 1..L, or sparse ones.
+    """The weighted levels a ray samples, in steps: every level 1..L, or sparse ones.
 
     Sparse sampling takes every level up to :data:`SPARSE_DENSE`, then levels
     that grow by :data:`SPARSE_RATIO` each (rounded to whole steps) up to L,
     so a ray costs O(log L) samples; each sample stands for the levels nearest
-    to it (:func:`ray_plan` adds up their weights).
+    to it (:func:`ray_plan` adds up their weights, and reads
+    :func:`blocker_distances` between them for condition (b)).
 
     Examples
     --------
@@ -239,6 +247,24 @@ def level_distances(longest: int, sampling: str) -> np.ndarray:
     while distances[-1] < longest:
         distances.append(min(longest, max(distances[-1] + 1, round(distances[-1] * SPARSE_RATIO))))
     return np.array(distances)
+
+
+def blocker_distances(distances: np.ndarray) -> np.ndarray:
+    """Levels read between sparse samples only to hide later ones (condition (b)), no weight.
+
+    :data:`SPARSE_BLOCKERS` levels, evenly spread, in every gap between two
+    consecutive ``distances`` (fewer where the gap holds fewer levels).
+
+    Examples
+    --------
+    >>> blocker_distances(np.array([1, 2, 3, 7, 8, 20])).tolist()
+    [4, 6, 12, 16]
+    """
+    blockers = []
+    for near, far in zip(distances[:-1], distances[1:]):
+        inside = np.round(np.linspace(near, far, SPARSE_BLOCKERS + 2)[1:-1]).astype(int)
+        blockers.extend(sorted(set(int(b) for b in inside if near < b < far)))
+    return np.array(blockers, dtype=np.int64)
 
 
 def _bucket_weights(distances: np.ndarray, level_weights: np.ndarray) -> np.ndarray:
@@ -257,8 +283,9 @@ class RayPlan:
 
     ``row_off[d, k]``, ``col_off[d, k]``: the k-th sample of direction d, in
     cells from the test point (fractional offsets are interpolated bilinearly);
-    ``weights[k]``: its weight w_k (all directions alike); ``rule``: condition
-    (b) of v(i). Build one with :func:`ray_plan`.
+    ``weights[k]``: its weight w_k (all directions alike; 0 for a level read
+    only as an earlier level for condition (b)); ``rule``: condition (b) of
+    v(i). Build one with :func:`ray_plan`.
     """
 
     row_off: np.ndarray
@@ -308,8 +335,11 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
         cell along the ray's major axis (:func:`direction_vectors`).
     sampling : {"auto", "every", "sparse"}
         Sample every level, or sparse levels (:func:`level_distances`; far
-        levels stand for their neighbours). ``"auto"``: every level for one
-        L, sparse for several scales.
+        levels stand for their neighbours, and :func:`blocker_distances`
+        between them take part in condition (b) only). An approximation: on
+        rough terrain it darkens a little more than every level does (by
+        about 2% of the mean darkening at L = 80). ``"auto"``: every level
+        for one L, sparse for several scales.
 
     Raises
     ------
@@ -321,8 +351,9 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
     >>> plan = ray_plan(8, 3)
     >>> plan.row_off[1].tolist(), plan.col_off[1].tolist()  # south-east: (1, 1), (2, 2), (3, 3)
     ([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
-    >>> ray_plan(16, (5, 20, 80)).samples, ray_plan(16, (5, 20, 80)).reach
-    (25, 80)
+    >>> multi = ray_plan(16, (5, 20, 80))  # 25 weighted levels, 18 read for condition (b) only
+    >>> int((multi.weights > 0).sum()), multi.samples, multi.reach
+    (25, 43, 80)
     """
     vectors = direction_vectors(directions)
     scales = resolve_levels(levels)
@@ -350,14 +381,19 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
             level_weights[:scale] += resolve_weights(weights, scale) / len(scales)
     if sampling == "auto":
         sampling = "every" if len(scales) == 1 else "sparse"
-    distances = level_distances(longest, sampling)
     if longest * step > 1e6:
         raise ValueError(f"levels × step reach {longest * step:g} cells; keep the reach below a million")
+    distances = level_distances(longest, sampling)
+    weights = _bucket_weights(distances, level_weights)
+    if sampling == "sparse":
+        blockers = blocker_distances(distances)
+        order = np.argsort(np.concatenate([distances, blockers]), kind="stable")
+        distances = np.concatenate([distances, blockers])[order]
+        weights = np.concatenate([weights, np.zeros(blockers.size)])[order]
     along = distances[None, :, None] * step * vectors[:, None, :]  # (D, K, 2)
     along = _snap(along)
     return RayPlan(row_off=np.ascontiguousarray(along[..., 0]),
-                   col_off=np.ascontiguousarray(along[..., 1]),
-                   weights=_bucket_weights(distances, level_weights), rule=rule)
+                   col_off=np.ascontiguousarray(along[..., 1]), weights=weights, rule=rule)
 
 
 def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",

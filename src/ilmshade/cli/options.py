@@ -82,8 +82,8 @@ _ilm_option_list = _compose(
                  help="Cells between levels along a ray (a diagonal step is one diagonal cell)."),
     click.option("--sampling", type=click.Choice(["auto", "every", "sparse"]), default="auto",
                  show_default=True,
-                 help="Sample every level, or far levels sparsely (fast for large L); auto: "
-                      "every level for one L, sparse for several."),
+                 help="Sample every level, or far levels sparsely (fast for large L, slightly "
+                      "darker); auto: every level for one L, sparse for several."),
 )
 
 

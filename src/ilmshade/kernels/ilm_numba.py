@@ -170,7 +170,19 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
                     sum_row = total[c_start:c_stop]
                     n = c_stop - c_start
                     # NaN (nodata) fails every comparison: it neither counts nor blocks.
-                    if mode == 0:
+                    if mode <= 1 and w == zero:
+                        # A level with no weight is only an earlier level for condition (b).
+                        if mode == 0:
+                            for j in range(n):
+                                zi = zi_row[j]
+                                top = top_row[j]
+                                top_row[j] = zi if zi > top else top
+                        else:
+                            for j in range(n):
+                                tangent = (zi_row[j] - z0_row[j]) / fdist
+                                top = top_row[j]
+                                top_row[j] = tangent if tangent > top else top
+                    elif mode == 0:
                         for j in range(n):
                             zi = zi_row[j]
                             h0 = z0_row[j]
