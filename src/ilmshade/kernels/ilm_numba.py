@@ -170,18 +170,18 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
                     sum_row = total[c_start:c_stop]
                     n = c_stop - c_start
                     # NaN (nodata) fails every comparison: it neither counts nor blocks.
-                    if mode <= 1 and w == zero:
-                        # A level with no weight is only an earlier level for condition (b).
-                        if mode == 0:
-                            for j in range(n):
-                                zi = zi_row[j]
-                                top = top_row[j]
-                                top_row[j] = zi if zi > top else top
-                        else:
-                            for j in range(n):
-                                tangent = (zi_row[j] - z0_row[j]) / fdist
-                                top = top_row[j]
-                                top_row[j] = tangent if tangent > top else top
+                    # A level with no weight is only an earlier level for condition (b); the
+                    # horizon products only need the highest elevation angle of every level.
+                    if mode == 0 and w == zero:
+                        for j in range(n):
+                            zi = zi_row[j]
+                            top = top_row[j]
+                            top_row[j] = zi if zi > top else top
+                    elif mode >= 2 or w == zero:
+                        for j in range(n):
+                            tangent = (zi_row[j] - z0_row[j]) / fdist
+                            top = top_row[j]
+                            top_row[j] = tangent if tangent > top else top
                     elif mode == 0:
                         for j in range(n):
                             zi = zi_row[j]
@@ -193,7 +193,7 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
                             visible = (zi >= h0) & (zi >= top)
                             sum_row[j] += contribution if visible else zero
                             top_row[j] = zi if zi > top else top
-                    elif mode == 1:
+                    else:
                         for j in range(n):
                             zi = zi_row[j]
                             h0 = z0_row[j]
@@ -205,11 +205,6 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
                             # within the tolerance is on it: rounding must not cut up a slope).
                             visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
                             sum_row[j] += contribution if visible else zero
-                            top_row[j] = tangent if tangent > top else top
-                    else:
-                        for j in range(n):
-                            tangent = (zi_row[j] - z0_row[j]) / fdist
-                            top = top_row[j]
                             top_row[j] = tangent if tangent > top else top
             if mode == 2:
                 for c in range(cols):
