@@ -6,7 +6,8 @@ import click
 
 from .options import (input_argument, light_options, output_argument, output_options,
                       output_type_option, prepare_output, quiet_option, read_input, reports_errors,
-                      say, stream, streaming_options, streaming_plan, terrain_options)
+                      say, stream, streaming_options, streaming_plan, terrain_options,
+                      warm_up_cells, warming_up)
 
 
 @click.command("hillshade")
@@ -38,8 +39,15 @@ def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize,
     from ..lighting import lambert, lambert_bytes
 
     prepare_output(input, output, overwrite)
-    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
+    as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
+    shading = lambert_bytes if as_bytes else lambert
+    with warming_up(lambda: shading(warm_up_cells(), azimuth, altitude)):
+        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+        if plan is None:
+            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
+                            scale=scale)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "lambert", label="Shading tiles", output_type=output_type,
@@ -48,10 +56,7 @@ def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize,
         say(quiet, f"wrote {output}: Lambert shading of {rows}×{cols} cells, light azimuth "
                    f"{azimuth:g}°, altitude {altitude:g}° ({summary.how})")
         return
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
-    # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
-    as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
-    result = (lambert_bytes if as_bytes else lambert)(hm, azimuth, altitude, z_factor=z_factor)
+    result = shading(hm, azimuth, altitude, z_factor=z_factor)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: Lambert shading of {hm.shape[0]}×{hm.shape[1]} cells, "

@@ -7,7 +7,8 @@ import click
 from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument,
                       output_options, output_type_option, prepare_output, progress_bar,
                       quiet_option, read_input, reports_errors, say, stream, streaming_options,
-                      streaming_plan, terrain_options)
+                      streaming_plan, terrain_options,
+                      warm_up_cells, warming_up)
 
 
 @click.command("ilm")
@@ -47,8 +48,12 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
 
     prepare_output(input, output, overwrite)
     check_ilm_parameters(ilm_params)
-    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    with warming_up(lambda: intensity_level_map(warm_up_cells(), **ilm_params)):
+        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+        if plan is None:
+            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
+                            scale=scale)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,
@@ -57,7 +62,6 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
         say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, {describe_ilm(ilm_params)}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
         result = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,

@@ -199,6 +199,40 @@ def progress_bar(label: str, quiet: bool):
             bar.__exit__(None, None, None)
 
 
+@contextlib.contextmanager
+def warming_up(work):
+    """Run ``work`` — the command's kernels on a few cells — in a background thread meanwhile.
+
+    The first call of any compiled kernel in a process costs about half a
+    second (numba loads its disk cache and starts LLVM), as much as reading
+    and shading a large raster takes. Reading spends most of its time in
+    GDAL with the GIL released, so the two overlap; the thread is joined when
+    the block ends, before the real computation starts. Errors in ``work``
+    are ignored: the real call reports them.
+    """
+    import threading
+
+    def quietly():
+        try:
+            work()
+        except Exception:  # noqa: BLE001 - the real call raises it where it can be reported
+            pass
+
+    thread = threading.Thread(target=quietly, name="ilmshade-warm-up", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        thread.join()
+
+
+def warm_up_cells():
+    """The few cells :func:`warming_up` computes on: float32, as most heightmaps are read."""
+    import numpy as np
+
+    return np.zeros((3, 3), dtype=np.float32)
+
+
 def say(quiet: bool, message: str) -> None:
     """Print a result line to stdout unless ``--quiet``."""
     if not quiet:

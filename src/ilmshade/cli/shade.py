@@ -7,7 +7,8 @@ import click
 from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, light_options,
                       output_argument, output_options, output_type_option, prepare_output,
                       progress_bar, quiet_option, read_input, reports_errors, say, stream,
-                      streaming_options, streaming_plan, terrain_options)
+                      streaming_options, streaming_plan, terrain_options,
+                      warm_up_cells, warming_up)
 
 
 @click.command("shade")
@@ -55,8 +56,12 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     prepare_output(input, output, overwrite)
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else lighting.resolve_color(color)
-    plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+    with warming_up(lambda: lighting.shade(warm_up_cells(), azimuth, altitude, **ilm_params)):
+        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
+        if plan is None:
+            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
+                            scale=scale)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "shade", label="Shading tiles", output_type=output_type,
@@ -66,7 +71,6 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
                    f"({describe_ilm(ilm_params)}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
         return
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     with progress_bar("ILM", quiet) as progress:
         ilm = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
     if ramp is None:
