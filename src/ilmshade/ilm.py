@@ -45,7 +45,7 @@ SPARSE_RATIO = 1.2
 #: "earlier levels" for condition (b), with no weight of their own: without them
 #: a far sample is hidden by fewer earlier levels than it would be with every
 #: level, and the ILM comes out darker (by 11% of the mean darkening at L = 80,
-#: D = 16; with them 2%, at a fraction of a weighted sample's cost).
+#: D = 16; with them 2.5%, at a fraction of a weighted sample's cost).
 SPARSE_BLOCKERS = 2
 
 #: Offsets closer than this to a whole number of cells are that whole number, so
@@ -338,7 +338,7 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
         levels stand for their neighbours, and :func:`blocker_distances`
         between them take part in condition (b) only). An approximation: on
         rough terrain it darkens a little more than every level does (by
-        about 2% of the mean darkening at L = 80). ``"auto"``: every level
+        about 2.5% of the mean darkening at L = 80). ``"auto"``: every level
         for one L, sparse for several scales.
 
     Raises
