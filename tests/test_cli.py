@@ -328,3 +328,13 @@ def test_hillshade_streamed_in_tiles_equals_in_memory(dem, tmp_path):
     with rasterio.open(whole) as a, rasterio.open(tiled) as b:
         np.testing.assert_array_equal(a.read(1), b.read(1))
         assert b.crs == a.crs and b.transform == a.transform
+
+
+def test_cli_ilm_options_are_the_libraries_parameters():
+    import inspect
+
+    from ilmshade.cli import options
+    from ilmshade.ilm import ILM_PARAMETERS, ray_plan
+
+    assert options.ILM_PARAMETERS == ILM_PARAMETERS
+    assert set(ILM_PARAMETERS) == set(inspect.signature(ray_plan).parameters)

@@ -52,6 +52,9 @@ SPARSE_BLOCKERS = 2
 #: the axes and diagonals land exactly on cells (cos 90° is 6e-17, not 0).
 SNAP = 1e-9
 
+#: The ILM's parameters beside the heights: the keywords :func:`ray_plan` takes.
+ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
+
 #: Backends of :func:`intensity_level_map`.
 BACKENDS = ("numba", "numpy")
 

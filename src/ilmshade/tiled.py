@@ -192,8 +192,9 @@ class WindowProduct:
     @property
     def ilm_parameters(self) -> dict:
         """The ILM's parameters, as keywords of :func:`ilmshade.ilm.intensity_level_map`."""
-        return dict(directions=self.directions, levels=self.levels, weights=self.weights,
-                    rule=self.rule, step=self.step, sampling=self.sampling)
+        from .ilm import ILM_PARAMETERS
+
+        return {name: getattr(self, name) for name in ILM_PARAMETERS}
 
     @property
     def bands(self) -> int:

@@ -59,7 +59,8 @@ light_options = _compose(
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
 
-#: The ILM options' parameter names, as keywords of :func:`ilmshade.ilm.intensity_level_map`.
+#: The ILM options' parameter names, as keywords of :func:`ilmshade.ilm.intensity_level_map`
+#: (the same as ``ilmshade.ilm.ILM_PARAMETERS``; spelled out here so ``--help`` imports no numpy).
 ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
 
 _ilm_option_list = _compose(

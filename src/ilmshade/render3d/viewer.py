@@ -107,8 +107,9 @@ class ViewerSettings:
     @property
     def ilm_parameters(self) -> dict:
         """Keywords of :func:`ilmshade.ilm.intensity_level_map`."""
-        return dict(directions=self.directions, levels=self.levels, weights=self.weights,
-                    rule=self.rule, step=self.step, sampling=self.sampling)
+        from ..ilm import ILM_PARAMETERS
+
+        return {name: getattr(self, name) for name in ILM_PARAMETERS}
 
 
 def _levels_text(levels) -> str:
