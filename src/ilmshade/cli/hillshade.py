@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import click
 
-from .options import (input_argument, light_options, output_argument, output_options,
-                      output_type_option, prepare_output, quiet_option, read_input, reports_errors,
-                      say, stream, streaming_options, streaming_plan, terrain_options,
-                      warm_up_cells, warming_up)
+from .options import (input_argument, light_options, open_input, output_argument, output_options,
+                      output_type_option, prepare_output, quiet_option, reports_errors, say, stream,
+                      streaming_options, terrain_options)
 
 
 @click.command("hillshade")
@@ -42,12 +41,9 @@ def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize,
     # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
     as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
     shading = lambert_bytes if as_bytes else lambert
-    with warming_up(lambda: shading(warm_up_cells(), azimuth, altitude)):
-        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
-        if plan is None:
-            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
-                            scale=scale)
+    plan, hm = open_input(input, output, warm_up=lambda cells: shading(cells, azimuth, altitude),
+                          chunks=chunks, scheduler=scheduler, cog=cog, band=band,
+                          height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "lambert", label="Shading tiles", output_type=output_type,

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument,
-                      output_options, output_type_option, prepare_output, progress_bar,
-                      quiet_option, read_input, reports_errors, say, stream, streaming_options,
-                      streaming_plan, terrain_options,
-                      warm_up_cells, warming_up)
+from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, open_input,
+                      output_argument, output_options, output_type_option, prepare_output,
+                      progress_bar, quiet_option, reports_errors, say, stream, streaming_options,
+                      terrain_options)
 
 
 @click.command("ilm")
@@ -48,12 +47,10 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
 
     prepare_output(input, output, overwrite)
     check_ilm_parameters(ilm_params)
-    with warming_up(lambda: intensity_level_map(warm_up_cells(), **ilm_params)):
-        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
-        if plan is None:
-            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
-                            scale=scale)
+    plan, hm = open_input(
+        input, output, warm_up=lambda cells: intensity_level_map(cells, **ilm_params),
+        chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
+        cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,

@@ -315,6 +315,24 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
 
 
 
+def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, scheduler, cog, band,
+               height_range, cellsize, scale, quiet: bool):
+    """How IN is processed, and its Heightmap when it is read whole: ``(plan, hm)``.
+
+    ``plan`` is :func:`streaming_plan`'s: ``None`` to read IN whole (then
+    ``hm`` is its Heightmap), else the tiles to stream (``hm`` is None).
+    Meanwhile ``warm_up(cells)`` — the command's kernels on
+    :func:`warm_up_cells` — runs in the background (:func:`warming_up`).
+    """
+    with warming_up(lambda: warm_up(warm_up_cells())):
+        plan = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
+                              band=band, height_range=height_range, cellsize=cellsize, scale=scale,
+                              quiet=quiet)
+        hm = None if plan is not None else read_input(input_path, band=band, height_range=height_range,
+                                                       cellsize=cellsize, scale=scale)
+    return plan, hm
+
+
 @contextlib.contextmanager
 def interruptible_by_sigterm():
     """Treat SIGTERM (``kill``, ``timeout``, batch schedulers) like Ctrl-C while streaming.

@@ -5,10 +5,9 @@ from __future__ import annotations
 import click
 
 from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, light_options,
-                      output_argument, output_options, output_type_option, prepare_output,
-                      progress_bar, quiet_option, read_input, reports_errors, say, stream,
-                      streaming_options, streaming_plan, terrain_options,
-                      warm_up_cells, warming_up)
+                      open_input, output_argument, output_options, output_type_option,
+                      prepare_output, progress_bar, quiet_option, reports_errors, say, stream,
+                      streaming_options, terrain_options)
 
 
 @click.command("shade")
@@ -56,12 +55,10 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     prepare_output(input, output, overwrite)
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else lighting.resolve_color(color)
-    with warming_up(lambda: lighting.shade(warm_up_cells(), azimuth, altitude, **ilm_params)):
-        plan = streaming_plan(input, output, chunks=chunks, scheduler=scheduler, cog=cog, band=band,
-                              height_range=height_range, cellsize=cellsize, scale=scale, quiet=quiet)
-        if plan is None:
-            hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize,
-                            scale=scale)
+    plan, hm = open_input(
+        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, **ilm_params),
+        chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
+        cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "shade", label="Shading tiles", output_type=output_type,
