@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .ilm import _check_int
 from .terrain import Heightmap, as_grid
 
 __all__ = ["Cue", "CueResult", "CUE_KEYS", "relative_height", "spearman", "depth_score",
@@ -49,12 +50,6 @@ WARM_UP_CELLS = 16
 # --------------------------------------------------------------------------------------------
 # The score
 # --------------------------------------------------------------------------------------------
-
-def _check_reach(reach) -> int:
-    from .ilm import _check_int
-
-    return _check_int("reach", reach, 1)
-
 
 def _box_sums(values: np.ndarray, reach: int) -> np.ndarray:
     """Sum of ``values`` over the (2·reach+1)² square around every cell, clipped at the edges."""
@@ -107,7 +102,7 @@ def relative_height(z, reach: int) -> np.ndarray:
     >>> float(rel[1, 1]), float(rel[0, 0]), bool(np.isnan(rel[0, 2]))
     (-7.875, 2.25, True)
     """
-    reach = _check_reach(reach)
+    reach = _check_int("reach", reach, 1)
     heights = np.asarray(z.z if isinstance(z, Heightmap) else z, dtype=np.float64)
     if heights.ndim != 2:
         raise ValueError(f"heights must be a 2-D array; got {heights.ndim} dimension(s)")
@@ -253,12 +248,6 @@ class CueResult:
     seconds: float
 
 
-def _count(name: str, value) -> int:
-    from .ilm import _check_int
-
-    return _check_int(name, value, 1)
-
-
 def _openness_term(directions: int, radius: int):
     def term(z, z_factor):
         from .horizon import positive_openness
@@ -320,24 +309,13 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     """
     from .ilm import MAX_DIRECTIONS, ray_plan, resolve_levels
 
-    directions = _count("directions", directions)
-    levels = _count("levels", levels)
-    sectors = _count("sectors", sectors)
+    directions = _check_int("directions", directions, 1)
+    levels = _check_int("levels", levels, 1)
+    sectors = _check_int("sectors", sectors, 1)
     if sectors > MAX_DIRECTIONS:
         raise ValueError(f"sectors must be at most {MAX_DIRECTIONS}; got {sectors}")
-    if scales is None:
-        scales = (levels, 4 * levels, 16 * levels)
-    elif isinstance(scales, str):
-        scales = resolve_levels(scales)
-    elif isinstance(scales, (int, np.integer)):
-        scales = (scales,)
-    scales = [_count("scales", scale) for scale in scales]
-    if not scales:
-        raise ValueError("scales must hold at least one scale, e.g. 5,20,80")
-    if len(set(scales)) != len(scales):
-        raise ValueError(f"scales {','.join(map(str, scales))} names a scale twice; "
-                         "give each scale once")
-    scales = resolve_levels(scales)
+    scales = resolve_levels((levels, 4 * levels, 16 * levels) if scales is None else scales,
+                            name="scales")
     ray_plan(directions, levels)
     ray_plan(sectors, levels)
     ray_plan(directions, scales)
@@ -432,7 +410,7 @@ def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor
     from .lighting import combine, lambert
 
     cues = comparison_cues(directions=directions, levels=levels, sectors=sectors, scales=scales)
-    reach = _check_reach(levels if reach is None else reach)
+    reach = _check_int("reach", levels if reach is None else reach, 1)
     azimuth, altitude = check_light(azimuth, altitude, z_factor)
     heights = as_grid(hm)[0]
     relative = relative_height(heights, reach)

@@ -197,10 +197,11 @@ def direction_vectors(directions: int) -> np.ndarray:
     return _snap(unit / np.abs(unit).max(axis=1, keepdims=True))
 
 
-def resolve_levels(levels) -> tuple[int, ...]:
+def resolve_levels(levels, name: str = "levels") -> tuple[int, ...]:
     """L as a tuple of scales: one int for the paper's ILM, several for a multi-scale ILM.
 
-    Accepts an int, a sequence of ints or a comma-separated string (``"5,20,80"``).
+    Accepts an int, a sequence of ints or a comma-separated string (``"5,20,80"``);
+    ``name`` is the parameter named in error messages.
 
     Examples
     --------
@@ -212,19 +213,19 @@ def resolve_levels(levels) -> tuple[int, ...]:
             levels = [int(part) for part in levels.split(",")]
         except ValueError:
             raise ValueError(
-                f"levels {levels!r} is not a whole number or a list of them: give L, e.g. 10, "
+                f"{name} {levels!r} is not a whole number or a list of them: give L, e.g. 10, "
                 "or several scales, e.g. 5,20,80"
             ) from None
     if isinstance(levels, (int, np.integer)) and not isinstance(levels, bool):
-        return (_check_int("levels", levels, 1),)
+        return (_check_int(name, levels, 1),)
     try:
-        scales = [_check_int("levels", value, 1) for value in levels]
+        scales = [_check_int(name, value, 1) for value in levels]
     except TypeError:
-        raise TypeError(f"levels must be an integer or a sequence of integers; got {levels!r}") from None
+        raise TypeError(f"{name} must be an integer or a sequence of integers; got {levels!r}") from None
     if not scales:
-        raise ValueError("levels must hold at least one scale")
+        raise ValueError(f"{name} must hold at least one scale, e.g. 5,20,80")
     if len(set(scales)) != len(scales):
-        raise ValueError(f"levels {scales} names a scale twice; give each scale once")
+        raise ValueError(f"{name} {scales} names a scale twice; give each scale once")
     return tuple(sorted(scales))
 
 
