@@ -88,6 +88,9 @@ def test_streamed_ilm_equals_in_memory_geographic(geo_dem, tmp_path, chunks):
     assert_same_raster(streamed, memory)
     # The result line is the in-memory one plus how it was streamed.
     assert "range " in result.stdout and "streamed in" in result.stdout
+    # The same creation defaults as in memory: DEFLATE with the floating-point predictor.
+    with rasterio.open(streamed) as src:
+        assert src.tags(ns="IMAGE_STRUCTURE")["PREDICTOR"] == "3"
 
 
 @pytest.mark.parametrize("extra", [("--color", "hypsometric"), ("--output-type", "float32"),

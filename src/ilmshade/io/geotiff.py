@@ -292,14 +292,20 @@ def _write_bands(dst, bands) -> None:
         dst.write(data, i)
 
 
-def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, options=None,
-          final_name=None) -> None:
-    """Write 2-D arrays as the bands of a GeoTIFF at ``path`` (driver GTiff, always)."""
-    rows, cols = bands[0].shape
+def _gtiff_options(options, dtype, rgb: bool) -> dict:
+    """Creation options of every GeoTIFF written: the defaults, ``options``, DEFLATE's level and predictor."""
     opts = creation_options(options)
     deflate_defaults(opts, dtype)
     if rgb and dtype == "uint8":
         opts.setdefault("PHOTOMETRIC", "RGB")
+    return opts
+
+
+def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, options=None,
+          final_name=None) -> None:
+    """Write 2-D arrays as the bands of a GeoTIFF at ``path`` (driver GTiff, always)."""
+    rows, cols = bands[0].shape
+    opts = _gtiff_options(options, dtype, rgb)
     name = final_name or str(path)
     try:
         with warnings.catch_warnings():
@@ -358,11 +364,9 @@ def open_for_windows(path, *, rows, cols, count, dtype, nodata, transform=None, 
     ``block`` (rows, cols). Write windows that are whole tiles (or reach the
     raster's edge) and each tile is compressed and written once.
     """
-    opts = creation_options(options)
+    opts = _gtiff_options(options, dtype, rgb)
     opts.setdefault("BLOCKYSIZE", str(block[0]))
     opts.setdefault("BLOCKXSIZE", str(block[1]))
-    if rgb and dtype == "uint8":
-        opts.setdefault("PHOTOMETRIC", "RGB")
     name = final_name or str(path)
     try:
         with warnings.catch_warnings():
