@@ -128,6 +128,46 @@ def test_numba_equals_numpy_reference_float64(case, skip):
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
 
 
+@st.composite
+def band_cases(draw):
+    """A ray case laid out as the kernel sees it: cell sizes in runs of equal rows, a band height."""
+    z, directions, weights, dy, dx, step, rule = draw(ray_cases())
+    rows = z.shape[0]
+    # Projected rasters have one cell size, geographic ones one per row; anything between too.
+    run = np.cumsum(draw(arrays(np.bool_, rows, elements=st.booleans())))
+    dy, dx = dy[run % rows], dx[run % rows]
+    mode = draw(st.sampled_from([0, 1, 2, 3]))
+    return (z, directions, weights, dy, dx, step, mode, draw(st.integers(1, rows)),
+            draw(st.integers(0, rows)), draw(st.booleans()))
+
+
+@given(case=band_cases())
+def test_bands_of_rows_equal_the_numpy_reference(case):
+    """The kernel's bands (several rows as one run of cells, NaN padding between them) change nothing.
+
+    Whatever the band height, wherever a block of rows ends and whether or
+    not unoccluded cells are skipped.
+    """
+    from ilmshade.kernels.ilm_numba import padded, ray_rows, square_max
+    from ilmshade.kernels.reference import rays_reference
+
+    z, directions, weights, dy, dx, step, mode, band, split, skip = case
+    plan = ray_plan(directions, len(weights), weights, rule="angle" if mode == 1 else "height", step=step)
+    rows, cols = z.shape
+    bound = np.empty((0, 0))
+    if skip and mode < 2:
+        bound = np.empty_like(z)
+        square_max(z, plan.reach, bound)
+    pad = plan.reach + 1
+    flat = padded(z, pad)
+    got = np.full(z.shape, -7.0, dtype=np.float32)
+    for start, stop in [(0, split), (split, rows)]:
+        ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, plan.weights, dy, dx, mode, got,
+                 start, stop, band, bound)
+    want = rays_reference(z, plan.row_off, plan.col_off, plan.weights, dy, dx, mode)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 if mode == 3 else 1e-5, equal_nan=True)
+
+
 def test_float32_sectors_agree_with_float64_on_a_real_dem():
     """Bilinear samples in float32 round differently; rule (b) may flip on a near-tie, rarely."""
     from ilmshade.datasets import jacksboro_dem

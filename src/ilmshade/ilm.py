@@ -506,22 +506,46 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, *, backend: 
         from .kernels.reference import rays_reference
 
         return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, mode)
-    from .kernels.ilm_numba import ray_rows
+    import numba
+
+    from .kernels.ilm_numba import padded, ray_rows
     from .kernels.jit import threads_for
 
-    rows = heights.shape[0]
+    rows, cols = heights.shape
     weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
     with threads_for(heights.size * plan.directions * plan.samples):
         bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False)
+        pad = plan.reach + 1
+        flat = padded(heights, pad)
         out = np.empty(heights.shape, dtype=np.float32)
+        band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
         block = rows if progress is None else PROGRESS_BLOCK_ROWS
         for start in range(0, rows, block):
             stop = min(rows, start + block)
-            ray_rows(heights, plan.row_off, plan.col_off, weights, dy, dx, mode, out, start, stop,
-                     bound)
+            ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
+                     start, stop, band, bound)
             if progress is not None:
                 progress(stop, rows)
     return out
+
+
+#: Cells (padding included) the kernel's inner loops run over at once, at most:
+#: a band of rows this size keeps its scratch rows in the core's cache.
+BAND_CELLS = 1 << 15
+
+
+def band_rows(rows: int, width: int, threads: int) -> int:
+    """Rows per band of :func:`~ilmshade.kernels.ilm_numba.ray_rows`.
+
+    At most :data:`BAND_CELLS` cells of ``width``, and small enough that every
+    one of ``threads`` threads gets four bands or more.
+
+    Examples
+    --------
+    >>> band_rows(400, 422, 2), band_rows(10000, 10022, 2), band_rows(3, 50, 2)
+    (50, 3, 1)
+    """
+    return max(1, min(BAND_CELLS // width, -(-rows // (4 * threads))))
 
 
 def unoccluded_bound(heights: np.ndarray, reach: int, skip) -> np.ndarray:

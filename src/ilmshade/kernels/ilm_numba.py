@@ -4,10 +4,16 @@ One kernel walks the rays of every ILM variant — the paper's grid levels,
 angle sectors with bilinear samples, sparse far levels, the height and angle
 rules — and of the horizon products (sky-view factor, positive openness).
 
-Rows run in parallel. For each row, direction and level the inner loop runs
-along the row over contiguous slices with no branches (selects only) and no
-Python error checks, so the compiler vectorises it (AVX-512: 16 cells per
-instruction). Arithmetic is in the heights' own float type.
+Bands of rows run in parallel. The heights are padded with NaN columns (and
+a NaN row above and below) and laid out flat, so a band of rows is one
+contiguous run of cells: for each band, direction and level the inner loop
+runs over the whole band with no branches (selects only) and no Python error
+checks, and the compiler vectorises it (AVX-512: 16 cells per instruction).
+A sample that falls off the side of the grid reads the NaN padding, which
+neither counts nor blocks — exactly like a sample outside the grid. The
+loop's set-up is paid once per band rather than once per row, which is what
+keeps small rasters as cheap per cell as large ones. Arithmetic is in the
+heights' own float type.
 
 Cells that nothing within reach can occlude are skipped when that pays (the
 paper's "reduce the test points", SPEC §6): a cell not lower than the highest
@@ -30,50 +36,59 @@ MIN_SKIP_RUN = 16
 
 
 @jit.serial
-def _segments(z0, bound, starts, stops):
-    """Runs ``starts[k]:stops[k]`` of one row's cells that need computing; returns how many.
+def _segments(z0, W, pad, cols, bound, r0, nrows, starts, stops):
+    """Runs ``starts[k]:stops[k]`` of a band's flat cells that need computing; returns how many.
 
-    A cell needs computing unless it is nodata or not lower than ``bound``;
-    with an empty ``bound`` the whole row is one run. Gaps shorter than
-    :data:`MIN_SKIP_RUN` are bridged.
+    The band is ``nrows`` rows of ``W`` cells from row ``r0``: ``pad``
+    padding cells either side of the row's ``cols`` cells, at ``z0[j]``,
+    ``j = row·W + pad + col``. A cell needs computing unless it is padding,
+    nodata or not lower than ``bound``; with an empty ``bound`` the whole band
+    is one run. Gaps shorter than :data:`MIN_SKIP_RUN` are bridged.
     """
-    cols = z0.shape[0]
     if bound.shape[0] == 0:
         starts[0] = 0
-        stops[0] = cols
+        stops[0] = nrows * W
         return 1
     count = 0
-    c = 0
-    while True:
-        while c < cols and not (z0[c] < bound[c]):
-            c += 1
-        if c == cols:
-            return count
-        starts[count] = c
-        while c < cols:
-            if z0[c] < bound[c]:
-                c += 1
-                stops[count] = c
-                continue
-            gap_end = c
-            while gap_end < cols and not (z0[gap_end] < bound[gap_end]):
-                gap_end += 1
-            c = gap_end
-            if gap_end == cols or gap_end - stops[count] >= MIN_SKIP_RUN:
-                break
-        count += 1
+    inside = False
+    gap = 0
+    for rr in range(nrows):
+        heights = z0[rr * W + pad:rr * W + pad + cols]
+        line = bound[r0 + rr]
+        gap += pad
+        for c in range(cols):
+            if heights[c] < line[c]:  # NaN (nodata) is never lower
+                j = rr * W + pad + c
+                if not inside:
+                    if count > 0 and gap < MIN_SKIP_RUN:
+                        count -= 1  # bridge the short gap: the previous run goes on
+                    else:
+                        starts[count] = j
+                    inside = True
+                stops[count] = j + 1
+            else:
+                if inside:
+                    count += 1
+                    inside = False
+                    gap = 0
+                gap += 1
+        if inside:
+            count += 1
+            inside = False
+            gap = 0
+        gap += pad
+    return count
 
 
 @jit.serial
-def _bilinear(z, rr, tr, tc, shift, c_start, c_stop, sample):
-    """``sample[c]`` = z at ``(rr + tr, c + shift + tc)`` by bilinear interpolation, for c in the run.
+def _bilinear(flat, at, W, tr, tc, n, line):
+    """``line[j]`` = the heights at ``flat[at + j]`` moved ``tr`` rows and ``tc`` columns on.
 
-    ``a + t·(b − a)``: exact where the cells it mixes are equal, NaN where a
-    cell it mixes (with a weight above zero) is nodata.
+    Bilinear interpolation, ``a + t·(b − a)``: exact where the cells it mixes
+    are equal, NaN where a cell it mixes (with a weight above zero) is nodata
+    or padding.
     """
-    n = c_stop - c_start
-    top = z[rr, c_start + shift:c_stop + shift + 1]
-    line = sample[c_start:c_stop]
+    top = flat[at:at + n + 1]
     if tc > 0:
         for j in range(n):
             line[j] = top[j] + tc * (top[j + 1] - top[j])
@@ -81,7 +96,7 @@ def _bilinear(z, rr, tr, tc, shift, c_start, c_stop, sample):
         for j in range(n):
             line[j] = top[j]
     if tr > 0:
-        low = z[rr + 1, c_start + shift:c_stop + shift + 1]
+        low = flat[at + W:at + W + n + 1]
         if tc > 0:
             for j in range(n):
                 below = low[j] + tc * (low[j + 1] - low[j])
@@ -92,13 +107,20 @@ def _bilinear(z, rr, tr, tc, shift, c_start, c_stop, sample):
 
 
 @jit.parallel
-def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_stop, bound):
-    """The ILM (or a horizon product) of rows ``row_start:row_stop`` of ``z`` into ``out``.
+def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out, row_start,
+             row_stop, band, bound):
+    """The ILM (or a horizon product) of rows ``row_start:row_stop`` into ``out``.
 
     Parameters
     ----------
-    z : 2-D float32 or float64, C-contiguous
-        Heights (after z_factor); NaN is nodata.
+    flat : 1-D float32 or float64
+        The heights (after z_factor; NaN is nodata) as :func:`padded` lays
+        them out: rows of ``W = cols + 2·pad`` cells, NaN padding either side,
+        one NaN row above and below. Cell (r, c) is ``flat[(r + 1)·W + pad + c]``.
+    pad : int
+        At least the plan's reach + 1, so no sample leaves its row's padding.
+    rows, cols : int
+        The grid's shape.
     row_off, col_off : 2-D float64, (D, K)
         The k-th sample of direction d, in cells from the test point, in
         order of distance; fractional offsets are interpolated bilinearly,
@@ -111,118 +133,147 @@ def ray_rows(z, row_off, col_off, weights, dy, dx, mode, out, row_start, row_sto
         0: ILM by the height rule; 1: ILM by the angle rule; 2: sky-view
         factor; 3: positive openness, degrees (see
         :func:`ilmshade.kernels.reference.rays_reference`, which this equals).
-    out : 2-D float32, same shape as z
-        Receives the result; NaN where z is NaN.
+    out : 2-D float32, (rows, cols)
+        Receives the result; NaN where the height is NaN.
     row_start, row_stop : int
         The block of rows to compute (the whole grid is read as needed).
-    bound : 2-D array like z, or of shape (0, 0)
+    band : int
+        Rows per parallel task. The inner loops run over a band's rows as one
+        flat run of cells, padding included, so their set-up is paid per band
+        rather than per row; rows whose cell size differs from the row before
+        start a run of their own.
+    bound : 2-D array (rows, cols), or of shape (0, 0)
         The highest height within reach of each cell (:func:`square_max`):
         cells not lower than it get ILM = 1 without computing. Empty: compute
         every cell. Only for the ILM modes.
     """
-    rows, cols = z.shape
+    W = cols + 2 * pad
     ndir, nsamp = row_off.shape
-    ftype = z.dtype.type
+    ftype = flat.dtype.type
     zero = ftype(0.0)
     one = ftype(1.0)
     tolerance = ftype(HORIZON_TOLERANCE)
-    skipping = bound.shape[0] > 0
-    whole_rows = np.empty(0, dtype=z.dtype)
-    for k in prange(row_stop - row_start):
-        r = row_start + k
-        z0 = z[r]
-        total = np.zeros(cols, dtype=z.dtype)
-        highest = np.empty(cols, dtype=z.dtype)
-        sample = np.empty(cols, dtype=z.dtype)
-        starts = np.empty(cols + 1, dtype=np.int64)
-        stops = np.empty(cols + 1, dtype=np.int64)
-        nseg = _segments(z0, bound[r] if skipping else whole_rows, starts, stops)
-        for d in range(ndir):
-            highest[:] = -np.inf  # highest earlier sample: its height (mode 0) or tan γ
-            for i in range(nsamp):
-                ro = row_off[d, i]
-                co = col_off[d, i]
-                ir = int(math.floor(ro))
-                ic = int(math.floor(co))
-                tr = ro - ir
-                tc = co - ic
-                rr = r + ir
-                if rr < 0 or rr >= rows or (tr > 0 and rr + 1 >= rows):
-                    continue  # outside the grid: contributes nothing, is no earlier level
-                w = ftype(weights[i])
-                dist = math.hypot(ro * dy[r], co * dx[r])
-                dist2 = ftype(dist * dist)
-                fdist = ftype(dist)
-                wide = 1 if tc > 0 else 0
-                for s in range(nseg):
-                    c_start = max(starts[s], -ic)
-                    c_stop = min(stops[s], cols - ic - wide)
-                    if c_stop <= c_start:
+    nband = (row_stop - row_start + band - 1) // band
+    for b in prange(nband):
+        b0 = row_start + b * band
+        b1 = min(row_stop, b0 + band)
+        size = (b1 - b0) * W
+        total = np.zeros(size, dtype=flat.dtype)
+        highest = np.empty(size, dtype=flat.dtype)
+        sample = np.empty(size, dtype=flat.dtype)
+        starts = np.empty(size + 1, dtype=np.int64)
+        stops = np.empty(size + 1, dtype=np.int64)
+        r0 = b0
+        while r0 < b1:
+            # A run of rows with one cell size: its samples are at one distance.
+            r1 = r0 + 1
+            while r1 < b1 and dy[r1] == dy[r0] and dx[r1] == dx[r0]:
+                r1 += 1
+            home = (r0 + 1) * W  # flat index of the run's first cell (its row's padding)
+            slot = (r0 - b0) * W  # the run's place in the band's scratch rows
+            z0 = flat[home:home + (r1 - r0) * W]
+            nseg = _segments(z0, W, pad, cols, bound, r0, r1 - r0, starts, stops)
+            for d in range(ndir):
+                highest[slot:slot + (r1 - r0) * W] = -np.inf  # highest earlier sample: height (mode 0) or tan γ
+                for i in range(nsamp):
+                    ro = row_off[d, i]
+                    co = col_off[d, i]
+                    ir = int(math.floor(ro))
+                    ic = int(math.floor(co))
+                    tr = ro - ir
+                    tc = co - ic
+                    # The rows whose sample is inside the grid; outside it a sample
+                    # contributes nothing and is no earlier level. Columns outside
+                    # read the NaN padding, which does neither.
+                    ra = max(r0, -ir)
+                    rb = min(r1, rows - ir - (1 if tr > 0 else 0))
+                    if rb <= ra:
                         continue
-                    if tr > 0 or tc > 0:
-                        _bilinear(z, rr, tr, tc, ic, c_start, c_stop, sample)
-                        zi_row = sample[c_start:c_stop]
-                    else:
-                        # Slices, so the loop index is provably in range: no wraparound branch.
-                        zi_row = z[rr, c_start + ic:c_stop + ic]
-                    z0_row = z0[c_start:c_stop]
-                    top_row = highest[c_start:c_stop]
-                    sum_row = total[c_start:c_stop]
-                    n = c_stop - c_start
-                    # NaN (nodata) fails every comparison: it neither counts nor blocks.
-                    # A level with no weight is only an earlier level for condition (b); the
-                    # horizon products only need the highest elevation angle of every level.
-                    if mode == 0 and w == zero:
-                        for j in range(n):
-                            zi = zi_row[j]
-                            top = top_row[j]
-                            top_row[j] = zi if zi > top else top
-                    elif mode >= 2 or w == zero:
-                        for j in range(n):
-                            tangent = (zi_row[j] - z0_row[j]) / fdist
-                            top = top_row[j]
-                            top_row[j] = tangent if tangent > top else top
-                    elif mode == 0:
-                        for j in range(n):
-                            zi = zi_row[j]
-                            h0 = z0_row[j]
-                            top = top_row[j]
-                            dh = zi - h0
-                            contribution = w * dh / np.sqrt(dh * dh + dist2)
-                            # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level.
-                            visible = (zi >= h0) & (zi >= top)
-                            sum_row[j] += contribution if visible else zero
-                            top_row[j] = zi if zi > top else top
-                    else:
-                        for j in range(n):
-                            zi = zi_row[j]
-                            h0 = z0_row[j]
-                            top = top_row[j]
-                            dh = zi - h0
-                            tangent = dh / fdist
-                            contribution = w * dh / np.sqrt(dh * dh + dist2)
-                            # ... or (b) zi below the horizon of the earlier levels (a level
-                            # within the tolerance is on it: rounding must not cut up a slope).
-                            visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
-                            sum_row[j] += contribution if visible else zero
-                            top_row[j] = tangent if tangent > top else top
-            if mode == 2:
-                for c in range(cols):
-                    rise = highest[c] if highest[c] > zero else zero
-                    total[c] += one - rise / np.sqrt(one + rise * rise)
-            elif mode == 3:
-                for c in range(cols):
-                    if highest[c] > -np.inf:
-                        total[c] += math.atan(highest[c])
-        for c in range(cols):
-            if math.isnan(z0[c]):
-                out[r, c] = np.nan
-            elif mode <= 1:
-                out[r, c] = 1.0 - total[c] / ndir
-            elif mode == 2:
-                out[r, c] = total[c] / ndir
-            else:
-                out[r, c] = math.degrees(math.pi / 2 - total[c] / ndir)
+                    lo = (ra - r0) * W
+                    hi = (rb - r0) * W
+                    w = ftype(weights[i])
+                    dist = math.hypot(ro * dy[r0], co * dx[r0])
+                    dist2 = ftype(dist * dist)
+                    fdist = ftype(dist)
+                    shift = ir * W + ic
+                    for s in range(nseg):
+                        j0 = max(starts[s], lo)
+                        j1 = min(stops[s], hi)
+                        if j1 <= j0:
+                            continue
+                        n = j1 - j0
+                        if tr > 0 or tc > 0:
+                            _bilinear(flat, home + j0 + shift, W, tr, tc, n, sample)
+                            zi_row = sample[:n]
+                        else:
+                            # Slices, so the loop index is provably in range: no wraparound branch.
+                            zi_row = flat[home + j0 + shift:home + j1 + shift]
+                        z0_row = z0[j0:j1]
+                        top_row = highest[slot + j0:slot + j1]
+                        sum_row = total[slot + j0:slot + j1]
+                        # NaN (nodata, padding) fails every comparison: it neither counts nor
+                        # blocks. A level with no weight is only an earlier level for condition
+                        # (b); the horizon products only need the highest elevation angle.
+                        if mode == 0 and w == zero:
+                            for j in range(n):
+                                zi = zi_row[j]
+                                top = top_row[j]
+                                top_row[j] = zi if zi > top else top
+                        elif mode >= 2 or w == zero:
+                            for j in range(n):
+                                tangent = (zi_row[j] - z0_row[j]) / fdist
+                                top = top_row[j]
+                                top_row[j] = tangent if tangent > top else top
+                        elif mode == 0:
+                            for j in range(n):
+                                zi = zi_row[j]
+                                h0 = z0_row[j]
+                                top = top_row[j]
+                                dh = zi - h0
+                                contribution = w * dh / np.sqrt(dh * dh + dist2)
+                                # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level.
+                                visible = (zi >= h0) & (zi >= top)
+                                sum_row[j] += contribution if visible else zero
+                                top_row[j] = zi if zi > top else top
+                        else:
+                            for j in range(n):
+                                zi = zi_row[j]
+                                h0 = z0_row[j]
+                                top = top_row[j]
+                                dh = zi - h0
+                                tangent = dh / fdist
+                                contribution = w * dh / np.sqrt(dh * dh + dist2)
+                                # ... or (b) zi below the horizon of the earlier levels (a level
+                                # within the tolerance is on it: rounding must not cut up a slope).
+                                visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
+                                sum_row[j] += contribution if visible else zero
+                                top_row[j] = tangent if tangent > top else top
+                if mode == 2:
+                    for j in range(slot, slot + (r1 - r0) * W):
+                        rise = highest[j] if highest[j] > zero else zero
+                        total[j] += one - rise / np.sqrt(one + rise * rise)
+                elif mode == 3:
+                    for j in range(slot, slot + (r1 - r0) * W):
+                        if highest[j] > -np.inf:
+                            total[j] += math.atan(highest[j])
+            r0 = r1
+        for r in range(b0, b1):
+            heights = flat[(r + 1) * W + pad:(r + 1) * W + pad + cols]
+            sums = total[(r - b0) * W + pad:(r - b0) * W + pad + cols]
+            for c in range(cols):
+                if math.isnan(heights[c]):
+                    out[r, c] = np.nan
+                elif mode <= 1:
+                    out[r, c] = 1.0 - sums[c] / ndir
+                elif mode == 2:
+                    out[r, c] = sums[c] / ndir
+                else:
+                    out[r, c] = math.degrees(math.pi / 2 - sums[c] / ndir)
+
+
+def padded(z: np.ndarray, pad: int) -> np.ndarray:
+    """``z`` laid out for :func:`ray_rows`: ``pad`` NaN columns either side, a NaN row above and below, flat."""
+    return np.pad(z, ((1, 1), (pad, pad)), constant_values=np.nan).ravel()
 
 
 @jit.parallel

@@ -37,10 +37,12 @@ def parallel(fn):
     return numba.njit(**PARALLEL)(fn)
 
 
-#: Parallel kernels run on one thread below this many inner-loop steps: waking the
-#: other threads costs more than it saves there, and on a busy machine a parallel
-#: region waits for a core to come free (milliseconds).
-PARALLEL_MIN_WORK = 1 << 22
+#: Parallel kernels run on one thread below this many inner-loop steps (about
+#: 50 µs of ILM work): waking the other threads (a few µs with OpenMP) costs more
+#: than it saves there, and on a busy machine a parallel region waits for a core
+#: to come free. Above it, two threads beat one even at 100×100 cells (D = 8,
+#: L = 10: 0.15 against 0.28 ms for the kernel).
+PARALLEL_MIN_WORK = 1 << 18
 
 
 class threads_for:
