@@ -140,6 +140,11 @@ def test_skipping_pays_on_flat_ground():
     assert unoccluded_bound(rough, 5, "auto").size == 0  # too few cells qualify: no skipping
     assert unoccluded_bound(rough, 5, True).shape == rough.shape
     assert unoccluded_bound(rough, 5, False).size == 0
+    # Where the kernel's work is too small to pay for sampling (11² comparisons per sampled
+    # cell, within 1/32 of the work, 32 cells at least), "auto" does not skip; True still does.
+    assert unoccluded_bound(z, 5, "auto", work=32 * 32 * 121 - 1).size == 0
+    assert unoccluded_bound(z, 5, "auto", work=32 * 32 * 121).shape == z.shape
+    assert unoccluded_bound(z, 5, True, work=1).shape == z.shape
 
 
 def test_sampled_share_estimates_the_skippable_share():

@@ -236,25 +236,47 @@ def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
 
 def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_side: int = 1000,
             repeats: int = 5):
-    """ns per cell·direction·level against n (D = 8, L = 10) and against L (n = L_side²)."""
-    from .ilm import intensity_level_map
+    """ns per cell·direction·level against n (D = 8, L = 10) and against L (n = L_side²).
 
-    by_n, by_L = [], []
+    Each row has the whole call (``intensity_level_map``: checks, plan,
+    padding, skip test and kernel) and the kernel alone (its inputs laid out
+    once, outside the timing): the difference is the call's fixed set-up.
+    """
+    from .ilm import intensity_level_map, kernel_call, kernel_work, ray_plan
+    from .kernels.jit import threads_for
+
+    def timed(z, L):
+        many = max(repeats, min(200, 4_000_000 // z.size))  # small rasters: sub-ms runs, many of them
+        whole = median_time(lambda: intensity_level_map(z, 8, L), many)
+        plan = ray_plan(8, L)
+        ones = np.ones(z.shape[0])
+        with threads_for(kernel_work(z, plan)):
+            run, _ = kernel_call(z, plan, ones, ones, 0, skip="auto")
+            kernel = median_time(run, many)
+        steps = z.size * 8 * L
+        return whole * 1e9 / steps, kernel * 1e9 / steps, (whole - kernel) * 1e6
+
+    by_n, by_L, rows = [], [], []
     for side in sides:
-        z = _terrain(side)
-        t = median_time(lambda: intensity_level_map(z, 8, 10), repeats)
-        by_n.append((side * side, t * 1e9 / (side * side * 8 * 10)))
+        whole, kernel, setup = timed(_terrain(side), 10)
+        by_n.append((side * side, whole, kernel))
+        rows.append(["n (L = 10)", f"{side * side:,}", f"{whole:.3f}", f"{kernel:.3f}", f"{setup:.0f}"])
     z = _terrain(L_side)
     for L in levels:
-        t = median_time(lambda: intensity_level_map(z, 8, L), repeats)
-        by_L.append((L, t * 1e9 / (L_side * L_side * 8 * L)))
+        whole, kernel, setup = timed(z, L)
+        by_L.append((L, whole, kernel))
+        rows.append([f"L (n = {L_side * L_side:,})", L, f"{whole:.3f}", f"{kernel:.3f}", f"{setup:.0f}"])
     table = Table("Scaling — ns per cell·direction·level (D = 8)",
-                  ["against", "value", "ns per cell·direction·level"])
-    table.rows += [["n (L = 10)", f"{n:,}", f"{ns:.3f}"] for n, ns in by_n]
-    table.rows += [[f"L (n = {L_side * L_side:,})", L, f"{ns:.3f}"] for L, ns in by_L]
-    spread = [ns for _, ns in by_n] + [ns for _, ns in by_L]
-    table.note = (f"Spread around the median: {min(spread) / statistics.median(spread) - 1:+.0%} .. "
-                  f"{max(spread) / statistics.median(spread) - 1:+.0%}.")
+                  ["against", "value", "whole call", "kernel alone", "set-up (µs)"])
+    table.rows += rows
+
+    def spread(column):
+        values = [row[column] for row in by_n + by_L]
+        mid = statistics.median(values)
+        return f"{min(values) / mid - 1:+.0%} .. {max(values) / mid - 1:+.0%}"
+
+    table.note = (f"Spread around the median: whole call {spread(1)}, kernel alone {spread(2)}. "
+                  "The set-up is the whole call's time less the kernel's.")
     return table, by_n, by_L
 
 
@@ -264,14 +286,16 @@ def scaling_plot(by_n, by_L, path, info: dict) -> Path:
 
     fig = Figure(figsize=(10, 4), layout="constrained")
     left, right = fig.subplots(1, 2)
-    left.semilogx([n for n, _ in by_n], [ns for _, ns in by_n], "o-")
+    for column, style, label in ((1, "o-", "whole call"), (2, "s--", "kernel alone")):
+        left.semilogx([row[0] for row in by_n], [row[column] for row in by_n], style, label=label)
+        right.plot([row[0] for row in by_L], [row[column] for row in by_L], style, label=label)
     left.set_xlabel("cells n (D = 8, L = 10)")
-    right.plot([L for L, _ in by_L], [ns for _, ns in by_L], "o-", color="tab:green")
     right.set_xlabel("levels L (D = 8)")
     for ax in (left, right):
         ax.set_ylabel("ns per cell·direction·level")
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
+        ax.legend()
     fig.suptitle(f"ILM cost per unit of work — {info['cpu']}, {info['cores']} cores, "
                  f"numba {info['numba']}, {info['date']}", fontsize=9)
     fig.savefig(path, dpi=100)

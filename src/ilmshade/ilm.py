@@ -8,6 +8,7 @@ terrain.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -70,6 +71,13 @@ SKIP_MIN_FRACTION = 0.6
 
 #: Cells sampled to estimate that share before computing the full bound.
 SKIP_SAMPLES = 256
+
+#: The sample may cost at most this share of the ILM's own steps (a sampled
+#: cell costs (2·reach + 1)² comparisons, each about as dear as a step);
+#: where fewer than :data:`SKIP_MIN_SAMPLES` cells are affordable, ``"auto"``
+#: does not skip. Without it, sampling took a fifth of a 100×100 ILM's time.
+SKIP_SAMPLE_BUDGET = 1 / 32
+SKIP_MIN_SAMPLES = 32
 
 #: Rows per kernel call when progress is reported.
 PROGRESS_BLOCK_ROWS = 256
@@ -317,6 +325,10 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
              step: float = 1.0, sampling: str = "auto") -> RayPlan:
     """Validate the ILM's parameters and lay out its rays (SPEC §2 and §6).
 
+    Plans of hashable parameters (every CLI and preset use) are remembered:
+    laying one out costs tens of µs, a tenth of a small raster's ILM. Their
+    arrays are read-only, since they are shared.
+
     Parameters
     ----------
     directions : int
@@ -359,6 +371,19 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
     >>> int((multi.weights > 0).sum()), multi.samples, multi.reach
     (25, 43, 80)
     """
+    key = (directions, levels, weights, rule, step, sampling)
+    try:
+        hash(key)
+    except TypeError:  # a list or array of weights or levels: lay it out afresh
+        return _lay_out(*key)
+    # The cache tells 8 from 8.0 (typed); the levels' own types take part too, so a
+    # value the checks reject is never answered with the plan of an equal one.
+    kinds = tuple(map(type, levels)) if isinstance(levels, tuple) else ()
+    return _remembered_plan(kinds, *key)
+
+
+def _lay_out(directions, levels, weights, rule, step, sampling) -> RayPlan:
+    """:func:`ray_plan`, not remembered."""
     vectors = direction_vectors(directions)
     scales = resolve_levels(levels)
     if rule not in RULES:
@@ -398,6 +423,14 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
     along = _snap(along)
     return RayPlan(row_off=np.ascontiguousarray(along[..., 0]),
                    col_off=np.ascontiguousarray(along[..., 1]), weights=weights, rule=rule)
+
+
+@functools.lru_cache(maxsize=64, typed=True)
+def _remembered_plan(kinds, *key) -> RayPlan:
+    plan = _lay_out(*key)
+    for array in (plan.row_off, plan.col_off, plan.weights):
+        array.flags.writeable = False
+    return plan
 
 
 def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
@@ -506,27 +539,52 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, *, backend: 
         from .kernels.reference import rays_reference
 
         return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, mode)
-    import numba
-
-    from .kernels.ilm_numba import padded, ray_rows
     from .kernels.jit import threads_for
 
-    rows, cols = heights.shape
-    weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
-    with threads_for(heights.size * plan.directions * plan.samples):
-        bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False)
-        pad = plan.reach + 1
-        flat = padded(heights, pad)
-        out = np.empty(heights.shape, dtype=np.float32)
-        band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
+    rows = heights.shape[0]
+    with threads_for(kernel_work(heights, plan)):
+        run, out = kernel_call(heights, plan, dy, dx, mode, skip)
         block = rows if progress is None else PROGRESS_BLOCK_ROWS
         for start in range(0, rows, block):
             stop = min(rows, start + block)
-            ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
-                     start, stop, band, bound)
+            run(start, stop)
             if progress is not None:
                 progress(stop, rows)
     return out
+
+
+def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
+    """Inner-loop steps of the kernel: cells × directions × samples."""
+    return heights.size * plan.directions * plan.samples
+
+
+def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=False):
+    """The numba kernel with its inputs laid out: ``(run, out)``.
+
+    ``run(start, stop)`` computes those rows into ``out`` (float32, the
+    heights' shape; complete once every row has been run). Everything but the
+    kernel itself — the skip
+    bound, the padded heights, the band height — is done here, once; call it
+    (and ``run``) inside ``threads_for(kernel_work(heights, plan))``.
+    """
+    import numba
+
+    from .kernels.ilm_numba import padded, ray_rows
+
+    rows, cols = heights.shape
+    weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
+    bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False,
+                             kernel_work(heights, plan))
+    pad = plan.reach + 1
+    flat = padded(heights, pad)
+    out = np.empty(heights.shape, dtype=np.float32)
+    band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
+
+    def run(start: int = 0, stop: int = rows) -> None:
+        ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
+                 start, stop, band, bound)
+
+    return run, out
 
 
 #: Cells (padding included) the kernel's inner loops run over at once, at most:
@@ -548,21 +606,26 @@ def band_rows(rows: int, width: int, threads: int) -> int:
     return max(1, min(BAND_CELLS // width, -(-rows // (4 * threads))))
 
 
-def unoccluded_bound(heights: np.ndarray, reach: int, skip) -> np.ndarray:
+def unoccluded_bound(heights: np.ndarray, reach: int, skip, work: int | None = None) -> np.ndarray:
     """The kernel's ``bound``: the highest height within ``reach`` cells, or empty for no skipping.
 
     With ``skip="auto"`` the bound is kept only if at least
     :data:`SKIP_MIN_FRACTION` of the cells are not lower than it; a sample of
-    :data:`SKIP_SAMPLES` cells decides first whether computing it is worth it.
+    up to :data:`SKIP_SAMPLES` cells decides first whether computing it is
+    worth it, within :data:`SKIP_SAMPLE_BUDGET` of the kernel's ``work``
+    (inner-loop steps, if given).
     """
     from .kernels.ilm_numba import sampled_unoccluded_share, square_max
 
     empty = np.empty((0, 0), dtype=heights.dtype)
     if skip is False:
         return empty
-    if (skip == "auto" and heights.size > 4 * SKIP_SAMPLES
-            and sampled_unoccluded_share(heights, reach, SKIP_SAMPLES) < SKIP_MIN_FRACTION):
-        return empty
+    if skip == "auto" and heights.size > 4 * SKIP_SAMPLES:
+        samples = SKIP_SAMPLES
+        if work is not None:
+            samples = min(samples, int(work * SKIP_SAMPLE_BUDGET) // (2 * reach + 1) ** 2)
+        if samples < SKIP_MIN_SAMPLES or sampled_unoccluded_share(heights, reach, samples) < SKIP_MIN_FRACTION:
+            return empty
     bound = np.empty_like(heights)
     square_max(heights, reach, bound)
     if skip == "auto" and np.count_nonzero(heights >= bound) < SKIP_MIN_FRACTION * heights.size:

@@ -272,8 +272,23 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
 
 
 def padded(z: np.ndarray, pad: int) -> np.ndarray:
-    """``z`` laid out for :func:`ray_rows`: ``pad`` NaN columns either side, a NaN row above and below, flat."""
-    return np.pad(z, ((1, 1), (pad, pad)), constant_values=np.nan).ravel()
+    """``z`` laid out for :func:`ray_rows`: ``pad`` NaN columns either side, a NaN row above and below, flat.
+
+    (Slice assignments: half the time of ``np.pad``, which is general.)
+
+    Examples
+    --------
+    >>> padded(np.array([[1.0, 2.0]]), 1).reshape(3, 4).tolist()[1]
+    [nan, 1.0, 2.0, nan]
+    """
+    rows, cols = z.shape
+    width = cols + 2 * pad
+    flat = np.empty((rows + 2) * width, dtype=z.dtype)
+    grid = flat.reshape(rows + 2, width)
+    grid[0] = grid[-1] = np.nan
+    grid[1:-1, :pad] = grid[1:-1, pad + cols:] = np.nan
+    grid[1:-1, pad:pad + cols] = z
+    return flat
 
 
 @jit.parallel
