@@ -113,7 +113,9 @@ def table1(sides=(100, 200, 300, 400), repeats: int = 5) -> Table:
         for side in sides:
             z = _terrain(side)
             for L in (5, 10):
-                fast = median_time(lambda: intensity_level_map(z, d, L), repeats)
+                # Sub-millisecond runs: many of them, or one busy moment moves the median.
+                fast = median_time(lambda: intensity_level_map(z, d, L),
+                                   max(repeats, min(200, 4_000_000 // z.size)))
                 ref = median_time(lambda: intensity_level_map(z, d, L, backend="numpy"),
                                   max(3, repeats // 2))
                 paper = PAPER_TABLE1.get((side * side, d), {}).get(L)

@@ -187,6 +187,22 @@ def _reader(name: str):
     return geotiff
 
 
+def _all_nan(z: np.ndarray) -> bool:
+    """Whether every cell of ``z`` is NaN, stopping at the first block with a number.
+
+    ``np.isnan(z).all()`` makes a mask of the whole raster first: a tenth of a
+    second for 64 million cells, where real data answers at its first block.
+
+    Examples
+    --------
+    >>> _all_nan(np.full((3, 3), np.nan)), _all_nan(np.array([[np.nan, 1.0]]))
+    (True, False)
+    """
+    flat = z.reshape(-1)
+    block = 1 << 16
+    return all(np.isnan(flat[start:start + block]).all() for start in range(0, flat.size, block))
+
+
 def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=None) -> Heightmap:
     """Read a heightmap from a raster, an image or a ``.npy`` array.
 
@@ -279,7 +295,7 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
         meta["height_range"] = (0.0, float(content.gray_max))
         meta["height_range_source"] = "gray units (use --height-range MIN MAX)"
 
-    if np.isnan(z).all():
+    if _all_nan(z):
         if content.nodata is not None:
             what = f"value {content.nodata:g}"
         elif meta.get("mask"):
