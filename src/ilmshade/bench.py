@@ -307,7 +307,7 @@ def scaling_plot(by_n, by_L, path, info: dict) -> Path:
 def skipping(repeats: int = 5, side: int = 1000) -> Table:
     """What skipping cells that nothing can occlude saves (SPEC §6, "reduce the test points")."""
     from .datasets import jacksboro_dem
-    from .ilm import intensity_level_map, unoccluded_bound
+    from .ilm import SKIP_MIN_FRACTION, SKIP_SAMPLES, intensity_level_map, unoccluded_bound
 
     mountains = _terrain(side)
     terrains = {
@@ -329,8 +329,8 @@ def skipping(repeats: int = 5, side: int = 1000) -> Table:
         table.rows.append([name, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
                            f"{auto * 1e3:.1f}", f"{1 - auto / off:+.0%}"])
     table.note = ("A cell not lower than the highest cell of the square of radius L around it has "
-                  "ILM = 1; `auto` computes that bound only when a 256-cell sample says at least 60% "
-                  "of the cells qualify (break-even measured near 60%).")
+                  f"ILM = 1; `auto` computes that bound only when a sample of up to {SKIP_SAMPLES} "
+                  f"cells says at least {SKIP_MIN_FRACTION:.0%} of the cells qualify.")
     return table
 
 

@@ -248,27 +248,35 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
                                 visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
                                 sum_row[j] += contribution if visible else zero
                                 top_row[j] = tangent if tangent > top else top
+                # Over slices from 0, so the index needs no wraparound check and the loop vectorises.
+                tops = highest[slot:slot + (r1 - r0) * W]
+                acc = total[slot:slot + (r1 - r0) * W]
                 if mode == 2:
-                    for j in range(slot, slot + (r1 - r0) * W):
-                        rise = highest[j] if highest[j] > zero else zero
-                        total[j] += one - rise / np.sqrt(one + rise * rise)
+                    for j in range(tops.shape[0]):
+                        rise = tops[j] if tops[j] > zero else zero
+                        acc[j] += one - rise / np.sqrt(one + rise * rise)
                 elif mode == 3:
-                    for j in range(slot, slot + (r1 - r0) * W):
-                        if highest[j] > -np.inf:
-                            total[j] += math.atan(highest[j])
+                    for j in range(tops.shape[0]):
+                        if tops[j] > -np.inf:
+                            acc[j] += math.atan(tops[j])
             r0 = r1
         for r in range(b0, b1):
             heights = flat[(r + 1) * W + pad:(r + 1) * W + pad + cols]
             sums = total[(r - b0) * W + pad:(r - b0) * W + pad + cols]
-            for c in range(cols):
-                if math.isnan(heights[c]):
-                    out[r, c] = np.nan
-                elif mode <= 1:
-                    out[r, c] = 1.0 - sums[c] / ndir
-                elif mode == 2:
-                    out[r, c] = sums[c] / ndir
-                else:
-                    out[r, c] = math.degrees(math.pi / 2 - sums[c] / ndir)
+            line = out[r]
+            # One loop per mode, selects only: these vectorise too.
+            if mode <= 1:
+                for c in range(cols):
+                    value = 1.0 - sums[c] / ndir
+                    line[c] = np.nan if math.isnan(heights[c]) else value
+            elif mode == 2:
+                for c in range(cols):
+                    value = sums[c] / ndir
+                    line[c] = np.nan if math.isnan(heights[c]) else value
+            else:
+                for c in range(cols):
+                    value = math.degrees(math.pi / 2 - sums[c] / ndir)
+                    line[c] = np.nan if math.isnan(heights[c]) else value
 
 
 def padded(z: np.ndarray, pad: int) -> np.ndarray:
