@@ -338,3 +338,36 @@ def test_cli_ilm_options_are_the_libraries_parameters():
 
     assert options.ILM_PARAMETERS == ILM_PARAMETERS
     assert set(ILM_PARAMETERS) == set(inspect.signature(ray_plan).parameters)
+
+
+# --- the command-line process's environment defaults ------------------------------------------
+
+def _environment_after(code: str, **env) -> str:
+    import os
+    import subprocess
+    import sys
+
+    clean = {k: v for k, v in os.environ.items() if k not in ("NUMPY_MADVISE_HUGEPAGE", "OPENBLAS_NUM_THREADS")}
+    return subprocess.run([sys.executable, "-c", code], env={**clean, **env}, check=True,
+                          capture_output=True, text=True).stdout.split()
+
+
+SHOW = ("import os, numpy; from numpy._core import multiarray as m; "
+        "print(os.environ.get('NUMPY_MADVISE_HUGEPAGE'), os.environ.get('OPENBLAS_NUM_THREADS'), "
+        "m._get_madvise_hugepage())")
+
+
+def test_the_command_line_process_turns_numpys_huge_pages_and_blas_threads_off():
+    assert _environment_after("import ilmshade.cli; " + SHOW) == ["0", "1", "False"]
+
+
+def test_the_users_own_settings_win():
+    plain = _environment_after(SHOW, NUMPY_MADVISE_HUGEPAGE="1")[2]  # numpy's own rule for this kernel
+    got = _environment_after("import ilmshade.cli; " + SHOW, NUMPY_MADVISE_HUGEPAGE="1",
+                             OPENBLAS_NUM_THREADS="2")
+    assert got == ["1", "2", plain]
+
+
+def test_programs_importing_the_library_keep_numpys_defaults():
+    got = _environment_after("import ilmshade, ilmshade.ilm, ilmshade.lighting; " + SHOW)
+    assert got == ["None", "None", _environment_after(SHOW)[2]]

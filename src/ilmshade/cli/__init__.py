@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import process  # noqa: F401  (first: its environment defaults must precede numpy)
+
 import click
 
 from .. import __version__
