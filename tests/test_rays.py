@@ -168,6 +168,84 @@ def test_bands_of_rows_equal_the_numpy_reference(case):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 if mode == 3 else 1e-5, equal_nan=True)
 
 
+@st.composite
+def grid_cases(draw):
+    """What the paired kernel takes: grid rays (D = 4 or 8, a whole step), one cell size."""
+    rows, cols = draw(st.integers(1, 30)), draw(st.integers(1, 30))
+    dtype = draw(st.sampled_from([np.float32, np.float64]))
+    z = draw(arrays(dtype, (rows, cols), elements=st.one_of(
+        st.integers(-3, 3).map(float), st.floats(-100, 100, allow_nan=False, width=32))))
+    if draw(st.booleans()):
+        z[draw(arrays(np.bool_, (rows, cols), elements=st.booleans()))] = np.nan
+    levels = draw(st.integers(1, 6))
+    raw = draw(st.lists(st.floats(0.05, 1.0), min_size=levels, max_size=levels))
+    plan = ray_plan(draw(st.sampled_from([4, 8])), levels, list(np.array(raw) / sum(raw)),
+                    step=draw(st.sampled_from([1, 2, 3])))
+    cell = draw(st.tuples(st.floats(0.2, 5.0), st.floats(0.2, 5.0)))
+    return z, plan, cell, draw(st.integers(1, rows)), draw(st.integers(0, rows))
+
+
+@given(case=grid_cases())
+def test_paired_directions_equal_the_ray_kernel_bit_for_bit(case):
+    """One square root for A looking at B and B looking back changes no bit of the ILM.
+
+    Whatever the band height and wherever a block of rows ends; and so the
+    numpy reference holds it too.
+    """
+    from ilmshade.ilm import grid_pairs
+    from ilmshade.kernels.ilm_numba import padded, paired_rows, ray_rows
+    from ilmshade.kernels.reference import rays_reference
+
+    z, plan, (cell_y, cell_x), band, split = case
+    rows, cols = z.shape
+    step_r, step_c = grid_pairs(plan)
+    dy, dx = np.full(rows, cell_y), np.full(rows, cell_x)
+    pad = plan.reach + 1
+    flat = padded(z, pad)
+    paired = np.full(z.shape, -7.0, dtype=np.float32)
+    single = np.full(z.shape, -7.0, dtype=np.float32)
+    for start, stop in [(0, split), (split, rows)]:
+        paired_rows(flat, pad, rows, cols, step_r, step_c, plan.samples, plan.weights, cell_y, cell_x,
+                    plan.directions, paired, start, stop, band)
+    ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, plan.weights, dy, dx, 0, single,
+             0, rows, max(1, band // 2), np.empty((0, 0), dtype=z.dtype))
+    np.testing.assert_array_equal(paired, single)
+    want = rays_reference(z, plan.row_off, plan.col_off, plan.weights, dy, dx, 0)
+    np.testing.assert_allclose(paired, want, rtol=0, atol=1e-5, equal_nan=True)
+
+
+def test_only_grid_rays_are_paired():
+    from ilmshade.ilm import grid_pairs
+
+    assert grid_pairs(ray_plan(4, 5)) is not None
+    assert grid_pairs(ray_plan(8, 5, step=2)) is not None
+    assert grid_pairs(ray_plan(16, 5)) is None  # bilinear samples
+    assert grid_pairs(ray_plan(8, 5, step=0.5)) is None  # half steps
+    assert grid_pairs(ray_plan(8, 40, sampling="sparse")) is None  # levels not evenly spaced
+    assert grid_pairs(ray_plan(6, 5)) is None  # sectors at 60°: not whole steps
+    assert grid_pairs(ray_plan(1, 5)) is None  # no opposite direction
+
+
+def test_the_ilm_pairs_directions_where_it_can():
+    """``intensity_level_map`` takes the paired kernel for the paper's rays on projected grids."""
+    from unittest import mock
+
+    from ilmshade.ilm import kernel_call
+    from ilmshade.kernels import ilm_numba
+
+    z = (300 * np.random.default_rng(4).random((200, 150))).astype(np.float32)
+    with mock.patch.object(ilm_numba, "paired_rows", wraps=ilm_numba.paired_rows) as spy:
+        uniform = intensity_level_map(z, 8, 10, cellsize=30.0)
+        assert spy.call_count == 1
+        per_row = intensity_level_map(z, 8, 10, cellsize=(np.full(200, 30.0), np.linspace(20, 21, 200)))
+        sectors = intensity_level_map(z, 16, 10, cellsize=30.0)
+        assert spy.call_count == 1  # neither a per-row cell size nor bilinear rays are paired
+    assert per_row.min() < 0.9 and sectors.min() < 0.9 and uniform.min() < 0.9
+    run, single = kernel_call(z, ray_plan(8, 10), np.full(200, 30.0), np.full(200, 30.0), 0, paired=False)
+    run()
+    np.testing.assert_array_equal(uniform, single)
+
+
 def test_float32_sectors_agree_with_float64_on_a_real_dem():
     """Bilinear samples in float32 round differently; rule (b) may flip on a near-tie, rarely."""
     from ilmshade.datasets import jacksboro_dem

@@ -558,18 +558,22 @@ def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
     return heights.size * plan.directions * plan.samples
 
 
-def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=False):
+def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=False, paired="auto"):
     """The numba kernel with its inputs laid out: ``(run, out)``.
 
     ``run(start, stop)`` computes those rows into ``out`` (float32, the
     heights' shape; complete once every row has been run). Everything but the
-    kernel itself — the skip
-    bound, the padded heights, the band height — is done here, once; call it
-    (and ``run``) inside ``threads_for(kernel_work(heights, plan))``.
+    kernel itself — the skip bound, the padded heights, the band height, the
+    kernel — is settled here, once; call it (and ``run``) inside
+    ``threads_for(kernel_work(heights, plan))``.
+
+    ``paired``: whether the height-rule ILM of grid rays walks opposite
+    directions together (:func:`~ilmshade.kernels.ilm_numba.paired_rows`,
+    the same numbers bit for bit); ``"auto"`` where it can and pays.
     """
     import numba
 
-    from .kernels.ilm_numba import padded, ray_rows
+    from .kernels.ilm_numba import padded, paired_rows, ray_rows
 
     rows, cols = heights.shape
     weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
@@ -579,12 +583,85 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
     flat = padded(heights, pad)
     out = np.empty(heights.shape, dtype=np.float32)
     band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
+    pairs = None
+    if paired and mode == 0 and bound.size == 0 and dy.min() == dy.max() and dx.min() == dx.max():
+        pairs = grid_pairs(plan)
+    if pairs is not None:
+        band = paired_band(rows, cols + 2 * pad, plan.reach, numba.get_num_threads())
+        if paired == "auto" and band < plan.reach:
+            pairs = None  # the rows above each band would cost more than the pairing saves
+    if pairs is not None:
+        step_r, step_c = pairs
+        cell_y, cell_x = float(dy[0]), float(dx[0])
 
-    def run(start: int = 0, stop: int = rows) -> None:
-        ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
-                 start, stop, band, bound)
+        def run(start: int = 0, stop: int = rows) -> None:
+            paired_rows(flat, pad, rows, cols, step_r, step_c, plan.samples, weights, cell_y, cell_x,
+                        plan.directions, out, start, stop, band)
+    else:
+        def run(start: int = 0, stop: int = rows) -> None:
+            ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
+                     start, stop, band, bound)
 
     return run, out
+
+
+#: Cells of a band of :func:`~ilmshade.kernels.ilm_numba.paired_rows`, at most
+#: (three scratch arrays of this many cells per thread).
+PAIRED_BAND_CELLS = 1 << 19
+
+
+def paired_band(rows: int, width: int, reach: int, threads: int) -> int:
+    """Rows per band of :func:`~ilmshade.kernels.ilm_numba.paired_rows`.
+
+    Each band also walks ``reach`` rows above it, so bands are tall: about
+    max(64, 3·reach) rows (measured best from 400×400 to 4000×4000 at
+    L = 10 and 40), at most :data:`PAIRED_BAND_CELLS` cells, and cut so that
+    every thread gets the same number of bands.
+
+    Examples
+    --------
+    >>> paired_band(400, 422, 10, 2), paired_band(4000, 4022, 10, 2), paired_band(100, 122, 10, 2)
+    (67, 65, 50)
+    """
+    target = min(max(64, 3 * reach), max(1, PAIRED_BAND_CELLS // width))
+    per_thread = max(1, round(rows / (threads * target)))
+    return max(1, -(-rows // (threads * per_thread)))
+
+
+def grid_pairs(plan: RayPlan):
+    """``(step_r, step_c)`` of the forward direction of each opposite pair, or None.
+
+    A plan qualifies when its D is even, direction ``d + D/2`` is the opposite
+    of direction ``d``, every level k is k whole steps out (every level,
+    whole step) and the first half's directions point forward in the flat
+    layout (a later row, or a later column of the same row) — the paper's
+    D = 4 and 8 with a whole ``step``.
+
+    Examples
+    --------
+    >>> grid_pairs(ray_plan(8, 3))
+    (array([0, 1, 1, 1]), array([ 1,  1,  0, -1]))
+    >>> grid_pairs(ray_plan(16, 3)) is None  # bilinear samples
+    True
+    """
+    d, k = plan.row_off.shape
+    if d % 2 or k == 0:
+        return None
+    rows, cols = plan.row_off, plan.col_off
+    half = d // 2
+    step_r, step_c = rows[:half, 0], cols[:half, 0]
+    levels = np.arange(1, k + 1)
+    if not (np.all(step_r == np.round(step_r)) and np.all(step_c == np.round(step_c))):
+        return None
+    step_r, step_c = step_r.astype(np.int64), step_c.astype(np.int64)
+    ahead = (step_r > 0) | ((step_r == 0) & (step_c > 0))
+    if not (ahead.all()
+            and np.array_equal(rows[:half], step_r[:, None] * levels)
+            and np.array_equal(cols[:half], step_c[:, None] * levels)
+            and np.array_equal(rows[half:], -rows[:half])
+            and np.array_equal(cols[half:], -cols[:half])):
+        return None
+    return step_r, step_c
 
 
 #: Cells (padding included) the kernel's inner loops run over at once, at most:

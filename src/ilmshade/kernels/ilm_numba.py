@@ -15,6 +15,10 @@ loop's set-up is paid once per band rather than once per row, which is what
 keeps small rasters as cheap per cell as large ones. Arithmetic is in the
 heights' own float type.
 
+The paper's grid rays on a raster with one cell size take :func:`paired_rows`
+instead: opposite directions share their square roots and running maxima,
+half the arithmetic, the same numbers bit for bit.
+
 Cells that nothing within reach can occlude are skipped when that pays (the
 paper's "reduce the test points", SPEC §6): a cell not lower than the highest
 cell of the square of radius L around it has ILM = 1. :func:`square_max`
@@ -159,6 +163,9 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
         b1 = min(row_stop, b0 + band)
         size = (b1 - b0) * W
         total = np.zeros(size, dtype=flat.dtype)
+        # The ILM sums the first half of the directions here, the second in ``later``: the
+        # order in which :func:`paired_rows` sums them, so the two agree bit for bit.
+        later = np.zeros(size if mode <= 1 else 0, dtype=flat.dtype)
         highest = np.empty(size, dtype=flat.dtype)
         sample = np.empty(size, dtype=flat.dtype)
         starts = np.empty(size + 1, dtype=np.int64)
@@ -210,7 +217,10 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
                             zi_row = flat[home + j0 + shift:home + j1 + shift]
                         z0_row = z0[j0:j1]
                         top_row = highest[slot + j0:slot + j1]
-                        sum_row = total[slot + j0:slot + j1]
+                        if mode <= 1 and d >= ndir // 2:
+                            sum_row = later[slot + j0:slot + j1]
+                        else:
+                            sum_row = total[slot + j0:slot + j1]
                         # NaN (nodata, padding) fails every comparison: it neither counts nor
                         # blocks. A level with no weight is only an earlier level for condition
                         # (b); the horizon products only need the highest elevation angle.
@@ -266,8 +276,9 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
             line = out[r]
             # One loop per mode, selects only: these vectorise too.
             if mode <= 1:
+                rest = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
                 for c in range(cols):
-                    value = 1.0 - sums[c] / ndir
+                    value = 1.0 - (sums[c] + rest[c]) / ndir
                     line[c] = np.nan if math.isnan(heights[c]) else value
             elif mode == 2:
                 for c in range(cols):
@@ -277,6 +288,116 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
                 for c in range(cols):
                     value = math.degrees(math.pi / 2 - sums[c] / ndir)
                     line[c] = np.nan if math.isnan(heights[c]) else value
+
+
+@jit.parallel
+def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, ndir, out, row_start,
+                row_stop, band):
+    """The height-rule ILM of rows ``row_start:row_stop``, two opposite directions per pass.
+
+    For grid rays (whole steps, level k at k·step) with one cell size, the
+    k-th level of cell A looking along ``step`` is B = A + k·step, and B's k-th
+    level looking back is A. Both see the same |Δh| over the same distance,
+    and both have the same earlier levels (the cells strictly between A and
+    B), so one square root and one running maximum serve the two directions
+    (SPEC §2's v(i) checked for each side):
+
+    - A counts B if z_B ≥ z_A and z_B ≥ max(between);
+    - B counts A if z_A ≥ z_B and z_A ≥ max(between).
+
+    B-side terms of a band's cells come from cells A up to ``levels``
+    steps before the band, so each band also walks that many rows above it:
+    this pays where bands are tall next to the reach. Equal to
+    :func:`ray_rows` (mode 0, no skipping) on every input it takes.
+
+    Parameters
+    ----------
+    flat, pad, rows, cols, out, row_start, row_stop, band
+        As for :func:`ray_rows`.
+    step_r, step_c : 1-D int64, one per pair
+        The forward direction's step (row, column): a later cell in the
+        flat layout (step_r > 0, or step_r = 0 and step_c > 0).
+    levels : int
+        K: level k (1..K) is k steps out.
+    weights : 1-D float64, (K,)
+        w_k, the same along both directions.
+    dy, dx : float
+        The one cell size of every row.
+    ndir : int
+        D, twice the number of pairs.
+
+    The terms are the very numbers :func:`ray_rows` computes (``|Δh|`` is
+    its ``Δh`` on the side that counts) and are summed in its order —
+    the first half of the directions, then the second — so the two kernels
+    agree bit for bit.
+    """
+    W = cols + 2 * pad
+    npair = step_r.shape[0]
+    ftype = flat.dtype.type
+    zero = ftype(0.0)
+    reach = 0
+    for p in range(npair):
+        reach = max(reach, step_r[p] * levels)
+    nband = (row_stop - row_start + band - 1) // band
+    for b in prange(nband):
+        b0 = row_start + b * band
+        b1 = min(row_stop, b0 + band)
+        e0 = max(0, b0 - reach)  # scratch rows: the band, the rows above its B-sides, below its A-sides
+        e1 = min(rows, b1 + reach)
+        size = (e1 - e0 + 1) * W  # + a row of slack: B of a row's last cells wraps into the next
+        ahead = np.zeros(size, dtype=flat.dtype)  # A-side sums: A looking along the step
+        behind = np.zeros(size, dtype=flat.dtype)  # B-side sums: B looking back
+        between = np.empty(size, dtype=flat.dtype)  # per A: the highest cell after A so far
+        for p in range(npair):
+            sr = step_r[p]
+            shift = sr * W + step_c[p]
+            a0 = max(0, b0 - sr * levels)  # the first row whose A reaches the band
+            between[(a0 - e0) * W:(b1 - e0) * W] = -np.inf
+            for k in range(1, levels + 1):
+                # A's rows: B = A + k·step inside the grid (row-wise; columns read the NaN
+                # padding); B-sides only matter from b0 - k·sr, A-sides from b0.
+                hi = min(b1, rows - k * sr)
+                mid = min(max(a0, b0 - k * sr), hi)
+                if hi <= a0:
+                    continue
+                w = ftype(weights[k - 1])
+                dist = math.hypot(float(k * sr) * dy, float(k * step_c[p]) * dx)
+                dist2 = ftype(dist * dist)
+                home = (e0 + 1) * W  # flat index of scratch cell 0
+                # Rows whose B is above the band: only the running maximum.
+                lo_j = (a0 - e0) * W
+                mid_j = (mid - e0) * W
+                far = flat[home + lo_j + k * shift:home + mid_j + k * shift]
+                top_row = between[lo_j:mid_j]
+                for j in range(mid_j - lo_j):
+                    zb = far[j]
+                    top = top_row[j]
+                    top_row[j] = zb if zb > top else top
+                hi_j = (hi - e0) * W
+                n = hi_j - mid_j
+                near = flat[home + mid_j:home + hi_j]
+                far = flat[home + mid_j + k * shift:home + hi_j + k * shift]
+                top_row = between[mid_j:hi_j]
+                sum_a = ahead[mid_j:hi_j]
+                sum_b = behind[mid_j + k * shift:hi_j + k * shift]
+                for j in range(n):
+                    za = near[j]
+                    zb = far[j]
+                    top = top_row[j]
+                    dh = zb - za
+                    rise = w * abs(dh) / np.sqrt(dh * dh + dist2)
+                    # NaN (nodata, padding) fails every comparison: it neither counts nor blocks.
+                    sum_a[j] += rise if (zb >= za) & (zb >= top) else zero
+                    sum_b[j] += rise if (za >= zb) & (za >= top) else zero
+                    top_row[j] = zb if zb > top else top
+        for r in range(b0, b1):
+            heights = flat[(r + 1) * W + pad:(r + 1) * W + pad + cols]
+            fwd = ahead[(r - e0) * W + pad:(r - e0) * W + pad + cols]
+            back = behind[(r - e0) * W + pad:(r - e0) * W + pad + cols]
+            line = out[r]
+            for c in range(cols):
+                value = 1.0 - (fwd[c] + back[c]) / ndir
+                line[c] = np.nan if math.isnan(heights[c]) else value
 
 
 def padded(z: np.ndarray, pad: int) -> np.ndarray:
