@@ -63,11 +63,12 @@ BACKENDS = ("numba", "numpy")
 WEIGHT_SUM_TOLERANCE = 1e-6
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
-#: least this share of the cells qualifies. Measured with the banded kernel
-#: (docs/benchmarks.md, 1000×1000, D = 8, L = 10): skipping 42% of the cells
-#: costs 22% more than not skipping, 63% saves 2%, 85% saves 40% — computing
-#: the bound and breaking the bands into runs eat the gain below about 65%.
-SKIP_MIN_FRACTION = 0.7
+#: least this share of the cells qualifies. Skipping takes the ray kernel, so on
+#: grid rays it forgoes the paired kernel (twice as fast). Measured
+#: (docs/benchmarks.md, 1000×1000, D = 8, L = 10): against the paired kernel,
+#: skipping 63% of the cells costs 47% more, 85% saves 18%; against the ray
+#: kernel alone, 63% breaks even and 85% saves 40%.
+SKIP_MIN_FRACTION = 0.8
 
 #: Cells sampled to estimate that share before computing the full bound.
 SKIP_SAMPLES = 256
@@ -472,7 +473,7 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     skip : {"auto", True, False}
         Skip cells that nothing within reach can occlude — a cell not lower
         than any cell in the square of radius L around it has ILM = 1 (the
-        paper's "reduce the test points"). ``"auto"`` skips when at least 70%
+        paper's "reduce the test points"). ``"auto"`` skips when at least 80%
         of the cells qualify (below that it does not pay). The result is the
         same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
