@@ -310,7 +310,7 @@ class RayPlan:
     def directions(self) -> int:
         return self.row_off.shape[0]
 
-    @property
+    @functools.cached_property
     def reach(self) -> int:
         """Cells from the test point to the farthest cell any sample reads (the tiling halo)."""
         far = max(np.abs(self.row_off).max(initial=0.0), np.abs(self.col_off).max(initial=0.0))
@@ -320,6 +320,11 @@ class RayPlan:
     def samples(self) -> int:
         """Samples per ray (K)."""
         return self.row_off.shape[1]
+
+    @functools.cached_property
+    def pairs(self):
+        """:func:`grid_pairs` of this plan (worked out once: plans are remembered)."""
+        return grid_pairs(self)
 
 
 def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "height",
@@ -586,7 +591,7 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
     band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
     pairs = None
     if paired and mode == 0 and bound.size == 0 and dy.min() == dy.max() and dx.min() == dx.max():
-        pairs = grid_pairs(plan)
+        pairs = plan.pairs
     if pairs is not None:
         band = paired_band(rows, cols + 2 * pad, plan.reach, numba.get_num_threads())
         if paired == "auto" and band < plan.reach:
