@@ -148,7 +148,7 @@ def test_bands_of_rows_equal_the_numpy_reference(case):
     Whatever the band height, wherever a block of rows ends and whether or
     not unoccluded cells are skipped.
     """
-    from ilmshade.kernels.ilm_numba import padded, ray_rows, square_max
+    from ilmshade.kernels.ilm_numba import ray_rows, square_max
     from ilmshade.kernels.reference import rays_reference
 
     z, directions, weights, dy, dx, step, mode, band, split, skip = case
@@ -158,11 +158,9 @@ def test_bands_of_rows_equal_the_numpy_reference(case):
     if skip and mode < 2:
         bound = np.empty_like(z)
         square_max(z, plan.reach, bound)
-    pad = plan.reach + 1
-    flat = padded(z, pad)
     got = np.full(z.shape, -7.0, dtype=np.float32)
     for start, stop in [(0, split), (split, rows)]:
-        ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, plan.weights, dy, dx, mode, got,
+        ray_rows(z, plan.reach + 1, plan.row_off, plan.col_off, plan.weights, dy, dx, mode, got,
                  start, stop, band, bound)
     want = rays_reference(z, plan.row_off, plan.col_off, plan.weights, dy, dx, mode)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 if mode == 3 else 1e-5, equal_nan=True)
@@ -193,7 +191,7 @@ def test_paired_directions_equal_the_ray_kernel_bit_for_bit(case):
     numpy reference holds it too.
     """
     from ilmshade.ilm import grid_pairs
-    from ilmshade.kernels.ilm_numba import padded, paired_rows, ray_rows
+    from ilmshade.kernels.ilm_numba import paired_rows, ray_rows
     from ilmshade.kernels.reference import rays_reference
 
     z, plan, (cell_y, cell_x), band, split = case
@@ -201,14 +199,13 @@ def test_paired_directions_equal_the_ray_kernel_bit_for_bit(case):
     step_r, step_c = grid_pairs(plan)
     dy, dx = np.full(rows, cell_y), np.full(rows, cell_x)
     pad = plan.reach + 1
-    flat = padded(z, pad)
     paired = np.full(z.shape, -7.0, dtype=np.float32)
     single = np.full(z.shape, -7.0, dtype=np.float32)
     for start, stop in [(0, split), (split, rows)]:
-        paired_rows(flat, pad, rows, cols, step_r, step_c, plan.samples, plan.weights, cell_y, cell_x,
+        paired_rows(z, pad, step_r, step_c, plan.samples, plan.weights, cell_y, cell_x,
                     plan.directions, paired, start, stop, band)
-    ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, plan.weights, dy, dx, 0, single,
-             0, rows, max(1, band // 2), np.empty((0, 0), dtype=z.dtype))
+    ray_rows(z, pad, plan.row_off, plan.col_off, plan.weights, dy, dx, 0, single, 0, rows,
+             max(1, band // 2), np.empty((0, 0), dtype=z.dtype))
     np.testing.assert_array_equal(paired, single)
     want = rays_reference(z, plan.row_off, plan.col_off, plan.weights, dy, dx, 0)
     np.testing.assert_allclose(paired, want, rtol=0, atol=1e-5, equal_nan=True)

@@ -569,8 +569,8 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
 
     ``run(start, stop)`` computes those rows into ``out`` (float32, the
     heights' shape; complete once every row has been run). Everything but the
-    kernel itself — the skip bound, the padded heights, the band height, the
-    kernel — is settled here, once; call it (and ``run``) inside
+    kernel itself — the skip bound, the band height, the kernel — is settled
+    here, once; call it (and ``run``) inside
     ``threads_for(kernel_work(heights, plan))``.
 
     ``paired``: whether the height-rule ILM of grid rays walks opposite
@@ -579,14 +579,13 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
     """
     import numba
 
-    from .kernels.ilm_numba import padded, paired_rows, ray_rows
+    from .kernels.ilm_numba import paired_rows, ray_rows
 
     rows, cols = heights.shape
     weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
     bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False,
                              kernel_work(heights, plan))
     pad = plan.reach + 1
-    flat = padded(heights, pad)
     out = np.empty(heights.shape, dtype=np.float32)
     band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
     pairs = None
@@ -601,12 +600,12 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
         cell_y, cell_x = float(dy[0]), float(dx[0])
 
         def run(start: int = 0, stop: int = rows) -> None:
-            paired_rows(flat, pad, rows, cols, step_r, step_c, plan.samples, weights, cell_y, cell_x,
+            paired_rows(heights, pad, step_r, step_c, plan.samples, weights, cell_y, cell_x,
                         plan.directions, out, start, stop, band)
     else:
         def run(start: int = 0, stop: int = rows) -> None:
-            ray_rows(flat, pad, rows, cols, plan.row_off, plan.col_off, weights, dy, dx, mode, out,
-                     start, stop, band, bound)
+            ray_rows(heights, pad, plan.row_off, plan.col_off, weights, dy, dx, mode, out, start,
+                     stop, band, bound)
 
     return run, out
 

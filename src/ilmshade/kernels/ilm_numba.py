@@ -4,9 +4,10 @@ One kernel walks the rays of every ILM variant — the paper's grid levels,
 angle sectors with bilinear samples, sparse far levels, the height and angle
 rules — and of the horizon products (sky-view factor, positive openness).
 
-Bands of rows run in parallel. The heights are padded with NaN columns (and
-a NaN row above and below) and laid out flat, so a band of rows is one
-contiguous run of cells: for each band, direction and level the inner loop
+Bands of rows run in parallel. Each band copies the rows it reads into a
+buffer of its own (:func:`_band_buffer`), padded with NaN columns and laid out
+flat, so the band's rows are one contiguous run of cells (and no copy of the
+whole raster is made): for each band, direction and level the inner loop
 runs over the whole band with no branches (selects only) and no Python error
 checks, and the compiler vectorises it (AVX-512: 16 cells per instruction).
 A sample that falls off the side of the grid reads the NaN padding, which
@@ -111,20 +112,17 @@ def _bilinear(flat, at, W, tr, tc, n, line):
 
 
 @jit.parallel
-def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out, row_start,
-             row_stop, band, bound):
+def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, row_stop, band,
+             bound):
     """The ILM (or a horizon product) of rows ``row_start:row_stop`` into ``out``.
 
     Parameters
     ----------
-    flat : 1-D float32 or float64
-        The heights (after z_factor; NaN is nodata) as :func:`padded` lays
-        them out: rows of ``W = cols + 2·pad`` cells, NaN padding either side,
-        one NaN row above and below. Cell (r, c) is ``flat[(r + 1)·W + pad + c]``.
+    z : 2-D float32 or float64, C-contiguous
+        Heights (after z_factor); NaN is nodata.
     pad : int
-        At least the plan's reach + 1, so no sample leaves its row's padding.
-    rows, cols : int
-        The grid's shape.
+        At least the plan's reach + 1, so no sample leaves its row's padding
+        (:func:`_band_buffer`).
     row_off, col_off : 2-D float64, (D, K)
         The k-th sample of direction d, in cells from the test point, in
         order of distance; fractional offsets are interpolated bilinearly,
@@ -151,9 +149,10 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
         cells not lower than it get ILM = 1 without computing. Empty: compute
         every cell. Only for the ILM modes.
     """
+    rows, cols = z.shape
     W = cols + 2 * pad
     ndir, nsamp = row_off.shape
-    ftype = flat.dtype.type
+    ftype = z.dtype.type
     zero = ftype(0.0)
     one = ftype(1.0)
     tolerance = ftype(HORIZON_TOLERANCE)
@@ -161,13 +160,14 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
     for b in prange(nband):
         b0 = row_start + b * band
         b1 = min(row_stop, b0 + band)
+        flat = _band_buffer(z, pad, b0, b1)
         size = (b1 - b0) * W
-        total = np.zeros(size, dtype=flat.dtype)
+        total = np.zeros(size, dtype=z.dtype)
         # The ILM sums the first half of the directions here, the second in ``later``: the
         # order in which :func:`paired_rows` sums them, so the two agree bit for bit.
-        later = np.zeros(size if mode <= 1 else 0, dtype=flat.dtype)
-        highest = np.empty(size, dtype=flat.dtype)
-        sample = np.empty(size, dtype=flat.dtype)
+        later = np.zeros(size if mode <= 1 else 0, dtype=z.dtype)
+        highest = np.empty(size, dtype=z.dtype)
+        sample = np.empty(size, dtype=z.dtype)
         starts = np.empty(size + 1, dtype=np.int64)
         stops = np.empty(size + 1, dtype=np.int64)
         r0 = b0
@@ -176,7 +176,7 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
             r1 = r0 + 1
             while r1 < b1 and dy[r1] == dy[r0] and dx[r1] == dx[r0]:
                 r1 += 1
-            home = (r0 + 1) * W  # flat index of the run's first cell (its row's padding)
+            home = (r0 - b0 + pad) * W  # buffer index of the run's first cell (its row's padding)
             slot = (r0 - b0) * W  # the run's place in the band's scratch rows
             z0 = flat[home:home + (r1 - r0) * W]
             nseg = _segments(z0, W, pad, cols, bound, r0, r1 - r0, starts, stops)
@@ -271,7 +271,7 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
                             acc[j] += math.atan(tops[j])
             r0 = r1
         for r in range(b0, b1):
-            heights = flat[(r + 1) * W + pad:(r + 1) * W + pad + cols]
+            heights = z[r]
             sums = total[(r - b0) * W + pad:(r - b0) * W + pad + cols]
             line = out[r]
             # One loop per mode, selects only: these vectorise too.
@@ -291,8 +291,8 @@ def ray_rows(flat, pad, rows, cols, row_off, col_off, weights, dy, dx, mode, out
 
 
 @jit.parallel
-def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, ndir, out, row_start,
-                row_stop, band):
+def paired_rows(z, pad, step_r, step_c, levels, weights, dy, dx, ndir, out, row_start, row_stop,
+                band):
     """The height-rule ILM of rows ``row_start:row_stop``, two opposite directions per pass.
 
     For grid rays (whole steps, level k at k·step) with one cell size, the
@@ -312,11 +312,11 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
 
     Parameters
     ----------
-    flat, pad, rows, cols, out, row_start, row_stop, band
+    z, pad, out, row_start, row_stop, band
         As for :func:`ray_rows`.
     step_r, step_c : 1-D int64, one per pair
         The forward direction's step (row, column): a later cell in the
-        flat layout (step_r > 0, or step_r = 0 and step_c > 0).
+        band's flat buffer (step_r > 0, or step_r = 0 and step_c > 0).
     levels : int
         K: level k (1..K) is k steps out.
     weights : 1-D float64, (K,)
@@ -331,9 +331,10 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
     the first half of the directions, then the second — so the two kernels
     agree bit for bit.
     """
+    rows, cols = z.shape
     W = cols + 2 * pad
     npair = step_r.shape[0]
-    ftype = flat.dtype.type
+    ftype = z.dtype.type
     zero = ftype(0.0)
     reach = 0
     for p in range(npair):
@@ -344,10 +345,11 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
         b1 = min(row_stop, b0 + band)
         e0 = max(0, b0 - reach)  # scratch rows: the band, the rows above its B-sides, below its A-sides
         e1 = min(rows, b1 + reach)
+        flat = _band_buffer(z, pad, b0, b1)
         size = (e1 - e0 + 1) * W  # + a row of slack: B of a row's last cells wraps into the next
-        ahead = np.zeros(size, dtype=flat.dtype)  # A-side sums: A looking along the step
-        behind = np.zeros(size, dtype=flat.dtype)  # B-side sums: B looking back
-        between = np.empty(size, dtype=flat.dtype)  # per A: the highest cell after A so far
+        ahead = np.zeros(size, dtype=z.dtype)  # A-side sums: A looking along the step
+        behind = np.zeros(size, dtype=z.dtype)  # B-side sums: B looking back
+        between = np.empty(size, dtype=z.dtype)  # per A: the highest cell after A so far
         for p in range(npair):
             sr = step_r[p]
             shift = sr * W + step_c[p]
@@ -363,7 +365,7 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
                 w = ftype(weights[k - 1])
                 dist = math.hypot(float(k * sr) * dy, float(k * step_c[p]) * dx)
                 dist2 = ftype(dist * dist)
-                home = (e0 + 1) * W  # flat index of scratch cell 0
+                home = (e0 - b0 + pad) * W  # buffer index of scratch cell 0
                 # Rows whose B is above the band: only the running maximum.
                 lo_j = (a0 - e0) * W
                 mid_j = (mid - e0) * W
@@ -391,7 +393,7 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
                     sum_b[j] += rise if (za >= zb) & (za >= top) else zero
                     top_row[j] = zb if zb > top else top
         for r in range(b0, b1):
-            heights = flat[(r + 1) * W + pad:(r + 1) * W + pad + cols]
+            heights = z[r]
             fwd = ahead[(r - e0) * W + pad:(r - e0) * W + pad + cols]
             back = behind[(r - e0) * W + pad:(r - e0) * W + pad + cols]
             line = out[r]
@@ -400,24 +402,30 @@ def paired_rows(flat, pad, rows, cols, step_r, step_c, levels, weights, dy, dx, 
                 line[c] = np.nan if math.isnan(heights[c]) else value
 
 
-def padded(z: np.ndarray, pad: int) -> np.ndarray:
-    """``z`` laid out for :func:`ray_rows`: ``pad`` NaN columns either side, a NaN row above and below, flat.
+@jit.serial
+def _band_buffer(z, pad, b0, b1):
+    """Rows ``b0 - pad`` to ``b1 + pad`` of ``z``, flat, with ``pad`` NaN cells either side of each.
 
-    (Slice assignments: half the time of ``np.pad``, which is general.)
-
-    Examples
-    --------
-    >>> padded(np.array([[1.0, 2.0]]), 1).reshape(3, 4).tolist()[1]
-    [nan, 1.0, 2.0, nan]
+    What the kernels read for the band of rows ``b0:b1``: every sample within
+    ``pad - 1`` cells of the band, padding included, plus a row of slack for
+    the samples of a row's last cells, which run on into the next row. Rows
+    outside the grid are NaN. Grid row r is buffer row ``r - b0 + pad``.
     """
     rows, cols = z.shape
-    width = cols + 2 * pad
-    flat = np.empty((rows + 2) * width, dtype=z.dtype)
-    grid = flat.reshape(rows + 2, width)
-    grid[0] = grid[-1] = np.nan
-    grid[1:-1, :pad] = grid[1:-1, pad + cols:] = np.nan
-    grid[1:-1, pad:pad + cols] = z
-    return flat
+    W = cols + 2 * pad
+    first = b0 - pad
+    count = b1 - b0 + 2 * pad + 1
+    buf = np.empty(count * W, dtype=z.dtype)
+    for i in range(count):
+        line = buf[i * W:(i + 1) * W]
+        r = first + i
+        if 0 <= r < rows:
+            line[:pad] = np.nan
+            line[pad:pad + cols] = z[r]
+            line[pad + cols:] = np.nan
+        else:
+            line[:] = np.nan
+    return buf
 
 
 @jit.parallel
