@@ -307,30 +307,37 @@ def scaling_plot(by_n, by_L, path, info: dict) -> Path:
 def skipping(repeats: int = 5, side: int = 1000) -> Table:
     """What skipping cells that nothing can occlude saves (SPEC §6, "reduce the test points")."""
     from .datasets import jacksboro_dem
-    from .ilm import SKIP_MIN_FRACTION, SKIP_SAMPLES, intensity_level_map, unoccluded_bound
+    from .ilm import (SKIP_MIN_FRACTION, SKIP_MIN_FRACTION_PAIRED, SKIP_SAMPLES, intensity_level_map,
+                      unoccluded_bound)
 
     mountains = _terrain(side)
     terrains = {
         "USGS Jacksboro DEM (344×403)": jacksboro_dem().z,
         f"procedural mountains ({side}×{side})": mountains,
     }
-    for sea in (0.5, 0.7, 0.9):  # islands: a flat sea over that share of the terrain
+    for sea in (0.5, 0.7, 0.9, 0.97):  # islands: a flat sea over that share of the terrain
         terrains[f"island, {sea:.0%} sea ({side}×{side})"] = np.maximum(
             mountains, np.float32(np.quantile(mountains, sea)))
     table = Table("Reduce the test points — skipping cells nothing can occlude (D = 8, L = 10)",
-                  ["terrain", "cells skippable", "skip off (ms)", "skip on (ms)", "auto (ms)",
+                  ["terrain", "rule", "cells skippable", "skip off (ms)", "skip on (ms)", "auto (ms)",
                    "saved by auto"])
-    for name, z in terrains.items():
+    cases = [(name, z, "height") for name, z in terrains.items()]
+    # The angle rule never takes the paired kernel: skipping competes with the ray kernel there.
+    cases += [(name, z, "angle") for name, z in terrains.items() if "island" in name]
+    for name, z, rule in cases:
         bound = unoccluded_bound(z, 10, True)
         share = float(np.mean(~(z < bound)))
-        off = median_time(lambda: intensity_level_map(z, 8, 10, skip=False), repeats)
-        on = median_time(lambda: intensity_level_map(z, 8, 10, skip=True), repeats)
-        auto = median_time(lambda: intensity_level_map(z, 8, 10, skip="auto"), repeats)
-        table.rows.append([name, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
+        off = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip=False), repeats)
+        on = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip=True), repeats)
+        auto = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip="auto"), repeats)
+        table.rows.append([name, rule, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
                            f"{auto * 1e3:.1f}", f"{1 - auto / off:+.0%}"])
     table.note = ("A cell not lower than the highest cell of the square of radius L around it has "
                   f"ILM = 1; `auto` computes that bound only when a sample of up to {SKIP_SAMPLES} "
-                  f"cells says at least {SKIP_MIN_FRACTION:.0%} of the cells qualify.")
+                  f"cells says at least {SKIP_MIN_FRACTION_PAIRED:.0%} of the cells qualify: skipping "
+                  "needs the one-direction kernel, and these rays on these grids otherwise take the "
+                  f"paired one, twice as fast ({SKIP_MIN_FRACTION:.0%} where that does not apply: "
+                  "angle sectors, the angle rule, geographic rasters).")
     return table
 
 

@@ -63,12 +63,16 @@ BACKENDS = ("numba", "numpy")
 WEIGHT_SUM_TOLERANCE = 1e-6
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
-#: least this share of the cells qualifies. Skipping takes the ray kernel, so on
-#: grid rays it forgoes the paired kernel (twice as fast). Measured
-#: (docs/benchmarks.md, 1000×1000, D = 8, L = 10): against the paired kernel,
-#: skipping 63% of the cells costs 47% more, 85% saves 18%; against the ray
-#: kernel alone, 63% breaks even and 85% saves 40%.
-SKIP_MIN_FRACTION = 0.8
+#: least this share of the cells qualifies. Measured on islands in a flat sea
+#: (1000×1000, D = 8, L = 10, the angle rule: the ray kernel either way):
+#: skipping 63% of the cells saves 6%, 80% saves 41%, 92% saves 64%.
+SKIP_MIN_FRACTION = 0.6
+
+#: The same where the ILM could take the paired kernel (grid rays, the height
+#: rule, one cell size): skipping needs the ray kernel, which is about half as
+#: fast, so it pays later. Measured the same way: 80% costs 21% more, 86%
+#: breaks even, 92% saves 18%, 96% saves 44%.
+SKIP_MIN_FRACTION_PAIRED = 0.9
 
 #: Cells sampled to estimate that share before computing the full bound.
 SKIP_SAMPLES = 256
@@ -478,8 +482,9 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     skip : {"auto", True, False}
         Skip cells that nothing within reach can occlude — a cell not lower
         than any cell in the square of radius L around it has ILM = 1 (the
-        paper's "reduce the test points"). ``"auto"`` skips when at least 80%
-        of the cells qualify (below that it does not pay). The result is the
+        paper's "reduce the test points"). ``"auto"`` skips when at least 60%
+        of the cells qualify (90% where the paired kernel applies: the paper's
+        D = 4 or 8 with one cell size), below which it does not pay. The result is the
         same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
@@ -583,18 +588,21 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: int, skip=Fals
 
     rows, cols = heights.shape
     weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
-    bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False,
-                             kernel_work(heights, plan))
     pad = plan.reach + 1
-    out = np.empty(heights.shape, dtype=np.float32)
-    band = band_rows(rows, cols + 2 * pad, numba.get_num_threads())
+    threads = numba.get_num_threads()
     pairs = None
-    if paired and mode == 0 and bound.size == 0 and dy.min() == dy.max() and dx.min() == dx.max():
+    if paired and mode == 0 and dy.min() == dy.max() and dx.min() == dx.max():
         pairs = plan.pairs
     if pairs is not None:
-        band = paired_band(rows, cols + 2 * pad, plan.reach, numba.get_num_threads())
-        if paired == "auto" and band < plan.reach:
+        paired_height = paired_band(rows, cols + 2 * pad, plan.reach, threads)
+        if paired == "auto" and paired_height < plan.reach:
             pairs = None  # the rows above each band would cost more than the pairing saves
+    bound = unoccluded_bound(heights, plan.reach, skip if mode < 2 else False, kernel_work(heights, plan),
+                             SKIP_MIN_FRACTION if pairs is None else SKIP_MIN_FRACTION_PAIRED)
+    if bound.size:
+        pairs = None  # skipping needs the ray kernel
+    out = np.empty(heights.shape, dtype=np.float32)
+    band = band_rows(rows, cols + 2 * pad, threads) if pairs is None else paired_height
     if pairs is not None:
         step_r, step_c = pairs
         cell_y, cell_x = float(dy[0]), float(dx[0])
@@ -688,13 +696,14 @@ def band_rows(rows: int, width: int, threads: int) -> int:
     return max(1, min(BAND_CELLS // width, -(-rows // (4 * threads))))
 
 
-def unoccluded_bound(heights: np.ndarray, reach: int, skip, work: int | None = None) -> np.ndarray:
+def unoccluded_bound(heights: np.ndarray, reach: int, skip, work: int | None = None,
+                     min_fraction: float = SKIP_MIN_FRACTION) -> np.ndarray:
     """The kernel's ``bound``: the highest height within ``reach`` cells, or empty for no skipping.
 
-    With ``skip="auto"`` the bound is kept only if at least
-    :data:`SKIP_MIN_FRACTION` of the cells are not lower than it; a sample of
-    up to :data:`SKIP_SAMPLES` cells decides first whether computing it is
-    worth it, within :data:`SKIP_SAMPLE_BUDGET` of the kernel's ``work``
+    With ``skip="auto"`` the bound is kept only if at least ``min_fraction``
+    of the cells are not lower than it; a sample of up to
+    :data:`SKIP_SAMPLES` cells decides first whether computing it is worth
+    it, within :data:`SKIP_SAMPLE_BUDGET` of the kernel's ``work``
     (inner-loop steps, if given).
     """
     from .kernels.ilm_numba import sampled_unoccluded_share, square_max
@@ -706,10 +715,10 @@ def unoccluded_bound(heights: np.ndarray, reach: int, skip, work: int | None = N
         samples = SKIP_SAMPLES
         if work is not None:
             samples = min(samples, int(work * SKIP_SAMPLE_BUDGET) // (2 * reach + 1) ** 2)
-        if samples < SKIP_MIN_SAMPLES or sampled_unoccluded_share(heights, reach, samples) < SKIP_MIN_FRACTION:
+        if samples < SKIP_MIN_SAMPLES or sampled_unoccluded_share(heights, reach, samples) < min_fraction:
             return empty
     bound = np.empty_like(heights)
     square_max(heights, reach, bound)
-    if skip == "auto" and np.count_nonzero(heights >= bound) < SKIP_MIN_FRACTION * heights.size:
+    if skip == "auto" and np.count_nonzero(heights >= bound) < min_fraction * heights.size:
         return empty
     return bound
