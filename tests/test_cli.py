@@ -371,3 +371,19 @@ def test_the_users_own_settings_win():
 def test_programs_importing_the_library_keep_numpys_defaults():
     got = _environment_after("import ilmshade, ilmshade.ilm, ilmshade.lighting; " + SHOW)
     assert got == ["None", "None", _environment_after(SHOW)[2]]
+
+
+def test_the_warm_up_compiles_the_kernel_a_projected_raster_takes():
+    """The background warm-up runs the paired ILM kernel, as the shading of a real projected DEM does."""
+    from unittest import mock
+
+    from ilmshade import lighting
+    from ilmshade.cli.options import warm_up_cells
+    from ilmshade.kernels import ilm_numba
+
+    with mock.patch.object(ilm_numba, "paired_rows", wraps=ilm_numba.paired_rows) as paired, \
+            mock.patch.object(ilm_numba, "ray_rows", wraps=ilm_numba.ray_rows) as single:
+        lighting.shade(warm_up_cells(), 315, 45)
+        assert (paired.call_count, single.call_count) == (1, 0)
+        lighting.shade(mountains_and_valleys(120, seed=1), 315, 45)  # a projected DEM: the same kernel
+        assert (paired.call_count, single.call_count) == (2, 0)
