@@ -237,12 +237,14 @@ def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
 
 
 def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_side: int = 1000,
-            repeats: int = 5):
+            repeats: int = 5, rounds: int = 3):
     """ns per cell·direction·level against n (D = 8, L = 10) and against L (n = L_side²).
 
-    Each row has the whole call (``intensity_level_map``: checks, plan,
-    padding, skip test and kernel) and the kernel alone (its inputs laid out
-    once, outside the timing): the difference is the call's fixed set-up.
+    Each row has the whole call (``intensity_level_map``: checks, plan, skip
+    test and kernel) and the kernel alone (its inputs laid out once, outside
+    the timing): the difference is the call's fixed set-up. The sweep runs
+    ``rounds`` times and each number is the median over the rounds, so a busy
+    spell on a shared machine moves one round, not the table.
     """
     from .ilm import intensity_level_map, kernel_call, kernel_work, ray_plan
     from .kernels.jit import threads_for
@@ -255,19 +257,25 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
         with threads_for(kernel_work(z, plan)):
             run, _ = kernel_call(z, plan, ones, ones, 0, skip="auto")
             kernel = median_time(run, many)
-        steps = z.size * 8 * L
-        return whole * 1e9 / steps, kernel * 1e9 / steps, (whole - kernel) * 1e6
+        return whole, kernel
 
+    terrains = {side: _terrain(side) for side in sides}
+    terrains.setdefault(L_side, _terrain(L_side))
+    cases = [("n", side, 10) for side in sides] + [("L", L_side, L) for L in levels]
+    times = {case: [] for case in cases}
+    for _ in range(rounds):
+        for case in cases:
+            times[case].append(timed(terrains[case[1]], case[2]))
     by_n, by_L, rows = [], [], []
-    for side in sides:
-        whole, kernel, setup = timed(_terrain(side), 10)
-        by_n.append((side * side, whole, kernel))
-        rows.append(["n (L = 10)", f"{side * side:,}", f"{whole:.3f}", f"{kernel:.3f}", f"{setup:.0f}"])
-    z = _terrain(L_side)
-    for L in levels:
-        whole, kernel, setup = timed(z, L)
-        by_L.append((L, whole, kernel))
-        rows.append([f"L (n = {L_side * L_side:,})", L, f"{whole:.3f}", f"{kernel:.3f}", f"{setup:.0f}"])
+    for against, side, L in cases:
+        whole = statistics.median(t[0] for t in times[(against, side, L)])
+        kernel = statistics.median(t[1] for t in times[(against, side, L)])
+        steps = side * side * 8 * L
+        row = (side * side if against == "n" else L, whole * 1e9 / steps, kernel * 1e9 / steps)
+        (by_n if against == "n" else by_L).append(row)
+        label = "n (L = 10)" if against == "n" else f"L (n = {L_side * L_side:,})"
+        rows.append([label, f"{side * side:,}" if against == "n" else L, f"{row[1]:.3f}", f"{row[2]:.3f}",
+                     f"{(whole - kernel) * 1e6:.0f}"])
     table = Table("Scaling — ns per cell·direction·level (D = 8)",
                   ["against", "value", "whole call", "kernel alone", "set-up (µs)"])
     table.rows += rows
@@ -278,7 +286,8 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
         return f"{min(values) / mid - 1:+.0%} .. {max(values) / mid - 1:+.0%}"
 
     table.note = (f"Spread around the median: whole call {spread(1)}, kernel alone {spread(2)}. "
-                  "The set-up is the whole call's time less the kernel's.")
+                  "The set-up is the whole call's time less the kernel's; each number is the median "
+                  f"of {rounds} rounds of the whole sweep.")
     return table, by_n, by_L
 
 
@@ -400,7 +409,7 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
     if quick:
         steps = [lambda: table1((50, 100), repeats=3), lambda: table2((50, 100), repeats=3),
                  lambda: peers_rvt((100,), repeats=1),
-                 lambda: scaling((50, 100), (5, 10), L_side=100, repeats=3),
+                 lambda: scaling((50, 100), (5, 10), L_side=100, repeats=3, rounds=1),
                  lambda: skipping(repeats=3, side=200)]
     else:
         steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, skipping, memory, startup]
