@@ -484,8 +484,8 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
         than any cell in the square of radius L around it has ILM = 1 (the
         paper's "reduce the test points"). ``"auto"`` skips when at least 60%
         of the cells qualify (90% where the paired kernel applies: the paper's
-        D = 4 or 8 with one cell size), below which it does not pay. The result is the
-        same either way (numba backend).
+        D = 4 or 8 with one cell size), below which it does not pay. The
+        result is the same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
 

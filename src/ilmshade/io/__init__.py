@@ -190,8 +190,9 @@ def _reader(name: str):
 def _all_nan(z: np.ndarray) -> bool:
     """Whether every cell of ``z`` is NaN, stopping at the first block with a number.
 
-    ``np.isnan(z).all()`` makes a mask of the whole raster first: a tenth of a
-    second for 64 million cells, where real data answers at its first block.
+    ``np.isnan(z).all()`` makes a mask of the whole raster first (64 MB of
+    fresh memory for 64 million cells, 20 ms and more), where real data
+    answers at its first block.
 
     Examples
     --------

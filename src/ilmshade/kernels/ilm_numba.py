@@ -1,8 +1,9 @@
-"""The numba parallel ray kernel: the Intensity Level Map (SPEC §2, §6), the default backend.
+"""The numba parallel ray kernels: the Intensity Level Map (SPEC §2, §6), the default backend.
 
-One kernel walks the rays of every ILM variant — the paper's grid levels,
-angle sectors with bilinear samples, sparse far levels, the height and angle
-rules — and of the horizon products (sky-view factor, positive openness).
+One kernel, :func:`ray_rows`, walks the rays of every ILM variant — the
+paper's grid levels, angle sectors with bilinear samples, sparse far levels,
+the height and angle rules — and of the horizon products (sky-view factor,
+positive openness).
 
 Bands of rows run in parallel. Each band copies the rows it reads into a
 buffer of its own (:func:`_band_buffer`), padded with NaN columns and laid out
