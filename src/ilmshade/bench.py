@@ -287,7 +287,7 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
 
     table.note = (f"Spread around the median: whole call {spread(1)}, kernel alone {spread(2)}. "
                   "The set-up is the whole call's time less the kernel's; each number is the median "
-                  f"of {rounds} rounds of the whole sweep.")
+                  f"of {rounds} round{'s' * (rounds != 1)} of the whole sweep.")
     return table, by_n, by_L
 
 
