@@ -141,9 +141,9 @@ def test_skipping_pays_on_flat_ground():
     assert unoccluded_bound(rough, 5, True).shape == rough.shape
     assert unoccluded_bound(rough, 5, False).size == 0
     # Where the kernel's work is too small to pay for sampling (11² comparisons per sampled
-    # cell, within 1/32 of the work, 32 cells at least), "auto" does not skip; True still does.
-    assert unoccluded_bound(z, 5, "auto", work=32 * 32 * 121 - 1).size == 0
-    assert unoccluded_bound(z, 5, "auto", work=32 * 32 * 121).shape == z.shape
+    # cell, within 1/32 of the work, 64 cells at least), "auto" does not skip; True still does.
+    assert unoccluded_bound(z, 5, "auto", work=64 * 32 * 121 - 1).size == 0
+    assert unoccluded_bound(z, 5, "auto", work=64 * 32 * 121).shape == z.shape
     assert unoccluded_bound(z, 5, True, work=1).shape == z.shape
 
 
@@ -337,7 +337,9 @@ def test_transposing_the_grid_permutes_directions_only(case, dy, dx):
         (dict(levels=2, weights="0.5,abc"), "not a list of numbers"),
         (dict(backend="cuda"), "backend must be one of"),
         (dict(skip="sometimes"), "skip must be"),
-        (dict(cellsize=0.0), "must be a positive number"),
+        (dict(cellsize=0.0), "cell size dy must be a positive number of ground units; got 0"),
+        (dict(cellsize=float("nan")), "cell size dy must be a positive number of ground units; got nan"),
+        (dict(cellsize=np.float32("inf")), "cell size dy must be a positive number of ground units; got inf"),
         (dict(cellsize=(1.0, -2.0)), "must be a positive number"),
         (dict(z_factor=0), "z_factor must be a positive number"),
     ],

@@ -82,7 +82,7 @@ SKIP_SAMPLES = 256
 #: where fewer than :data:`SKIP_MIN_SAMPLES` cells are affordable, ``"auto"``
 #: does not skip. Without it, sampling took a fifth of a 100×100 ILM's time.
 SKIP_SAMPLE_BUDGET = 1 / 32
-SKIP_MIN_SAMPLES = 32
+SKIP_MIN_SAMPLES = 64
 
 #: Rows per kernel call when progress is reported.
 PROGRESS_BLOCK_ROWS = 256

@@ -104,7 +104,10 @@ def resolve_cellsize(cellsize: Any, rows: int) -> tuple[np.ndarray, np.ndarray]:
     ([2.0, 2.0], [3.0, 3.0])
     """
     if isinstance(cellsize, (int, float, np.integer, np.floating)):
-        parts = (cellsize, cellsize)
+        size = float(cellsize)  # one number (the usual case): checked without array work
+        if not (math.isfinite(size) and size > 0):
+            raise ValueError(f"cell size dy must be a positive number of ground units; got {size:g}")
+        return np.full(rows, size), np.full(rows, size)
     else:
         try:
             parts = tuple(cellsize)
