@@ -43,13 +43,13 @@ MIN_SKIP_RUN = 16
 
 @jit.serial
 def _segments(z0, W, pad, cols, bound, r0, nrows, starts, stops):
-    """Runs ``starts[k]:stops[k]`` of a band's flat cells that need computing; returns how many.
+    """Runs ``starts[k]:stops[k]`` of a run of rows' flat cells that need computing; returns how many.
 
-    The band is ``nrows`` rows of ``W`` cells from row ``r0``: ``pad``
+    The run is ``nrows`` rows of ``W`` cells from row ``r0``: ``pad``
     padding cells either side of the row's ``cols`` cells, at ``z0[j]``,
     ``j = row·W + pad + col``. A cell needs computing unless it is padding,
-    nodata or not lower than ``bound``; with an empty ``bound`` the whole band
-    is one run. Gaps shorter than :data:`MIN_SKIP_RUN` are bridged.
+    nodata or not lower than ``bound``; with an empty ``bound`` all its cells
+    are one run. Gaps shorter than :data:`MIN_SKIP_RUN` are bridged.
     """
     if bound.shape[0] == 0:
         starts[0] = 0
@@ -110,6 +110,19 @@ def _bilinear(flat, at, W, tr, tc, n, line):
         else:
             for j in range(n):
                 line[j] = line[j] + tr * (low[j] - line[j])
+
+
+@jit.serial
+def _ilm_row(heights, first, second, ndir, line):
+    """``line`` = the ILM of one row: 1 − (first + second) / D, NaN where the height is.
+
+    ``first`` and ``second`` hold the sums over the first and the second half
+    of the directions; both kernels finish their rows here, so they add them
+    in the same order and agree bit for bit.
+    """
+    for c in range(line.shape[0]):
+        value = 1.0 - (first[c] + second[c]) / ndir
+        line[c] = np.nan if math.isnan(heights[c]) else value
 
 
 @jit.parallel
@@ -182,7 +195,8 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
             z0 = flat[home:home + (r1 - r0) * W]
             nseg = _segments(z0, W, pad, cols, bound, r0, r1 - r0, starts, stops)
             for d in range(ndir):
-                highest[slot:slot + (r1 - r0) * W] = -np.inf  # highest earlier sample: height (mode 0) or tan γ
+                # The highest earlier sample: its height (mode 0) or its tan γ.
+                highest[slot:slot + (r1 - r0) * W] = -np.inf
                 for i in range(nsamp):
                     ro = row_off[d, i]
                     co = col_off[d, i]
@@ -278,9 +292,7 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
             # One loop per mode, selects only: these vectorise too.
             if mode <= 1:
                 rest = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
-                for c in range(cols):
-                    value = 1.0 - (sums[c] + rest[c]) / ndir
-                    line[c] = np.nan if math.isnan(heights[c]) else value
+                _ilm_row(heights, sums, rest, ndir, line)
             elif mode == 2:
                 for c in range(cols):
                     value = sums[c] / ndir
@@ -356,6 +368,7 @@ def paired_rows(z, pad, step_r, step_c, levels, weights, dy, dx, ndir, out, row_
             shift = sr * W + step_c[p]
             a0 = max(0, b0 - sr * levels)  # the first row whose A reaches the band
             between[(a0 - e0) * W:(b1 - e0) * W] = -np.inf
+            home = (e0 - b0 + pad) * W  # buffer index of scratch cell 0
             for k in range(1, levels + 1):
                 # A's rows: B = A + k·step inside the grid (row-wise; columns read the NaN
                 # padding); B-sides only matter from b0 - k·sr, A-sides from b0.
@@ -366,7 +379,6 @@ def paired_rows(z, pad, step_r, step_c, levels, weights, dy, dx, ndir, out, row_
                 w = ftype(weights[k - 1])
                 dist = math.hypot(float(k * sr) * dy, float(k * step_c[p]) * dx)
                 dist2 = ftype(dist * dist)
-                home = (e0 - b0 + pad) * W  # buffer index of scratch cell 0
                 # Rows whose B is above the band: only the running maximum.
                 lo_j = (a0 - e0) * W
                 mid_j = (mid - e0) * W
@@ -394,13 +406,8 @@ def paired_rows(z, pad, step_r, step_c, levels, weights, dy, dx, ndir, out, row_
                     sum_b[j] += rise if (za >= zb) & (za >= top) else zero
                     top_row[j] = zb if zb > top else top
         for r in range(b0, b1):
-            heights = z[r]
-            fwd = ahead[(r - e0) * W + pad:(r - e0) * W + pad + cols]
-            back = behind[(r - e0) * W + pad:(r - e0) * W + pad + cols]
-            line = out[r]
-            for c in range(cols):
-                value = 1.0 - (fwd[c] + back[c]) / ndir
-                line[c] = np.nan if math.isnan(heights[c]) else value
+            at = (r - e0) * W + pad
+            _ilm_row(z[r], ahead[at:at + cols], behind[at:at + cols], ndir, out[r])
 
 
 @jit.serial
