@@ -221,3 +221,22 @@ def test_min_chunks_and_plan_tiles():
         q0, q1, p0, p1 = t.read_window
         assert (q0, p0) == (max(0, r0 - 3), max(0, c0 - 3)) and (q1, p1) == (min(10, r1 + 3), min(9, c1 + 3))
     assert (covered == 1).all()
+
+
+@pytest.mark.parametrize("flip", [{"y": slice(None, None, -1)}, {"x": slice(None, None, -1)},
+                                  {"y": slice(None, None, -1), "x": slice(None, None, -1)}],
+                         ids=["south-up", "mirrored", "both"])
+def test_dataarray_not_north_up_is_lit_as_the_ground_lies(tmp_path, flip):
+    # The same ground stored in another order: every result is the north-up one in that order
+    # (Lambert is directional; lit as if mirrored it differed by up to 200 levels).
+    path = write_geotiff(tmp_path / "geo.tif", terrain(seed=9))
+    north_up = rioxarray.open_rasterio(path, chunks={"band": 1, "y": 7, "x": 5}).isel(band=0)
+    stored = north_up.isel(flip)
+    transform = stored.rio.transform(recalc=True)
+    assert (transform.e > 0) == ("y" in flip) and (transform.a < 0) == ("x" in flip)
+    for fn in (lambda a: lambert(a, 200, 30), lambda a: shade(a, 200, 30, levels=6),
+               lambda a: intensity_level_map(a, levels=6)):
+        got = fn(stored)
+        np.testing.assert_array_equal(got.x.values, stored.x.values)
+        np.testing.assert_array_equal(got.y.values, stored.y.values)
+        same(got.values, fn(north_up).isel(flip).values)

@@ -143,7 +143,9 @@ def cellsize_from_transform(transform, crs, rows: int, scale: float | None = Non
     Parameters
     ----------
     transform : affine.Affine
-        The raster's transform (north-up, no rotation).
+        The raster's transform, no rotation. Sizes are the absolute pixel
+        sizes; the per-row latitudes of a geographic raster follow its rows,
+        so give the north-up transform of north-up heights (the readers do).
     crs : rasterio.crs.CRS or None
         The raster's CRS; geographic CRSs are converted to metres per row.
     rows : int
@@ -197,6 +199,100 @@ def cellsize_from_transform(transform, crs, rows: int, scale: float | None = Non
     return dy, dx, f"from the transform: {py:g} × {px:g}{units}"
 
 
+# --------------------------------------------------------------------------- orientation
+#
+# Inside the library heights are always north-up: row 0 is the northernmost row and columns run
+# west → east. A file stored south-up (pixel height > 0) or mirrored (pixel width < 0) is
+# flipped as it is read, and every output is flipped back onto the file's own grid, so an output
+# overlays its input pixel for pixel. ``flipped`` = (rows reversed, columns reversed) relates
+# the two grids; flipping is its own inverse.
+
+NOT_FLIPPED = (False, False)
+
+
+def orientation(transform) -> tuple[bool, bool]:
+    """How a raster with ``transform`` is stored relative to north-up: (rows, cols) reversed.
+
+    Rotated or sheared transforms (refused elsewhere) and no transform count as north-up.
+
+    Examples
+    --------
+    >>> from affine import Affine
+    >>> orientation(Affine(1, 0, 0, 0, -1, 10)), orientation(Affine(-1, 0, 5, 0, 1, 0))
+    ((False, False), (True, True))
+    """
+    if transform is None or transform.b != 0 or transform.d != 0:
+        return NOT_FLIPPED
+    return (bool(transform.e > 0), bool(transform.a < 0))
+
+
+def flip_transform(transform, shape, flipped):
+    """The transform of the same cells with the rows and/or columns of ``flipped`` reversed.
+
+    Examples
+    --------
+    >>> from affine import Affine
+    >>> flip_transform(Affine(2, 0, 100, 0, 3, 50), (4, 5), (True, False))[:6]
+    (2.0, 0.0, 100.0, 0.0, -3.0, 62.0)
+    """
+    if transform is None or not any(flipped):
+        return transform
+    rows, cols = shape
+    a, b, c, d, e, f = tuple(transform)[:6]
+    if flipped[0]:
+        f, e = f + rows * e, -e
+    if flipped[1]:
+        c, a = c + cols * a, -a
+    return type(transform)(a, b, c, d, e, f)
+
+
+def flip_window(window, shape, flipped):
+    """The window (row0, row1, col0, col1) of the other grid holding the same cells."""
+    r0, r1, c0, c1 = (int(v) for v in window)
+    rows, cols = shape
+    if flipped[0]:
+        r0, r1 = rows - r1, rows - r0
+    if flipped[1]:
+        c0, c1 = cols - c1, cols - c0
+    return r0, r1, c0, c1
+
+
+def flip_grid(array, flipped, axes=(0, 1)):
+    """``array`` with the row axis and/or column axis (``axes``) reversed: a view, no copy."""
+    index = [slice(None)] * np.ndim(array)
+    if flipped[0]:
+        index[axes[0]] = slice(None, None, -1)
+    if flipped[1]:
+        index[axes[1]] = slice(None, None, -1)
+    return array[tuple(index)] if any(flipped) else array
+
+
+def flip_in_place(array: np.ndarray, flipped, block: int = 256) -> np.ndarray:
+    """Reverse the rows and/or columns of a 2-D array in place, with temporaries of ``block`` rows."""
+    rows = array.shape[0]
+    if flipped[1]:
+        for start in range(0, rows, block):
+            part = array[start:start + block]
+            part[...] = part[:, ::-1].copy()
+    if flipped[0]:
+        half = rows // 2
+        for start in range(0, half, block):
+            stop = min(start + block, half)
+            top = array[start:stop]
+            bottom = array[rows - stop:rows - start][::-1]
+            saved = top.copy()
+            top[...] = bottom
+            bottom[...] = saved
+    return array
+
+
+def orientation_note(flipped) -> str | None:
+    """The sentence ``info`` shows for a raster that is not north-up, else None."""
+    what = {(True, False): "south-up raster", (False, True): "mirrored raster (columns east to west)",
+            (True, True): "south-up, mirrored raster"}.get(tuple(flipped))
+    return None if what is None else f"{what}: read flipped to north-up; outputs keep its grid"
+
+
 @dataclass
 class Heightmap:
     """A grid of heights with its cell size and georeference.
@@ -217,6 +313,15 @@ class Heightmap:
         How the cell size was derived, for ``ilmshade info``.
     source : str, optional
         Where the heights came from (a path, or a description).
+    meta : dict
+        What the reader found (driver, data type, band, mask, height scale and units, ...).
+    flipped : (bool, bool)
+        How the source file's grid is stored relative to these north-up
+        heights: (rows reversed = south-up, columns reversed = mirrored).
+        ``transform`` is always north-up; :attr:`file_transform` is the
+        file's, and outputs are written back onto that grid. A transform
+        that is not north-up given here is normalised: ``z`` (and per-row
+        cell sizes) are taken in the transform's order and flipped.
 
     Examples
     --------
@@ -234,6 +339,7 @@ class Heightmap:
     cellsize_source: str = "given"
     source: str | None = None
     meta: dict = field(default_factory=dict)
+    flipped: tuple = NOT_FLIPPED
 
     def __post_init__(self):
         z = float_heights(self.z)
@@ -241,8 +347,24 @@ class Heightmap:
             raise ValueError(f"a heightmap must be a 2-D array; got {z.ndim} dimension(s)")
         if z.shape[0] < 1 or z.shape[1] < 1:
             raise ValueError(f"a heightmap must have at least one cell; got shape {z.shape}")
+        dy, dx = resolve_cellsize((self.dy, self.dx), z.shape[0])
+        self.flipped = tuple(bool(v) for v in self.flipped)
+        stored = orientation(self.transform)
+        if any(stored):  # a file-order grid: normalise it to north-up
+            if any(self.flipped):
+                raise ValueError("a heightmap with flipped set must have a north-up transform")
+            z = np.ascontiguousarray(flip_grid(z, stored))
+            if stored[0]:
+                dy, dx = dy[::-1].copy(), dx[::-1].copy()
+            self.transform = flip_transform(self.transform, z.shape, stored)
+            self.flipped = stored
         self.z = z
-        self.dy, self.dx = resolve_cellsize((self.dy, self.dx), z.shape[0])
+        self.dy, self.dx = dy, dx
+
+    @property
+    def file_transform(self):
+        """The transform of the source file's own grid (``transform`` unless the file is flipped)."""
+        return flip_transform(self.transform, self.z.shape, self.flipped)
 
     @classmethod
     def from_array(cls, z, cellsize=1.0, *, transform=None, crs=None, nodata=None, source=None):
@@ -255,7 +377,9 @@ class Heightmap:
         cellsize : float, (dy, dx), or per-row arrays
             Cell size in ground units (see :func:`resolve_cellsize`).
         transform, crs : optional
-            Georeference to carry to outputs.
+            Georeference to carry to outputs. ``z`` is in the transform's
+            order: a south-up or mirrored transform is normalised to north-up
+            (``z`` flipped, :attr:`flipped` set; outputs go back onto it).
         nodata : float, optional
             Value in ``z`` that marks missing data.
         source : str, optional

@@ -51,6 +51,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .errors import IlmshadeError, OutputError, RasterReadError, RasterTooLargeError
+from .terrain import flip_grid, flip_transform, orientation
 
 __all__ = [
     "is_lazy",
@@ -319,6 +320,7 @@ class _LazyGrid:
     template: Any = None  # the 2-D DataArray the result is shaped like
     band_dim: str | None = None
     crs: Any = None
+    flipped: tuple[bool, bool] = (False, False)  # the input's rows / columns reversed from north-up
 
     @classmethod
     def of(cls, z, cellsize) -> "_LazyGrid":
@@ -344,15 +346,21 @@ class _LazyGrid:
             raise TypeError(f"heights must be numbers; got a DataArray of dtype {arr.dtype}")
         rows = arr.shape[0]
         transform, crs = _georeference(arr)
+        # Heights are computed north-up (row 0 north, columns west to east): a DataArray whose
+        # georeference says it is stored south-up or mirrored is flipped, lazily, and the result
+        # flipped back. Without one (no spatial coordinates) row 0 is taken as north.
+        flipped = orientation(transform)
         if cellsize is not None:
             dy, dx = resolve_cellsize(cellsize, rows)
+            if flipped[0]:
+                dy, dx = dy[::-1].copy(), dx[::-1].copy()
         elif transform is not None:
             from .terrain import cellsize_from_transform
 
-            dy, dx, _ = cellsize_from_transform(transform, crs, rows)
+            dy, dx, _ = cellsize_from_transform(flip_transform(transform, arr.shape, flipped), crs, rows)
         else:
             dy, dx = resolve_cellsize(_coordinate_spacing(arr), rows)
-        data = arr.data
+        data = flip_grid(arr.data, flipped)
         ftype = _float_dtype(arr.dtype)
         if data.dtype != ftype:
             data = data.astype(ftype)
@@ -364,17 +372,22 @@ class _LazyGrid:
                 hit = data == ftype.type(value)
                 data = sys.modules["dask.array"].where(hit, np.nan, data) if _is_dask(data) else \
                     np.where(hit, np.nan, data).astype(ftype)
-        return cls(data, dy, dx, template=arr, band_dim=band_dim, crs=crs)
+        return cls(data, dy, dx, template=arr, band_dim=band_dim, crs=crs, flipped=flipped)
 
     @property
     def lazy(self) -> bool:
         return _is_dask(self.data)
 
     def compute(self, product: WindowProduct):
-        """The product over the whole grid: lazy for dask data, computed for numpy."""
+        """The product over the whole grid: lazy for dask data, computed for numpy.
+
+        On the input's own grid: computed north-up, flipped back where the input is not.
+        """
         if self.lazy:
-            return _map_windows(self.data, product, self.dy, self.dx)
-        return product(np.asarray(self.data), self.dy, self.dx)
+            result = _map_windows(self.data, product, self.dy, self.dx)
+        else:
+            result = product(np.asarray(self.data), self.dy, self.dx)
+        return flip_grid(result, self.flipped)
 
     def wrap(self, result, name: str, long_name: str):
         """The result as the input was given: a dask array, or a DataArray with its coordinates."""
@@ -421,7 +434,24 @@ def _georeference(arr):
         return None, None
     if transform is None or transform.is_identity:
         return None, crs
+    if _steps_disagree(arr, transform):
+        # The stored transform predates a reversal of the coordinates (``isel(y=slice(None,
+        # None, -1))`` keeps it): take the one the coordinates give.
+        with contextlib.suppress(Exception):
+            transform = arr.rio.transform(recalc=True)
     return transform, crs
+
+
+def _steps_disagree(arr, transform) -> bool:
+    """Whether the x/y coordinates run the other way than ``transform`` says."""
+    for dim, step in ((getattr(arr.rio, "y_dim", None), transform.e),
+                      (getattr(arr.rio, "x_dim", None), transform.a)):
+        coord = arr.coords.get(dim) if dim is not None else None
+        if coord is None or coord.ndim != 1 or coord.size < 2 or coord.dtype.kind not in "fiu":
+            continue
+        if (float(coord.values[1]) - float(coord.values[0])) * step < 0:
+            return True
+    return False
 
 
 def _coordinate_spacing(arr):
@@ -601,6 +631,34 @@ class RasterSource:
     def nodata(self):
         return self.raster.nodata
 
+    @property
+    def flipped(self) -> tuple[bool, bool]:
+        """How the file's grid is stored relative to the north-up windows read: (rows, cols) reversed."""
+        return self.raster.flipped
+
+    @property
+    def file_transform(self):
+        """The transform of the file's own grid, which outputs are written on."""
+        return self.raster.file_transform
+
+    def to_file(self, data: np.ndarray, window):
+        """``(data, window)`` of a north-up window's result moved onto the file's grid.
+
+        ``data`` is (bands, rows, cols) or (rows, cols); the window is
+        (row0, row1, col0, col1). Unchanged for north-up files.
+        """
+        if not any(self.flipped):
+            return data, window
+        from .terrain import flip_grid, flip_window
+
+        axes = (1, 2) if np.ndim(data) == 3 else (0, 1)
+        return (np.ascontiguousarray(flip_grid(data, self.flipped, axes)),
+                flip_window(window, self.shape, self.flipped))
+
+    def warn(self) -> None:
+        """Warn about what reading changes (RGB to luminance, heights converted between units)."""
+        self.raster.warn(self.path)
+
     def reader(self) -> "_WindowReader":
         """What a tile needs to read its window: small and picklable (no cell sizes)."""
         return _WindowReader(self.raster, self.height_range)
@@ -616,7 +674,10 @@ class _WindowReader:
     height_range: tuple[float, float] | None
 
     def read(self, window) -> np.ndarray:
+        from .io import infinite_to_nodata
+
         z = self.raster.read(window)
+        infinite_to_nodata(z)  # as read_heightmap: ±inf is nodata
         if self.height_range is not None:
             lo, hi = self.height_range
             gmax = self.raster.gray_max
@@ -632,7 +693,10 @@ def open_source(path, *, band=None, height_range=None, cellsize=None, scale=None
 
     Parameters are those of :func:`ilmshade.io.read_heightmap`, checked in
     the same order with the same messages; no pixel is read and no memory
-    limit applies. ``warn``: warn here that RGB bands become luminance.
+    limit applies. ``warn``: warn here that RGB bands become luminance and
+    heights are converted between units (else call :meth:`RasterSource.warn`).
+    Windows are of the north-up grid, whatever the file's order (see
+    :meth:`RasterSource.to_file` for writing results back onto it).
 
     Raises
     ------
@@ -663,7 +727,7 @@ def open_source(path, *, band=None, height_range=None, cellsize=None, scale=None
     scale = _check_scale(name, scale)
     if cellsize is not None and not _per_row(cellsize):
         _given_cellsize(name, cellsize, 1)  # fail before reading the file
-    raster = geotiff.WindowedRaster(name, band=band)
+    raster = geotiff.WindowedRaster(name, band=band, convert_units=cellsize is None and scale is None)
     rows, cols = raster.shape
     if rows < 1 or cols < 1:
         raise RasterReadError(f"{name} has no cells ({rows} × {cols})")
@@ -682,10 +746,8 @@ def open_source(path, *, band=None, height_range=None, cellsize=None, scale=None
             )
         meta["height_range"] = height_range
         meta["height_range_source"] = "given with --height-range"
-    if raster.luminance and warn:
-        from .io import warn_luminance
-
-        warn_luminance(name)
+    if warn:
+        raster.warn(name)
     if not name.startswith("/vsi") and "://" not in name:
         # Workers elsewhere (--scheduler) read the same path from their own working folder.
         raster.path = os.path.abspath(name)
@@ -1133,12 +1195,12 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
             try:
                 with geotiff.open_for_windows(target, rows=rows, cols=cols, count=product.bands,
-                                              dtype=dtype, nodata=nodata, transform=source.transform,
+                                              dtype=dtype, nodata=nodata, transform=source.file_transform,
                                               crs=source.crs, rgb=product.bands == 3,
                                               options=user_options if not cog else None, block=block,
                                               final_name=str(out)) as dst:
                     def write(result: _TileResult):
-                        geotiff.write_window(dst, result.data, result.tile.window, final_name=str(out))
+                        geotiff.write_window(dst, *source.to_file(result.data, result.tile.window), final_name=str(out))
                         totals["valid"] += result.valid
                         if not math.isnan(result.low):
                             totals["low"] = min(totals["low"], result.low)

@@ -44,10 +44,7 @@ def info(input, band, z_factor, scale, cellsize, height_range):
         processing = (f"in memory (about {format_bytes(need)}{have}; --chunks N streams it in tiles)"
                       if source is not None else "in memory (PNG and .npy files are read whole)")
     elif mode == "stream":
-        if source.raster.luminance:
-            from ..io import warn_luminance
-
-            warn_luminance(str(input))
+        source.warn()  # RGB to luminance, heights converted between units
         hm = source
         rows, cols = source.shape
         valid, lo, hi = raster_statistics(source)  # tile by tile, like the shading
@@ -61,15 +58,17 @@ def info(input, band, z_factor, scale, cellsize, height_range):
         only = "" if available is None else f", but only {format_bytes(available)} is available"
         processing = (f"refused unless asked for with --chunks N (in memory it would need about "
                       f"{format_bytes(need)}{only}; at {rows * cols:,} cells it does not stream unasked)")
-    meta = ", ".join(f"{k} {v}" for k, v in hm.meta.items())
+    meta = ", ".join(f"{k} {v}" for k, v in hm.meta.items() if k not in _OWN_LINES)
+    transform = hm.file_transform  # the file's own, which outputs keep
     lines = [
         ("file", f"{input}" + (f" ({meta})" if meta else "")),
         ("size", f"{rows} rows × {cols} columns = {rows * cols:,} cells"),
         ("cell size", _cellsize(hm)),
         ("derived", hm.cellsize_source),
         ("CRS", _crs(hm.crs)),
-        ("transform", "none" if hm.transform is None else
-         f"origin ({hm.transform.c:g}, {hm.transform.f:g}), pixel ({hm.transform.a:g}, {hm.transform.e:g})"),
+        ("transform", "none" if transform is None else
+         f"origin ({transform.c:g}, {transform.f:g}), pixel ({transform.a:g}, {transform.e:g})"),
+        *((label, hm.meta[key]) for key, label in _OWN_LINES.items() if key in hm.meta),
         ("nodata", ("none" if hm.nodata is None else f"{hm.nodata:g}")
          + (f" ({nodata_cells:,} cells)" if nodata_cells is not None else " (cells not counted)")),
         ("heights", ("not read" if lo is None else f"{lo:g} .. {hi:g}")
@@ -80,6 +79,11 @@ def info(input, band, z_factor, scale, cellsize, height_range):
     width = max(len(k) for k, _ in lines)
     for key, value in lines:
         click.echo(f"{key + ':':<{width + 2}}{value}")
+
+
+#: Reader findings shown on lines of their own (meta key → label), not in the file line.
+_OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
+              "vertical_units": "vertical units", "infinite": "infinite"}
 
 
 def _cellsize(hm) -> str:

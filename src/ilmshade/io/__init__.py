@@ -28,7 +28,7 @@ import numpy as np
 
 from ..encoding import BYTE_NODATA, byte_to_intensity, intensity_to_byte
 from ..errors import IlmshadeError, OutputError, RasterReadError
-from ..terrain import Heightmap, cellsize_from_transform, resolve_cellsize
+from ..terrain import Heightmap, cellsize_from_transform, flip_grid, resolve_cellsize
 from .atomic import atomic_output
 from .limits import check_fits_in_memory
 
@@ -54,9 +54,13 @@ _OUTPUT_LIST = ".tif or .tiff (GeoTIFF), .png or .npy"
 class RasterContent:
     """What a format reader hands back: gray levels or heights plus georeference.
 
-    ``z`` is float32/float64 with nodata already NaN; ``gray_max`` is 255 or
-    65535 where the values are 8- or 16-bit gray levels a height range can
-    map; ``default_range`` is a height range the file itself records.
+    ``z`` is float32/float64 with nodata already NaN, north-up; ``transform``
+    is the north-up one and ``flipped`` how the file's grid is stored (see
+    :class:`ilmshade.terrain.Heightmap`); ``gray_max`` is 255 or 65535 where
+    the values are 8- or 16-bit gray levels a height range can map;
+    ``default_range`` is a height range the file itself records. Readers
+    take ``convert_units`` (heights into the horizontal unit, where the file
+    says both).
     """
 
     z: np.ndarray
@@ -66,6 +70,7 @@ class RasterContent:
     meta: dict
     gray_max: int | None = None
     default_range: tuple[float, float] | None = None
+    flipped: tuple[bool, bool] = (False, False)
 
 
 def warn_luminance(name: str) -> None:
@@ -204,6 +209,34 @@ def _all_nan(z: np.ndarray) -> bool:
     return all(np.isnan(flat[start:start + block]).all() for start in range(0, flat.size, block))
 
 
+def infinite_to_nodata(z: np.ndarray) -> int:
+    """Make the ±inf cells of ``z`` NaN (nodata) in place, a block of rows at a time; how many there were.
+
+    Examples
+    --------
+    >>> z = np.array([[1.0, np.inf], [-np.inf, 2.0]])
+    >>> infinite_to_nodata(z), z.tolist()
+    (2, [[1.0, nan], [nan, 2.0]])
+    """
+    if z.dtype.kind != "f":
+        return 0
+    rows = max(1, (1 << 16) // max(1, z.shape[-1]))
+    count = 0
+    for start in range(0, z.shape[0], rows):
+        part = z[start:start + rows]
+        bad = np.isinf(part)
+        if bad.any():
+            part[bad] = np.nan
+            count += int(np.count_nonzero(bad))
+    return count
+
+
+def warn_infinite(name: str, count: int) -> None:
+    """Warn that ``count`` ±inf cells are read as nodata."""
+    warnings.warn(f"{name}: {count} cell{'s' * (count != 1)} hold ±inf; read as nodata",
+                  UserWarning, stacklevel=3)
+
+
 def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=None) -> Heightmap:
     """Read a heightmap from a raster, an image or a ``.npy`` array.
 
@@ -222,26 +255,35 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
         units"), or the range a 16-bit PNG written by :func:`write_raster`
         records. Refused for files that hold real heights.
     cellsize : float or (dy, dx), optional
-        Cell size in ground units; overrides everything else.
+        Cell size in ground units; overrides everything else (per-row
+        arrays are in the order of the north-up rows). Heights are then not
+        converted between units.
     scale : float, optional
         gdaldem's ``-s``: cell size = the transform's pixel size × scale, no
-        geographic conversion (1 × scale without georeference).
+        geographic conversion (1 × scale without georeference), and no
+        conversion of the heights' unit.
 
     Returns
     -------
     Heightmap
         Heights (float32, or float64 for 32-bit and wider sources) with
-        nodata as NaN; ``nodata`` is the source's nodata value;
+        nodata and ±inf as NaN (±inf with a warning), always north-up (a
+        south-up or mirrored file is flipped: ``flipped``, and outputs
+        written ``like`` it go back onto its grid); a band's scale and offset
+        applied; heights in another unit than the cell size converted into
+        it, with a warning. ``nodata`` is the source's (raw) nodata value;
         ``cellsize_source`` says how the cell size was found; ``meta`` holds
         ``driver``, ``dtype`` (of the source), ``bands``, ``band`` and, where
-        they apply, ``mode``, ``mask``, ``height_range`` and
-        ``height_range_source``.
+        they apply, ``mode``, ``mask``, ``height_range``,
+        ``height_range_source``, ``orientation``, ``height_scale``,
+        ``vertical_units`` and ``infinite``.
 
     Raises
     ------
     RasterReadError
-        Missing, unreadable or non-raster file, a band to choose, no data,
-        a bad georeference.
+        Missing, unreadable or non-raster file, a band to choose, no data
+        (every cell nodata or ±inf), a bad georeference, an ESRI ASCII grid
+        whose rows do not hold ncols numbers.
     RasterTooLargeError
         The raster would not fit in memory (checked before reading pixels).
     IlmshadeError
@@ -273,8 +315,12 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
         check_fits_in_memory(rows, cols, what=name)
         found["cellsize"] = _resolve_cellsize(name, rows, transform, crs, cellsize, scale)
 
-    content = _reader(name).read(name, band=band, check_header=check_header)
+    # Heights in a vertical unit other than the horizontal one are converted, unless the
+    # user states the units (--cellsize, -s).
+    content = _reader(name).read(name, band=band, check_header=check_header,
+                                 convert_units=cellsize is None and scale is None)
     z, meta = content.z, dict(content.meta)
+    infinite = infinite_to_nodata(z)
 
     mapping = height_range or content.default_range
     if mapping is not None:
@@ -303,11 +349,16 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
             what = meta["mask"]
         else:
             what = "NaN"
+        if infinite:
+            what = f"{what} or ±inf: {infinite} infinite cell{'s' * (infinite != 1)}"
         raise RasterReadError(f"{name} holds no data: every cell is nodata ({what})")
+    if infinite:
+        warn_infinite(name, infinite)
+        meta["infinite"] = f"{infinite} ±inf cell{'s' * (infinite != 1)} read as nodata"
 
     dy, dx, how = found["cellsize"]
     return Heightmap(z, dy, dx, transform=content.transform, crs=content.crs, nodata=content.nodata,
-                     cellsize_source=how, source=name, meta=meta)
+                     cellsize_source=how, source=name, meta=meta, flipped=content.flipped)
 
 
 # --------------------------------------------------------------------------- writing
@@ -430,7 +481,9 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
         and, without ``like``, its own georeference).
     like : Heightmap, optional
         Source of the GeoTIFF's transform and CRS, and of the nodata value
-        of height output.
+        of height output. ``array`` is on its (north-up) grid; a ``like``
+        read from a south-up or mirrored file is written back onto that
+        file's grid and transform (``like.flipped``), in every format.
     kind : {"intensity", "rgb", "height"}
         What ``array`` holds.
     output_type : {"byte", "float32"}
@@ -487,6 +540,10 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
     if fmt == "PNG" and output_type == "float32" and kind != "height":
         raise OutputError(f"{out}: PNG output is 8-bit; write a .tif or .npy for float32 values")
     name = str(out)
+    if like is not None and any(like.flipped):
+        # Heights are north-up inside the library; the output goes back onto the input's own
+        # grid (south-up and/or mirrored), so it overlays the input pixel for pixel.
+        arr = np.ascontiguousarray(flip_grid(arr, like.flipped))
 
     if fmt == "GeoTIFF":
         from . import geotiff
@@ -508,7 +565,7 @@ def write_raster(path, array, *, like=None, kind: str = "intensity", output_type
             data = byte_to_intensity(arr) if encoded else arr.astype(np.float32, copy=False)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "float32", math.nan
-        transform = like.transform if like is not None else None
+        transform = like.file_transform if like is not None else None
         crs = like.crs if like is not None else None
         with atomic_output(out, overwrite=overwrite) as tmp:
             geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,

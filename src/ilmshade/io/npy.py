@@ -13,7 +13,7 @@ def _one_line(err: Exception) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def read(path, *, band=None, check_header=None) -> RasterContent:
+def read(path, *, band=None, check_header=None, convert_units=True) -> RasterContent:
     """Read a 2-D numeric ``.npy`` array; its shape is checked before the data is loaded.
 
     The file is memory-mapped first, so ``check_header(rows, cols, None,

@@ -72,7 +72,7 @@ def _stored_range(im, name):
     return lo, hi
 
 
-def read(path, *, band=None, check_header=None) -> RasterContent:
+def read(path, *, band=None, check_header=None, convert_units=True) -> RasterContent:
     """Read an image as gray levels (float32), alpha 0 as NaN.
 
     ``check_header(rows, cols, transform, crs)`` is called with the size from
