@@ -108,3 +108,57 @@ def start_cli(*args, cwd=None, env=None) -> subprocess.Popen:
     return subprocess.Popen(cli_command(*args), cwd=cwd, env=full_env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
                             start_new_session=True)
+
+
+def wait_until(condition, timeout: float = 30.0, interval: float = 0.001) -> bool:
+    """Poll ``condition()`` until it is true (returns True) or ``timeout`` seconds pass (False)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(interval)
+    return bool(condition())
+
+
+def catches_signal(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has a handler installed for ``signum`` (Linux /proc SigCgt)."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    except (OSError, ValueError):
+        pass
+    return False
+
+
+def group_alive(pgid: int) -> bool:
+    """Whether any process of process group ``pgid`` (a :func:`start_cli` process and its children) runs."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def rough_dem(path: Path, size: int, seed: int) -> Path:
+    """A ``size`` × ``size`` rough projected DEM (float32 GeoTIFF, 10 m cells) at ``path``.
+
+    Rough on purpose: its shaded outputs compress badly, so their size grows with the raster
+    (what a file-size limit needs) and shading it takes measurable time (what a signal needs).
+    """
+    import numpy as np
+    import rasterio
+    from rasterio.transform import from_origin
+
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:size, 0:size]
+    z = (40 * np.sin(x / 17.0) * np.cos(y / 23.0) + rng.normal(0, 4, (size, size))).astype(np.float32)
+    with rasterio.open(path, "w", driver="GTiff", width=size, height=size, count=1, dtype="float32",
+                       transform=from_origin(500000, 4000000, 10, 10), crs="EPSG:32633") as dst:
+        dst.write(z, 1)
+    return path

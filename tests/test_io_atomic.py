@@ -200,3 +200,71 @@ def test_format_writers_write_to_the_given_name(tmp_path):
     assert (tmp_path / "y.weird").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     npy.write(tmp_path / "z.weird", np.zeros((2, 2)))
     assert (tmp_path / "z.weird").read_bytes()[:6] == b"\x93NUMPY"
+
+
+def test_temp_name_holds_the_pid_and_matches_the_stale_pattern(tmp_path):
+    with atomic_output(tmp_path / "shaded.tif") as tmp:
+        assert f".ilmshade-{os.getpid()}-" in tmp.name
+        assert atomic_module.TEMP_PATTERN.fullmatch(tmp.name)
+        tmp.write_bytes(b"data")
+
+
+def test_stale_temporaries_of_gone_processes_only_are_removed(tmp_path):
+    import subprocess
+
+    child = subprocess.Popen(["true"])
+    child.wait()
+    host = atomic_module._host_tag()
+    stale = f".a.ilmshade-{child.pid}-{host}-abcdefgh.tmp.tif"
+    other_host = "000000" if host != "000000" else "111111"
+    kept = [f".a.ilmshade-{os.getpid()}-{host}-abcdefgh.tmp.tif",  # alive: this process
+            f".a.ilmshade-{os.getppid()}-{host}-abcdefgh.tmp.tif",  # alive: its parent
+            f".a.ilmshade-{child.pid}-{other_host}-abcdefgh.tmp.tif",  # judged on its own host only
+            f".a.ilmshade-{child.pid}-{host}-abcdefgh.tmp.tif.bak", "a.tif"]  # not our pattern
+    for name in [stale, stale + ".aux.xml", *kept]:
+        (tmp_path / name).write_bytes(b"x")
+    (tmp_path / f".d.ilmshade-{child.pid}-{host}-abcdefgh.tmp.tif").mkdir()  # not a file
+    removed = atomic_module.remove_stale_temporaries(tmp_path)
+    assert sorted(p.name for p in removed) == sorted([stale, stale + ".aux.xml"])
+    assert not (tmp_path / stale).exists()
+    assert all((tmp_path / name).exists() for name in kept)
+
+
+def test_an_older_files_sidecars_are_removed_with_the_rename(tmp_path):
+    out = tmp_path / "out.tif"
+    out.write_bytes(b"old")
+    for suffix in atomic_module.SIDECAR_SUFFIXES:
+        (tmp_path / f"out.tif{suffix}").write_bytes(b"old side file")
+    with atomic_output(out, overwrite=True) as tmp:
+        tmp.write_bytes(b"new")
+        (tmp.parent / (tmp.name + ".aux.xml")).write_text("<PAMDataset/>")
+    assert names(tmp_path) == ["out.tif", "out.tif.aux.xml"]
+    assert (tmp_path / "out.tif.aux.xml").read_text() == "<PAMDataset/>"
+
+
+def test_output_group_writes_all_or_none(tmp_path):
+    (tmp_path / "b.txt").write_text("old")
+    with pytest.raises(OSError, match="disk on fire"):
+        with atomic_module.output_group():
+            with atomic_output(tmp_path / "a.txt") as tmp:
+                tmp.write_text("a")
+            assert [n for n in names(tmp_path) if not n.startswith(".")] == ["b.txt"]  # not renamed yet
+            with atomic_output(tmp_path / "b.txt", overwrite=True) as tmp:
+                raise OSError("disk on fire")
+    assert names(tmp_path) == ["b.txt"] and (tmp_path / "b.txt").read_text() == "old"
+    with atomic_module.output_group():
+        for name in ("a.txt", "b.txt"):
+            with atomic_output(tmp_path / name, overwrite=True) as tmp:
+                tmp.write_text("new")
+    assert names(tmp_path) == ["a.txt", "b.txt"] and (tmp_path / "b.txt").read_text() == "new"
+
+
+def test_verify_rejects_a_truncated_geotiff(tmp_path):
+    out = tmp_path / "out.tif"
+    write_raster(out, np.random.default_rng(0).random((300, 300)))
+    data = out.read_bytes()
+    cut = tmp_path / "cut.tif"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(OutputError, match="incomplete"):
+        geotiff.verify(cut)
+    geotiff.verify(out)

@@ -1209,8 +1209,10 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     _run_all(runner, _tasks(source, tiles, product, output_type), write, progress)
                 if not totals["valid"]:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
-                if cog:
+                if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes
                     geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
+                else:
+                    geotiff.verify(tmp, final_name=str(out))
             finally:
                 if cog:
                     for leftover in (target, Path(str(target) + ".aux.xml")):

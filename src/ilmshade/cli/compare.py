@@ -103,7 +103,7 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
     """
     from .. import compare as cues_module
     from ..io import write_raster
-    from ..io.atomic import atomic_output
+    from ..io.atomic import atomic_output, created_folder, output_group
 
     cues = cues_module.comparison_cues(directions=directions, levels=levels, sectors=sectors,
                                        scales=scales)
@@ -121,22 +121,22 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
                                            z_factor=z_factor, directions=directions, levels=levels,
                                            sectors=sectors, scales=scales, reach=reach,
                                            progress=progress)
-    outdir.mkdir(exist_ok=True)
-    for result, path in zip(results, outputs):
-        write_raster(path, result.image, like=hm, kind="intensity", overwrite=overwrite)
     sheet, table_path, csv_path = outputs[len(results):]
     aspect = float(hm.dy.mean() / hm.dx.mean())
     light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
     caption = (f"{light}; score: Spearman correlation between brightness and height minus the "
                f"mean height within {reach} cells (positive: dark means deep)")
-    cues_module.contact_sheet(results, sheet, title=f"Depth cues — {hm.source}", caption=caption,
-                              aspect=aspect, overwrite=overwrite)
     table = cues_module.scores_table(results)
-    with atomic_output(table_path, overwrite=overwrite) as tmp:
-        tmp.write_text(f"Depth cues of {hm.source}, {hm.shape[0]}×{hm.shape[1]} cells; {light}; "
-                       f"score reach {reach} cells.\n\n{table}\n", encoding="utf-8")
-    with atomic_output(csv_path, overwrite=overwrite) as tmp:
-        tmp.write_text(cues_module.scores_csv(results), encoding="utf-8")
+    with created_folder(outdir), output_group():  # every file, or none
+        for result, path in zip(results, outputs):
+            write_raster(path, result.image, like=hm, kind="intensity", overwrite=overwrite)
+        cues_module.contact_sheet(results, sheet, title=f"Depth cues — {hm.source}", caption=caption,
+                                  aspect=aspect, overwrite=overwrite)
+        with atomic_output(table_path, overwrite=overwrite) as tmp:
+            tmp.write_text(f"Depth cues of {hm.source}, {hm.shape[0]}×{hm.shape[1]} cells; {light}; "
+                           f"score reach {reach} cells.\n\n{table}\n", encoding="utf-8")
+        with atomic_output(csv_path, overwrite=overwrite) as tmp:
+            tmp.write_text(cues_module.scores_csv(results), encoding="utf-8")
     say(quiet, table)
     say(quiet, f"wrote {len(outputs)} files to {outdir}: the panels, {sheet.name}, "
                f"{table_path.name} and {csv_path.name}")

@@ -48,13 +48,9 @@ def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
       ilmshade demo out/ --size 400 --seed 3
       ilmshade demo out/ --3d
     """
-    import numpy as np
-
-    from .. import figures
     from ..datasets import DEFAULT_SEED, jacksboro_dem, mountains_and_valleys
-    from ..ilm import intensity_level_map
     from ..io import check_output_path
-    from ..lighting import combine, lambert
+    from ..io.atomic import output_group
 
     terrains = {
         "mountains": lambda: mountains_and_valleys(size, DEFAULT_SEED if seed is None else seed),
@@ -73,6 +69,21 @@ def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
         create_context().release()  # no EGL: say so before drawing anything
 
     light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
+    lines = []  # printed once every figure is written: all of them, or none (output_group)
+    with output_group():
+        _draw(terrains, planned, light, azimuth, altitude, overwrite, lines)
+    for line in lines:
+        say(quiet, line)
+
+
+def _draw(terrains, planned, light, azimuth, altitude, overwrite, lines):
+    """Every figure of :func:`demo`; the result lines are added to ``lines``."""
+    import numpy as np
+
+    from .. import figures
+    from ..ilm import intensity_level_map
+    from ..lighting import combine, lambert
+
     for name, make in terrains.items():
         hm = make()
         ilm = intensity_level_map(hm, 8, 5, "uniform")
@@ -84,14 +95,14 @@ def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
         row = figures.profile_row(ilm)
         figures.figure_profile(hm, row, ilm, lam, shaded, planned[name, 5], overwrite=overwrite)
         darkest = ilm <= np.nanquantile(ilm, 0.1)
-        say(quiet, f"{hm.source}: ILM {np.nanmin(ilm):.2f}..1, exactly 1 (nothing higher within "
+        lines.append(f"{hm.source}: ILM {np.nanmin(ilm):.2f}..1, exactly 1 (nothing higher within "
                    f"reach) on {100 * np.mean(ilm == 1):.1f}% of the cells; in the darkest tenth "
                    f"brightness falls from {np.nanmean(lam[darkest]):.2f} (Lambert) to "
                    f"{np.nanmean(shaded[darkest]):.2f} (Lambert × ILM)")
         if (name, 4) in planned:
             _figure_4(hm, ilm, planned[name, 4], azimuth, altitude, overwrite)
         for n in sorted(n for (terrain, n) in planned if terrain == name):
-            say(quiet, f"  figure {n}: {planned[name, n]}")
+            lines.append(f"  figure {n}: {planned[name, n]}")
 
 
 def _figure_4(hm, ilm, path, azimuth, altitude, overwrite):

@@ -144,12 +144,56 @@ def output_type_option(default: str):
                         help="GeoTIFF data type: Byte 1..255 with 0 = nodata (as gdaldem), or float32 0..1.")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwinds like Ctrl-C (temporary outputs are removed), exit status 143."""
+
+
+#: Set by the first SIGTERM: later ones are ignored so they cannot cut the clean-up short.
+_terminating = False
+
+
+def _raise_terminated(signum, frame):
+    global _terminating
+    if not _terminating:
+        _terminating = True
+        raise Terminated
+
+
+@contextlib.contextmanager
+def interruptible_by_sigterm():
+    """Treat SIGTERM (``kill``, ``timeout``, batch schedulers) like Ctrl-C meanwhile.
+
+    When a run is stopped, its temporary output (which can be gigabytes) must
+    be removed as after Ctrl-C, not left behind. :func:`reports_errors` does
+    this for every command. Only the main thread can set signal handlers;
+    elsewhere this does nothing.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _published() -> list:
+    """The outputs published so far by this process (none if nothing has imported the writer)."""
+    atomic = sys.modules.get("ilmshade.io.atomic")
+    return list(atomic.PUBLISHED) if atomic is not None else []
+
+
 def reports_errors(fn):
     """Turn bad input into one ``Error: ...`` line and a non-zero exit; show warnings as one line.
 
     Warnings (for example "RGB converted to luminance") go to stderr unless
-    ``--quiet``. Ctrl-C exits with status 130; outputs are written atomically,
-    so nothing half-written is left behind.
+    ``--quiet``. Ctrl-C exits with status 130 and SIGTERM with 143, after
+    removing the temporary outputs: outputs are written atomically, so
+    nothing half-written is left behind.
     """
 
     @functools.wraps(fn)
@@ -160,17 +204,23 @@ def reports_errors(fn):
             if not quiet:
                 click.echo(f"Warning: {message}", err=True)
 
+        already = len(_published())
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = show
             try:
-                return fn(*args, **kwargs)
+                with interruptible_by_sigterm():
+                    return fn(*args, **kwargs)
             except click.ClickException:
                 raise
-            except KeyboardInterrupt:
-                click.echo("Interrupted: no output was written.", err=True)
-                sys.exit(130)
+            except KeyboardInterrupt as exc:
+                terminated = isinstance(exc, Terminated)
+                written = _published()[already:]
+                done = (f"after writing {', '.join(map(str, written))}" if written
+                        else "no output was written")
+                click.echo(f"{'Terminated' if terminated else 'Interrupted'}: {done}.", err=True)
+                sys.exit(143 if terminated else 130)
             except (ValueError, TypeError, OSError, MemoryError) as exc:
                 message = " ".join(str(exc).split()) or type(exc).__name__
                 raise click.ClickException(message) from exc
@@ -336,31 +386,6 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
         hm = None if plan is not None else read_input(input_path, band=band, height_range=height_range,
                                                        cellsize=cellsize, scale=scale)
     return plan, hm
-
-
-@contextlib.contextmanager
-def interruptible_by_sigterm():
-    """Treat SIGTERM (``kill``, ``timeout``, batch schedulers) like Ctrl-C while streaming.
-
-    A streamed run can take hours; when it is stopped, the temporary output
-    (which can be gigabytes) must be removed like after Ctrl-C, not left behind.
-    Only the main thread can set signal handlers; elsewhere this does nothing.
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,

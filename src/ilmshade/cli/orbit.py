@@ -14,10 +14,36 @@ ANIMATION_FORMATS = {".gif": "GIF", ".mp4": "MP4"}
 
 
 def _write_gif(path, frames, fps: float) -> None:
-    import imageio.v3 as iio
-    import numpy as np
+    """A looping GIF, with Pillow (imageio's plugin retries a failed save when garbage-collected)."""
+    from PIL import Image
 
-    iio.imwrite(path, np.stack(frames), extension=".gif", duration=round(1000.0 / fps), loop=0)
+    first, *rest = (Image.fromarray(frame, mode="RGB") for frame in frames)
+    first.save(path, format="GIF", save_all=True, append_images=rest,
+               duration=round(1000.0 / fps), loop=0)
+
+
+def _mp4_checker(frames: int, output):
+    """A ``verify`` for :func:`~ilmshade.io.atomic.atomic_output`: ffmpeg reads back ``frames`` frames.
+
+    The writer does not check ffmpeg's exit status: a full disk leaves a
+    truncated MP4 (no index) that ffmpeg reports as written.
+    """
+
+    def verify(path) -> None:
+        from imageio_ffmpeg import count_frames_and_secs
+
+        from ..errors import OutputError
+
+        try:
+            found = count_frames_and_secs(str(path))[0]
+        except (RuntimeError, OSError, ValueError):
+            found = None
+        if found != frames:
+            got = "cannot be read back" if found is None else f"holds {found} of {frames} frames"
+            raise OutputError(f"cannot write {output}: the MP4 ffmpeg wrote {got}; is the disk "
+                              "full? Nothing was written")
+
+    return verify
 
 
 def _require_ffmpeg() -> None:
@@ -87,7 +113,8 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             start = renderer.default_camera(azimuth, elevation, distance, fov)
-            with atomic_output(output, overwrite=overwrite) as tmp, \
+            check = _mp4_checker(frames, output) if kind == "MP4" else None
+            with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \
                     progress_bar("rendering", quiet) as progress:
                 writer = _mp4_writer(tmp, fps) if kind == "MP4" else None
                 pictures = []

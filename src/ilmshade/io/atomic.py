@@ -2,26 +2,179 @@
 
 Writers write to a temporary file in the destination folder (so the final
 rename stays on one file system) whose name ends with the real suffix, so GDAL
-and Pillow recognise the format: ``shaded.tif`` is written as
-``.shaded.k2j4x9qa.tmp.tif``. On success the temporary file is renamed onto the
-final name; on any exception, ``KeyboardInterrupt`` included, it is removed and
-the destination is left as it was.
+and Pillow recognise the format, and names the process that owns it:
+``shaded.tif`` is written as ``.shaded.ilmshade-4242-3f9a1c-k2j4x9qa.tmp.tif``
+(PID 4242 on the host whose name hashes to ``3f9a1c``). On success the
+temporary file is checked (``verify``), flushed and renamed onto the final
+name, and any GDAL side file of an older file of that name (``.aux.xml``,
+``.msk``, ``.ovr``) is replaced or removed with it; on any exception,
+``KeyboardInterrupt`` included, it is removed and the destination is left as
+it was. A process killed outright (SIGKILL, power loss) cannot clean up: the
+next :func:`atomic_output` into that folder removes temporary files whose
+owning process, on this host, is gone (:func:`remove_stale_temporaries`).
+
+Several outputs that belong together (``compare``, ``demo``) are written in an
+:func:`output_group`: each is finished in its temporary file, and all are
+renamed at the end, only if every one succeeded.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
+import hashlib
 import os
+import re
+import signal
+import socket
 import stat
 import tempfile
+import threading
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 from ..errors import OutputError
 
 #: Side files GDAL may write next to a dataset; they travel with it.
 SIDECAR_SUFFIXES = (".aux.xml", ".msk", ".ovr")
+
+#: Errors of a full disk or quota, reported as "cannot write OUT (...)".
+_DISK_FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
+
+
+def _host_tag() -> str:
+    """Six hex digits naming this host, so a PID is only ever judged on the host that owns it."""
+    return hashlib.blake2s(socket.gethostname().encode("utf-8", "replace"), digest_size=3).hexdigest()
+
+
+#: ``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp[.tiles][.SUFFIX][.SIDECAR]``: every temporary name
+#: :func:`atomic_output` (and the streamed COG's intermediate ``.tiles`` file) uses.
+TEMP_PATTERN = re.compile(r"\.(?:.*)\.ilmshade-(?P<pid>[1-9][0-9]{0,9})-(?P<host>[0-9a-f]{6})-"
+                          r"[a-z0-9_]{8}\.tmp(?:\.tiles)?(?:\.[^./]+)?"
+                          r"(?:\.aux\.xml|\.msk|\.ovr)?")
+
+
+def temp_prefix(path) -> str:
+    """The start of this process's temporary names for ``path`` (see :data:`TEMP_PATTERN`)."""
+    return f".{Path(path).stem}.ilmshade-{os.getpid()}-{_host_tag()}-"
+
+
+def _process_gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError, OSError):
+        return False  # alive (another user's) or not ours to judge
+    return False
+
+
+def remove_stale_temporaries(folder) -> list[Path]:
+    """Remove temporary files in ``folder`` left by ilmshade processes that are gone; returns them.
+
+    Only regular files whose whole name matches :data:`TEMP_PATTERN`, whose
+    host tag is this host's and whose PID is not a running process are
+    removed: never a file of a live process, of another host (a shared
+    folder), or any other file.
+    """
+    removed = []
+    here, me = _host_tag(), os.getpid()
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not entry.name.startswith(".") or ".ilmshade-" not in entry.name:
+            continue
+        match = TEMP_PATTERN.fullmatch(entry.name)
+        if match is None or match["host"] != here:
+            continue
+        pid = int(match["pid"])
+        with contextlib.suppress(OSError):
+            if pid != me and entry.is_file(follow_symlinks=False) and _process_gone(pid):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
+
+
+#: Every output this process has published, in order (for an honest message on interruption).
+PUBLISHED: list[Path] = []
+
+#: The open :func:`output_group`'s pending renames (None outside a group).
+_GROUP: contextvars.ContextVar = contextvars.ContextVar("ilmshade_output_group", default=None)
+
+
+@contextlib.contextmanager
+def output_group() -> Iterator[None]:
+    """Write several outputs all or none: their renames wait until the block ends without error.
+
+    Inside the block each :func:`atomic_output` finishes its temporary file but
+    does not rename it; at the end all are renamed, in order. On any
+    exception every temporary file is removed and no output is touched.
+    """
+    if _GROUP.get() is not None:  # nested: the outer group decides
+        yield
+        return
+    pending: list = []
+    token = _GROUP.set(pending)
+    try:
+        yield
+    except BaseException:
+        _GROUP.reset(token)
+        for tmp, *_ in pending:
+            _discard(tmp)
+        raise
+    _GROUP.reset(token)
+    try:
+        with signals_held():
+            for i, (tmp, path, overwrite) in enumerate(pending):
+                _publish_with_sidecars(tmp, path, overwrite)
+                pending[i] = None
+    except BaseException:
+        for item in pending:
+            if item is not None:
+                _discard(item[0])
+        raise
+
+
+@contextlib.contextmanager
+def created_folder(folder) -> Iterator[Path]:
+    """Create ``folder`` if missing (its parent must exist); remove it again, if still empty, on error."""
+    folder = Path(folder)
+    created = False
+    try:
+        folder.mkdir()
+        created = True
+    except FileExistsError:
+        pass
+    except OSError as err:
+        raise OutputError(f"cannot create output folder {folder} ({err.strerror})") from None
+    try:
+        yield folder
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM meanwhile (main thread): for steps an interruption must not split.
+
+    Creating a temporary file and recording its name, renaming an output and
+    its side files: a signal arriving meanwhile is handled when the block ends.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _umask() -> int:
@@ -69,8 +222,41 @@ def _publish(tmp: Path, path: Path, overwrite: bool) -> None:
     _remove(tmp)
 
 
+def _sidecars(name) -> list[Path]:
+    return [Path(str(name) + s) for s in SIDECAR_SUFFIXES]
+
+
+def _discard(tmp: Path) -> None:
+    """Remove a temporary output and the side files GDAL may have written beside it."""
+    _remove(tmp)
+    for side in _sidecars(tmp):
+        _remove(side)
+
+
+def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool) -> None:
+    """Rename ``tmp`` onto ``path``; its side files replace, or remove, those of an older ``path``.
+
+    A side file beside ``path`` belongs to whatever file had that name before
+    (GDAL would apply its nodata, scale, statistics or mask to the new data),
+    so after the rename each is replaced by the new file's own or removed.
+    """
+    _publish(tmp, path, overwrite)
+    PUBLISHED.append(path)
+    for side_tmp, side_final in zip(_sidecars(tmp), _sidecars(path)):
+        if side_tmp.exists():
+            os.replace(side_tmp, side_final)
+        else:
+            _remove(side_final)
+
+
+def _disk_error(path: Path, err: OSError) -> OutputError:
+    return OutputError(f"cannot write {path} ({err.strerror or err}); "
+                       "nothing was written and any existing file is untouched")
+
+
 @contextlib.contextmanager
-def atomic_output(path, *, overwrite: bool = False, fsync: bool = True) -> Iterator[Path]:
+def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
+                  verify: Callable[[Path], None] | None = None) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it onto ``path`` on success.
 
     Parameters
@@ -83,19 +269,26 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True) -> Itera
         work, and again (leaving the file alone) if one appeared meanwhile.
     fsync : bool
         Flush the written file to disk before the rename.
+    verify : callable(path), optional
+        Called on the finished temporary file before it is renamed; raises
+        :class:`~ilmshade.errors.OutputError` if the file is not complete
+        (for example a write error the writer only logged).
 
     Yields
     ------
     pathlib.Path
         An empty temporary file in the destination folder, named
-        ``.STEM.XXXXXXXX.tmp.SUFFIX``. Write the output there (replacing it
-        is fine). GDAL side files written beside it (``.aux.xml``, ``.msk``,
-        ``.ovr``) are moved along with it.
+        ``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp.SUFFIX``. Write the output
+        there (replacing it is fine). GDAL side files written beside it
+        (``.aux.xml``, ``.msk``, ``.ovr``) are moved along with it; those of
+        an older file at ``path`` are removed.
 
     Raises
     ------
     OutputError
-        If ``path`` exists and ``overwrite`` is false, or the folder is missing.
+        If ``path`` exists and ``overwrite`` is false, the folder is missing,
+        the disk is full (``ENOSPC``, ``EFBIG``, ``EDQUOT``) or ``verify``
+        rejects the file.
 
     Examples
     --------
@@ -118,25 +311,39 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True) -> Itera
             mode = stat.S_IMODE(os.stat(path).st_mode)
     if mode is None:
         mode = 0o666 & ~_umask()
+    remove_stale_temporaries(folder)
+    group = _GROUP.get()
+    tmp = None
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=folder)
-    except OSError as err:
-        raise OutputError(f"cannot write in output folder {folder} ({err.strerror})") from None
-    os.close(fd)
-    tmp = Path(name)
-    sidecars = [(Path(name + s), Path(str(path) + s)) for s in SIDECAR_SUFFIXES]
-    try:
-        yield tmp
-        os.chmod(tmp, mode)
-        if fsync:
-            with open(tmp, "rb") as fh:
-                os.fsync(fh.fileno())
-        _publish(tmp, path, overwrite)
-        for side_tmp, side_final in sidecars:
-            if side_tmp.exists():
-                os.replace(side_tmp, side_final)
+        with signals_held():  # no SIGINT/SIGTERM between creating the file and knowing its name
+            try:
+                fd, name = tempfile.mkstemp(prefix=temp_prefix(path), suffix=f".tmp{path.suffix}",
+                                            dir=folder)
+            except OSError as err:
+                raise OutputError(f"cannot write in output folder {folder} ({err.strerror})") from None
+            tmp = Path(name)
+            os.close(fd)
+        try:
+            yield tmp
+        except OSError as err:
+            if err.errno in _DISK_FULL:
+                raise _disk_error(path, err) from None
+            raise
+        try:
+            if verify is not None:
+                verify(tmp)
+            os.chmod(tmp, mode)
+            if fsync:
+                with open(tmp, "rb") as fh:
+                    os.fsync(fh.fileno())
+        except OSError as err:
+            raise _disk_error(path, err) from None
+        if group is not None:
+            group.append((tmp, path, overwrite))  # renamed when the group ends
+            return
+        with signals_held():
+            _publish_with_sidecars(tmp, path, overwrite)
     except BaseException:
-        _remove(tmp)
-        for side_tmp, _ in sidecars:
-            _remove(side_tmp)
+        if tmp is not None:
+            _discard(tmp)
         raise

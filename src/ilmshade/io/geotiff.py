@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
+import threading
 import warnings
 
 import numpy as np
@@ -9,6 +14,7 @@ import rasterio
 from rasterio.enums import ColorInterp, MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import Window
+from rasterio._err import CPLE_BaseError  # what rasterio raises for some GDAL errors (not a RasterioError)
 
 from ..errors import OutputError, RasterReadError
 from ..terrain import flip_in_place, flip_transform, flip_window, orientation, orientation_note
@@ -421,6 +427,98 @@ def deflate_defaults(opts: dict, dtype) -> dict:
     return opts
 
 
+#: Everything rasterio raises for a GDAL failure.
+_GDAL_ERRORS = (RasterioError, CPLE_BaseError)
+
+#: Cells read at a time by :func:`verify` (16 MiB of Byte, 64 MiB of float32): a few tiles' worth.
+_VERIFY_CELLS = 1 << 24
+
+#: What GDAL's libraries printed to file descriptor 2 during writes not yet verified.
+_PRINTED: list[str] = []
+
+
+@contextlib.contextmanager
+def _libtiff_printing():
+    """Collect what libtiff prints straight to file descriptor 2 (its write errors) meanwhile.
+
+    libtiff reports a failed write ("_tiffWriteProc: File too large.") with
+    its own handler, which prints to the process's stderr, not through GDAL or
+    Python. The text is kept for :func:`verify`'s message (or printed after
+    all if the file turns out complete). Main thread only; elsewhere nothing
+    is collected.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from .atomic import signals_held
+
+    saved = sink = None
+    try:
+        with signals_held():  # Ctrl-C / SIGTERM never leave file descriptor 2 redirected
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                sys.stderr.flush()
+                sink = tempfile.TemporaryFile()
+                saved = os.dup(2)
+                os.dup2(sink.fileno(), 2)
+        yield
+    finally:
+        with signals_held():
+            if saved is not None:
+                os.dup2(saved, 2)
+                os.close(saved)
+            if sink is not None:
+                with contextlib.suppress(OSError, ValueError):
+                    sink.seek(0)
+                    text = sink.read().decode("utf-8", "replace").strip()
+                    if text:
+                        _PRINTED.append(text)
+                sink.close()
+
+
+def _printed_detail() -> str:
+    """The first line libtiff printed since the last call (and forget them all)."""
+    lines = [line.strip().rstrip(".") for text in _PRINTED for line in text.splitlines() if line.strip()]
+    _PRINTED.clear()
+    return lines[0] if lines else ""
+
+
+def verify(path, *, final_name=None) -> None:
+    """Read back every block of every band (and overview) of the GeoTIFF at ``path``.
+
+    GDAL (libtiff) reports many write errors — a full disk, a file too large —
+    only to its error handler and goes on: the dataset closes "successfully"
+    and the file is truncated. Reading the finished file through GDAL finds
+    any block, directory or overview that did not make it to disk.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be opened or a block cannot be read.
+    """
+    name = final_name or str(path)
+    printed = _printed_detail()
+    try:
+        with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            with rasterio.open(path) as src:
+                levels = len(src.overviews(1)) if src.count else 0
+            for level in range(levels + 1):  # 0: the full resolution, then each overview
+                overview = {"overview_level": level - 1} if level else {}
+                with rasterio.open(path, **overview) as src:
+                    block_rows = src.block_shapes[0][0] if src.block_shapes else 1
+                    strip = max(block_rows, (_VERIFY_CELLS // max(1, src.width * src.count))
+                                // block_rows * block_rows)
+                    for row in range(0, src.height, strip):
+                        src.read(window=Window(0, row, src.width, min(strip, src.height - row)))
+    except _GDAL_ERRORS as err:
+        cause = err.__cause__ or err.__context__ or err
+        detail = printed or _one_line(cause)
+        raise OutputError(f"cannot write {name}: the file GDAL wrote is incomplete ({detail}); is "
+                          "the disk full? Nothing was written") from None
+    if printed:  # complete after all: show what libtiff said
+        print(printed, file=sys.stderr)
+
+
 def _write_bands(dst, bands) -> None:
     """Write each 2-D array of ``bands`` to band 1, 2, ..."""
     for i, data in enumerate(bands, start=1):
@@ -445,14 +543,15 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            with rasterio.Env(**GDAL_ENV), rasterio.open(
+            with _libtiff_printing(), rasterio.Env(**GDAL_ENV), rasterio.open(
                     path, "w", driver="GTiff", width=cols, height=rows, count=len(bands),
                     dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts) as dst:
                 if rgb:
                     dst.colorinterp = _RGB
                 _write_bands(dst, bands)
-    except RasterioError as err:
-        raise OutputError(f"{name}: GDAL cannot write it ({_one_line(err)})") from None
+    except _GDAL_ERRORS as err:
+        raise OutputError(f"{name}: GDAL cannot write it ({_printed_detail() or _one_line(err)})") from None
+    verify(path, final_name=name)
 
 
 #: Side of the internal tiles of streamed GeoTIFFs unless ``--co BLOCKXSIZE/BLOCKYSIZE`` say otherwise.
@@ -497,7 +596,8 @@ def open_for_windows(path, *, rows, cols, count, dtype, nodata, transform=None, 
     Creation options as :func:`write` (defaults TILED=YES, COMPRESS=DEFLATE,
     BIGTIFF=IF_SAFER, updated with ``options``), with internal tiles of
     ``block`` (rows, cols). Write windows that are whole tiles (or reach the
-    raster's edge) and each tile is compressed and written once.
+    raster's edge) and each tile is compressed and written once. GDAL does not
+    report every failed write: :func:`verify` the file once it is closed.
     """
     opts = _gtiff_options(options, dtype, rgb)
     opts.setdefault("BLOCKYSIZE", str(block[0]))
@@ -508,20 +608,47 @@ def open_for_windows(path, *, rows, cols, count, dtype, nodata, transform=None, 
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
             dst = rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=count,
                                 dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts)
-    except RasterioError as err:
-        raise OutputError(f"{name}: GDAL cannot write it ({_one_line(err)})") from None
+    except _GDAL_ERRORS as err:
+        raise OutputError(f"{name}: GDAL cannot write it ({_printed_detail() or _one_line(err)})") from None
     if rgb:
         dst.colorinterp = _RGB
-    return dst
+    return _WindowedWriter(dst, name)
+
+
+class _WindowedWriter:
+    """The dataset :func:`open_for_windows` returns; closing it collects libtiff's messages too."""
+
+    def __init__(self, dst, name: str):
+        self._dst = dst
+        self._name = name
+
+    def __getattr__(self, attr):
+        return getattr(self._dst, attr)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        try:
+            with _libtiff_printing():
+                self._dst.close()
+        except _GDAL_ERRORS as err:
+            detail = _printed_detail() or _one_line(err)
+            raise OutputError(f"{self._name}: GDAL cannot write it ({detail})") from None
 
 
 def write_window(dst, data, window, *, final_name=None) -> None:
     """Write ``data`` (bands, rows, cols) at ``window`` = (row0, row1, col0, col1) of ``dst``."""
     r0, r1, c0, c1 = window
     try:
-        dst.write(data, window=Window(c0, r0, c1 - c0, r1 - r0))
-    except RasterioError as err:
-        raise OutputError(f"{final_name or dst.name}: GDAL cannot write it ({_one_line(err)})") from None
+        with _libtiff_printing():
+            dst.write(data, window=Window(c0, r0, c1 - c0, r1 - r0))
+    except _GDAL_ERRORS as err:
+        detail = _printed_detail() or _one_line(err)
+        raise OutputError(f"{final_name or dst.name}: GDAL cannot write it ({detail})") from None
 
 
 #: Creation options of the COG driver that differ from GTiff's: tiles are square (BLOCKSIZE).
@@ -557,6 +684,10 @@ def copy_to_cog(source, path, *, options=None, final_name=None) -> None:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            gdal_copy(str(source), str(path), driver="COG", **cog_options(options))
-    except RasterioError as err:
-        raise OutputError(f"{name}: GDAL cannot write the Cloud-Optimized GeoTIFF ({_one_line(err)})") from None
+            with _libtiff_printing():
+                gdal_copy(str(source), str(path), driver="COG", **cog_options(options))
+    except _GDAL_ERRORS as err:
+        detail = _printed_detail() or _one_line(err)
+        raise OutputError(f"cannot write {name}: GDAL cannot write the Cloud-Optimized GeoTIFF "
+                          f"({detail}); is the disk full? Nothing was written") from None
+    verify(path, final_name=name)

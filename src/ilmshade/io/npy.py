@@ -61,4 +61,12 @@ def read(path, *, band=None, check_header=None, convert_units=True) -> RasterCon
 def write(path, array) -> None:
     """Write ``array`` to ``path`` as ``.npy`` (the name is used as is)."""
     with open(path, "wb") as fh:
-        np.save(fh, np.asanyarray(array), allow_pickle=False)
+        # Through .write, not ndarray.tofile: a failed tofile (full disk) loses errno.
+        np.save(_WriteOnly(fh), np.asanyarray(array), allow_pickle=False)
+
+
+class _WriteOnly:
+    """A file seen only through ``write``, so numpy writes it in chunks with ``write``."""
+
+    def __init__(self, fh):
+        self.write = fh.write
