@@ -254,3 +254,18 @@ def test_encoded_bytes_are_written_as_they_are(tmp_path):
     from PIL import Image
 
     np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / "b.png")), data)
+
+
+@pytest.mark.parametrize("options", [{"COMPRESS": "NOPE"}, {"FROBNICATE": "1"}])
+def test_creation_options_gdal_would_ignore_are_refused_and_nothing_is_written(tmp_path, options):
+    # GDAL only warns about them and writes the file without them.
+    out = tmp_path / "out.tif"
+    with pytest.raises(OutputError, match="does not accept the creation options"):
+        write_raster(out, np.full((20, 20), 0.5), creation_options=options)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_creation_options_gdal_takes_are_applied(tmp_path):
+    out = write_raster(tmp_path / "out.tif", np.full((20, 20), 0.5), creation_options={"COMPRESS": "LZW"})
+    with rasterio.open(out) as src:
+        assert src.compression.name == "lzw"

@@ -37,7 +37,8 @@ def hillshade(input, output, azimuth, altitude, band, z_factor, scale, cellsize,
     from ..io import write_raster
     from ..lighting import lambert, lambert_bytes
 
-    prepare_output(input, output, overwrite)
+    prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
+                   output_type=output_type)
     # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
     as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
     shading = lambert_bytes if as_bytes else lambert

@@ -45,7 +45,8 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
     from ..ilm import intensity_level_map
     from ..io import write_raster
 
-    prepare_output(input, output, overwrite)
+    prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
+                   output_type=output_type)
     check_ilm_parameters(ilm_params)
     plan, hm = open_input(
         input, output, warm_up=lambda cells: intensity_level_map(cells, **ilm_params),

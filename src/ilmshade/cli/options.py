@@ -310,10 +310,13 @@ def check_ilm_parameters(ilm_params: dict) -> None:
     ray_plan(**ilm_params)
 
 
-def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None) -> None:
+def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
+                   creation_options=None, cog: bool = False, output_type: str = "byte") -> None:
     """Check OUT before any work: writable folder, supported format, not IN, not clobbering.
 
     ``formats`` (extension → name) replaces the raster formats for other outputs.
+    ``creation_options`` (``--co``) are tried on a GeoTIFF in memory, so an
+    option GDAL would ignore is refused now, not after the computation.
     """
     from ..errors import OutputError
     from ..io import check_output_path
@@ -321,6 +324,11 @@ def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats
     if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
         raise OutputError(f"{output_path} is also the input; write the result to another file")
     check_output_path(output_path, overwrite=overwrite, formats=formats)
+    if creation_options and output_path.suffix.lower() in (".tif", ".tiff"):
+        from ..io.geotiff import check_creation_options
+
+        check_creation_options(creation_options, cog=cog,
+                               dtype="uint8" if output_type == "byte" else "float32")
 
 
 def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,

@@ -52,7 +52,8 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     from ..io import write_raster
     from .. import lighting
 
-    prepare_output(input, output, overwrite)
+    prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
+                   output_type=output_type)
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else lighting.resolve_color(color)
     plan, hm = open_input(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import sys
 import tempfile
@@ -519,6 +520,96 @@ def verify(path, *, final_name=None) -> None:
         print(printed, file=sys.stderr)
 
 
+class _CreationComplaints(logging.Handler):
+    """Collects what GDAL says, while a dataset is created, about options it does not accept.
+
+    GDAL only warns about a creation option it does not know (``FOO=1``) or a
+    value it does not take (``COMPRESS=NOPE``) and then writes the file without
+    it; rasterio passes those warnings to the ``rasterio._env`` logger.
+    """
+
+    _CODES = ("CPLE_NotSupported", "CPLE_IllegalArg")
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record) -> None:
+        text = record.getMessage()
+        if any(code in text for code in self._CODES):
+            for code in self._CODES:
+                text = text.replace(f"{code} in ", "")
+            self.messages.append(" ".join(text.split()).rstrip("."))
+
+
+@contextlib.contextmanager
+def _refusing_bad_options(name: str, driver: str = "GeoTIFF"):
+    """Raise :class:`OutputError` if GDAL warns, meanwhile, about a creation option it ignores."""
+    logger = logging.getLogger("rasterio._env")
+    handler = _CreationComplaints()
+    logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+    if handler.messages:
+        raise OutputError(f"{name}: GDAL's {driver} driver does not accept the creation options "
+                          f"({'; '.join(dict.fromkeys(handler.messages))}); check --co")
+
+
+def check_creation_options(user=None, *, cog: bool = False, dtype: str = "uint8") -> None:
+    """Refuse, before any work, ``--co`` options that GDAL would ignore with only a warning.
+
+    Creates a 16 × 16 GeoTIFF (or COG) in GDAL's memory file system with the
+    options, the way the real output will be; nothing touches the disk.
+
+    Raises
+    ------
+    OutputError
+        A creation option or value the driver does not accept.
+
+    Examples
+    --------
+    >>> check_creation_options({"COMPRESS": "LZW"})
+    >>> check_creation_options({"COMPRESS": "NOPE"})
+    Traceback (most recent call last):
+    ...
+    ilmshade.errors.OutputError: --co: GDAL's GeoTIFF driver does not accept the creation options ('NOPE' is an unexpected value for COMPRESS creation option of type string-select; COMPRESS=NOPE value not recognised, ignoring); check --co
+    """
+    if not user:
+        return
+    stream_block_shape(user, STREAM_BLOCK)  # tile sizes first, with ilmshade's own message
+    probe = f"/vsimem/ilmshade-options-{os.getpid()}-{threading.get_ident()}.tif"
+    data = [np.zeros((16, 16), dtype=dtype)]
+    try:
+        if cog:
+            tiles = probe[:-4] + ".tiles.tif"
+            with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
+                warnings.simplefilter("ignore", NotGeoreferencedWarning)
+                with rasterio.open(tiles, "w", driver="GTiff", width=16, height=16, count=1,
+                                   dtype=dtype) as dst:
+                    _write_bands(dst, data)
+            from rasterio.shutil import copy as gdal_copy
+
+            with _refusing_bad_options("--co", "Cloud-Optimized GeoTIFF"), rasterio.Env(**GDAL_ENV):
+                gdal_copy(tiles, probe, driver="COG", **cog_options(user))
+        else:
+            with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
+                warnings.simplefilter("ignore", NotGeoreferencedWarning)
+                with _refusing_bad_options("--co"), rasterio.open(
+                        probe, "w", driver="GTiff", width=16, height=16, count=1, dtype=dtype,
+                        **_gtiff_options(user, dtype, False)) as dst:
+                    _write_bands(dst, data)
+    except _GDAL_ERRORS as err:
+        raise OutputError(f"--co: GDAL cannot create a GeoTIFF with these options ({_one_line(err)})") from None
+    finally:
+        from rasterio.shutil import delete
+
+        for leftover in (probe, probe[:-4] + ".tiles.tif"):
+            with contextlib.suppress(Exception):
+                delete(leftover)
+
+
 def _write_bands(dst, bands) -> None:
     """Write each 2-D array of ``bands`` to band 1, 2, ..."""
     for i, data in enumerate(bands, start=1):
@@ -543,7 +634,7 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            with _libtiff_printing(), rasterio.Env(**GDAL_ENV), rasterio.open(
+            with _libtiff_printing(), rasterio.Env(**GDAL_ENV), _refusing_bad_options(name), rasterio.open(
                     path, "w", driver="GTiff", width=cols, height=rows, count=len(bands),
                     dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts) as dst:
                 if rgb:
@@ -606,8 +697,9 @@ def open_for_windows(path, *, rows, cols, count, dtype, nodata, transform=None, 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            dst = rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=count,
-                                dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts)
+            with _refusing_bad_options(name):
+                dst = rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=count,
+                                    dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts)
     except _GDAL_ERRORS as err:
         raise OutputError(f"{name}: GDAL cannot write it ({_printed_detail() or _one_line(err)})") from None
     if rgb:
@@ -684,7 +776,7 @@ def copy_to_cog(source, path, *, options=None, final_name=None) -> None:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
-            with _libtiff_printing():
+            with _libtiff_printing(), _refusing_bad_options(name, "Cloud-Optimized GeoTIFF"):
                 gdal_copy(str(source), str(path), driver="COG", **cog_options(options))
     except _GDAL_ERRORS as err:
         detail = _printed_detail() or _one_line(err)
