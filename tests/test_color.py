@@ -355,3 +355,20 @@ def test_grey_named_colours_match_gdaldem(gdaldem, tmp_path):
     ref = gdal_color_relief(gdaldem, src, ramp_file, tmp_path / "out.tif")
     ours = read_color_relief(ramp_file).to_bytes(z).astype(np.int64)
     assert np.abs(ours - ref).max() <= 1
+
+
+def test_shade_color_in_blocks_equals_the_whole_grid_coloured_at_once():
+    # 300 columns: 218 rows a block, so the grid is coloured in two blocks; percentages of the
+    # ramp must still refer to the whole grid's min..max.
+    from ilmshade.lighting import COLOR_BLOCK_CELLS, hypsometric_ramp, shade, shade_color
+
+    rng = np.random.default_rng(7)
+    z = np.cumsum(rng.normal(size=(400, 300)), axis=0).astype(np.float32)
+    z[5:9, 10:20] = np.nan
+    assert z.shape[0] * z.shape[1] > COLOR_BLOCK_CELLS
+    ramp = hypsometric_ramp()
+    got = shade_color(z, ramp, altitude=60)
+    intensity = shade(z, altitude=60)
+    expected = (ramp(z)[..., :3] * intensity[..., None]).astype(np.float32)
+    np.testing.assert_array_equal(got, expected)
+    assert got.dtype == np.float32

@@ -368,9 +368,24 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     intensity = shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
                       levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
                       strength=strength, ilm=ilm, backend=backend)
-    rgb = ramp(heights)[..., :3]
     # NaN cells: the intensity is NaN there, so all three channels are NaN.
-    return (rgb * intensity[..., None]).astype(np.float32)
+    if not isinstance(intensity, np.ndarray):  # lazy intensity: one expression, kept lazy
+        return (ramp(heights)[..., :3] * intensity[..., None]).astype(np.float32)
+    # The ramp, a block of rows at a time: evaluated whole, its float64 temporaries took
+    # about 200 bytes per cell (3.3 GB for 4000 × 4000). Percentages refer to the heights'
+    # min..max over the whole grid, as the ramp finds them for the whole.
+    finite = np.fmax.reduce(heights, axis=None)
+    height_range = None if np.isnan(finite) else (float(np.fmin.reduce(heights, axis=None)), float(finite))
+    out = np.empty(heights.shape + (3,), dtype=np.float32)
+    band = max(1, COLOR_BLOCK_CELLS // max(1, heights.shape[1]))
+    for start in range(0, heights.shape[0], band):
+        rows = slice(start, start + band)
+        np.multiply(ramp(heights[rows], height_range)[..., :3], intensity[rows, :, None], out=out[rows])
+    return out
+
+
+#: Cells coloured at a time by :func:`shade_color` (its temporaries: about 200 bytes a cell).
+COLOR_BLOCK_CELLS = 1 << 16
 
 
 # --------------------------------------------------------------------------------------------
