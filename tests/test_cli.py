@@ -334,10 +334,11 @@ def test_cli_ilm_options_are_the_libraries_parameters():
     import inspect
 
     from ilmshade.cli import options
-    from ilmshade.ilm import ILM_PARAMETERS, ray_plan
+    from ilmshade.ilm import ILM_PARAMETERS, check_parameters, ray_plan
 
     assert options.ILM_PARAMETERS == ILM_PARAMETERS
-    assert set(ILM_PARAMETERS) == set(inspect.signature(ray_plan).parameters)
+    assert set(ILM_PARAMETERS) == set(inspect.signature(ray_plan).parameters) - {"shape"}
+    assert set(ILM_PARAMETERS) == set(inspect.signature(check_parameters).parameters)
 
 
 # --- the command-line process's environment defaults ------------------------------------------

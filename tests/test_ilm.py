@@ -328,7 +328,7 @@ def test_transposing_the_grid_permutes_directions_only(case, dy, dx):
         (dict(step=float("nan")), "step must be a positive"),
         (dict(step="far"), "step must be a number"),
         (dict(sampling="some"), "sampling must be one of"),
-        (dict(levels=10, step=2e5), "below a million"),
+        (dict(levels=10, step=2e5), "at most 1,000,000 cells"),
         (dict(directions=0), "directions must be at least 1"),
         (dict(levels=3, weights=[0.5, 0.5]), "weights has 2 value"),
         (dict(levels=2, weights=[1.5, -0.5]), "must all be positive"),

@@ -572,8 +572,8 @@ def test_huge_message_with_system_memory(tmp_path, monkeypatch, no_memory_limit)
     with pytest.raises(RasterTooLargeError) as info:
         read_heightmap(path)
     assert str(info.value) == (
-        f"{path}: 300000 × 300000 cells need about 2.0 TiB to shade in memory, but only 20.1 GiB is "
-        "available; stream it tile by tile instead (ilmshade shade --chunks 2048, or a chunked "
+        f"{path}: 300000 × 300000 cells need about 2.0 TiB to shade in memory, but only 15.8 GiB of "
+        "the 20.1 GiB available can be used safely; stream it tile by tile instead (ilmshade shade --chunks 2048, or a chunked "
         "dask/xarray array in Python), crop or downsample it (gdal_translate -srcwin / -outsize), "
         "or set ILMSHADE_MEMORY_LIMIT"
     )

@@ -149,7 +149,7 @@ def test_rasters_too_large_for_memory_stream_automatically(geo_dem, tmp_path, mo
     assert "333 rows × 271 columns" in info.stdout and "cells)" in info.stdout
     result = run("shade", geo_dem, auto)
     assert result.exit_code == 0, result.output
-    assert "streaming it in 2048 × 2048 tiles" in result.stderr
+    assert "streaming it tile by tile" in result.stderr
     assert_same_raster(auto, memory)
     png = run("shade", geo_dem, tmp_path / "auto.png")
     assert png.exit_code != 0 and "only GeoTIFF output can be streamed" in png.stderr

@@ -307,7 +307,7 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     ...
     ValueError: sectors must be at least 1; got 0
     """
-    from .ilm import MAX_DIRECTIONS, ray_plan, resolve_levels
+    from .ilm import MAX_DIRECTIONS, check_parameters, resolve_levels
 
     directions = _check_int("directions", directions, 1)
     levels = _check_int("levels", levels, 1)
@@ -316,9 +316,9 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
         raise ValueError(f"sectors must be at most {MAX_DIRECTIONS}; got {sectors}")
     scales = resolve_levels((levels, 4 * levels, 16 * levels) if scales is None else scales,
                             name="scales")
-    ray_plan(directions, levels)
-    ray_plan(sectors, levels)
-    ray_plan(directions, scales)
+    check_parameters(directions, levels)
+    check_parameters(sectors, levels)
+    check_parameters(directions, scales)
     D, L = directions, levels
     shown = ",".join(map(str, scales))
     return [

@@ -56,6 +56,14 @@ SNAP = 1e-9
 #: The ILM's parameters beside the heights: the keywords :func:`ray_plan` takes.
 ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
 
+#: Farthest a ray may look, in cells (levels × step): checked before any array is
+#: built, so an absurd ``-L`` is refused at once (``-L 1000000000`` took 44 s and
+#: 15 GB to be refused when the weights were built first).
+MAX_REACH = 1_000_000
+
+#: Smallest ``step``: below it every level falls within the test point's own cell.
+MIN_STEP = 1e-3
+
 #: Backends of :func:`intensity_level_map`.
 BACKENDS = ("numba", "numpy")
 
@@ -332,7 +340,7 @@ class RayPlan:
 
 
 def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "height",
-             step: float = 1.0, sampling: str = "auto") -> RayPlan:
+             step: float = 1.0, sampling: str = "auto", shape=None) -> RayPlan:
     """Validate the ILM's parameters and lay out its rays (SPEC §2 and §6).
 
     Plans of hashable parameters (every CLI and preset use) are remembered:
@@ -366,6 +374,14 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
         rough terrain it darkens a little more than every level does (by
         about 2.5% of the mean darkening at L = 80). ``"auto"``: every level
         for one L, sparse for several scales.
+    shape : (rows, cols), optional
+        The grid the plan is for: samples farther out than the grid's longer
+        side (a sample ``t`` steps out is ``t`` cells along its ray's major
+        axis) fall outside the grid from every cell, so they contribute
+        nothing and block nothing (SPEC §2) and are left out. Every other
+        sample keeps its weight, so the ILM is the same bit for bit, while
+        the reach (the kernels' padding, the tiles' halo) never exceeds the
+        grid: ``-L 5000`` on 50 × 60 cells pads by 59 cells, not 5000.
 
     Raises
     ------
@@ -380,8 +396,10 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
     >>> multi = ray_plan(16, (5, 20, 80))  # 25 weighted levels, 18 read for condition (b) only
     >>> int((multi.weights > 0).sum()), multi.samples, multi.reach
     (25, 43, 80)
+    >>> ray_plan(8, 5000, shape=(50, 60)).reach  # nothing beyond the grid's 60 columns
+    59
     """
-    key = (directions, levels, weights, rule, step, sampling)
+    key = (directions, levels, weights, rule, step, sampling, _farthest_in_grid(levels, step, shape))
     try:
         hash(key)
     except TypeError:  # a list or array of weights or levels: lay it out afresh
@@ -392,8 +410,40 @@ def ray_plan(directions: int = 8, levels=5, weights="uniform", *, rule: str = "h
     return _remembered_plan(kinds, *key)
 
 
-def _lay_out(directions, levels, weights, rule, step, sampling) -> RayPlan:
-    """:func:`ray_plan`, not remembered."""
+def _farthest_in_grid(levels, step, shape) -> int | None:
+    """Steps along a major axis that stay inside a grid of ``shape``, where that cuts the rays short.
+
+    ``None`` without a shape, where the rays end inside the grid anyway, or
+    where the parameters are bad (then :func:`_lay_out` reports them).
+    """
+    if shape is None:
+        return None
+    try:
+        longest = resolve_levels(levels)[-1] * float(step)
+        rows, cols = (int(n) for n in shape)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    farthest = max(rows, cols) - 1
+    return farthest if 0 <= farthest < longest else None
+
+
+def check_parameters(directions: int = 8, levels=5, weights="uniform", *, rule: str = "height",
+                     step: float = 1.0, sampling: str = "auto") -> None:
+    """Validate the ILM's parameters as :func:`ray_plan` does, without laying out its rays.
+
+    As cheap for ``levels=1000000`` as for 5: what the command line runs
+    before reading its input.
+
+    Raises
+    ------
+    ValueError, TypeError
+        As :func:`ray_plan`.
+    """
+    ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling, shape=(1, 1))
+
+
+def _lay_out(directions, levels, weights, rule, step, sampling, farthest=None) -> RayPlan:
+    """:func:`ray_plan`, not remembered; ``farthest``: drop samples beyond it (steps, major axis)."""
     vectors = direction_vectors(directions)
     scales = resolve_levels(levels)
     if rule not in RULES:
@@ -406,7 +456,15 @@ def _lay_out(directions, levels, weights, rule, step, sampling) -> RayPlan:
         raise TypeError(f"step must be a number of cells; got {step!r}") from None
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"step must be a positive number of cells; got {step}")
+    if step < MIN_STEP:
+        raise ValueError(f"step must be at least {MIN_STEP:g} cells (a smaller step samples the "
+                         f"test point's own cell); got {step:g}")
     longest = scales[-1]
+    # Before any array of L weights is built: the one check that costs nothing for any L.
+    if longest > MAX_REACH / step:  # compared, not multiplied: L may be any whole number
+        reach = f"{longest * step:g}" if longest < 1e300 else "more than 1e300"
+        raise ValueError(f"levels × step reach {reach} cells; at most {MAX_REACH:,} cells are "
+                         "looked along (and never more than the raster's own size)")
     if len(scales) == 1:
         level_weights = resolve_weights(weights, longest)
     else:
@@ -420,8 +478,6 @@ def _lay_out(directions, levels, weights, rule, step, sampling) -> RayPlan:
             level_weights[:scale] += resolve_weights(weights, scale) / len(scales)
     if sampling == "auto":
         sampling = "every" if len(scales) == 1 else "sparse"
-    if longest * step > 1e6:
-        raise ValueError(f"levels × step reach {longest * step:g} cells; keep the reach below a million")
     distances = level_distances(longest, sampling)
     weights = _bucket_weights(distances, level_weights)
     if sampling == "sparse":
@@ -429,6 +485,11 @@ def _lay_out(directions, levels, weights, rule, step, sampling) -> RayPlan:
         order = np.argsort(np.concatenate([distances, blockers]), kind="stable")
         distances = np.concatenate([distances, blockers])[order]
         weights = np.concatenate([weights, np.zeros(blockers.size)])[order]
+    if farthest is not None:
+        # After the weights are bucketed: the samples kept weigh exactly what they weigh uncut.
+        # A sample's major-axis offset is its snapped distance (the axis's unit step is ±1).
+        inside = _snap(distances * step) <= farthest
+        distances, weights = distances[inside], weights[inside]
     along = distances[None, :, None] * step * vectors[:, None, :]  # (D, K, 2)
     along = _snap(along)
     return RayPlan(row_off=np.ascontiguousarray(along[..., 0]),
@@ -518,11 +579,13 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
 
         return tiled.intensity_level_map(z, directions, levels, weights, cellsize, z_factor,
                                          rule=rule, step=step, sampling=sampling, backend=backend)
-    plan = ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+    check_parameters(directions, levels, weights, rule=rule, step=step, sampling=sampling)
     check_backend(backend)
     if skip not in ("auto", True, False):
         raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     heights, dy, dx = as_grid(z, cellsize, z_factor)
+    plan = ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling,
+                    shape=heights.shape)
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
                     progress=progress)
 

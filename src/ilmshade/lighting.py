@@ -300,9 +300,9 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
                 f"ilm must have the heightmap's shape {heights.shape}; got {level.shape}"
             )
     else:
-        from .ilm import check_backend, intensity_level_map, ray_plan
+        from .ilm import check_backend, check_parameters, intensity_level_map
 
-        ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+        check_parameters(directions, levels, weights, rule=rule, step=step, sampling=sampling)
         check_backend(backend)
     if ilm is None and strength == 0.0:
         # Lambert alone: the ILM would be multiplied by zero.

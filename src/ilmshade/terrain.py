@@ -449,6 +449,58 @@ def as_grid(z, cellsize=None, z_factor: float = 1.0):
             and z_factor > 0):
         raise ValueError(f"z_factor must be a positive number; got {z_factor!r}")
     dy, dx = resolve_cellsize(cellsize, heights.shape[0])
+    check_magnitudes(heights, dy, dx, z_factor)
     if z_factor != 1:
         heights = heights * heights.dtype.type(z_factor)
     return np.ascontiguousarray(heights), dy, dx
+
+
+#: Largest height (after z_factor) and the range of cell sizes, in ground units, that the
+#: kernels take: within them every square, slope and distance they form stays finite, in
+#: float32 too (|Δh|² + distance² ≤ 4·10³⁰ + (1.5·10⁶ levels · 10¹²)² < 3.4·10³⁸; Horn's
+#: slope ≤ 2·10¹⁵ / 10⁻¹² and its square in float64). Beyond them the results were NaN or
+#: 100% nodata (``-z 1e308``, ``--cellsize 1e-320``), so they are refused instead.
+MAX_HEIGHT = 1e15
+MIN_CELLSIZE = 1e-12
+MAX_CELLSIZE = 1e12
+
+
+def check_magnitudes(heights: np.ndarray, dy: np.ndarray, dx: np.ndarray, z_factor: float = 1.0) -> None:
+    """Refuse heights (times ``z_factor``) or cell sizes the kernels' arithmetic would overflow.
+
+    Heights must be finite (NaN is nodata) and, after ``z_factor``, within
+    ±:data:`MAX_HEIGHT`; cell sizes within :data:`MIN_CELLSIZE` ..
+    :data:`MAX_CELLSIZE`. Two reductions over the heights, no copy.
+
+    Raises
+    ------
+    ValueError
+        Naming the z-factor (``-z``) and the largest height, or the cell size.
+
+    Examples
+    --------
+    >>> check_magnitudes(np.array([[1.0, 250.0]]), np.ones(1), np.ones(1), 1e308)
+    Traceback (most recent call last):
+    ...
+    ValueError: z_factor (-z) 1e+308 makes heights overflow: the largest height, 250, times 1e+308 is beyond ±1e+15; use a z-factor of at most 4e+12
+    """
+    for name, sizes in (("dy", dy), ("dx", dx)):
+        low, high = float(sizes.min()), float(sizes.max())
+        if not (MIN_CELLSIZE <= low and high <= MAX_CELLSIZE):
+            bad = low if low < MIN_CELLSIZE else high
+            raise ValueError(f"cell size {name} must be within {MIN_CELLSIZE:g}..{MAX_CELLSIZE:g} "
+                             f"ground units; got {bad:g}")
+    if heights.size == 0:
+        return
+    with np.errstate(invalid="ignore"):
+        low, high = float(np.fmin.reduce(heights, axis=None)), float(np.fmax.reduce(heights, axis=None))
+    largest = max(abs(low), abs(high))  # NaN only where every cell is nodata
+    if math.isinf(largest):
+        raise ValueError(f"heights must be finite numbers (NaN for nodata); found {high if high == largest else low:g}")
+    if largest * float(z_factor) > MAX_HEIGHT:
+        if z_factor == 1:
+            raise ValueError(f"heights must be within ±{MAX_HEIGHT:g} ground units; found {largest:g}")
+        raise ValueError(
+            f"z_factor (-z) {z_factor:g} makes heights overflow: the largest height, {largest:g}, "
+            f"times {z_factor:g} is beyond ±{MAX_HEIGHT:g}; use a z-factor of at most "
+            f"{MAX_HEIGHT / largest:.3g}")

@@ -190,6 +190,25 @@ class WindowProduct:
 
         return max(1, ray_plan(**self.ilm_parameters).reach)
 
+    def halo_for(self, shape) -> int:
+        """:attr:`halo` on a grid of ``shape``: never more than the grid's longer side.
+
+        Samples beyond it fall outside the grid from every cell and are left
+        out of the plan (``shape`` of :func:`ilmshade.ilm.ray_plan`), so a
+        halo that reaches across the whole grid holds everything the tiles
+        need, and ``-L 5000`` on a small raster reads no more than the raster.
+
+        Examples
+        --------
+        >>> WindowProduct("ilm", levels=5000).halo_for((50, 60))
+        59
+        """
+        if self.kind == "lambert" or (self.kind == "shade" and self.strength == 0.0):
+            return 1
+        from .ilm import ray_plan
+
+        return max(1, ray_plan(**self.ilm_parameters, shape=shape).reach)
+
     @property
     def ilm_parameters(self) -> dict:
         """The ILM's parameters, as keywords of :func:`ilmshade.ilm.intensity_level_map`."""
@@ -288,7 +307,7 @@ def _map_windows(data, product: WindowProduct, dy, dx):
     """The product of a 2-D dask array, lazily: map_overlap with the product's halo."""
     import dask.array as da
 
-    halo = product.halo
+    halo = product.halo_for(data.shape)
     chunks = tuple(_min_chunks(c, halo) for c in data.chunks)
     if chunks != data.chunks:
         data = data.rechunk(chunks)
@@ -945,7 +964,17 @@ class _DaskRunner:
 def _connect(address: str):
     """A distributed Client for a running scheduler, or one clear error."""
     from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
 
+    try:
+        # Before a Client exists: one made for an address without a port (``foo``) failed,
+        # then hung for 10 s at exit closing itself and printed a TimeoutError traceback.
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls", "ws", "wss", "ucx"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as err:
+        raise IlmshadeError(f"--scheduler {address}: not a scheduler address ({err}); give "
+                            "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786) or local:N") from None
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
@@ -963,6 +992,45 @@ def _connect(address: str):
         raise IlmshadeError(f"the dask scheduler at {address} has no workers; start some with "
                             f"`dask worker {address}`")
     return client
+
+
+#: Where the local cluster listens: this machine only. Its scheduler and workers need a port
+#: each to talk (on 127.0.0.1, chosen by the system); their HTTP servers cannot be turned off
+#: in dask.distributed, and ``dashboard_address=None`` means the default, 0.0.0.0:8787 for
+#: the scheduler, so they get a system-chosen port on 127.0.0.1 with no routes served.
+LOCAL_HOST = "127.0.0.1"
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes on :data:`LOCAL_HOST`, which ignore Ctrl-C.
+
+    The worker processes start with SIGINT ignored (they inherit it): Ctrl-C
+    at the terminal reaches the whole process group, and each worker printed
+    its own traceback. The main process takes the KeyboardInterrupt and
+    closes the cluster, which stops them.
+    """
+    import logging
+    import signal
+
+    import dask
+    from distributed import LocalCluster
+
+    cores = os.cpu_count() or 1
+    kernel_threads = str(max(1, cores // workers))
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+    try:
+        with dask.config.set({"distributed.scheduler.http.routes": [],
+                              "distributed.worker.http.routes": []}):
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
+                                worker_dashboard_address=f"{LOCAL_HOST}:0",
+                                silence_logs=logging.ERROR,
+                                env={"NUMBA_NUM_THREADS": kernel_threads,
+                                     "OMP_NUM_THREADS": kernel_threads})
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
 
 
 def open_runner(scheduler: str | None = None, *, threads: int | None = None):
@@ -1000,15 +1068,9 @@ def open_runner(scheduler: str | None = None, *, threads: int | None = None):
         client = _connect(value)
         workers = len(client.nthreads())
         return _DaskRunner(client, description=f"on {workers} dask worker{'s' * (workers != 1)} at {value}")
-    import logging
+    from distributed import Client
 
-    from distributed import Client, LocalCluster
-
-    cores = os.cpu_count() or 1
-    kernel_threads = str(max(1, cores // value))
-    cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR,
-                           env={"NUMBA_NUM_THREADS": kernel_threads, "OMP_NUM_THREADS": kernel_threads})
+    cluster = _local_cluster(value)
     try:
         client = Client(cluster, set_as_default=False)
     except BaseException:
@@ -1016,6 +1078,66 @@ def open_runner(scheduler: str | None = None, *, threads: int | None = None):
         raise
     return _DaskRunner(client, cluster, description=f"on a local dask cluster of {value} "
                                                    f"worker{'s' * (value != 1)}")
+
+
+def _tiles_at_once(scheduler: str | None, threads: int | None):
+    """``(tiles computed at once on this machine, how they run)``, or None on a remote cluster."""
+    if scheduler is None:
+        at_once = max(1, int(threads or LOCAL_THREADS))
+        return at_once, f"on {at_once} thread{'s' * (at_once != 1)}"
+    kind, value = parse_scheduler(scheduler)
+    if kind != "local":
+        return None
+    return value, f"on {value} local worker{'s' * (value != 1)}"
+
+
+def fitting_chunks(shape, halo: int, scheduler: str | None = None, threads: int | None = None,
+                   preferred: int = DEFAULT_CHUNKS) -> int:
+    """The tile side for a raster streamed unasked: ``preferred``, halved until its tiles fit.
+
+    What :func:`check_tiles_fit` asks of the largest window (a tile and its
+    halo, clipped to the grid), as many at once as run here; 16 if none
+    fits (and the check then refuses, naming the halo).
+
+    Examples
+    --------
+    >>> fitting_chunks((100, 100), 5)
+    2048
+    """
+    from .io.limits import BYTES_PER_CELL, usable_memory
+
+    here = _tiles_at_once(scheduler, threads)
+    usable = usable_memory()[0]
+    if here is None or usable is None:
+        return preferred
+    rows, cols = (int(n) for n in shape)
+    side = int(preferred)
+    while side > 16:
+        window = min(rows, side + 2 * halo) * min(cols, side + 2 * halo)
+        if window * BYTES_PER_CELL * here[0] <= usable:
+            break
+        side //= 2
+    return max(16, side)
+
+
+def check_tiles_fit(tiles, tile_shape, halo: int, scheduler: str | None, threads: int | None, *,
+                    what: str) -> None:
+    """Refuse, before any tile is read, tiles that would not fit in memory as many at once as run here.
+
+    The largest window (a tile and its halo) times the tiles computed at once
+    on this machine: the local threads, or the ``local:N`` workers. A remote
+    cluster's memory is its own, and not checked here.
+    """
+    from .io.limits import check_tile_fits
+
+    here = _tiles_at_once(scheduler, threads)
+    if not tiles or here is None:
+        return
+    at_once, where = here
+    cells = max((t.read_window[1] - t.read_window[0]) * (t.read_window[3] - t.read_window[2])
+                for t in tiles)
+    side = max(max(t.window[1] - t.window[0], t.window[3] - t.window[2]) for t in tiles)
+    check_tile_fits(cells, at_once, tile=side, halo=halo, where=where, what=what)
 
 
 def _run_all(runner, tasks, on_result: Callable[[_TileResult], None], progress=None) -> None:
@@ -1180,7 +1302,9 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     user_options = geotiff.creation_options(creation_options)  # refuses bad --co before any work
     block = geotiff.stream_block_shape(creation_options, int(chunks))
     tile_shape = _tile_shape(int(chunks), block)
-    tiles = plan_tiles(source.shape, tile_shape, product.halo)
+    halo = product.halo_for(source.shape)
+    tiles = plan_tiles(source.shape, tile_shape, halo)
+    check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
     rows, cols = source.shape
     dtype = "uint8" if output_type == "byte" else "float32"
     nodata = BYTE_NODATA if output_type == "byte" else math.nan

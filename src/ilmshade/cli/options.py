@@ -305,9 +305,9 @@ def read_input(path: Path, *, band, height_range, cellsize, scale):
 
 def check_ilm_parameters(ilm_params: dict) -> None:
     """Validate the ILM options before reading a possibly large input."""
-    from ..ilm import ray_plan
+    from ..ilm import check_parameters
 
-    ray_plan(**ilm_params)
+    check_parameters(**ilm_params)
 
 
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
@@ -337,12 +337,14 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
 
     ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL raster
     too large to hold comfortably in memory (more than half the available
-    memory, see :func:`ilmshade.io.limits.fits_comfortably`) streams in
-    2048-cell tiles, with a note on stderr; anything else is read whole.
+    memory, see :func:`ilmshade.io.limits.fits_comfortably`) streams, with a
+    note on stderr; anything else is read whole. ``chunks`` is None where
+    ``--chunks`` is not given: :func:`stream` then takes 2048-cell tiles, or
+    smaller ones where those would not fit in memory.
     """
     from ..errors import OutputError
     from ..io.limits import format_bytes, processing_mode, too_large_to_stream_unasked
-    from ..tiled import DEFAULT_CHUNKS, WHOLE_FILE_SUFFIXES, open_source
+    from ..tiled import WHOLE_FILE_SUFFIXES, open_source
 
     explicit = chunks is not None or scheduler is not None or cog
     terrain = dict(band=band, height_range=height_range,
@@ -362,19 +364,16 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
         if output_path.suffix.lower() not in (".tif", ".tiff"):
             raise OutputError(f"{why}; only GeoTIFF output can be streamed tile by tile: write a .tif")
         if not quiet:
-            click.echo(f"{why}: streaming it in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles "
-                       "(--chunks N to choose)", err=True)
-        if source.raster.luminance:
-            from ..io import warn_luminance
-
-            warn_luminance(str(input_path))
-        return source, DEFAULT_CHUNKS
+            click.echo(f"Note: {why}: streaming it tile by tile (--chunks N to choose the tile side)",
+                       err=True)
+        source.warn()  # RGB to luminance, heights converted between units
+        return source, None  # the tile side: as large as fits, up to DEFAULT_CHUNKS (see stream)
     flags = " / ".join(name for name, given in (("--chunks", chunks is not None), ("--cog", cog),
                                                 ("--scheduler", scheduler is not None)) if given)
     if output_path.suffix.lower() not in (".tif", ".tiff"):
         raise OutputError(f"{flags} stream{'s' * (' / ' not in flags)} into a GeoTIFF; "
                           f"{output_path} must end in .tif or .tiff")
-    return open_source(input_path, **terrain), chunks or DEFAULT_CHUNKS
+    return open_source(input_path, **terrain), chunks
 
 
 
@@ -407,6 +406,10 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
 
     source, tile = plan
     product = WindowProduct(kind, **params).validate()
+    if tile is None:  # not given: the default, or smaller tiles where memory is tight
+        from ..tiled import fitting_chunks
+
+        tile = fitting_chunks(source.shape, product.halo_for(source.shape), scheduler)
     with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
         summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
                                 creation_options=creation_options, cog=cog, overwrite=overwrite,

@@ -6,7 +6,7 @@ import click
 
 from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument, progress_bar,
                       quiet_option, read_input, reports_errors, say, terrain_options)
-from .render import (LOD_CHOICE, camera_options, check_media_output, picture_options, shading_options,
+from .render import (LOD_CHOICE, camera_options, check_camera, check_media_output, picture_options, shading_options,
                      terrain_ilm, view_caption)
 
 #: Animation formats by extension.
@@ -107,6 +107,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)

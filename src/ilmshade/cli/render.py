@@ -72,6 +72,32 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
     return suffixes[output_path.suffix.lower()]
 
 
+def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float, fov: float) -> None:
+    """Refuse camera options the picture cannot be made from, before the ILM and the mesh.
+
+    Angles must be finite (click's ranges let NaN through); the distance is
+    held to the terrain's radius, here that of the box around its cells (as
+    the mesh's, up to rounding; :func:`ilmshade.render3d.camera.check_distance`).
+    Also checks z_factor against the heights (:func:`ilmshade.terrain.check_magnitudes`).
+    """
+    import numpy as np
+
+    from ..render3d.camera import OrbitCamera, check_distance
+    from ..terrain import check_magnitudes
+
+    OrbitCamera(azimuth=azimuth, elevation=elevation, distance=1.0, fov_y=fov)
+    check_magnitudes(hm.z, hm.dy, hm.dx, z_factor)
+    if distance is None:
+        return
+    rows, cols = hm.shape
+    with np.errstate(invalid="ignore"):
+        low, high = float(np.fmin.reduce(hm.z, axis=None)), float(np.fmax.reduce(hm.z, axis=None))
+    relief = (high - low) * z_factor if np.isfinite(high - low) else 0.0
+    width = (cols - 1) * float(np.max(hm.dx))
+    depth = float(np.sum((hm.dy[:-1] + hm.dy[1:]) / 2.0))
+    check_distance(distance, max(float(np.linalg.norm([width, depth, relief])) / 2.0, 1e-6))
+
+
 def terrain_ilm(hm, ilm_params: dict, z_factor, quiet, needed: bool = True):
     """The ILM of a heightmap with a progress bar, or None when it is not needed."""
     if not needed:
@@ -144,6 +170,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
 
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)

@@ -7,6 +7,7 @@ malicious) file fails with one clear line instead of exhausting the machine.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 
@@ -15,7 +16,23 @@ from ..errors import IlmshadeError, RasterTooLargeError
 #: Bytes of memory per cell that shading a raster needs: the heights (4 or 8),
 #: the ILM (4), the Lambertian term (4), the result (4), the byte output (1)
 #: and slack for temporaries (masks, type conversion) — about 24 in all.
+#: Measured as the peak resident memory (ru_maxrss) of an ``ilmshade shade``
+#: process on 4000 × 4000 cells less that on 64 × 64: 15.1 bytes per cell for a
+#: float32 GeoTIFF to Byte, 16.2 to float32, 17.0 for a float64 ``.npy``, 13.3
+#: for a 16-bit PNG (its decoded buffer included); 24 leaves 40% over the largest.
+#: ``--color`` (RGB output) measured about 30 per cell on 3000 × 3000 (206 before it coloured
+#: the grid in blocks), above this estimate: its refusals come a little late.
 BYTES_PER_CELL = 24
+
+#: Peak memory of an ``ilmshade`` process on a tiny raster (measured 160–216 MiB:
+#: numpy, numba, GDAL), counted on top of the cells.
+PROCESS_BYTES = 256 * 2**20
+
+#: Share of the system's available memory a job may plan to use: the rest is
+#: left to the system and other programs, so a job that fits never makes the
+#: machine swap or the OOM killer step in. Not applied to ``ILMSHADE_MEMORY_LIMIT``,
+#: which is the limit itself.
+USABLE_FRACTION = 0.8
 
 #: No raster may claim more cells than this, whatever the memory: a header
 #: beyond it is a corrupt file or a decompression bomb.
@@ -27,6 +44,9 @@ MAX_SIDE = 2**31
 #: The environment variable that overrides the available memory (bytes,
 #: with an optional suffix K, M, G, T, P: ``8G``, ``512M``).
 MEMORY_LIMIT_ENV = "ILMSHADE_MEMORY_LIMIT"
+
+#: The largest size :func:`parse_size` accepts (8 EiB): any real memory is far below it.
+MAX_SIZE = 2**63
 
 _SUFFIXES = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40, "P": 2**50}
 _SIZE_RE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([KMGTP]?)(?:I?B)?\s*$", re.I)
@@ -59,11 +79,11 @@ def parse_size(text: str) -> int:
     match = _SIZE_RE.match(str(text))
     if match is not None:
         value = float(match.group(1)) * _SUFFIXES[match.group(2).upper()]
-        if value >= 1:
+        if 1 <= value <= MAX_SIZE:  # 1e400 is inf as a float: no int of it
             return int(value)
     raise IlmshadeError(
-        f"{MEMORY_LIMIT_ENV} must be a positive number of bytes, optionally with a suffix "
-        f"K, M, G or T (for example 8G or 512M); got {text!r}"
+        f"{MEMORY_LIMIT_ENV} must be a positive number of bytes up to 2⁶³, optionally with "
+        f"a suffix K, M, G or T (for example 8G or 512M); got {text!r}"
     )
 
 
@@ -145,6 +165,70 @@ def available_memory() -> tuple[int | None, str]:
     return system, "system"
 
 
+def usable_memory() -> tuple[int | None, int | None, str]:
+    """Memory a job may plan to use: ``(usable, available, source)``.
+
+    ``ILMSHADE_MEMORY_LIMIT`` as it is; otherwise :data:`USABLE_FRACTION` of
+    the available memory less :data:`PROCESS_BYTES` (see :func:`available_memory`).
+    """
+    available, source = available_memory()
+    if available is None or source == "env":
+        return available, available, source
+    return max(0, int(available * USABLE_FRACTION) - PROCESS_BYTES), available, source
+
+
+def _memory_refusal(need: int, usable: int, available: int, source: str) -> tuple[str, str]:
+    """``(have, hint)`` for a refusal: how much may be used, and how to change it."""
+    if source == "env":
+        return (f"{MEMORY_LIMIT_ENV} allows only {format_bytes(usable)}",
+                f"or raise {MEMORY_LIMIT_ENV}")
+    return (f"only {format_bytes(usable)} of the {format_bytes(available)} available can be used "
+            "safely", f"or set {MEMORY_LIMIT_ENV}")
+
+
+def check_tile_fits(window_cells: int, at_once: int, *, tile: int, halo: int, where: str,
+                    what: str, bytes_per_cell: int = BYTES_PER_CELL) -> int:
+    """Refuse a streamed run whose tiles (with their halo, ``at_once`` at a time) would not fit.
+
+    Parameters
+    ----------
+    window_cells : int
+        Cells of the largest window read (a tile and its halo, clipped to the grid).
+    at_once : int
+        Windows computed at the same time on this machine (threads or local workers).
+    tile, halo : int
+        The tile side and the halo, for the message.
+    where : str
+        How the tiles run, e.g. ``"on 2 threads"``.
+    what : str
+        The input, to start the message with.
+
+    Returns
+    -------
+    int
+        The estimated bytes needed.
+
+    Examples
+    --------
+    >>> check_tile_fits(100, 2, tile=8, halo=1, where="on 2 threads", what="dem.tif")
+    4800
+    """
+    need = int(window_cells) * int(bytes_per_cell) * max(1, int(at_once))
+    usable, available, source = usable_memory()
+    if usable is None or need <= usable:
+        return need
+    have, hint = _memory_refusal(need, usable, available, source)
+    side = math.isqrt(max(0, usable // (int(bytes_per_cell) * max(1, int(at_once))))) - 2 * int(halo)
+    suggest = side // 16 * 16
+    fix = (f"use a smaller --chunks (at most about {suggest})" if suggest >= 16 and suggest < tile
+           else "use a smaller -L or --step (the halo is the rays' reach)")
+    raise RasterTooLargeError(
+        f"{what}: tiles of {tile} × {tile} cells with a halo of {halo} ({window_cells:,} cells "
+        f"read at once), {at_once} at a time {where}, need about {format_bytes(need)}, but {have}; "
+        f"{fix}, fewer workers, {hint}"
+    )
+
+
 def check_fits_in_memory(rows: int, cols: int, *, what: str,
                          bytes_per_cell: int = BYTES_PER_CELL) -> int:
     """Refuse a raster that would not fit in memory, before allocating it.
@@ -168,7 +252,8 @@ def check_fits_in_memory(rows: int, cols: int, *, what: str,
     RasterTooLargeError
         If the header claims absurd dimensions (more than :data:`MAX_CELLS`
         cells or a side over :data:`MAX_SIDE`), or the estimate exceeds the
-        available memory (see :func:`available_memory`).
+        memory a job may use (:func:`usable_memory`: 80% of the available
+        memory less the process's own, or ``ILMSHADE_MEMORY_LIMIT``).
 
     Examples
     --------
@@ -182,14 +267,9 @@ def check_fits_in_memory(rows: int, cols: int, *, what: str,
             "refusing to read it"
         )
     need = rows * cols * int(bytes_per_cell)
-    available, source = available_memory()
-    if available is not None and need > available:
-        if source == "env":
-            have = f"{MEMORY_LIMIT_ENV} allows only {format_bytes(available)}"
-            hint = f"or raise {MEMORY_LIMIT_ENV}"
-        else:
-            have = f"only {format_bytes(available)} is available"
-            hint = f"or set {MEMORY_LIMIT_ENV}"
+    usable, available, source = usable_memory()
+    if usable is not None and need > usable:
+        have, hint = _memory_refusal(need, usable, available, source)
         raise RasterTooLargeError(
             f"{what}: {rows} × {cols} cells need about {format_bytes(need)} to shade in memory, "
             f"but {have}; stream it tile by tile instead (ilmshade shade --chunks 2048, or a "
@@ -284,6 +364,7 @@ def processing_mode(rows: int, cols: int, *, bytes_per_cell: int = BYTES_PER_CEL
         return "memory", need, available
     if int(rows) * int(cols) <= MAX_AUTO_STREAM_CELLS:
         return "stream", need, available
-    if available is not None and need <= available:
+    usable, _, _ = usable_memory()
+    if usable is not None and need <= usable:
         return "memory", need, available
     return "refuse", need, available

@@ -21,10 +21,38 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-__all__ = ["OrbitCamera", "perspective", "look_at"]
+__all__ = ["OrbitCamera", "perspective", "look_at", "check_distance"]
 
 #: Elevations are kept within this many degrees of straight down / straight up.
 ELEVATION_LIMIT = 89.999
+
+#: A given camera distance may be at most this many times the scene's radius: farther,
+#: the terrain is under a pixel, and near ~1e16 times the clip planes meet (near = far
+#: in float64: ``--distance 1e20`` divided by zero in :func:`perspective`).
+MAX_DISTANCE_RATIO = 1e4
+
+
+def check_distance(distance: float, scene_radius: float) -> float:
+    """``distance`` if it is a positive number at most :data:`MAX_DISTANCE_RATIO` scene radii.
+
+    Examples
+    --------
+    >>> check_distance(500.0, 100.0)
+    500.0
+    >>> check_distance(1e20, 100.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: camera distance 1e+20 is more than 10,000 times the terrain's radius (100 ground units), where it would be lost from view; give a distance up to 1e+06, or none to see all of it
+    """
+    if isinstance(distance, bool) or not isinstance(distance, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(distance) or distance <= 0:
+        raise ValueError(f"camera distance must be a positive number; got {distance!r}")
+    if distance > MAX_DISTANCE_RATIO * scene_radius:
+        raise ValueError(
+            f"camera distance {distance:g} is more than {MAX_DISTANCE_RATIO:,.0f} times the terrain's "
+            f"radius ({scene_radius:,.4g} ground units), where it would be lost from view; give a "
+            f"distance up to {MAX_DISTANCE_RATIO * scene_radius:.4g}, or none to see all of it")
+    return float(distance)
 
 
 def perspective(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
@@ -184,6 +212,8 @@ class OrbitCamera:
                 pts = box
         centre = box.mean(axis=0)
         radius = max(float(np.linalg.norm(box[1] - box[0])) / 2.0, 1e-6)
+        if distance is not None:
+            check_distance(distance, radius)
         cam = cls(target=tuple(centre), azimuth=azimuth, elevation=elevation,
                   distance=distance if distance is not None else radius, fov_y=fov_y,
                   scene_radius=radius)

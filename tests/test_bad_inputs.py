@@ -1,0 +1,331 @@
+"""Every bad option and input is refused with one line, before any work, leaving nothing behind.
+
+One table of cases (issue 11, classes 6-10): each runs a command against a
+folder holding an input DEM and an existing output, and must fail cleanly
+(:func:`faultkit.assert_clean_failure`: non-zero exit, exactly one line on
+stderr starting ``Error:``, no file or temporary file left, the existing
+output byte-identical). Cases run in-process through click's runner (an
+exception escaping the command counts as a traceback) unless they need a
+real process (the dask scheduler, signals).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+import traceback
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+from click.testing import CliRunner
+from PIL import Image
+
+from faultkit import assert_clean_failure, run_cli, snapshot
+
+from ilmshade.cli import main
+
+DEM = "dem.tif"
+OUT = "out.tif"
+
+# (id, argv, env, how): how is "cli" (CliRunner) or "process" (a real ilmshade process).
+# In argv, {d} is the case's folder.
+CASES = [
+    # inputs and outputs
+    ("missing-input", ["shade", "{d}/nope.tif", "{d}/new.tif"], None, "cli"),
+    ("folder-input", ["shade", "{d}/sub", "{d}/new.tif"], None, "cli"),
+    ("not-a-raster", ["shade", "{d}/notes.txt", "{d}/new.tif"], None, "cli"),
+    ("output-exists", ["shade", "{d}/dem.tif", "{d}/out.tif"], None, "cli"),
+    ("output-folder-missing", ["shade", "{d}/dem.tif", "{d}/nope/new.tif"], None, "cli"),
+    ("output-not-writable", ["shade", "{d}/dem.tif", "/proc/ilmshade-new.tif"], None, "cli"),
+    ("output-under-a-file", ["shade", "{d}/dem.tif", "{d}/notes.txt/new.tif"], None, "cli"),
+    ("output-is-input", ["shade", "{d}/dem.tif", "{d}/dem.tif", "--overwrite"], None, "cli"),
+    ("output-format", ["shade", "{d}/dem.tif", "{d}/new.jpg"], None, "cli"),
+    ("output-is-folder", ["shade", "{d}/dem.tif", "{d}/sub"], None, "cli"),
+    ("info-missing", ["info", "{d}/nope.tif"], None, "cli"),
+    # click usage errors: one line too
+    ("unknown-option", ["shade", "{d}/dem.tif", "{d}/new.tif", "--frobnicate"], None, "cli"),
+    ("unknown-command", ["frobnicate"], None, "cli"),
+    ("missing-argument", ["shade", "{d}/dem.tif"], None, "cli"),
+    ("no-arguments", ["shade"], None, "cli"),
+    ("extra-argument", ["shade", "{d}/dem.tif", "{d}/new.tif", "{d}/x.tif"], None, "cli"),
+    ("option-needs-value", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z"], None, "cli"),
+    # -D
+    ("D-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "0"], None, "cli"),
+    ("D-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "-8"], None, "cli"),
+    ("D-huge", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "2000"], None, "cli"),
+    ("D-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "eight"], None, "cli"),
+    ("D-float", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "8.5"], None, "cli"),
+    # -L
+    ("L-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "0"], None, "cli"),
+    ("L-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "-3"], None, "cli"),
+    ("L-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "abc"], None, "cli"),
+    ("L-float", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2.5"], None, "cli"),
+    ("L-twice", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "5,5"], None, "cli"),
+    ("L-empty-scale", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "5,,20"], None, "cli"),
+    ("L-empty", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", ""], None, "cli"),
+    ("L-billion", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "1000000000"], None, "cli"),
+    ("L-billion-scales", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-L", "5,1000000000"], None, "cli"),
+    ("L-huge-digits", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-L", "9" * 400], None, "cli"),
+    ("L-billion-chunks", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "1000000000", "--chunks", "16"],
+     None, "cli"),
+    # --weights
+    ("weights-unknown", ["shade", "{d}/dem.tif", "{d}/new.tif", "--weights", "cubic"], None, "cli"),
+    ("weights-count", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "3", "--weights", "0.5,0.5"],
+     None, "cli"),
+    ("weights-sum", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2", "--weights", "0.5,0.6"],
+     None, "cli"),
+    ("weights-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2", "--weights", "1.5,-0.5"],
+     None, "cli"),
+    ("weights-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2", "--weights", "nan,0.5"],
+     None, "cli"),
+    ("weights-inf", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2", "--weights", "inf,-inf"],
+     None, "cli"),
+    ("weights-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2", "--weights", "a,b"], None, "cli"),
+    ("weights-scales", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "2,4", "--weights", "0.5,0.5"],
+     None, "cli"),
+    # --step, --sampling, --rule
+    ("step-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "0"], None, "cli"),
+    ("step-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "-1"], None, "cli"),
+    ("step-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "nan"], None, "cli"),
+    ("step-inf", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "inf"], None, "cli"),
+    ("step-huge", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "1e308"], None, "cli"),
+    ("step-tiny", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "1e-320"], None, "cli"),
+    ("step-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "one"], None, "cli"),
+    ("sampling-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--sampling", "some"], None, "cli"),
+    ("rule-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--rule", "slope"], None, "cli"),
+    # light
+    ("azimuth-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "-az", "nan"], None, "cli"),
+    ("azimuth-inf", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-az", "inf"], None, "cli"),
+    ("altitude-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "-alt", "nan"], None, "cli"),
+    ("altitude-inf", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-alt", "-inf"], None, "cli"),
+    ("altitude-high", ["shade", "{d}/dem.tif", "{d}/new.tif", "-alt", "91"], None, "cli"),
+    ("altitude-low", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-alt", "-5"], None, "cli"),
+    ("strength-high", ["shade", "{d}/dem.tif", "{d}/new.tif", "--strength", "1.5"], None, "cli"),
+    ("strength-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "--strength", "nan"], None, "cli"),
+    ("color-missing", ["shade", "{d}/dem.tif", "{d}/new.tif", "--color", "{d}/nope.txt"], None, "cli"),
+    ("color-bad-file", ["shade", "{d}/dem.tif", "{d}/new.tif", "--color", "{d}/notes.txt"], None, "cli"),
+    # terrain options
+    ("z-huge", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z", "1e308"], None, "cli"),
+    ("z-huge-ilm", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-z", "1e306"], None, "cli"),
+    ("z-huge-stream", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z", "1e308", "--chunks", "16"],
+     None, "cli"),
+    ("z-nan", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-z", "nan"], None, "cli"),
+    ("z-inf", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z", "inf"], None, "cli"),
+    ("z-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z", "0"], None, "cli"),
+    ("scale-huge", ["shade", "{d}/dem.tif", "{d}/new.tif", "-s", "1e308"], None, "cli"),
+    ("scale-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-s", "0"], None, "cli"),
+    ("scale-nan", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-s", "nan"], None, "cli"),
+    ("cellsize-subnormal", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "1e-320", "1"],
+     None, "cli"),
+    ("cellsize-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "0", "1"], None, "cli"),
+    ("cellsize-negative", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "1", "-1"],
+     None, "cli"),
+    ("cellsize-inf", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "inf", "1"], None, "cli"),
+    ("cellsize-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "1", "nan"], None, "cli"),
+    ("cellsize-one-value", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cellsize", "1"], None, "cli"),
+    ("height-range-inverted", ["shade", "{d}/hm.png", "{d}/new.png", "--height-range", "10", "0"],
+     None, "cli"),
+    ("height-range-nan", ["shade", "{d}/hm.png", "{d}/new.png", "--height-range", "0", "nan"],
+     None, "cli"),
+    ("height-range-huge", ["shade", "{d}/hm.png", "{d}/new.png", "--height-range", "-1e308", "1e308"],
+     None, "cli"),
+    ("band-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "--band", "0"], None, "cli"),
+    ("band-too-high", ["shade", "{d}/dem.tif", "{d}/new.tif", "--band", "3"], None, "cli"),
+    # output options
+    ("co-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--co", "COMPRESS"], None, "cli"),
+    ("co-unknown-value", ["shade", "{d}/dem.tif", "{d}/new.tif", "--co", "COMPRESS=NOPE"], None, "cli"),
+    ("co-unknown-name", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "--co", "FROBNICATE=1"], None, "cli"),
+    ("co-unknown-value-streamed", ["ilm", "{d}/dem.tif", "{d}/new.tif", "--chunks", "64", "--co",
+                                   "COMPRESS=NOPE"], None, "cli"),
+    ("co-unknown-value-cog", ["shade", "{d}/dem.tif", "{d}/new.tif", "--cog", "--co", "COMPRESS=NOPE"],
+     None, "cli"),
+    ("output-type-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--output-type", "int16"], None, "cli"),
+    # streaming
+    ("chunks-small", ["shade", "{d}/dem.tif", "{d}/new.tif", "--chunks", "4"], None, "cli"),
+    ("chunks-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "--chunks", "big"], None, "cli"),
+    ("chunks-png", ["shade", "{d}/dem.tif", "{d}/new.png", "--chunks", "64"], None, "cli"),
+    ("chunks-too-big", ["shade", "{d}/dem.tif", "{d}/new.tif", "--chunks", "2048"],
+     {"ILMSHADE_MEMORY_LIMIT": "100K"}, "cli"),
+    ("chunks-halo-too-big", ["ilm", "{d}/dem.tif", "{d}/new.tif", "--chunks", "16", "-L", "40"],
+     {"ILMSHADE_MEMORY_LIMIT": "100K"}, "cli"),
+    ("scheduler-foo", ["shade", "{d}/dem.tif", "{d}/new.tif", "--scheduler", "foo"], None, "process"),
+    ("scheduler-local-0", ["shade", "{d}/dem.tif", "{d}/new.tif", "--scheduler", "local:0"], None, "cli"),
+    ("scheduler-local-x", ["shade", "{d}/dem.tif", "{d}/new.tif", "--scheduler", "local:x"], None, "cli"),
+    ("scheduler-nobody", ["shade", "{d}/dem.tif", "{d}/new.tif", "--scheduler", "tcp://127.0.0.1:9"],
+     None, "process"),
+    # memory limits
+    ("memory-limit-junk", ["shade", "{d}/dem.tif", "{d}/new.tif"], {"ILMSHADE_MEMORY_LIMIT": "lots"},
+     "process"),
+    ("memory-limit-overflow", ["shade", "{d}/dem.tif", "{d}/new.tif"],
+     {"ILMSHADE_MEMORY_LIMIT": "1e400"}, "process"),
+    ("memory-limit-inf", ["shade", "{d}/dem.tif", "{d}/new.tif"], {"ILMSHADE_MEMORY_LIMIT": "inf"},
+     "cli"),
+    ("memory-limit-tiny", ["shade", "{d}/dem.tif", "{d}/new.tif", "--chunks", "64"],
+     {"ILMSHADE_MEMORY_LIMIT": "1K"}, "cli"),
+    ("png-bomb", ["shade", "{d}/bomb.png", "{d}/new.png"], {"ILMSHADE_MEMORY_LIMIT": "1G"}, "cli"),
+    # 3-D commands: camera and picture options refused before any rendering
+    ("render-distance-huge", ["render", "{d}/dem.tif", "{d}/new.png", "--distance", "1e20"], None, "cli"),
+    ("render-distance-inf", ["render", "{d}/dem.tif", "{d}/new.png", "--distance", "inf"], None, "cli"),
+    ("render-distance-zero", ["render", "{d}/dem.tif", "{d}/new.png", "--distance", "0"], None, "cli"),
+    ("render-azimuth-nan", ["render", "{d}/dem.tif", "{d}/new.png", "--azimuth", "nan"], None, "cli"),
+    ("render-elevation-nan", ["render", "{d}/dem.tif", "{d}/new.png", "--elevation", "nan"], None, "cli"),
+    ("render-fov-nan", ["render", "{d}/dem.tif", "{d}/new.png", "--fov", "nan"], None, "cli"),
+    ("render-fov-high", ["render", "{d}/dem.tif", "{d}/new.png", "--fov", "170"], None, "cli"),
+    ("render-size-huge", ["render", "{d}/dem.tif", "{d}/new.png", "--size", "100000", "100"], None, "cli"),
+    ("render-size-text", ["render", "{d}/dem.tif", "{d}/new.png", "--size", "a", "b"], None, "cli"),
+    ("render-light-nan", ["render", "{d}/dem.tif", "{d}/new.png", "--light-azimuth", "nan"], None, "cli"),
+    ("render-z-huge", ["render", "{d}/dem.tif", "{d}/new.png", "-z", "1e308"], None, "cli"),
+    ("render-L-billion", ["render", "{d}/dem.tif", "{d}/new.png", "-L", "1000000000"], None, "cli"),
+    ("render-wrong-format", ["render", "{d}/dem.tif", "{d}/new.jpg"], None, "cli"),
+    ("render-compare-no-ilm", ["render", "{d}/dem.tif", "{d}/new.png", "--compare", "--no-ilm"],
+     None, "cli"),
+    ("orbit-distance-huge", ["orbit", "{d}/dem.tif", "{d}/new.gif", "--distance", "1e300"], None, "cli"),
+    ("orbit-fov-nan", ["orbit", "{d}/dem.tif", "{d}/new.gif", "--fov", "nan"], None, "cli"),
+    ("orbit-azimuth-inf", ["orbit", "{d}/dem.tif", "{d}/new.gif", "--azimuth", "inf"], None, "cli"),
+    ("orbit-fps-nan", ["orbit", "{d}/dem.tif", "{d}/new.gif", "--fps", "nan"], None, "cli"),
+    ("orbit-mp4-odd", ["orbit", "{d}/dem.tif", "{d}/new.mp4", "--size", "101", "100"], None, "cli"),
+    ("orbit-frames-one", ["orbit", "{d}/dem.tif", "{d}/new.gif", "--frames", "1"], None, "cli"),
+    ("view-z-nan", ["view", "{d}/dem.tif", "-z", "nan", "--window", "headless"], None, "cli"),
+    ("view-L-billion", ["view", "{d}/dem.tif", "-L", "1000000000", "--window", "headless"], None, "cli"),
+    # compare
+    ("compare-L-billion", ["compare", "{d}/dem.tif", "{d}/cmp", "-L", "1000000000"], None, "cli"),
+    ("compare-reach-zero", ["compare", "{d}/dem.tif", "{d}/cmp", "--reach", "0"], None, "cli"),
+    ("compare-scales-bad", ["compare", "{d}/dem.tif", "{d}/cmp", "--scales", "5,x"], None, "cli"),
+    ("compare-z-huge", ["compare", "{d}/dem.tif", "{d}/cmp", "-z", "1e308"], None, "cli"),
+    ("compare-sectors-zero", ["compare", "{d}/dem.tif", "{d}/cmp", "--sectors", "0"], None, "cli"),
+    ("compare-outdir-file", ["compare", "{d}/dem.tif", "{d}/out.tif"], None, "cli"),
+]
+
+#: Seconds a case may take: refusing is cheap (the scheduler case waits for its timeout).
+CASE_SECONDS = 15
+
+
+def _write_png_bomb(path, width, height):
+    """A tiny PNG whose header declares ``width × height`` gray 16-bit pixels (one zlib stream)."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+
+    row = b"\0" + b"\0" * (2 * width)
+    compressor = zlib.compressobj(9)
+    data = b"".join(compressor.compress(row) for _ in range(height)) + compressor.flush()
+    header = struct.pack(">IIBBBBB", width, height, 16, 0, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data)
+                     + chunk(b"IEND", b""))
+
+
+@pytest.fixture(scope="module")
+def png_bomb(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bomb")
+    _write_png_bomb(folder / "bomb.png", 30000, 30000)
+    return folder / "bomb.png"
+
+
+@pytest.fixture
+def folder(tmp_path, png_bomb):
+    rng = np.random.default_rng(11)
+    z = (rng.random((50, 60)) * 100).astype(np.float32)
+    transform = Affine(30.0, 0.0, 500000.0, 0.0, -30.0, 4000000.0)
+    with rasterio.open(tmp_path / DEM, "w", driver="GTiff", width=60, height=50, count=1,
+                       dtype="float32", crs="EPSG:32617", transform=transform) as dst:
+        dst.write(z, 1)
+    (tmp_path / OUT).write_bytes(b"an existing output that must survive\n")
+    (tmp_path / "notes.txt").write_text("not a raster\n")
+    (tmp_path / "sub").mkdir()
+    Image.fromarray((rng.random((20, 30)) * 255).astype(np.uint8), mode="L").save(tmp_path / "hm.png")
+    os.link(png_bomb, tmp_path / "bomb.png")
+    return tmp_path
+
+
+class _TooSlow(BaseException):
+    """Raised by the alarm in a case that runs too long (not an Exception: nothing may catch it)."""
+
+
+def _too_slow(signum, frame):
+    raise _TooSlow(f"still running after {2 * CASE_SECONDS} s")
+
+
+def run_in_process(argv, env):
+    """``ilmshade ARGV`` through click's runner: (exit status, stderr with any escaped traceback)."""
+    previous = signal.signal(signal.SIGALRM, _too_slow)
+    signal.alarm(2 * CASE_SECONDS)
+    try:
+        result = CliRunner().invoke(main, argv, env=env, prog_name="ilmshade")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    stderr = result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "".join(traceback.format_exception(result.exception))
+    return result.exit_code, stderr
+
+
+def _params():
+    for name, argv, env, how in CASES:
+        yield pytest.param(argv, env, how, id=name)
+
+
+@pytest.mark.parametrize("argv, env, how", list(_params()))
+def test_bad_input_fails_cleanly(folder, argv, env, how):
+    argv = [arg.replace("{d}", str(folder)) for arg in argv]
+    before = snapshot(folder)
+    started = time.perf_counter()
+    if how == "process":
+        proc = run_cli(*argv, env=env, timeout=120)
+        code, stderr = proc.returncode, proc.stderr
+    else:
+        code, stderr = run_in_process(argv, env)
+    seconds = time.perf_counter() - started
+    assert_clean_failure(code, stderr, folder, before)
+    assert seconds < CASE_SECONDS, f"refused only after {seconds:.1f} s"
+
+
+def test_usage_error_is_one_line_naming_the_help():
+    code, stderr = run_in_process(["shade", "--frobnicate"], None)
+    assert code != 0
+    assert stderr.strip().splitlines() == [
+        "Error: No such option '--frobnicate' (see 'ilmshade shade --help')"]
+    assert code == 2  # usage errors exit 2, every other error 1 (docs/cli.md)
+
+
+def test_memory_check_leaves_headroom(monkeypatch):
+    """A ~20 GiB job on a 23 GiB machine is refused: at most 80% of it, less the process's own."""
+    from ilmshade.errors import RasterTooLargeError
+    from ilmshade.io import limits
+
+    monkeypatch.delenv(limits.MEMORY_LIMIT_ENV, raising=False)
+    monkeypatch.setattr(limits, "_meminfo_available", lambda: 23 * 2**30)
+    monkeypatch.setattr(limits, "_cgroup_available", lambda: None)
+    with pytest.raises(RasterTooLargeError, match=r"30000 × 30000 cells need about 20\.1 GiB .* "
+                                                  r"only 18\.1 GiB of the 23\.0 GiB available"):
+        limits.check_fits_in_memory(30000, 30000, what="bomb.png")
+    assert limits.check_fits_in_memory(20000, 20000, what="ok.png") == 20000 * 20000 * limits.BYTES_PER_CELL
+
+
+def test_png_bomb_refused_on_a_23_gib_machine(monkeypatch, folder):
+    """The 0.9 MB PNG declaring 30000² cells, as a user runs it (no ILMSHADE_MEMORY_LIMIT)."""
+    from ilmshade.io import limits
+
+    monkeypatch.delenv(limits.MEMORY_LIMIT_ENV, raising=False)
+    monkeypatch.setattr(limits, "_meminfo_available", lambda: 23 * 2**30)
+    monkeypatch.setattr(limits, "_cgroup_available", lambda: None)
+    before = snapshot(folder)
+    code, stderr = run_in_process(["shade", str(folder / "bomb.png"), str(folder / "new.png")], None)
+    line = assert_clean_failure(code, stderr, folder, before)
+    assert "30000 × 30000 cells" in line
+
+
+def test_memory_limit_overflow_is_refused():
+    from ilmshade.errors import IlmshadeError
+    from ilmshade.io.limits import parse_size
+
+    for text in ("1e400", "1e30", "inf", "nan", "-5", "0.5"):
+        with pytest.raises(IlmshadeError, match="must be a positive number of bytes"):
+            parse_size(text)
+    assert parse_size("8P") == 8 * 2**50
