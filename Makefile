@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test lint bench clean
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,8 +17,12 @@ $(STAMP): pyproject.toml Makefile
 run: $(STAMP)
 	$(VENV)/bin/ilmshade demo out/demo --overwrite
 
-test: $(STAMP)
+# The lint step (ruff: pyflakes, pycodestyle errors, isort, bugbear, pyupgrade) runs first.
+test: lint
 	$(PY) -m pytest src tests
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
 
 # Several minutes: rewrites docs/benchmarks.md and the scaling plot. The peer rows need RVT
 # (installed with the test dependencies) and gdaldem (gdal-bin).

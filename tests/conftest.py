@@ -4,7 +4,6 @@ import os
 import shutil
 
 import pytest
-
 from hypothesis import HealthCheck, settings
 
 # JIT compilation makes first calls slow: no per-example deadline.

@@ -14,10 +14,9 @@ import pytest
 import rasterio
 from affine import Affine
 
+from faultkit import assert_clean_failure, run_cli, snapshot
 from ilmshade.errors import RasterReadError
 from ilmshade.io import read_heightmap
-
-from faultkit import assert_clean_failure, run_cli, snapshot
 
 HEADER = "ncols 5\nnrows 4\nxllcorner 0\nyllcorner 0\ncellsize 10\nNODATA_value -9999\n"
 GOOD_ROWS = ["1 2 3 4 5", "2 3 4 5 6", "3 4 5 6 7", "4 5 6 7 8"]

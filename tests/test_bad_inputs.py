@@ -24,7 +24,6 @@ from click.testing import CliRunner
 from PIL import Image
 
 from faultkit import assert_clean_failure, run_cli, snapshot
-
 from ilmshade.cli import main
 
 DEM = "dem.tif"

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 import rasterio
+from affine import Affine
 from click.testing import CliRunner
 from PIL import Image
 from rasterio.crs import CRS
-from affine import Affine
 
 from ilmshade import intensity_level_map, read_heightmap
 from ilmshade.cli import main
@@ -388,3 +388,13 @@ def test_the_warm_up_compiles_the_kernel_a_projected_raster_takes():
         assert (paired.call_count, single.call_count) == (1, 0)
         lighting.shade(mountains_and_valleys(120, seed=1), 315, 45)  # a projected DEM: the same kernel
         assert (paired.call_count, single.call_count) == (2, 0)
+
+
+def test_one_version_source():
+    # pyproject.toml reads the version from ilmshade.__version__: the installed metadata agrees.
+    import importlib.metadata
+
+    import ilmshade
+
+    assert importlib.metadata.version("ilmshade") == ilmshade.__version__
+    assert CliRunner().invoke(main, ["--version"]).output.strip() == f"ilmshade, version {ilmshade.__version__}"

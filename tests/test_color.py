@@ -23,7 +23,6 @@ from ilmshade.lighting import (
 )
 
 
-
 def write_text(tmp_path, text, name="ramp.txt") -> pathlib.Path:
     path = tmp_path / name
     path.write_text(text)

@@ -14,8 +14,18 @@ from hypothesis.extra.numpy import arrays
 from PIL import Image
 
 from ilmshade.cli import main
-from ilmshade.compare import (CUE_KEYS, CueResult, compare_cues, comparison_cues, contact_sheet,
-                              depth_score, relative_height, scores_csv, scores_table, spearman)
+from ilmshade.compare import (
+    CUE_KEYS,
+    CueResult,
+    compare_cues,
+    comparison_cues,
+    contact_sheet,
+    depth_score,
+    relative_height,
+    scores_csv,
+    scores_table,
+    spearman,
+)
 from ilmshade.datasets import jacksboro_dem
 from ilmshade.io import write_raster
 from ilmshade.terrain import Heightmap

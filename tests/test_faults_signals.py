@@ -28,8 +28,7 @@ import time
 import pytest
 import rasterio
 
-from faultkit import (catches_signal, group_alive, rough_dem, run_cli, snapshot, start_cli, temp_files,
-                      wait_until)
+from faultkit import catches_signal, group_alive, rough_dem, run_cli, snapshot, start_cli, temp_files, wait_until
 
 SLOW_WRITE = ("--output-type", "float32", "--co", "ZLEVEL=9", "--co", "NUM_THREADS=1")
 STREAMED = ("--chunks", "64")

@@ -5,9 +5,16 @@ import pytest
 
 from ilmshade import Heightmap, intensity_level_map
 from ilmshade.errors import OutputError
-from ilmshade.figures import (RULE_PROFILE, RULE_PROFILE_CELLSIZE, figure_multiscale,
-                              figure_rule_profile, figure_star_artefacts, narrow_peak,
-                              profile_levels, ring_variation)
+from ilmshade.figures import (
+    RULE_PROFILE,
+    RULE_PROFILE_CELLSIZE,
+    figure_multiscale,
+    figure_rule_profile,
+    figure_star_artefacts,
+    narrow_peak,
+    profile_levels,
+    ring_variation,
+)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

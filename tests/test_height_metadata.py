@@ -16,11 +16,10 @@ import rasterio
 from affine import Affine
 from click.testing import CliRunner
 
+from faultkit import run_cli
 from ilmshade.cli import main
 from ilmshade.io import read_heightmap
 from ilmshade.tiled import open_source
-
-from faultkit import run_cli
 
 UTM = "EPSG:32617"
 TRANSFORM = Affine(2.0, 0.0, 500000.0, 0.0, -2.0, 4000000.0)

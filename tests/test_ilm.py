@@ -274,7 +274,8 @@ def test_heightmap_cellsize_and_z_factor():
 def integer_terrain(draw):
     rows, cols = draw(st.integers(1, 12)), draw(st.integers(1, 12))
     z = draw(arrays(np.float64, (rows, cols), elements=st.integers(0, 50).map(float)))
-    return z, draw(st.sampled_from([4, 8])), draw(st.integers(1, 8)), draw(st.sampled_from(["uniform", "linear", "inverse"]))
+    weights = draw(st.sampled_from(["uniform", "linear", "inverse"]))
+    return z, draw(st.sampled_from([4, 8])), draw(st.integers(1, 8)), weights
 
 
 @given(case=integer_terrain())

@@ -69,7 +69,8 @@ def test_parent_is_a_file_or_path_is_a_folder(tmp_path, intensity):
 
 
 @pytest.mark.parametrize("name, message", [
-    ("out.jpg", r"out\.jpg: cannot write '\.jpg' files; the output must end in \.tif or \.tiff \(GeoTIFF\), \.png or \.npy"),
+    ("out.jpg", r"out\.jpg: cannot write '\.jpg' files; the output must end in \.tif or \.tiff "
+                r"\(GeoTIFF\), \.png or \.npy"),
     ("out", r"out: has no file extension; the output must end in"),
     ("out.asc", r"cannot write '\.asc' files"),
 ])

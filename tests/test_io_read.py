@@ -418,7 +418,8 @@ def test_npy_fortran_order_and_uint8_height_range(tmp_path):
 
 def test_npy_refusals(tmp_path):
     np.save(tmp_path / "cube.npy", np.zeros((2, 3, 4)))
-    with pytest.raises(RasterReadError, match=r"cube\.npy holds a 3-D array of shape \(2, 3, 4\); a heightmap must be 2-D"):
+    with pytest.raises(RasterReadError,
+                       match=r"cube\.npy holds a 3-D array of shape \(2, 3, 4\); a heightmap must be 2-D"):
         read_heightmap(tmp_path / "cube.npy")
     np.save(tmp_path / "obj.npy", np.array([[None, 1]], dtype=object), allow_pickle=True)
     with pytest.raises(RasterReadError, match=r"obj\.npy is not a numeric \.npy array"):
@@ -573,7 +574,8 @@ def test_huge_message_with_system_memory(tmp_path, monkeypatch, no_memory_limit)
         read_heightmap(path)
     assert str(info.value) == (
         f"{path}: 300000 × 300000 cells need about 2.0 TiB to shade in memory, but only 15.8 GiB of "
-        "the 20.1 GiB available can be used safely; stream it tile by tile instead (ilmshade shade --chunks 2048, or a chunked "
+        "the 20.1 GiB available can be used safely; stream it tile by tile instead "
+        "(ilmshade shade --chunks 2048, or a chunked "
         "dask/xarray array in Python), crop or downsample it (gdal_translate -srcwin / -outsize), "
         "or set ILMSHADE_MEMORY_LIMIT"
     )

@@ -258,9 +258,12 @@ def test_bad_shapes_and_cell_sizes():
 
 
 def test_altitude_range_ends_are_accepted():
-    lambert(np.zeros((2, 2)), altitude=0)
-    lambert(np.zeros((2, 2)), altitude=90)
-    lambert(np.zeros((2, 2)), azimuth=-720)
+    flat = np.zeros((2, 2))
+    # A flat grid faces straight up: N·L = sin(altitude).
+    np.testing.assert_allclose(lambert(flat, altitude=0), 0.0, atol=1e-7)
+    np.testing.assert_allclose(lambert(flat, altitude=90), 1.0, rtol=1e-6)
+    tilted = np.add.outer(np.arange(3.0), np.arange(3.0))
+    np.testing.assert_array_equal(lambert(tilted, azimuth=-720), lambert(tilted, azimuth=0))
 
 
 # --------------------------------------------------------------------------------------------
@@ -481,24 +484,19 @@ def test_shade_color_rejects_unknown_colour(terrain):
 
 # --- the numba kernel against the numpy reference ------------------------------------------
 
-from hypothesis import given as _given
-from hypothesis import strategies as _st
-from hypothesis.extra.numpy import arrays as _arrays
-
-
-@_st.composite
+@st.composite
 def _lambert_cases(draw):
-    rows, cols = draw(_st.integers(1, 12)), draw(_st.integers(1, 12))
-    z = draw(_arrays(np.float64, (rows, cols), elements=_st.floats(-50, 50, allow_nan=False)))
-    if draw(_st.booleans()):
-        z[draw(_arrays(np.bool_, (rows, cols), elements=_st.booleans()))] = np.nan
-    z = z.astype(draw(_st.sampled_from([np.float32, np.float64])))
-    dy = np.array(draw(_st.lists(_st.floats(0.1, 10), min_size=rows, max_size=rows)))
-    dx = np.array(draw(_st.lists(_st.floats(0.1, 10), min_size=rows, max_size=rows)))
-    return z, dy, dx, draw(_st.floats(0, 360)), draw(_st.floats(0, 90))
+    rows, cols = draw(st.integers(1, 12)), draw(st.integers(1, 12))
+    z = draw(arrays(np.float64, (rows, cols), elements=st.floats(-50, 50, allow_nan=False)))
+    if draw(st.booleans()):
+        z[draw(arrays(np.bool_, (rows, cols), elements=st.booleans()))] = np.nan
+    z = z.astype(draw(st.sampled_from([np.float32, np.float64])))
+    dy = np.array(draw(st.lists(st.floats(0.1, 10), min_size=rows, max_size=rows)))
+    dx = np.array(draw(st.lists(st.floats(0.1, 10), min_size=rows, max_size=rows)))
+    return z, dy, dx, draw(st.floats(0, 360)), draw(st.floats(0, 90))
 
 
-@_given(case=_lambert_cases())
+@given(case=_lambert_cases())
 def test_numba_kernel_equals_numpy_reference(case):
     from ilmshade.kernels.horn import lambert_kernel, lambert_reference
 
@@ -509,8 +507,8 @@ def test_numba_kernel_equals_numpy_reference(case):
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
 
 
-@_given(values=_arrays(np.float32, _st.integers(1, 300_000),
-                       elements=_st.floats(-0.5, 1.5, width=32) | _st.just(float("nan"))))
+@given(values=arrays(np.float32, st.integers(1, 300_000),
+                       elements=st.floats(-0.5, 1.5, width=32) | st.just(float("nan"))))
 def test_byte_kernel_equals_numpy_rounding(values):
     from ilmshade.encoding import intensity_to_byte
     from ilmshade.kernels.bytes_numba import intensity_bytes
@@ -523,7 +521,7 @@ def test_byte_kernel_equals_numpy_rounding(values):
     np.testing.assert_array_equal(intensity_to_byte(values), want.astype(np.uint8))
 
 
-@_given(case=_lambert_cases())
+@given(case=_lambert_cases())
 def test_lambert_bytes_equal_encoded_lambert(case):
     from ilmshade.encoding import intensity_to_byte
     from ilmshade.lighting import lambert, lambert_bytes

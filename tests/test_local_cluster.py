@@ -13,13 +13,12 @@ import os
 import signal
 import time
 
+import distributed  # noqa: F401,E402  (the test extra installs it: never skipped)
 import numpy as np
 import rasterio
 from affine import Affine
 
 from faultkit import start_cli, temp_files
-
-import distributed  # noqa: F401,E402  (the test extra installs it: never skipped)
 
 DASHBOARD_PORT = 8787
 

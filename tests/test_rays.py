@@ -14,8 +14,16 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ilmshade import intensity_level_map
-from ilmshade.ilm import (SPARSE_DENSE, blocker_distances, direction_steps, direction_vectors, level_distances,
-                          ray_plan, resolve_levels, resolve_weights)
+from ilmshade.ilm import (
+    SPARSE_DENSE,
+    blocker_distances,
+    direction_steps,
+    direction_vectors,
+    level_distances,
+    ray_plan,
+    resolve_levels,
+    resolve_weights,
+)
 from ilmshade.kernels import HORIZON_TOLERANCE
 
 

@@ -19,8 +19,7 @@ from affine import Affine
 from click.testing import CliRunner
 
 from ilmshade.cli import main
-from ilmshade.ilm import (MAX_REACH, RULE_MODES, check_parameters, intensity_level_map, ray_plan,
-                          run_plan)
+from ilmshade.ilm import MAX_REACH, RULE_MODES, check_parameters, intensity_level_map, ray_plan, run_plan
 from ilmshade.kernels.reference import rays_reference
 from ilmshade.terrain import as_grid
 from ilmshade.tiled import WindowProduct

@@ -17,11 +17,10 @@ import pytest
 from click.testing import CliRunner
 from PIL import Image
 
+from conftest import require as require_tool
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.render3d.offscreen import headless_unavailable
-
-from conftest import require as require_tool
 
 
 def require(what: str):

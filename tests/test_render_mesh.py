@@ -16,8 +16,17 @@ from ilmshade.datasets import mountains_and_valleys
 from ilmshade.kernels.horn import light_vector
 from ilmshade.lighting import lambert
 from ilmshade.render3d.camera import OrbitCamera
-from ilmshade.render3d.lod import (LOD_POINTS, auto_tile_size, geometric_errors, level_indices, lod_terrain,
-                                   select_levels, terrain_geometry, variant_keys, visible_tiles)
+from ilmshade.render3d.lod import (
+    LOD_POINTS,
+    auto_tile_size,
+    geometric_errors,
+    level_indices,
+    lod_terrain,
+    select_levels,
+    terrain_geometry,
+    variant_keys,
+    visible_tiles,
+)
 from ilmshade.render3d.mesh import grid_triangles, terrain_mesh
 from ilmshade.terrain import Heightmap
 

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import require
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.ilm import intensity_level_map
 from ilmshade.lighting import ColorRamp
@@ -24,12 +25,15 @@ from ilmshade.render3d import scene as scene_module
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.lod import terrain_geometry
 from ilmshade.render3d.mesh import terrain_mesh
-from ilmshade.render3d.offscreen import (OffscreenRenderer, RenderContextError, create_context,
-                                         headless_unavailable, render_offscreen)
+from ilmshade.render3d.offscreen import (
+    OffscreenRenderer,
+    RenderContextError,
+    create_context,
+    headless_unavailable,
+    render_offscreen,
+)
 from ilmshade.render3d.scene import BACKGROUND, Shading
 from ilmshade.terrain import Heightmap
-
-from conftest import require
 
 SKY = tuple(round(255 * c) for c in BACKGROUND)
 

@@ -162,7 +162,8 @@ def test_info_counts_the_same_when_streamed(geo_dem, monkeypatch):
     monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1M")
     streamed = run("info", geo_dem)
     keep = ("size", "cell size", "derived", "CRS", "nodata", "heights")
-    pick = lambda text: [ln for ln in text.splitlines() if ln.split(":")[0] in keep]
+    def pick(text):
+        return [ln for ln in text.splitlines() if ln.split(":")[0] in keep]
     assert pick(streamed.stdout) == pick(small.stdout)
 
 

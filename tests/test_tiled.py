@@ -14,8 +14,7 @@ import xarray as xr
 from affine import Affine
 from rasterio.crs import CRS
 
-from ilmshade import intensity_level_map, lambert, read_heightmap, shade
-from ilmshade import tiled
+from ilmshade import intensity_level_map, lambert, read_heightmap, shade, tiled
 from ilmshade.terrain import geographic_cellsize
 
 CHUNKS = [(3, 3), (7, 5), (64, 33)]

@@ -15,11 +15,10 @@ import time
 import numpy as np
 import pytest
 
+from conftest import require
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.render3d import viewer as viewer_module
 from ilmshade.render3d.offscreen import headless_unavailable
-
-from conftest import require
 from ilmshade.render3d.scene import BACKGROUND
 from ilmshade.render3d.viewer import KEYS, TerrainViewer, ViewerSettings
 

@@ -114,9 +114,9 @@ def table1(sides=(100, 200, 300, 400), repeats: int = 5) -> Table:
             z = _terrain(side)
             for L in (5, 10):
                 # Sub-millisecond runs: many of them, or one busy moment moves the median.
-                fast = median_time(lambda: intensity_level_map(z, d, L),
+                fast = median_time(lambda z=z, d=d, L=L: intensity_level_map(z, d, L),
                                    max(repeats, min(200, 4_000_000 // z.size)))
-                ref = median_time(lambda: intensity_level_map(z, d, L, backend="numpy"),
+                ref = median_time(lambda z=z, d=d, L=L: intensity_level_map(z, d, L, backend="numpy"),
                                   max(3, repeats // 2))
                 paper = PAPER_TABLE1.get((side * side, d), {}).get(L)
                 table.rows.append([f"{side * side:,}", d, L, "—" if paper is None else paper,
@@ -135,8 +135,8 @@ def table2(sides=(100, 200, 300, 400), repeats: int = 15) -> Table:
     for side in sides:
         z = _terrain(side)
         ilm = intensity_level_map(z)
-        plain = median_time(lambda: lambert(z), repeats)
-        with_ilm = median_time(lambda: shade(z, ilm=ilm), repeats)
+        plain = median_time(lambda z=z: lambert(z), repeats)
+        with_ilm = median_time(lambda z=z, ilm=ilm: shade(z, ilm=ilm), repeats)
         paper = PAPER_TABLE2.get(side * side, ("—", "—"))
         table.rows.append([f"{side * side:,}", paper[0], paper[1], f"{plain * 1e3:.3f}",
                            f"{with_ilm * 1e3:.3f}", f"{with_ilm / plain:.2f}"])
@@ -159,9 +159,9 @@ def peers_rvt(sides=(1000, 2000, 4000), repeats: int = 3) -> Table:
         return table
     for side in sides:
         z = _terrain(side)
-        ours = median_time(lambda: intensity_level_map(z, 8, 10), repeats)
-        svf = median_time(lambda: sky_view_factor(z, 8, 10, sampling="rvt"), repeats)
-        theirs = median_time(lambda: rvt.vis.sky_view_factor(
+        ours = median_time(lambda z=z: intensity_level_map(z, 8, 10), repeats)
+        svf = median_time(lambda z=z: sky_view_factor(z, 8, 10, sampling="rvt"), repeats)
+        theirs = median_time(lambda z=z: rvt.vis.sky_view_factor(
             z, 1.0, compute_svf=True, svf_n_dir=8, svf_r_max=10, svf_noise=0), max(1, repeats - 2),
             warmup=0)
         table.rows.append([f"{side * side:,}", f"{ours * 1e3:.0f}", f"{svf * 1e3:.0f}",
@@ -221,7 +221,7 @@ def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
             "ilmshade shade (D = 8, L = 5)": _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(out)],
         }
         times = {name: [] for name in commands}
-        for name, args in commands.items():  # warm-up: page cache, JIT cache
+        for args in commands.values():  # warm-up: page cache, JIT cache
             _run(args)
             out.unlink(missing_ok=True)
         for _ in range(repeats):  # interleaved, so drift in machine load hits all alike
@@ -316,8 +316,7 @@ def scaling_plot(by_n, by_L, path, info: dict) -> Path:
 def skipping(repeats: int = 5, side: int = 1000) -> Table:
     """What skipping cells that nothing can occlude saves (SPEC §6, "reduce the test points")."""
     from .datasets import jacksboro_dem
-    from .ilm import (SKIP_MIN_FRACTION, SKIP_MIN_FRACTION_PAIRED, SKIP_SAMPLES, intensity_level_map,
-                      unoccluded_bound)
+    from .ilm import SKIP_MIN_FRACTION, SKIP_MIN_FRACTION_PAIRED, SKIP_SAMPLES, intensity_level_map, unoccluded_bound
 
     mountains = _terrain(side)
     terrains = {
@@ -336,9 +335,10 @@ def skipping(repeats: int = 5, side: int = 1000) -> Table:
     for name, z, rule in cases:
         bound = unoccluded_bound(z, 10, True)
         share = float(np.mean(~(z < bound)))
-        off = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip=False), repeats)
-        on = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip=True), repeats)
-        auto = median_time(lambda: intensity_level_map(z, 8, 10, rule=rule, skip="auto"), repeats)
+        off = median_time(lambda z=z, rule=rule: intensity_level_map(z, 8, 10, rule=rule, skip=False), repeats)
+        on = median_time(lambda z=z, rule=rule: intensity_level_map(z, 8, 10, rule=rule, skip=True), repeats)
+        auto = median_time(lambda z=z, rule=rule: intensity_level_map(z, 8, 10, rule=rule, skip="auto"),
+                           repeats)
         table.rows.append([name, rule, f"{share:.1%}", f"{off * 1e3:.1f}", f"{on * 1e3:.1f}",
                            f"{auto * 1e3:.1f}", f"{1 - auto / off:+.0%}"])
     table.note = ("A cell not lower than the highest cell of the square of radius L around it has "

@@ -529,7 +529,7 @@ class ColorRamp:
         self.name = name
 
     @classmethod
-    def flat(cls, color, nodata=(0, 0, 0, 0)) -> "ColorRamp":
+    def flat(cls, color, nodata=(0, 0, 0, 0)) -> ColorRamp:
         """One colour for every height.
 
         Examples

@@ -479,10 +479,10 @@ def check_magnitudes(heights: np.ndarray, dy: np.ndarray, dx: np.ndarray, z_fact
 
     Examples
     --------
-    >>> check_magnitudes(np.array([[1.0, 250.0]]), np.ones(1), np.ones(1), 1e308)
+    >>> check_magnitudes(np.array([[1.0, 250.0]]), np.ones(1), np.ones(1), 1e308)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: z_factor (-z) 1e+308 makes heights overflow: the largest height, 250, times 1e+308 is beyond ±1e+15; use a z-factor of at most 4e+12
+    ValueError: z_factor (-z) 1e+308 makes heights overflow: the largest height, 250, times 1e+308 is beyond ...
     """
     for name, sizes in (("dy", dy), ("dx", dx)):
         low, high = float(sizes.min()), float(sizes.max())

@@ -44,9 +44,10 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -75,9 +76,9 @@ __all__ = [
 DEFAULT_CHUNKS = 2048
 
 #: Tiles computed at once on local threads, each thread's kernels using its
-#: share of the cores. Two tiles at once overlap one tile's reading, Horn
-#: (single-threaded numpy) and compression with the other's kernel, and keep
-#: memory at a few tiles.
+#: share of the cores. Two tiles at once overlap one tile's reading (GDAL) and
+#: its output's compression with the other's kernels, and keep memory at a few
+#: tiles.
 LOCAL_THREADS = 2
 
 #: Seconds to wait for a dask scheduler to answer.
@@ -226,7 +227,7 @@ class WindowProduct:
         """Whether the ramp has percentage stops, which need the whole raster's height range."""
         return self.ramp is not None and self.ramp.uses_percent
 
-    def with_height_range(self, low: float, high: float) -> "WindowProduct":
+    def with_height_range(self, low: float, high: float) -> WindowProduct:
         """The same product with the ramp's percentage stops turned into heights of ``low..high``.
 
         The colours are then exactly those ``shade_color`` gives the whole raster.
@@ -240,7 +241,7 @@ class WindowProduct:
         return dataclasses.replace(self, ramp=ColorRamp(stops, nodata=self.ramp.nodata,
                                                         name=self.ramp.name))
 
-    def validate(self) -> "WindowProduct":
+    def validate(self) -> WindowProduct:
         """Check every parameter now (on a 1×1 window), before any tile is read; returns self."""
         if self.kind not in self.KINDS:
             raise ValueError(f"kind must be one of {', '.join(self.KINDS)}; got {self.kind!r}")
@@ -342,7 +343,7 @@ class _LazyGrid:
     flipped: tuple[bool, bool] = (False, False)  # the input's rows / columns reversed from north-up
 
     @classmethod
-    def of(cls, z, cellsize) -> "_LazyGrid":
+    def of(cls, z, cellsize) -> _LazyGrid:
         from .terrain import resolve_cellsize
 
         if not sys.modules.get("xarray") or not isinstance(z, sys.modules["xarray"].DataArray):
@@ -678,7 +679,7 @@ class RasterSource:
         """Warn about what reading changes (RGB to luminance, heights converted between units)."""
         self.raster.warn(self.path)
 
-    def reader(self) -> "_WindowReader":
+    def reader(self) -> _WindowReader:
         """What a tile needs to read its window: small and picklable (no cell sizes)."""
         return _WindowReader(self.raster, self.height_range)
 
@@ -727,9 +728,15 @@ def open_source(path, *, band=None, height_range=None, cellsize=None, scale=None
     IlmshadeError
         A bad ``height_range``, ``cellsize`` or ``scale``.
     """
-    from .io import (_check_height_range, _check_input_path, _check_scale, _given_cellsize, _per_row,
-                     _resolve_cellsize)
-    from .io import geotiff
+    from .io import (
+        _check_height_range,
+        _check_input_path,
+        _check_scale,
+        _given_cellsize,
+        _per_row,
+        _resolve_cellsize,
+        geotiff,
+    )
     from .io.limits import MAX_CELLS, MAX_SIDE
 
     name = os.fspath(path)

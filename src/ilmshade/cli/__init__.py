@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+# isort: off
 from . import process  # noqa: F401  (first: its environment defaults must precede numpy)
+# isort: on
 
 import click
 
@@ -17,7 +19,6 @@ from .orbit import orbit
 from .render import render
 from .shade import shade
 from .view import view
-
 
 #: Exit status of a command-line usage error (unknown option, bad value); other errors exit 1.
 USAGE_EXIT_STATUS = 2

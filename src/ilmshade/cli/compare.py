@@ -7,8 +7,16 @@ from pathlib import Path
 
 import click
 
-from .options import (input_argument, prepare_output, progress_bar, quiet_option, read_input,
-                      reports_errors, say, terrain_options)
+from .options import (
+    input_argument,
+    prepare_output,
+    progress_bar,
+    quiet_option,
+    read_input,
+    reports_errors,
+    say,
+    terrain_options,
+)
 
 #: What every run writes into OUTDIR besides one PNG per panel.
 REPORTS = ("contact_sheet.png", "scores.md", "scores.csv")

@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import click
 
-from .options import (input_argument, light_options, open_input, output_argument, output_options,
-                      output_type_option, prepare_output, quiet_option, reports_errors, say, stream,
-                      streaming_options, terrain_options)
+from .options import (
+    input_argument,
+    light_options,
+    open_input,
+    output_argument,
+    output_options,
+    output_type_option,
+    prepare_output,
+    quiet_option,
+    reports_errors,
+    say,
+    stream,
+    streaming_options,
+    terrain_options,
+)
 
 
 @click.command("hillshade")

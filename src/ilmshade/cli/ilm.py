@@ -4,10 +4,24 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, open_input,
-                      output_argument, output_options, output_type_option, prepare_output,
-                      progress_bar, quiet_option, reports_errors, say, stream, streaming_options,
-                      terrain_options)
+from .options import (
+    check_ilm_parameters,
+    describe_ilm,
+    ilm_options,
+    input_argument,
+    open_input,
+    output_argument,
+    output_options,
+    output_type_option,
+    prepare_output,
+    progress_bar,
+    quiet_option,
+    reports_errors,
+    say,
+    stream,
+    streaming_options,
+    terrain_options,
+)
 
 
 @click.command("ilm")

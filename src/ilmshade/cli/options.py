@@ -296,7 +296,7 @@ def say(quiet: bool, message: str) -> None:
 
 
 def read_input(path: Path, *, band, height_range, cellsize, scale):
-    """Read IN with the terrain options, refusing an input that is also the output."""
+    """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`)."""
     from ..io import read_heightmap
 
     return read_heightmap(path, band=band, height_range=height_range,

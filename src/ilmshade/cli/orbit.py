@@ -4,10 +4,29 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument, progress_bar,
-                      quiet_option, read_input, reports_errors, say, terrain_options)
-from .render import (LOD_CHOICE, camera_options, check_camera, check_media_output, picture_options, shading_options,
-                     terrain_ilm, view_caption)
+from .options import (
+    check_ilm_parameters,
+    describe_ilm,
+    ilm_options,
+    input_argument,
+    output_argument,
+    progress_bar,
+    quiet_option,
+    read_input,
+    reports_errors,
+    say,
+    terrain_options,
+)
+from .render import (
+    LOD_CHOICE,
+    camera_options,
+    check_camera,
+    check_media_output,
+    picture_options,
+    shading_options,
+    terrain_ilm,
+    view_caption,
+)
 
 #: Animation formats by extension.
 ANIMATION_FORMATS = {".gif": "GIF", ".mp4": "MP4"}

@@ -10,9 +10,21 @@ from pathlib import Path
 
 import click
 
-from .options import (_compose, check_ilm_parameters, describe_ilm, ilm_options, input_argument, output_argument, prepare_output, progress_bar,
-                      quiet_option, read_input, reports_errors, say, terrain_options)
-
+from .options import (
+    _compose,
+    check_ilm_parameters,
+    describe_ilm,
+    ilm_options,
+    input_argument,
+    output_argument,
+    prepare_output,
+    progress_bar,
+    quiet_option,
+    read_input,
+    reports_errors,
+    say,
+    terrain_options,
+)
 
 camera_options = _compose(
     click.option("--azimuth", type=float, default=180.0, show_default=True,

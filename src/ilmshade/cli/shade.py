@@ -4,10 +4,25 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, light_options,
-                      open_input, output_argument, output_options, output_type_option,
-                      prepare_output, progress_bar, quiet_option, reports_errors, say, stream,
-                      streaming_options, terrain_options)
+from .options import (
+    check_ilm_parameters,
+    describe_ilm,
+    ilm_options,
+    input_argument,
+    light_options,
+    open_input,
+    output_argument,
+    output_options,
+    output_type_option,
+    prepare_output,
+    progress_bar,
+    quiet_option,
+    reports_errors,
+    say,
+    stream,
+    streaming_options,
+    terrain_options,
+)
 
 
 @click.command("shade")
@@ -48,9 +63,9 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
       ilmshade shade heightmap.png shaded.png --height-range 0 1200 --cellsize 30 30
       ilmshade shade county_lidar.tif shaded.tif --chunks 2048 --scheduler local:4
     """
+    from .. import lighting
     from ..ilm import intensity_level_map
     from ..io import write_raster
-    from .. import lighting
 
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type)

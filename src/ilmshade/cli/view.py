@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import click
 
-from .options import (check_ilm_parameters, describe_ilm, ilm_options, input_argument, quiet_option, read_input,
-                      reports_errors, say, terrain_options)
+from .options import (
+    check_ilm_parameters,
+    describe_ilm,
+    ilm_options,
+    input_argument,
+    quiet_option,
+    read_input,
+    reports_errors,
+    say,
+    terrain_options,
+)
 from .render import LOD_CHOICE, terrain_ilm
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds

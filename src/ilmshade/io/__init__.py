@@ -393,10 +393,10 @@ def check_output_path(path, overwrite: bool = False, formats=None) -> Path:
     >>> with tempfile.TemporaryDirectory() as d:
     ...     check_output_path(os.path.join(d, "shaded.tif")).name
     'shaded.tif'
-    >>> check_output_path("shaded.jpg")
+    >>> check_output_path("shaded.jpg")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ilmshade.errors.OutputError: shaded.jpg: cannot write '.jpg' files; the output must end in .tif or .tiff (GeoTIFF), .png or .npy
+    ilmshade.errors.OutputError: shaded.jpg: cannot write '.jpg' files; the output must end in .tif or .tiff ...
     """
     out = Path(os.fspath(path))
     suffix = out.suffix.lower()

@@ -12,10 +12,10 @@ import warnings
 
 import numpy as np
 import rasterio
+from rasterio._err import CPLE_BaseError  # what rasterio raises for some GDAL errors (not a RasterioError)
 from rasterio.enums import ColorInterp, MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import Window
-from rasterio._err import CPLE_BaseError  # what rasterio raises for some GDAL errors (not a RasterioError)
 
 from ..errors import OutputError, RasterReadError
 from ..terrain import flip_in_place, flip_transform, flip_window, orientation, orientation_note
@@ -571,10 +571,10 @@ def check_creation_options(user=None, *, cog: bool = False, dtype: str = "uint8"
     Examples
     --------
     >>> check_creation_options({"COMPRESS": "LZW"})
-    >>> check_creation_options({"COMPRESS": "NOPE"})
+    >>> check_creation_options({"COMPRESS": "NOPE"})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ilmshade.errors.OutputError: --co: GDAL's GeoTIFF driver does not accept the creation options ('NOPE' is an unexpected value for COMPRESS creation option of type string-select; COMPRESS=NOPE value not recognised, ignoring); check --co
+    ilmshade.errors.OutputError: --co: GDAL's GeoTIFF driver does not accept the creation options ('NOPE' is ...
     """
     if not user:
         return

@@ -3,7 +3,11 @@
 - :mod:`ilmshade.kernels.reference` — the plain numpy reference of the ray
   kernels (the ILM and its variants, sky-view factor, openness), obvious and
   vectorised: the oracle the tests hold every fast path to.
-- :mod:`ilmshade.kernels.ilm_numba` — the numba parallel ray kernel, the default.
+- :mod:`ilmshade.kernels.ilm_numba` — the numba parallel ray kernels (one
+  direction at a time, and opposite grid directions walked together), the default.
+- :mod:`ilmshade.kernels.horn` — Horn's gradient and Lambert in numpy (the
+  reference), :mod:`ilmshade.kernels.horn_numba` — the same as one numba pass.
+- :mod:`ilmshade.kernels.bytes_numba` — intensities to gdaldem's bytes.
 - :mod:`ilmshade.kernels.jit` — the one place JIT options are set.
 """
 

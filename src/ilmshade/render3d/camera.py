@@ -39,10 +39,10 @@ def check_distance(distance: float, scene_radius: float) -> float:
     --------
     >>> check_distance(500.0, 100.0)
     500.0
-    >>> check_distance(1e20, 100.0)
+    >>> check_distance(1e20, 100.0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: camera distance 1e+20 is more than 10,000 times the terrain's radius (100 ground units), where it would be lost from view; give a distance up to 1e+06, or none to see all of it
+    ValueError: camera distance 1e+20 is more than 10,000 times the terrain's radius (100 ground units), ...
     """
     if isinstance(distance, bool) or not isinstance(distance, (int, float, np.integer, np.floating)) \
             or not math.isfinite(distance) or distance <= 0:
@@ -165,7 +165,7 @@ class OrbitCamera:
     @classmethod
     def framing(cls, bounds, aspect: float = 4 / 3, *, azimuth: float = 180.0,
                 elevation: float = 40.0, fov_y: float = 35.0, margin: float = 0.92,
-                distance: float | None = None, points=None) -> "OrbitCamera":
+                distance: float | None = None, points=None) -> OrbitCamera:
         """A camera that sees all of a scene, as close as it can, centred in the picture.
 
         Parameters
@@ -289,12 +289,12 @@ class OrbitCamera:
 
     # --- moving it (each returns a new camera) ---------------------------------------------
 
-    def orbit(self, d_azimuth: float, d_elevation: float) -> "OrbitCamera":
+    def orbit(self, d_azimuth: float, d_elevation: float) -> OrbitCamera:
         """Turn around the target: azimuth and elevation change, in degrees."""
         elevation = min(max(self.elevation + d_elevation, -ELEVATION_LIMIT), ELEVATION_LIMIT)
         return replace(self, azimuth=(self.azimuth + d_azimuth) % 360.0, elevation=elevation)
 
-    def zoom(self, factor: float) -> "OrbitCamera":
+    def zoom(self, factor: float) -> OrbitCamera:
         """Move towards (factor < 1) or away from (factor > 1) the target.
 
         The distance stays within 1% and 20 times the scene radius.
@@ -305,7 +305,7 @@ class OrbitCamera:
         distance = min(max(self.distance * factor, 0.01 * r), 20.0 * r)
         return replace(self, distance=distance)
 
-    def pan(self, dx: float, dy: float) -> "OrbitCamera":
+    def pan(self, dx: float, dy: float) -> OrbitCamera:
         """Slide the target across the view by fractions of the view's height at the target.
 
         ``dx`` > 0 moves the scene content to the left (the camera to the
@@ -316,7 +316,7 @@ class OrbitCamera:
         target = np.asarray(self.target) + span * (dx * right + dy * up)
         return replace(self, target=tuple(float(v) for v in target))
 
-    def home(self) -> "OrbitCamera":
+    def home(self) -> OrbitCamera:
         """The camera as first made (what a "reset view" key gives back)."""
         return replace(self, **self._home)
 

@@ -217,7 +217,7 @@ class OffscreenRenderer:
             self.ctx.release()
         self.ctx = None
 
-    def __enter__(self) -> "OffscreenRenderer":
+    def __enter__(self) -> OffscreenRenderer:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -252,8 +252,8 @@ class TerrainViewer:
     def status_line(self) -> str:
         """The on-screen line: what is shown (and what is being computed), light, frame time."""
         s = self.settings
-        z, d, l = self._built_key[:3]  # what the terrain on screen was built with
-        ilm = f"ILM on (D={d}, L={_levels_text(l)})" if s.ilm else "ILM off"
+        z, d, levels = self._built_key[:3]  # what the terrain on screen was built with
+        ilm = f"ILM on (D={d}, L={_levels_text(levels)})" if s.ilm else "ILM off"
         if self.busy:
             jz, jd, jl = self._job_key[:3]
             ilm += (f" - computing D={jd}, L={_levels_text(jl)}" + (f", z x{jz:.3g}" if jz != z else "")
