@@ -269,3 +269,34 @@ def test_verify_rejects_a_truncated_geotiff(tmp_path):
     with pytest.raises(OutputError, match="incomplete"):
         geotiff.verify(cut)
     geotiff.verify(out)
+
+
+def test_signals_held_defers_sigterm_whichever_thread_the_kernel_hands_it_to():
+    # A process-directed signal goes to any thread that does not block it (numba's and GDAL's
+    # workers), and Python then runs the handler in the main thread: a signal mask on the
+    # main thread alone held nothing, and a temporary file could be left unnamed.
+    import signal
+    import threading
+    import time
+
+    from ilmshade.io.atomic import signals_held
+
+    order = []
+    stop = threading.Event()
+    worker = threading.Thread(target=stop.wait, daemon=True)  # a thread that blocks no signal
+    worker.start()
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: order.append("handled"))
+    try:
+        with signals_held():
+            os.kill(os.getpid(), signal.SIGTERM)
+            deadline = time.monotonic() + 0.5
+            while time.monotonic() < deadline and not order:
+                time.sleep(0.01)  # time for the handler to run, were it not held
+            order.append("block ended")
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline and len(order) < 2:
+            time.sleep(0.01)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        stop.set()
+    assert order == ["block ended", "handled"]

@@ -169,12 +169,24 @@ def signals_held() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    # Deferred in Python, not with a signal mask: a mask holds only the main thread's signals,
+    # and the kernel hands a process's signal to any thread that does not block it (numba's
+    # and GDAL's workers), whose C handler then has Python raise in the main thread all the same.
+    pending: list[int] = []
+
+    def record(signum, frame):
+        pending.append(signum)
+
+    # Only signals whose handler Python knows (getsignal is None for one set outside Python).
+    held = [signum for signum in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(signum) is not None]
+    previous = {signum: signal.signal(signum, record) for signum in held}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        for signum in dict.fromkeys(pending):  # now, under the handlers of before
+            signal.raise_signal(signum)
 
 
 def _umask() -> int:
