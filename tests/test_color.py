@@ -9,9 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from ilmshade.datasets import jacksboro_dem, mountains_and_valleys
-from ilmshade.errors import IlmshadeError
-from ilmshade.lighting import (
+from ilmshade.color import (
     HYPSOMETRIC_STOPS,
     NAMED_COLORS,
     ColorRamp,
@@ -21,6 +19,8 @@ from ilmshade.lighting import (
     read_color_relief,
     resolve_color,
 )
+from ilmshade.datasets import jacksboro_dem, mountains_and_valleys
+from ilmshade.errors import IlmshadeError
 
 
 def write_text(tmp_path, text, name="ramp.txt") -> pathlib.Path:
@@ -359,7 +359,8 @@ def test_grey_named_colours_match_gdaldem(gdaldem, tmp_path):
 def test_shade_color_in_blocks_equals_the_whole_grid_coloured_at_once():
     # 300 columns: 218 rows a block, so the grid is coloured in two blocks; percentages of the
     # ramp must still refer to the whole grid's min..max.
-    from ilmshade.lighting import COLOR_BLOCK_CELLS, hypsometric_ramp, shade, shade_color
+    from ilmshade.color import hypsometric_ramp
+    from ilmshade.lighting import COLOR_BLOCK_CELLS, shade, shade_color
 
     rng = np.random.default_rng(7)
     z = np.cumsum(rng.normal(size=(400, 300)), axis=0).astype(np.float32)

@@ -17,9 +17,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from ilmshade.color import ColorRamp, gray_ramp
 from ilmshade.datasets import jacksboro_dem, mountains_and_valleys
 from ilmshade.kernels.horn import horn_gradient, lambert_kernel, light_vector
-from ilmshade.lighting import ColorRamp, combine, gray_ramp, lambert, shade, shade_color
+from ilmshade.lighting import combine, lambert, shade, shade_color
 from ilmshade.terrain import Heightmap
 
 

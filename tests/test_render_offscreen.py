@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from conftest import require
+from ilmshade.color import ColorRamp
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.ilm import intensity_level_map
-from ilmshade.lighting import ColorRamp
 from ilmshade.render3d import scene as scene_module
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.lod import terrain_geometry

@@ -348,10 +348,10 @@ def check_light(azimuth, altitude, z_factor) -> tuple[float, float]:
     ...
     ValueError: altitude must be in [0, 90] degrees above the horizon (90 = overhead); got 95
     """
-    from .lighting import _check_altitude, _check_azimuth
+    from .validation import check_altitude, check_azimuth
 
     as_grid(np.zeros((1, 1)), None, z_factor)  # raises for a bad z_factor
-    return _check_azimuth(azimuth), _check_altitude(altitude)
+    return check_azimuth(azimuth), check_altitude(altitude)
 
 
 def _warm_up(hm, cues, azimuth, altitude, z_factor) -> None:

@@ -234,7 +234,7 @@ class WindowProduct:
         """
         if not self.needs_height_range:
             return self
-        from .lighting import ColorRamp
+        from .color import ColorRamp
 
         values, colors = self.ramp.resolve((low, high))
         stops = [(float(v), tuple(int(c) for c in rgba)) for v, rgba in zip(values, colors)]
@@ -587,9 +587,10 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_fa
                                 altitude=altitude, strength=strength, z_factor=z_factor,
                                 backend=backend).validate()
         return grid.wrap(grid.compute(product), "shade", "shaded intensity (Lambert × ILM)")
-    from .lighting import _check_strength, combine
+    from .lighting import combine
+    from .validation import check_strength
 
-    strength = _check_strength(strength)
+    strength = check_strength(strength)
     light = grid.compute(WindowProduct("lambert", azimuth=azimuth, altitude=altitude,
                                        z_factor=z_factor).validate())
     level = ilm.data if is_lazy(ilm) and not _is_dask(ilm) else ilm

@@ -111,8 +111,8 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
       ilmshade orbit dem.tif turn.gif --size 480 360
       ilmshade orbit dem.tif turn.mp4 --frames 240 -z 2 --color hypsometric
     """
+    from ..color import resolve_color
     from ..io.atomic import atomic_output
-    from ..lighting import resolve_color
     from ..render3d.lod import terrain_geometry
     from ..render3d.offscreen import OffscreenRenderer, create_context
     from ..render3d.scene import Shading

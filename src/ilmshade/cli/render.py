@@ -178,7 +178,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     check_media_output(input, output, {".png": "PNG"}, overwrite)
     check_ilm_parameters(ilm_params)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
-    from ..lighting import resolve_color
+    from ..color import resolve_color
 
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)

@@ -64,13 +64,14 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
       ilmshade shade county_lidar.tif shaded.tif --chunks 2048 --scheduler local:4
     """
     from .. import lighting
+    from ..color import resolve_color
     from ..ilm import intensity_level_map
     from ..io import write_raster
 
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type)
     check_ilm_parameters(ilm_params)
-    ramp = None if color == "gray" else lighting.resolve_color(color)
+    ramp = None if color == "gray" else resolve_color(color)
     plan, hm = open_input(
         input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, **ilm_params),
         chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,

@@ -147,7 +147,7 @@ def ramp_colors(color, height_range) -> np.ndarray:
     >>> ramp_colors("gray", (0.0, 1.0))[[0, -1]].tolist()
     [[1.0, 1.0, 1.0], [1.0, 1.0, 1.0]]
     """
-    from ..lighting import resolve_color
+    from ..color import resolve_color
 
     ramp = resolve_color(color)
     low, high = (float(v) for v in height_range)
@@ -231,7 +231,7 @@ class TerrainScene:
         What to draw.
     color : str, path or ColorRamp
         ``"gray"`` (white), ``"hypsometric"``, a color-relief file or a
-        ColorRamp (see :func:`ilmshade.lighting.resolve_color`).
+        ColorRamp (see :func:`ilmshade.color.resolve_color`).
     lod_tolerance : float
         Screen-space error of the tiled path, pixels.
     anisotropy : float, optional
