@@ -331,14 +331,19 @@ def test_hillshade_streamed_in_tiles_equals_in_memory(dem, tmp_path):
 
 
 def test_cli_ilm_options_are_the_libraries_parameters():
+    import dataclasses
     import inspect
 
-    from ilmshade.cli import options
     from ilmshade.ilm import ILM_PARAMETERS, check_parameters, ray_plan
+    from ilmshade.params import IlmParams
 
-    assert options.ILM_PARAMETERS == ILM_PARAMETERS
+    assert ILM_PARAMETERS == tuple(f.name for f in dataclasses.fields(IlmParams))
     assert set(ILM_PARAMETERS) == set(inspect.signature(ray_plan).parameters) - {"shape"}
     assert set(ILM_PARAMETERS) == set(inspect.signature(check_parameters).parameters)
+    # Every ILM option of the command line is a field, under the same name.
+    ilm_command = main.commands["ilm"]
+    option_names = {p.name for p in ilm_command.params}
+    assert set(ILM_PARAMETERS) <= option_names
 
 
 # --- the command-line process's environment defaults ------------------------------------------

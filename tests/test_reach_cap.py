@@ -21,6 +21,7 @@ from click.testing import CliRunner
 from ilmshade.cli import main
 from ilmshade.ilm import MAX_REACH, RULE_MODES, check_parameters, intensity_level_map, ray_plan, run_plan
 from ilmshade.kernels.reference import rays_reference
+from ilmshade.params import IlmParams
 from ilmshade.terrain import as_grid
 from ilmshade.tiled import WindowProduct
 
@@ -97,8 +98,8 @@ def test_large_levels_on_a_small_raster_are_quick(heights):
 
 
 def test_halo_is_cut_for_tiles_and_dask(heights, tmp_path):
-    assert WindowProduct("ilm", levels=5000).halo_for((50, 60)) == 59
-    assert WindowProduct("ilm", levels=5).halo_for((50, 60)) == 5
+    assert WindowProduct("ilm", IlmParams(levels=5000)).halo_for((50, 60)) == 59
+    assert WindowProduct("ilm", IlmParams(levels=5)).halo_for((50, 60)) == 5
     assert WindowProduct("lambert").halo_for((50, 60)) == 1
 
     import dask.array as da  # the test extra installs it: never skipped

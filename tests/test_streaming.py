@@ -13,6 +13,7 @@ from ilmshade import tiled
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.io import limits
+from ilmshade.params import IlmParams
 
 NODATA = -9999.0
 
@@ -226,7 +227,7 @@ def test_streaming_refusals(geo_dem, tmp_path):
 
 def test_stream_raster_reports_progress_over_tiles(geo_dem, tmp_path):
     source = tiled.open_source(geo_dem)
-    product = tiled.WindowProduct("ilm", levels=3).validate()
+    product = tiled.WindowProduct("ilm", IlmParams(levels=3)).validate()
     seen = []
     summary = tiled.stream_raster(source, tmp_path / "p.tif", product, chunks=128, output_type="float32",
                                   progress=lambda done, total: seen.append((done, total)))

@@ -17,6 +17,7 @@ import pytest
 
 from conftest import require
 from ilmshade.datasets import mountains_and_valleys
+from ilmshade.params import IlmParams
 from ilmshade.render3d import viewer as viewer_module
 from ilmshade.render3d.offscreen import headless_unavailable
 from ilmshade.render3d.scene import BACKGROUND
@@ -48,7 +49,8 @@ def headless_window(keys=None):
 def viewer():
     require_viewer()
     wnd = headless_window()
-    view = TerrainViewer(wnd, mountains_and_valleys(40), ViewerSettings(levels=3, light_altitude=90))
+    settings = ViewerSettings(ilm_params=IlmParams(levels=3), light_altitude=90)
+    view = TerrainViewer(wnd, mountains_and_valleys(40), settings)
     yield view
     view.release()
     wnd.destroy()
@@ -116,7 +118,7 @@ def test_ilm_and_z_factor_change_in_the_background(viewer):
     viewer.wait(timeout=60)
     frame(viewer)
     s = viewer.settings
-    assert (s.levels, s.directions, s.z_factor) == (4, 16, 1.25)
+    assert (s.ilm_params.levels, s.ilm_params.directions, s.z_factor) == (4, 16, 1.25)
     assert viewer.scene.geometry.z_factor == 1.25
     assert viewer.scene.geometry.positions[:, 2].max() == pytest.approx(1.25 * z_before, rel=1e-6)
     assert "ILM on (D=16, L=4)" in viewer.status_line() and "z x1.25" in viewer.status_line()
@@ -126,7 +128,7 @@ def test_ilm_and_z_factor_change_in_the_background(viewer):
     viewer.act("levels_down")
     viewer.act("levels_down")  # stops at 1
     viewer.wait(timeout=60)
-    assert viewer.settings.levels == 1 and viewer.scene.geometry.z_factor == 1.0
+    assert viewer.settings.ilm_params.levels == 1 and viewer.scene.geometry.z_factor == 1.0
 
 
 def test_drawing_goes_on_while_the_ilm_is_computed(viewer, monkeypatch):
@@ -146,13 +148,14 @@ def test_drawing_goes_on_while_the_ilm_is_computed(viewer, monkeypatch):
     assert viewer.busy and elapsed < 5  # five frames drawn while the job waits
     release.set()
     viewer.wait(timeout=30)
-    assert not viewer.busy and viewer.settings.levels == 4
+    assert not viewer.busy and viewer.settings.ilm_params.levels == 4
 
 
 def test_a_failing_setting_is_reported_on_screen(monkeypatch):
     require_viewer()
     wnd = headless_window()
-    view = TerrainViewer(wnd, mountains_and_valleys(24), ViewerSettings(levels=2, weights="0.6,0.4"))
+    settings = ViewerSettings(ilm_params=IlmParams(levels=2, weights="0.6,0.4"))
+    view = TerrainViewer(wnd, mountains_and_valleys(24), settings)
     try:
         before = view.scene.geometry
         view.act("levels_up")  # three levels, two weights
@@ -172,7 +175,7 @@ def test_key_callback_and_mouse(monkeypatch):
     keys = type("NamedKeys", (BaseKeys,), {name: name for name, _, _ in KEYS}
                 | {"ACTION_PRESS": "press", "ACTION_RELEASE": "release"})
     wnd = headless_window(keys)
-    view = TerrainViewer(wnd, mountains_and_valleys(24), ViewerSettings(levels=2))
+    view = TerrainViewer(wnd, mountains_and_valleys(24), ViewerSettings(ilm_params=IlmParams(levels=2)))
     try:
         wnd.key_event_func("I", "press", KeyModifiers())
         assert view.settings.ilm is False

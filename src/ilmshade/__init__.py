@@ -28,6 +28,7 @@ _EXPORTS = {
     "resolve_cellsize": "ilmshade.terrain",
     "intensity_level_map": "ilmshade.ilm",
     "resolve_weights": "ilmshade.ilm",
+    "IlmParams": "ilmshade.params",
     "lambert": "ilmshade.lighting",
     "shade": "ilmshade.lighting",
     "shade_color": "ilmshade.lighting",

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels import STEPS_4, STEPS_8
+from .params import ILM_PARAMETERS, IlmParams, resolve_params  # noqa: F401  (re-exported)
 from .terrain import as_grid
 
 #: Weight presets: name → function of L giving unnormalised w_1..w_L.
@@ -53,8 +54,8 @@ SPARSE_BLOCKERS = 2
 #: the axes and diagonals land exactly on cells (cos 90° is 6e-17, not 0).
 SNAP = 1e-9
 
-#: The ILM's parameters beside the heights: the keywords :func:`ray_plan` takes.
-ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
+#: The ILM's parameters beside the heights, ``ILM_PARAMETERS`` (from :mod:`ilmshade.params`),
+#: are the keywords :func:`ray_plan` takes and the fields of :class:`~ilmshade.params.IlmParams`.
 
 #: Farthest a ray may look, in cells (levels × step): checked before any array is
 #: built, so an absurd ``-L`` is refused at once (``-L 1000000000`` took 44 s and
@@ -508,7 +509,8 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
                         cellsize=None, z_factor: float = 1.0, *, rule: str = "height",
                         step: float = 1.0, sampling: str = "auto", backend: str = "numba",
                         skip="auto",
-                        progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+                        progress: Callable[[int, int], None] | None = None,
+                        params: IlmParams | None = None) -> np.ndarray:
     """The Intensity Level Map of a heightmap (SPEC §2, equations 2–5, and §6).
 
     Parameters
@@ -549,6 +551,9 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
         result is the same either way (numba backend).
     progress : callable(done_rows, total_rows), optional
         Called as blocks of rows finish (numba backend).
+    params : IlmParams, optional
+        All six ILM parameters as one value (:class:`ilmshade.params.IlmParams`),
+        instead of ``directions`` … ``sampling``; giving both is an error.
 
     Returns
     -------
@@ -574,18 +579,19 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     """
     from .tiled import is_lazy
 
+    params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
+                            step=step, sampling=sampling)
     if is_lazy(z):
         from . import tiled
 
-        return tiled.intensity_level_map(z, directions, levels, weights, cellsize, z_factor,
-                                         rule=rule, step=step, sampling=sampling, backend=backend)
-    check_parameters(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+        return tiled.intensity_level_map(z, cellsize=cellsize, z_factor=z_factor, backend=backend,
+                                         params=params)
+    params.validate()
     check_backend(backend)
     if skip not in ("auto", True, False):
         raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     heights, dy, dx = as_grid(z, cellsize, z_factor)
-    plan = ray_plan(directions, levels, weights, rule=rule, step=step, sampling=sampling,
-                    shape=heights.shape)
+    plan = params.plan(shape=heights.shape)
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
                     progress=progress)
 

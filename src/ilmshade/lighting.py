@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .color import resolve_color
+from .params import IlmParams, resolve_params
 from .terrain import Heightmap, as_grid, float_heights
 from .validation import check_altitude, check_azimuth, check_strength
 
@@ -186,7 +187,8 @@ def _combine_into(light: np.ndarray, level: np.ndarray, strength: float) -> np.n
 def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
           z_factor: float = 1.0, *, directions: int = 8, levels=5, weights="uniform",
           rule: str = "height", step: float = 1.0, sampling: str = "auto",
-          strength: float = 1.0, ilm=None, backend: str = "numba") -> np.ndarray:
+          strength: float = 1.0, ilm=None, backend: str = "numba",
+          params: IlmParams | None = None) -> np.ndarray:
     """Shaded intensity with depth: Lambert × ILM (SPEC §3, §4).
 
     Parameters
@@ -210,6 +212,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
         computing one.
     backend : {"numba", "numpy"}
         The ILM backend (when ``ilm`` is not given).
+    params : IlmParams, optional
+        The ILM parameters as one value, instead of ``directions`` … ``sampling``.
 
     Returns
     -------
@@ -233,12 +237,13 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     """
     from .tiled import is_lazy
 
+    params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
+                            step=step, sampling=sampling)
     if is_lazy(z):
         from . import tiled
 
-        return tiled.shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
-                           levels=levels, weights=weights, rule=rule, step=step,
-                           sampling=sampling, strength=strength, ilm=ilm, backend=backend)
+        return tiled.shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, ilm=ilm,
+                           backend=backend, params=params)
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
@@ -250,9 +255,9 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
                 f"ilm must have the heightmap's shape {heights.shape}; got {level.shape}"
             )
     else:
-        from .ilm import check_backend, check_parameters, intensity_level_map
+        from .ilm import check_backend, intensity_level_map
 
-        check_parameters(directions, levels, weights, rule=rule, step=step, sampling=sampling)
+        params.validate()
         check_backend(backend)
     if ilm is None and strength == 0.0:
         # Lambert alone: the ILM would be multiplied by zero.
@@ -260,9 +265,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     elif ilm is None:
 
         # Heights already carry z_factor; pass the per-row cell sizes as they are.
-        level = intensity_level_map(heights, directions=directions, levels=levels,
-                                    weights=weights, cellsize=(dy, dx), z_factor=1.0, rule=rule,
-                                    step=step, sampling=sampling, backend=backend)
+        level = intensity_level_map(heights, cellsize=(dy, dx), z_factor=1.0, backend=backend,
+                                    params=params)
     from .kernels.horn import lambert_kernel
 
     light = lambert_kernel(heights, dy, dx, azimuth, altitude)
@@ -273,7 +277,7 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
                 cellsize=None, z_factor: float = 1.0, *, directions: int = 8, levels=5,
                 weights="uniform", rule: str = "height", step: float = 1.0,
                 sampling: str = "auto", strength: float = 1.0, ilm=None,
-                backend: str = "numba") -> np.ndarray:
+                backend: str = "numba", params: IlmParams | None = None) -> np.ndarray:
     """A colour per cell, by height, times the shaded intensity (SPEC §4).
 
     The ramp is evaluated at the true heights (before ``z_factor``);
@@ -289,7 +293,9 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
         channels), ``"hypsometric"`` (:func:`hypsometric_ramp`), the path of a
         GDAL color-relief text file, or a :class:`ColorRamp`
         (see :func:`resolve_color`).
-    azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step, sampling, strength, ilm, backend
+    azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step, sampling, strength, ilm
+        As for :func:`shade`.
+    backend, params
         As for :func:`shade`.
 
     Returns
@@ -316,9 +322,10 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     """
     ramp = resolve_color(color)
     heights = z.z if isinstance(z, Heightmap) else float_heights(z)
-    intensity = shade(z, azimuth, altitude, cellsize, z_factor, directions=directions,
-                      levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
-                      strength=strength, ilm=ilm, backend=backend)
+    params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
+                            step=step, sampling=sampling)
+    intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, ilm=ilm,
+                      backend=backend, params=params)
     # NaN cells: the intensity is NaN there, so all three channels are NaN.
     if not isinstance(intensity, np.ndarray):  # lazy intensity: one expression, kept lazy
         return (ramp(heights)[..., :3] * intensity[..., None]).astype(np.float32)

@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from .errors import IlmshadeError, OutputError, RasterReadError, RasterTooLargeError
+from .params import IlmParams, resolve_params
 from .terrain import flip_grid, flip_transform, orientation
 
 __all__ = [
@@ -149,8 +150,10 @@ class WindowProduct:
     ----------
     kind : {"ilm", "lambert", "shade"}
         What to compute.
-    directions, levels, weights, rule, step, sampling, backend
-        ILM parameters (see :func:`ilmshade.ilm.intensity_level_map`).
+    ilm : IlmParams
+        The ILM's parameters (:class:`ilmshade.params.IlmParams`).
+    backend : {"numba", "numpy"}
+        The ILM backend (see :func:`ilmshade.ilm.intensity_level_map`).
     azimuth, altitude, strength
         Light parameters (see :func:`ilmshade.lighting.shade`).
     z_factor : float
@@ -162,17 +165,12 @@ class WindowProduct:
 
     Examples
     --------
-    >>> WindowProduct("ilm", levels=7).halo, WindowProduct("lambert").halo
+    >>> WindowProduct("ilm", IlmParams(levels=7)).halo, WindowProduct("lambert").halo
     (7, 1)
     """
 
     kind: str
-    directions: int = 8
-    levels: Any = 5
-    weights: Any = "uniform"
-    rule: str = "height"
-    step: float = 1.0
-    sampling: str = "auto"
+    ilm: IlmParams = IlmParams()
     azimuth: float = 315.0
     altitude: float = 45.0
     strength: float = 1.0
@@ -187,9 +185,7 @@ class WindowProduct:
         """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for Horn."""
         if self.kind == "lambert" or (self.kind == "shade" and self.strength == 0.0):
             return 1
-        from .ilm import ray_plan
-
-        return max(1, ray_plan(**self.ilm_parameters).reach)
+        return max(1, self.ilm.plan().reach)
 
     def halo_for(self, shape) -> int:
         """:attr:`halo` on a grid of ``shape``: never more than the grid's longer side.
@@ -201,21 +197,12 @@ class WindowProduct:
 
         Examples
         --------
-        >>> WindowProduct("ilm", levels=5000).halo_for((50, 60))
+        >>> WindowProduct("ilm", IlmParams(levels=5000)).halo_for((50, 60))
         59
         """
         if self.kind == "lambert" or (self.kind == "shade" and self.strength == 0.0):
             return 1
-        from .ilm import ray_plan
-
-        return max(1, ray_plan(**self.ilm_parameters, shape=shape).reach)
-
-    @property
-    def ilm_parameters(self) -> dict:
-        """The ILM's parameters, as keywords of :func:`ilmshade.ilm.intensity_level_map`."""
-        from .ilm import ILM_PARAMETERS
-
-        return {name: getattr(self, name) for name in ILM_PARAMETERS}
+        return max(1, self.ilm.plan(shape=shape).reach)
 
     @property
     def bands(self) -> int:
@@ -254,14 +241,14 @@ class WindowProduct:
         if self.kind == "ilm":
             from .ilm import intensity_level_map as ilm
 
-            return ilm(heights, **self.ilm_parameters, cellsize=cellsize, z_factor=self.z_factor,
-                       backend=self.backend)
+            return ilm(heights, cellsize=cellsize, z_factor=self.z_factor, backend=self.backend,
+                       params=self.ilm)
         from . import lighting
 
         if self.kind == "lambert":
             return lighting.lambert(heights, self.azimuth, self.altitude, cellsize=cellsize,
                                     z_factor=self.z_factor)
-        common = dict(cellsize=cellsize, z_factor=self.z_factor, **self.ilm_parameters,
+        common = dict(cellsize=cellsize, z_factor=self.z_factor, params=self.ilm,
                       strength=self.strength, backend=self.backend)
         if self.ramp is None:
             return lighting.shade(heights, self.azimuth, self.altitude, **common)
@@ -503,7 +490,7 @@ def _nodata_of(arr) -> float | None:
 
 def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform", cellsize=None,
                         z_factor: float = 1.0, *, rule: str = "height", step: float = 1.0,
-                        sampling: str = "auto", backend: str = "numba"):
+                        sampling: str = "auto", backend: str = "numba", params: IlmParams | None = None):
     """The ILM of a dask array or DataArray, lazily (see :func:`ilmshade.ilm.intensity_level_map`).
 
     Parameters
@@ -512,7 +499,7 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform", cel
         Heights, 2-D (a DataArray may also be one band: ``(band, y, x)``);
         NaN is nodata, and so is a DataArray's nodata value
         (``rio.nodata`` / ``_FillValue``).
-    directions, levels, weights, z_factor, rule, step, sampling, backend
+    directions, levels, weights, z_factor, rule, step, sampling, backend, params
         As for :func:`ilmshade.ilm.intensity_level_map`.
     cellsize : optional
         Overrides the cell size; default, for a DataArray, from its
@@ -536,9 +523,9 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform", cel
     >>> np.array_equal(lazy.compute(), in_memory(z, levels=3), equal_nan=True)
     True
     """
-    product = WindowProduct("ilm", directions=directions, levels=levels, weights=weights,
-                            rule=rule, step=step, sampling=sampling, z_factor=z_factor,
-                            backend=backend).validate()
+    params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
+                            step=step, sampling=sampling)
+    product = WindowProduct("ilm", params, z_factor=z_factor, backend=backend).validate()
     grid = _LazyGrid.of(z, cellsize)
     return grid.wrap(grid.compute(product), "ilm", "Intensity Level Map")
 
@@ -565,7 +552,7 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_
 def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_factor: float = 1.0, *,
           directions: int = 8, levels=5, weights="uniform", rule: str = "height",
           step: float = 1.0, sampling: str = "auto", strength: float = 1.0, ilm=None,
-          backend: str = "numba"):
+          backend: str = "numba", params: IlmParams | None = None):
     """Lambert × ILM of a dask array or DataArray, lazily (see :func:`ilmshade.lighting.shade`).
 
     Without ``ilm``, one overlap (halo L) computes both per block. With a
@@ -582,10 +569,10 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_fa
     """
     grid = _LazyGrid.of(z, cellsize)
     if ilm is None:
-        product = WindowProduct("shade", directions=directions, levels=levels, weights=weights,
-                                rule=rule, step=step, sampling=sampling, azimuth=azimuth,
-                                altitude=altitude, strength=strength, z_factor=z_factor,
-                                backend=backend).validate()
+        params = resolve_params(params, directions=directions, levels=levels, weights=weights,
+                                rule=rule, step=step, sampling=sampling)
+        product = WindowProduct("shade", params, azimuth=azimuth, altitude=altitude, strength=strength,
+                                z_factor=z_factor, backend=backend).validate()
         return grid.wrap(grid.compute(product), "shade", "shaded intensity (Lambert × ILM)")
     from .lighting import combine
     from .validation import check_strength

@@ -6,7 +6,6 @@ import click
 
 from .options import (
     check_ilm_parameters,
-    describe_ilm,
     ilm_options,
     input_argument,
     open_input,
@@ -63,20 +62,20 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
                    output_type=output_type)
     check_ilm_parameters(ilm_params)
     plan, hm = open_input(
-        input, output, warm_up=lambda cells: intensity_level_map(cells, **ilm_params),
+        input, output, warm_up=lambda cells: intensity_level_map(cells, params=ilm_params),
         chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
         cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, **ilm_params, z_factor=z_factor)
-        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, {describe_ilm(ilm_params)}, "
+            quiet=quiet, ilm_params=ilm_params, z_factor=z_factor)
+        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, {ilm_params.describe()}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
-        result = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
+        result = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
-    say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, {describe_ilm(ilm_params)}, "
+    say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, {ilm_params.describe()}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")

@@ -59,10 +59,6 @@ light_options = _compose(
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
 
-#: The ILM options' parameter names, as keywords of :func:`ilmshade.ilm.intensity_level_map`
-#: (the same as ``ilmshade.ilm.ILM_PARAMETERS``; spelled out here so ``--help`` imports no numpy).
-ILM_PARAMETERS = ("directions", "levels", "weights", "rule", "step", "sampling")
-
 _ilm_option_list = _compose(
     click.option("-D", "--directions", type=int, default=8, show_default=True,
                  help="Directions looked along: 8 (with diagonals) or 4 are the paper's grid "
@@ -89,29 +85,18 @@ _ilm_option_list = _compose(
 
 
 def ilm_options(fn):
-    """The ILM's options, handed to the command as one dict ``ilm_params`` (:data:`ILM_PARAMETERS`)."""
+    """The ILM's options, handed to the command as one :class:`~ilmshade.params.IlmParams`, ``ilm_params``.
+
+    (:mod:`ilmshade.params` imports no numpy, so ``--help`` stays fast.)
+    """
+    from ..params import ILM_PARAMETERS, IlmParams
 
     @functools.wraps(fn)
     def collect(*args, **kwargs):
-        kwargs["ilm_params"] = {name: kwargs.pop(name) for name in ILM_PARAMETERS}
-        levels = kwargs["ilm_params"]["levels"]
-        if isinstance(levels, str) and levels.strip().isdigit():
-            kwargs["ilm_params"]["levels"] = int(levels)
+        kwargs["ilm_params"] = IlmParams(**{name: kwargs.pop(name) for name in ILM_PARAMETERS})
         return fn(*args, **kwargs)
 
     return _ilm_option_list(collect)
-
-
-def describe_ilm(params: dict) -> str:
-    """``D=8, L=5`` and whatever else differs from the paper's settings, for result lines."""
-    levels = params["levels"]
-    if not isinstance(levels, (int, str)):
-        levels = ",".join(map(str, levels))
-    text = f"D={params['directions']}, L={str(levels).replace(' ', '')}"
-    for name, paper in (("rule", "height"), ("step", 1.0), ("sampling", "auto")):
-        if params.get(name, paper) != paper:
-            text += f", {name} {params[name]:g}" if name == "step" else f", {name} {params[name]}"
-    return text
 
 
 output_options = _compose(
@@ -303,11 +288,9 @@ def read_input(path: Path, *, band, height_range, cellsize, scale):
                           cellsize=tuple(cellsize) if cellsize else None, scale=scale)
 
 
-def check_ilm_parameters(ilm_params: dict) -> None:
-    """Validate the ILM options before reading a possibly large input."""
-    from ..ilm import check_parameters
-
-    check_parameters(**ilm_params)
+def check_ilm_parameters(ilm_params) -> None:
+    """Validate the ILM options (an :class:`~ilmshade.params.IlmParams`) before reading a possibly large input."""
+    ilm_params.validate()
 
 
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
@@ -396,16 +379,18 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
 
 
 def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
-           cog: bool, overwrite: bool, scheduler, quiet: bool, **params):
+           cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, **light):
     """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
 
-    ``kind`` and ``params`` make the :class:`ilmshade.tiled.WindowProduct`.
-    Returns ``((rows, cols), summary)``.
+    ``kind``, ``ilm_params`` (an :class:`~ilmshade.params.IlmParams`) and
+    ``light`` (azimuth, altitude, strength, z_factor, ramp) make the
+    :class:`ilmshade.tiled.WindowProduct`. Returns ``((rows, cols), summary)``.
     """
+    from ..params import IlmParams
     from ..tiled import WindowProduct, stream_raster
 
     source, tile = plan
-    product = WindowProduct(kind, **params).validate()
+    product = WindowProduct(kind, ilm_params or IlmParams(), **light).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
         from ..tiled import fitting_chunks
 

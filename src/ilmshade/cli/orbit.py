@@ -6,7 +6,6 @@ import click
 
 from .options import (
     check_ilm_parameters,
-    describe_ilm,
     ilm_options,
     input_argument,
     output_argument,
@@ -155,6 +154,6 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
                     _write_gif(tmp, pictures, fps)
     finally:
         ctx.release()
-    lit = "Lambert" if no_ilm else f"Lambert × ILM ({describe_ilm(ilm_params)})"
+    lit = "Lambert" if no_ilm else f"Lambert × ILM ({ilm_params.describe()})"
     say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
                f"{view_caption(start, shading, lit)}")

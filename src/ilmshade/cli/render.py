@@ -13,7 +13,6 @@ import click
 from .options import (
     _compose,
     check_ilm_parameters,
-    describe_ilm,
     ilm_options,
     input_argument,
     output_argument,
@@ -110,14 +109,14 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     check_distance(distance, max(float(np.linalg.norm([width, depth, relief])) / 2.0, 1e-6))
 
 
-def terrain_ilm(hm, ilm_params: dict, z_factor, quiet, needed: bool = True):
+def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
     """The ILM of a heightmap with a progress bar, or None when it is not needed."""
     if not needed:
         return None
     from ..ilm import intensity_level_map
 
     with progress_bar("ILM", quiet) as progress:
-        return intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
+        return intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
 
 
 def view_caption(camera, shading, ilm_text: str) -> str:
@@ -189,11 +188,11 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
-            ilm_text = describe_ilm(ilm_params)
+            ilm_text = ilm_params.describe()
             if compare:
                 plain = renderer.render(camera, Shading(light_azimuth, light_altitude, ilm=False))
                 deep = renderer.render(camera, shading)
-                caption = view_caption(camera, shading, f"ILM {ilm_text}, {ilm_params['weights']}")
+                caption = view_caption(camera, shading, f"ILM {ilm_text}, {ilm_params.weights}")
                 figure_render_compare(plain, deep, output, title=hm.source or str(input),
                                       caption=caption, overwrite=overwrite)
                 what = "figure 4 (without and with ILM)"

@@ -6,7 +6,6 @@ import click
 
 from .options import (
     check_ilm_parameters,
-    describe_ilm,
     ilm_options,
     input_argument,
     light_options,
@@ -73,20 +72,20 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else resolve_color(color)
     plan, hm = open_input(
-        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, **ilm_params),
+        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, params=ilm_params),
         chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
         cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
         (rows, cols), summary = stream(
             plan, output, "shade", label="Shading tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, **ilm_params, azimuth=azimuth,
+            quiet=quiet, ilm_params=ilm_params, azimuth=azimuth,
             altitude=altitude, strength=strength, z_factor=z_factor, ramp=ramp)
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
-                   f"({describe_ilm(ilm_params)}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
+                   f"({ilm_params.describe()}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
-        ilm = intensity_level_map(hm, **ilm_params, z_factor=z_factor, progress=progress)
+        ilm = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
     if ramp is None:
         result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength, ilm=ilm)
         kind = "intensity"
@@ -97,4 +96,4 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
-               f"({describe_ilm(ilm_params)}, light {azimuth:g}°/{altitude:g}°)")
+               f"({ilm_params.describe()}, light {azimuth:g}°/{altitude:g}°)")

@@ -6,7 +6,6 @@ import click
 
 from .options import (
     check_ilm_parameters,
-    describe_ilm,
     ilm_options,
     input_argument,
     quiet_option,
@@ -88,14 +87,14 @@ def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_para
         check_display(window)  # before reading and computing anything
     except NoDisplayError as exc:
         raise click.ClickException(str(exc)) from None
-    weights = ilm_params["weights"]
+    weights = ilm_params.weights
     if weights.strip().lower() not in ("uniform", "linear", "inverse") and not quiet:
         # Explicit weights fit one L only.
-        click.echo("Warning: explicit --weights fit L = {levels} only; the L and K keys will report "
-                   "an error (use a preset: uniform, linear, inverse)".format(levels=ilm_params["levels"]),
+        click.echo(f"Warning: explicit --weights fit L = {ilm_params.levels} only; the L and K keys will report "
+                   "an error (use a preset: uniform, linear, inverse)",
                    err=True)
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
-                              strength=strength, z_factor=z_factor, color=color, **ilm_params)
+                              strength=strength, z_factor=z_factor, color=color, ilm_params=ilm_params)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
@@ -107,4 +106,4 @@ def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_para
     s = viewer.settings
     say(quiet, f"viewed {hm.shape[0]}×{hm.shape[1]} points for {viewer.frames} frames; last settings: "
                f"light {s.light_azimuth:g}°/{s.light_altitude:g}°, ILM {'on' if s.ilm else 'off'} "
-               f"({describe_ilm(s.ilm_parameters)}), z_factor {s.z_factor:.3g}")
+               f"({s.ilm_params.describe()}), z_factor {s.z_factor:.3g}")

@@ -24,10 +24,10 @@ import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
+from ..params import ILM_PARAMETERS, IlmParams
 from .camera import OrbitCamera
 from .scene import BACKGROUND, Shading, TerrainScene, load_program
 
@@ -75,9 +75,10 @@ def keys_help() -> str:
 class ViewerSettings:
     """Everything the keys change.
 
-    ``z_factor`` and the ILM's parameters (``directions``, ``levels``,
-    ``weights``, ``rule``, ``step``, ``sampling``) define the mesh and its
-    ILM (changing them starts a background job); the rest are uniforms.
+    ``z_factor`` and the ILM's parameters (``ilm_params``, an
+    :class:`~ilmshade.params.IlmParams`) define the mesh and its ILM
+    (changing them starts a background job); the rest are uniforms. ``ilm``
+    says whether the ILM is shown.
     """
 
     light_azimuth: float = 315.0
@@ -85,12 +86,7 @@ class ViewerSettings:
     ilm: bool = True
     strength: float = 1.0
     z_factor: float = 1.0
-    directions: int = 8
-    levels: Any = 5
-    weights: str = "uniform"
-    rule: str = "height"
-    step: float = 1.0
-    sampling: str = "auto"
+    ilm_params: IlmParams = IlmParams()
     color: str = "gray"
 
     @property
@@ -100,16 +96,8 @@ class ViewerSettings:
 
     @property
     def terrain_key(self) -> tuple:
-        """What the mesh and ILM depend on."""
-        return (self.z_factor, self.directions, self.levels, self.weights, self.rule, self.step,
-                self.sampling)
-
-    @property
-    def ilm_parameters(self) -> dict:
-        """Keywords of :func:`ilmshade.ilm.intensity_level_map`."""
-        from ..ilm import ILM_PARAMETERS
-
-        return {name: getattr(self, name) for name in ILM_PARAMETERS}
+        """What the mesh and ILM depend on: ``(z_factor, ilm_params)``."""
+        return (self.z_factor, self.ilm_params)
 
 
 def _levels_text(levels) -> str:
@@ -121,7 +109,7 @@ def _build(hm, settings: ViewerSettings, lod, tile_size):
     from ..ilm import intensity_level_map
     from .lod import terrain_geometry
 
-    ilm = intensity_level_map(hm, **settings.ilm_parameters, z_factor=settings.z_factor)
+    ilm = intensity_level_map(hm, z_factor=settings.z_factor, params=settings.ilm_params)
     return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size)
 
 
@@ -252,12 +240,12 @@ class TerrainViewer:
     def status_line(self) -> str:
         """The on-screen line: what is shown (and what is being computed), light, frame time."""
         s = self.settings
-        z, d, levels = self._built_key[:3]  # what the terrain on screen was built with
-        ilm = f"ILM on (D={d}, L={_levels_text(levels)})" if s.ilm else "ILM off"
+        z, built = self._built_key  # what the terrain on screen was built with
+        ilm = f"ILM on (D={built.directions}, L={_levels_text(built.levels)})" if s.ilm else "ILM off"
         if self.busy:
-            jz, jd, jl = self._job_key[:3]
-            ilm += (f" - computing D={jd}, L={_levels_text(jl)}" + (f", z x{jz:.3g}" if jz != z else "")
-                    + "...")
+            jz, job = self._job_key
+            ilm += (f" - computing D={job.directions}, L={_levels_text(job.levels)}"
+                    + (f", z x{jz:.3g}" if jz != z else "") + "...")
         if self.error:
             ilm += f" - {self.error}"
         fps = 1000.0 / self.frame_ms if self.frame_ms > 0 else 0.0
@@ -276,6 +264,10 @@ class TerrainViewer:
             raise ValueError(f"unknown viewer action {action!r}; known: {', '.join(self._actions)}") from None
 
     def _set(self, **changes) -> None:
+        """Change settings; the ILM's parameters by name (``levels=6``) change ``ilm_params``."""
+        ilm_changes = {name: changes.pop(name) for name in ILM_PARAMETERS if name in changes}
+        if ilm_changes:
+            changes["ilm_params"] = self.settings.ilm_params.replace(**ilm_changes)
         self.settings = replace(self.settings, **changes)
         self._start_job()
 
@@ -302,13 +294,13 @@ class TerrainViewer:
 
     def _toggle_directions(self):
         cycle = (4, 8, 16, 32)
-        current = self.settings.directions
+        current = self.settings.ilm_params.directions
         self._set(directions=cycle[(cycle.index(current) + 1) % 4] if current in cycle else 8)
 
     def _shift_levels(self, delta: int):
         from ..ilm import resolve_levels
 
-        scales = resolve_levels(self.settings.levels)
+        scales = resolve_levels(self.settings.ilm_params.levels)
         if min(scales) + delta < 1:
             return
         shifted = tuple(scale + delta for scale in scales)

@@ -1,0 +1,153 @@
+"""The ILM's parameters as one frozen value (SPEC §2 and §6): :class:`IlmParams`.
+
+The six parameters beside the heights — directions, levels, weights, rule,
+step, sampling — travel together from the command line to the kernels: the
+CLI builds one :class:`IlmParams` from its options, the public functions take
+one (``params=``, their keywords staying as a convenience), the tiled product
+and the viewer hold one, and it lays out the rays (:meth:`IlmParams.plan`). A
+new parameter is added here, once.
+
+Only the standard library is imported here, so the command line's ``--help``
+stays fast; validation imports :mod:`ilmshade.ilm` when it runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["IlmParams", "ILM_PARAMETERS", "resolve_params"]
+
+
+def _hashable(value: Any) -> Any:
+    """Lists and arrays of levels or weights as tuples of Python numbers; other values unchanged."""
+    if isinstance(value, (str, bytes, int, float)) or value is None:
+        return value
+    try:
+        items = list(value)
+    except TypeError:
+        return value
+    return tuple(item.item() if hasattr(item, "item") else item for item in items)
+
+
+@dataclass(frozen=True)
+class IlmParams:
+    """The Intensity Level Map's parameters beside the heights, validated, hashable.
+
+    Parameters
+    ----------
+    directions : int
+        D, the directions looked along (default 8; see
+        :func:`ilmshade.ilm.intensity_level_map`).
+    levels : int, tuple of int or str
+        L, the steps looked out (default 5), or several scales (``(5, 20, 80)``
+        or ``"5,20,80"``).
+    weights : str or tuple of float
+        ``"uniform"`` (default), ``"linear"``, ``"inverse"`` or L weights.
+    rule : {"height", "angle"}
+        Which levels count (default the paper's height rule).
+    step : float
+        Cells between levels along a ray (default 1).
+    sampling : {"auto", "every", "sparse"}
+        Every level, or sparse far levels (default auto).
+
+    Examples
+    --------
+    >>> p = IlmParams(levels=10)
+    >>> p.describe(), p == IlmParams(8, "10"), p.replace(rule="angle").describe()
+    ('D=8, L=10', True, 'D=8, L=10, rule angle')
+    >>> IlmParams(levels=0).validate()
+    Traceback (most recent call last):
+    ...
+    ValueError: levels must be at least 1; got 0
+    """
+
+    directions: int = 8
+    levels: Any = 5
+    weights: Any = "uniform"
+    rule: str = "height"
+    step: float = 1.0
+    sampling: str = "auto"
+
+    def __post_init__(self):
+        levels = _hashable(self.levels)
+        if isinstance(levels, str) and levels.strip().isdigit():
+            levels = int(levels)
+        object.__setattr__(self, "levels", levels)
+        object.__setattr__(self, "weights", _hashable(self.weights))
+
+    def keywords(self) -> dict:
+        """The parameters as keywords of :func:`ilmshade.ilm.ray_plan` (and the public functions)."""
+        return {name: getattr(self, name) for name in ILM_PARAMETERS}
+
+    def replace(self, **changes) -> IlmParams:
+        """A copy with some parameters changed."""
+        return dataclasses.replace(self, **changes)
+
+    def validate(self) -> IlmParams:
+        """Check every parameter without laying out the rays (cheap for any L); returns self.
+
+        Raises
+        ------
+        ValueError, TypeError
+            Naming the parameter and the accepted values (:func:`ilmshade.ilm.check_parameters`).
+        """
+        from .ilm import check_parameters
+
+        check_parameters(**self.keywords())
+        return self
+
+    def plan(self, shape=None):
+        """The rays (:func:`ilmshade.ilm.ray_plan`), cut to a grid of ``shape`` if given."""
+        from .ilm import ray_plan
+
+        return ray_plan(**self.keywords(), shape=shape)
+
+    def describe(self) -> str:
+        """``D=8, L=5`` and whatever else differs from the paper's settings, for result lines."""
+        levels = self.levels
+        if not isinstance(levels, (int, str)):
+            levels = ",".join(map(str, levels))
+        text = f"D={self.directions}, L={str(levels).replace(' ', '')}"
+        for name, paper in (("rule", "height"), ("step", 1.0), ("sampling", "auto")):
+            value = getattr(self, name)
+            if value != paper:
+                text += f", {name} {value:g}" if name == "step" else f", {name} {value}"
+        return text
+
+
+#: The parameters' names, in order: the fields of :class:`IlmParams`.
+ILM_PARAMETERS = tuple(f.name for f in dataclasses.fields(IlmParams))
+
+_DEFAULTS = IlmParams()
+
+
+def resolve_params(params: IlmParams | None, **keywords) -> IlmParams:
+    """The one value a public function computes with: ``params``, or one made of ``keywords``.
+
+    The keywords are the convenience spelling (``levels=10``); with ``params``
+    given, any keyword that differs from its default is refused, so no
+    parameter is silently dropped.
+
+    Examples
+    --------
+    >>> resolve_params(None, directions=4, levels=3).describe()
+    'D=4, L=3'
+    >>> resolve_params(IlmParams(levels=3), directions=8).describe()
+    'D=8, L=3'
+    >>> resolve_params(IlmParams(levels=3), levels=7)
+    Traceback (most recent call last):
+    ...
+    TypeError: give the ILM's parameters either as params= or as keywords, not both (levels=7)
+    """
+    if params is None:
+        return IlmParams(**keywords)
+    if not isinstance(params, IlmParams):
+        raise TypeError(f"params must be an IlmParams; got {type(params).__name__}")
+    given = {name: value for name, value in keywords.items()
+             if _hashable(value) != getattr(_DEFAULTS, name)}
+    if given:
+        listed = ", ".join(f"{name}={value!r}" for name, value in given.items())
+        raise TypeError(f"give the ILM's parameters either as params= or as keywords, not both ({listed})")
+    return params
