@@ -384,7 +384,7 @@ def test_the_warm_up_compiles_the_kernel_a_projected_raster_takes():
     from unittest import mock
 
     from ilmshade import lighting
-    from ilmshade.cli.options import warm_up_cells
+    from ilmshade.cli.pipeline import warm_up_cells
     from ilmshade.kernels import ilm_numba
 
     with mock.patch.object(ilm_numba, "paired_rows", wraps=ilm_numba.paired_rows) as paired, \

@@ -1,6 +1,6 @@
 """SIGTERM and SIGKILL at several moments leave no temporary file behind for long (issue 11, class 5).
 
-SIGTERM is caught by every command (``cli.options.reports_errors``): the run
+SIGTERM is caught by every command (``cli.pipeline.reports_errors``): the run
 unwinds as after Ctrl-C, removes its temporary output, leaves the old output
 byte-identical and exits 143 with one line. SIGKILL cannot be caught: its
 temporary file (named ``.NAME.ilmshade-PID-HOST-XXXXXXXX.tmp.SUFFIX``) stays

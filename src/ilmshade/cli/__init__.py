@@ -1,4 +1,8 @@
-"""The ``ilmshade`` command line: one module per command, shared options in :mod:`.options`."""
+"""The ``ilmshade`` command line: one module per command.
+
+The options the commands share are registered in :mod:`.options`; what every command does
+around its work (errors, signals, progress, reading IN, checking OUT, streaming) is :mod:`.pipeline`.
+"""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import reports_errors
+from .pipeline import reports_errors
 
 
 @click.command("bench")

@@ -7,16 +7,8 @@ from pathlib import Path
 
 import click
 
-from .options import (
-    input_argument,
-    prepare_output,
-    progress_bar,
-    quiet_option,
-    read_input,
-    reports_errors,
-    say,
-    terrain_options,
-)
+from .options import input_argument, quiet_option, terrain_options
+from .pipeline import prepare_output, progress_bar, read_input, reports_errors, say
 
 #: What every run writes into OUTDIR besides one PNG per panel.
 REPORTS = ("contact_sheet.png", "scores.md", "scores.csv")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from .options import quiet_option, reports_errors, say
+from .options import quiet_option
+from .pipeline import reports_errors, say
 
 #: Output files per terrain: figure number → file name suffix.
 FIGURES = {1: "fig1_lambert_vs_ilm", 3: "fig3_heightmap_vs_ilm", 5: "fig5_profile"}

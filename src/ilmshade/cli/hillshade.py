@@ -7,18 +7,14 @@ import click
 from .options import (
     input_argument,
     light_options,
-    open_input,
     output_argument,
     output_options,
     output_type_option,
-    prepare_output,
     quiet_option,
-    reports_errors,
-    say,
-    stream,
     streaming_options,
     terrain_options,
 )
+from .pipeline import open_input, prepare_output, reports_errors, say, stream
 
 
 @click.command("hillshade")

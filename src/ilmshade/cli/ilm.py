@@ -5,22 +5,16 @@ from __future__ import annotations
 import click
 
 from .options import (
-    check_ilm_parameters,
     ilm_options,
     input_argument,
-    open_input,
     output_argument,
     output_options,
     output_type_option,
-    prepare_output,
-    progress_bar,
     quiet_option,
-    reports_errors,
-    say,
-    stream,
     streaming_options,
     terrain_options,
 )
+from .pipeline import check_ilm_parameters, open_input, prepare_output, progress_bar, reports_errors, say, stream
 
 
 @click.command("ilm")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import input_argument, reports_errors, terrain_options
+from .options import input_argument, terrain_options
+from .pipeline import reports_errors
 
 
 @click.command("info")

@@ -4,18 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import (
-    check_ilm_parameters,
-    ilm_options,
-    input_argument,
-    output_argument,
-    progress_bar,
-    quiet_option,
-    read_input,
-    reports_errors,
-    say,
-    terrain_options,
-)
+from .options import ilm_options, input_argument, output_argument, quiet_option, terrain_options
+from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
     LOD_CHOICE,
     camera_options,

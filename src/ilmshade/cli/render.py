@@ -10,20 +10,8 @@ from pathlib import Path
 
 import click
 
-from .options import (
-    _compose,
-    check_ilm_parameters,
-    ilm_options,
-    input_argument,
-    output_argument,
-    prepare_output,
-    progress_bar,
-    quiet_option,
-    read_input,
-    reports_errors,
-    say,
-    terrain_options,
-)
+from .options import _compose, ilm_options, input_argument, output_argument, quiet_option, terrain_options
+from .pipeline import check_ilm_parameters, prepare_output, progress_bar, read_input, reports_errors, say
 
 camera_options = _compose(
     click.option("--azimuth", type=float, default=180.0, show_default=True,

@@ -4,16 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import (
-    check_ilm_parameters,
-    ilm_options,
-    input_argument,
-    quiet_option,
-    read_input,
-    reports_errors,
-    say,
-    terrain_options,
-)
+from .options import ilm_options, input_argument, quiet_option, terrain_options
+from .pipeline import check_ilm_parameters, read_input, reports_errors, say
 from .render import LOD_CHOICE, terrain_ilm
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds

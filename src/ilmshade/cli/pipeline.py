@@ -1,0 +1,289 @@
+"""What every command does around its work: errors and signals, progress, reading IN, checking OUT, streaming.
+
+The option registry is :mod:`.options`; this module is the run pipeline the
+commands share. Only click and the standard library are imported at the top:
+the heavy modules are imported when a command runs, so ``ilmshade --help`` is fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import sys
+import warnings
+from pathlib import Path
+
+import click
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwinds like Ctrl-C (temporary outputs are removed), exit status 143."""
+
+
+#: Set by the first SIGTERM: later ones are ignored so they cannot cut the clean-up short.
+_terminating = False
+
+
+def _raise_terminated(signum, frame):
+    global _terminating
+    if not _terminating:
+        _terminating = True
+        raise Terminated
+
+
+@contextlib.contextmanager
+def interruptible_by_sigterm():
+    """Treat SIGTERM (``kill``, ``timeout``, batch schedulers) like Ctrl-C meanwhile.
+
+    When a run is stopped, its temporary output (which can be gigabytes) must
+    be removed as after Ctrl-C, not left behind. :func:`reports_errors` does
+    this for every command. Only the main thread can set signal handlers;
+    elsewhere this does nothing.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _published() -> list:
+    """The outputs published so far by this process (none if nothing has imported the writer)."""
+    atomic = sys.modules.get("ilmshade.io.atomic")
+    return list(atomic.PUBLISHED) if atomic is not None else []
+
+
+def reports_errors(fn):
+    """Turn bad input into one ``Error: ...`` line and a non-zero exit; show warnings as one line.
+
+    Warnings (for example "RGB converted to luminance") go to stderr unless
+    ``--quiet``. Ctrl-C exits with status 130 and SIGTERM with 143, after
+    removing the temporary outputs: outputs are written atomically, so
+    nothing half-written is left behind.
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        quiet = kwargs.get("quiet", False)
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if not quiet:
+                click.echo(f"Warning: {message}", err=True)
+
+        already = len(_published())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = show
+            try:
+                with interruptible_by_sigterm():
+                    return fn(*args, **kwargs)
+            except click.ClickException:
+                raise
+            except KeyboardInterrupt as exc:
+                terminated = isinstance(exc, Terminated)
+                written = _published()[already:]
+                done = (f"after writing {', '.join(map(str, written))}" if written
+                        else "no output was written")
+                click.echo(f"{'Terminated' if terminated else 'Interrupted'}: {done}.", err=True)
+                sys.exit(143 if terminated else 130)
+            except (ValueError, TypeError, OSError, MemoryError) as exc:
+                message = " ".join(str(exc).split()) or type(exc).__name__
+                raise click.ClickException(message) from exc
+
+    return wrapper
+
+
+@contextlib.contextmanager
+def progress_bar(label: str, quiet: bool):
+    """A ``callback(done, total)`` drawing a bar on a terminal; ``None`` when quiet or piped."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    bar = None
+    shown = 0
+    try:
+        def update(done, total):
+            nonlocal bar, shown
+            if bar is None:
+                bar = click.progressbar(length=total, label=label, file=sys.stderr)
+                bar.__enter__()
+            bar.update(done - shown)
+            shown = done
+        yield update
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+@contextlib.contextmanager
+def warming_up(work):
+    """Run ``work`` — the command's kernels on a few cells — in a background thread meanwhile.
+
+    The first call of any compiled kernel in a process costs about half a
+    second (numba loads its disk cache and starts LLVM), as much as reading
+    and shading a large raster takes. Reading spends most of its time in
+    GDAL with the GIL released, so the two overlap; the thread is joined when
+    the block ends, before the real computation starts. Errors in ``work``
+    are ignored: the real call reports them.
+    """
+    import threading
+
+    def quietly():
+        try:
+            work()
+        except Exception:  # noqa: BLE001 - the real call raises it where it can be reported
+            pass
+
+    thread = threading.Thread(target=quietly, name="ilmshade-warm-up", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        thread.join()
+
+
+def warm_up_cells():
+    """The few cells :func:`warming_up` computes on: float32, as most heightmaps are read.
+
+    A tilted plane of 64 × 3 cells, so the ILM takes the kernel a real
+    projected raster takes: the paired one (bands as tall as the reach, up to
+    L = 64), without skipping (a flat grid would be all skippable).
+    """
+    import numpy as np
+
+    return np.add.outer(np.arange(64), np.arange(3)).astype(np.float32)
+
+
+def say(quiet: bool, message: str) -> None:
+    """Print a result line to stdout unless ``--quiet``."""
+    if not quiet:
+        click.echo(message)
+
+
+def read_input(path: Path, *, band, height_range, cellsize, scale):
+    """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`)."""
+    from ..io import read_heightmap
+
+    return read_heightmap(path, band=band, height_range=height_range,
+                          cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+
+
+def check_ilm_parameters(ilm_params) -> None:
+    """Validate the ILM options (an :class:`~ilmshade.params.IlmParams`) before reading a possibly large input."""
+    ilm_params.validate()
+
+
+def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
+                   creation_options=None, cog: bool = False, output_type: str = "byte") -> None:
+    """Check OUT before any work: writable folder, supported format, not IN, not clobbering.
+
+    ``formats`` (extension → name) replaces the raster formats for other outputs.
+    ``creation_options`` (``--co``) are tried on a GeoTIFF in memory, so an
+    option GDAL would ignore is refused now, not after the computation.
+    """
+    from ..errors import OutputError
+    from ..io import check_output_path
+
+    if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
+        raise OutputError(f"{output_path} is also the input; write the result to another file")
+    check_output_path(output_path, overwrite=overwrite, formats=formats)
+    if creation_options and output_path.suffix.lower() in (".tif", ".tiff"):
+        from ..io.geotiff import check_creation_options
+
+        check_creation_options(creation_options, cog=cog,
+                               dtype="uint8" if output_type == "byte" else "float32")
+
+
+def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
+                   height_range, cellsize, scale, quiet: bool):
+    """Decide how IN is processed: ``None`` (read whole, in memory) or ``(source, chunks)`` to stream.
+
+    ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL raster
+    too large to hold comfortably in memory (more than half the available
+    memory, see :func:`ilmshade.io.limits.fits_comfortably`) streams, with a
+    note on stderr; anything else is read whole. ``chunks`` is None where
+    ``--chunks`` is not given: :func:`stream` then takes 2048-cell tiles, or
+    smaller ones where those would not fit in memory.
+    """
+    from ..errors import OutputError
+    from ..io.limits import format_bytes, processing_mode, too_large_to_stream_unasked
+    from ..tiled import WHOLE_FILE_SUFFIXES, open_source
+
+    explicit = chunks is not None or scheduler is not None or cog
+    terrain = dict(band=band, height_range=height_range,
+                   cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    if not explicit:
+        if input_path.suffix.lower() in WHOLE_FILE_SUFFIXES or not input_path.is_file():
+            return None  # read whole; the in-memory reader reports any problem
+        source = open_source(input_path, **terrain, warn=False)  # warned once, below or by the reader
+        rows, cols = source.shape
+        mode, need, available = processing_mode(rows, cols)
+        if mode == "memory":
+            return None
+        if mode == "refuse":
+            raise too_large_to_stream_unasked(rows, cols, need, available, what=str(input_path))
+        why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
+               f"memory, more than half of the {format_bytes(available)} available")
+        if output_path.suffix.lower() not in (".tif", ".tiff"):
+            raise OutputError(f"{why}; only GeoTIFF output can be streamed tile by tile: write a .tif")
+        if not quiet:
+            click.echo(f"Note: {why}: streaming it tile by tile (--chunks N to choose the tile side)",
+                       err=True)
+        source.warn()  # RGB to luminance, heights converted between units
+        return source, None  # the tile side: as large as fits, up to DEFAULT_CHUNKS (see stream)
+    flags = " / ".join(name for name, given in (("--chunks", chunks is not None), ("--cog", cog),
+                                                ("--scheduler", scheduler is not None)) if given)
+    if output_path.suffix.lower() not in (".tif", ".tiff"):
+        raise OutputError(f"{flags} stream{'s' * (' / ' not in flags)} into a GeoTIFF; "
+                          f"{output_path} must end in .tif or .tiff")
+    return open_source(input_path, **terrain), chunks
+
+
+
+def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, scheduler, cog, band,
+               height_range, cellsize, scale, quiet: bool):
+    """How IN is processed, and its Heightmap when it is read whole: ``(plan, hm)``.
+
+    ``plan`` is :func:`streaming_plan`'s: ``None`` to read IN whole (then
+    ``hm`` is its Heightmap), else the tiles to stream (``hm`` is None).
+    Meanwhile ``warm_up(cells)`` — the command's kernels on
+    :func:`warm_up_cells` — runs in the background (:func:`warming_up`).
+    """
+    with warming_up(lambda: warm_up(warm_up_cells())):
+        plan = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
+                              band=band, height_range=height_range, cellsize=cellsize, scale=scale,
+                              quiet=quiet)
+        hm = None if plan is not None else read_input(input_path, band=band, height_range=height_range,
+                                                       cellsize=cellsize, scale=scale)
+    return plan, hm
+
+
+def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
+           cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, **light):
+    """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
+
+    ``kind``, ``ilm_params`` (an :class:`~ilmshade.params.IlmParams`) and
+    ``light`` (azimuth, altitude, strength, z_factor, ramp) make the
+    :class:`ilmshade.tiled.WindowProduct`. Returns ``((rows, cols), summary)``.
+    """
+    from ..params import IlmParams
+    from ..tiled import WindowProduct, stream_raster
+
+    source, tile = plan
+    product = WindowProduct(kind, ilm_params or IlmParams(), **light).validate()
+    if tile is None:  # not given: the default, or smaller tiles where memory is tight
+        from ..tiled import fitting_chunks
+
+        tile = fitting_chunks(source.shape, product.halo_for(source.shape), scheduler)
+    with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
+        summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
+                                creation_options=creation_options, cog=cog, overwrite=overwrite,
+                                scheduler=scheduler, progress=progress)
+    return source.shape, summary
