@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .ilm import _check_int
 from .terrain import Heightmap, as_grid
+from .validation import whole_number
 
 __all__ = ["Cue", "CueResult", "CUE_KEYS", "relative_height", "spearman", "depth_score",
            "comparison_cues", "check_light", "compare_cues", "contact_sheet", "scores_table",
@@ -102,7 +102,7 @@ def relative_height(z, reach: int) -> np.ndarray:
     >>> float(rel[1, 1]), float(rel[0, 0]), bool(np.isnan(rel[0, 2]))
     (-7.875, 2.25, True)
     """
-    reach = _check_int("reach", reach, 1)
+    reach = whole_number("reach", reach, 1)
     heights = np.asarray(z.z if isinstance(z, Heightmap) else z, dtype=np.float64)
     if heights.ndim != 2:
         raise ValueError(f"heights must be a 2-D array; got {heights.ndim} dimension(s)")
@@ -309,9 +309,9 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     """
     from .ilm import MAX_DIRECTIONS, check_parameters, resolve_levels
 
-    directions = _check_int("directions", directions, 1)
-    levels = _check_int("levels", levels, 1)
-    sectors = _check_int("sectors", sectors, 1)
+    directions = whole_number("directions", directions, 1)
+    levels = whole_number("levels", levels, 1)
+    sectors = whole_number("sectors", sectors, 1)
     if sectors > MAX_DIRECTIONS:
         raise ValueError(f"sectors must be at most {MAX_DIRECTIONS}; got {sectors}")
     scales = resolve_levels((levels, 4 * levels, 16 * levels) if scales is None else scales,
@@ -410,7 +410,7 @@ def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor
     from .lighting import combine, lambert
 
     cues = comparison_cues(directions=directions, levels=levels, sectors=sectors, scales=scales)
-    reach = _check_int("reach", levels if reach is None else reach, 1)
+    reach = whole_number("reach", levels if reach is None else reach, 1)
     azimuth, altitude = check_light(azimuth, altitude, z_factor)
     heights = as_grid(hm)[0]
     relative = relative_height(heights, reach)

@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ilm import RayPlan, _check_int, check_backend, direction_vectors, run_plan
+from .ilm import RayPlan, check_backend, direction_vectors, run_plan
 from .terrain import as_grid
+from .validation import whole_number
 
 #: Horizon products and their kernel modes.
 PRODUCTS = {"svf": 2, "openness": 3}
@@ -44,8 +45,8 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
     >>> plan.row_off[1].tolist(), plan.samples
     ([1.0, 2.0], 2)
     """
-    directions = _check_int("directions", directions, 1)
-    radius = _check_int("radius", radius, 1)
+    directions = whole_number("directions", directions, 1)
+    radius = whole_number("radius", radius, 1)
     if sampling not in HORIZON_SAMPLINGS:
         raise ValueError(f"sampling must be one of {', '.join(HORIZON_SAMPLINGS)}; got {sampling!r}")
     if sampling == "every":

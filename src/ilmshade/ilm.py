@@ -16,7 +16,8 @@ import numpy as np
 
 from .kernels import STEPS_4, STEPS_8
 from .params import ILM_PARAMETERS, IlmParams, resolve_params  # noqa: F401  (re-exported)
-from .terrain import as_grid
+from .terrain import Heightmap, as_grid
+from .validation import whole_number
 
 #: Weight presets: name → function of L giving unnormalised w_1..w_L.
 WEIGHT_PRESETS: dict[str, Callable[[int], np.ndarray]] = {
@@ -97,14 +98,6 @@ SKIP_MIN_SAMPLES = 64
 PROGRESS_BLOCK_ROWS = 256
 
 
-def _check_int(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer; got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be at least {minimum}; got {value}")
-    return int(value)
-
-
 def resolve_weights(weights, levels: int) -> np.ndarray:
     """The level weights w_1..w_L as a float64 array.
 
@@ -135,7 +128,7 @@ def resolve_weights(weights, levels: int) -> np.ndarray:
     >>> resolve_weights("0.5,0.3,0.2", 3).tolist()
     [0.5, 0.3, 0.2]
     """
-    levels = _check_int("levels", levels, 1)
+    levels = whole_number("levels", levels, 1)
     if isinstance(weights, str):
         key = weights.strip().lower()
         if key in WEIGHT_PRESETS:
@@ -181,7 +174,7 @@ def direction_steps(directions: int) -> tuple[tuple[int, int], ...]:
     >>> direction_steps(4)
     ((0, 1), (1, 0), (0, -1), (-1, 0))
     """
-    directions = _check_int("directions", directions, 1)
+    directions = whole_number("directions", directions, 1)
     if directions not in DIRECTION_STEPS:
         raise ValueError(
             f"directions must be 4 or 8 for grid steps; got {directions} (other D are angle sectors: "
@@ -211,7 +204,7 @@ def direction_vectors(directions: int) -> np.ndarray:
     >>> direction_vectors(16)[1].round(4).tolist()  # east-south-east, 22.5° below east
     [0.4142, 1.0]
     """
-    directions = _check_int("directions", directions, 1)
+    directions = whole_number("directions", directions, 1)
     if directions > MAX_DIRECTIONS:
         raise ValueError(f"directions must be at most {MAX_DIRECTIONS}; got {directions}")
     angle = 2.0 * np.pi * np.arange(directions) / directions
@@ -239,9 +232,9 @@ def resolve_levels(levels, name: str = "levels") -> tuple[int, ...]:
                 "or several scales, e.g. 5,20,80"
             ) from None
     if isinstance(levels, (int, np.integer)) and not isinstance(levels, bool):
-        return (_check_int(name, levels, 1),)
+        return (whole_number(name, levels, 1),)
     try:
-        scales = [_check_int(name, value, 1) for value in levels]
+        scales = [whole_number(name, value, 1) for value in levels]
     except TypeError:
         raise TypeError(f"{name} must be an integer or a sequence of integers; got {levels!r}") from None
     if not scales:
@@ -420,7 +413,9 @@ def _farthest_in_grid(levels, step, shape) -> int | None:
     if shape is None:
         return None
     try:
-        longest = resolve_levels(levels)[-1] * float(step)
+        # One whole number of levels (the usual case) without resolve_levels' parsing.
+        top = levels if type(levels) is int and levels >= 1 else resolve_levels(levels)[-1]
+        longest = top * float(step)
         rows, cols = (int(n) for n in shape)
     except (TypeError, ValueError, OverflowError):
         return None
@@ -586,12 +581,12 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
 
         return tiled.intensity_level_map(z, cellsize=cellsize, z_factor=z_factor, backend=backend,
                                          params=params)
-    params.validate()
+    # The plan first (it validates every parameter, cheaply for any L), cut to the grid's shape.
+    plan = params.plan(shape=np.shape(z.z if isinstance(z, Heightmap) else z))
     check_backend(backend)
     if skip not in ("auto", True, False):
         raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     heights, dy, dx = as_grid(z, cellsize, z_factor)
-    plan = params.plan(shape=heights.shape)
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
                     progress=progress)
 

@@ -14,6 +14,7 @@ stays fast; validation imports :mod:`ilmshade.ilm` when it runs.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -93,16 +94,18 @@ class IlmParams:
         ValueError, TypeError
             Naming the parameter and the accepted values (:func:`ilmshade.ilm.check_parameters`).
         """
-        from .ilm import check_parameters
-
-        check_parameters(**self.keywords())
+        self.plan(shape=(1, 1))  # a plan cut to one cell: every check, no rays laid out
         return self
 
     def plan(self, shape=None):
         """The rays (:func:`ilmshade.ilm.ray_plan`), cut to a grid of ``shape`` if given."""
-        from .ilm import ray_plan
+        key = None if shape is None else tuple(shape)
+        try:
+            return _plan_of(self, key)
+        except TypeError:  # weights or levels that do not hash: laid out afresh
+            from .ilm import ray_plan
 
-        return ray_plan(**self.keywords(), shape=shape)
+            return ray_plan(**self.keywords(), shape=key)
 
     def describe(self) -> str:
         """``D=8, L=5`` and whatever else differs from the paper's settings, for result lines."""
@@ -121,6 +124,19 @@ class IlmParams:
 ILM_PARAMETERS = tuple(f.name for f in dataclasses.fields(IlmParams))
 
 _DEFAULTS = IlmParams()
+
+
+@functools.lru_cache(maxsize=128, typed=True)
+def _plan_of(params: IlmParams, shape):
+    """:meth:`IlmParams.plan`, remembered per value and shape (a call costs a dict look-up)."""
+    from .ilm import ray_plan
+
+    return ray_plan(**params.keywords(), shape=shape)
+
+
+@functools.lru_cache(maxsize=128, typed=True)
+def _params_of(directions, levels, weights, rule, step, sampling) -> IlmParams:
+    return IlmParams(directions, levels, weights, rule, step, sampling)
 
 
 def resolve_params(params: IlmParams | None, **keywords) -> IlmParams:
@@ -142,7 +158,11 @@ def resolve_params(params: IlmParams | None, **keywords) -> IlmParams:
     TypeError: give the ILM's parameters either as params= or as keywords, not both (levels=7)
     """
     if params is None:
-        return IlmParams(**keywords)
+        values = tuple(keywords.get(name, getattr(_DEFAULTS, name)) for name in ILM_PARAMETERS)
+        try:
+            return _params_of(*values)  # the same keywords, the same value, no new object
+        except TypeError:  # a list or array of levels or weights
+            return IlmParams(*values)
     if not isinstance(params, IlmParams):
         raise TypeError(f"params must be an IlmParams; got {type(params).__name__}")
     given = {name: value for name, value in keywords.items()

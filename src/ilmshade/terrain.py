@@ -107,6 +107,8 @@ def resolve_cellsize(cellsize: Any, rows: int) -> tuple[np.ndarray, np.ndarray]:
         size = float(cellsize)  # one number (the usual case): checked without array work
         if not (math.isfinite(size) and size > 0):
             raise ValueError(f"cell size dy must be a positive number of ground units; got {size:g}")
+        if not MIN_CELLSIZE <= size <= MAX_CELLSIZE:
+            raise ValueError(_cellsize_range_message("dy", size))
         return np.full(rows, size), np.full(rows, size)
     else:
         try:
@@ -128,13 +130,21 @@ def resolve_cellsize(cellsize: Any, rows: int) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError(
                 f"per-row cellsize {name} must have one value per row ({rows}); got shape {arr.shape}"
             )
-        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        # Two reductions: min and max carry NaN along, so they also find a NaN or an inf.
+        low, high = float(arr.min()), float(arr.max())
+        if not (math.isfinite(low) and math.isfinite(high) and low > 0):
             bad = arr[~(np.isfinite(arr) & (arr > 0))][0]
             raise ValueError(
                 f"cell size {name} must be a positive number of ground units; got {bad:g}"
             )
+        if not (MIN_CELLSIZE <= low and high <= MAX_CELLSIZE):
+            raise ValueError(_cellsize_range_message(name, low if low < MIN_CELLSIZE else high))
         out.append(np.ascontiguousarray(arr))
     return out[0], out[1]
+
+
+def _cellsize_range_message(name: str, value: float) -> str:
+    return f"cell size {name} must be within {MIN_CELLSIZE:g}..{MAX_CELLSIZE:g} ground units; got {value:g}"
 
 
 def cellsize_from_transform(transform, crs, rows: int, scale: float | None = None):
@@ -449,7 +459,7 @@ def as_grid(z, cellsize=None, z_factor: float = 1.0):
             and z_factor > 0):
         raise ValueError(f"z_factor must be a positive number; got {z_factor!r}")
     dy, dx = resolve_cellsize(cellsize, heights.shape[0])
-    check_magnitudes(heights, dy, dx, z_factor)
+    check_magnitudes(heights, z_factor)
     if z_factor != 1:
         heights = heights * heights.dtype.type(z_factor)
     return np.ascontiguousarray(heights), dy, dx
@@ -459,41 +469,37 @@ def as_grid(z, cellsize=None, z_factor: float = 1.0):
 #: kernels take: within them every square, slope and distance they form stays finite, in
 #: float32 too (|Δh|² + distance² ≤ 4·10³⁰ + (1.5·10⁶ levels · 10¹²)² < 3.4·10³⁸; Horn's
 #: slope ≤ 2·10¹⁵ / 10⁻¹² and its square in float64). Beyond them the results were NaN or
-#: 100% nodata (``-z 1e308``, ``--cellsize 1e-320``), so they are refused instead.
+#: 100% nodata (``-z 1e308``, ``--cellsize 1e-320``), so they are refused instead: the
+#: heights by :func:`check_magnitudes`, the cell sizes by :func:`resolve_cellsize`.
 MAX_HEIGHT = 1e15
 MIN_CELLSIZE = 1e-12
 MAX_CELLSIZE = 1e12
 
 
-def check_magnitudes(heights: np.ndarray, dy: np.ndarray, dx: np.ndarray, z_factor: float = 1.0) -> None:
-    """Refuse heights (times ``z_factor``) or cell sizes the kernels' arithmetic would overflow.
+def check_magnitudes(heights: np.ndarray, z_factor: float = 1.0) -> None:
+    """Refuse heights (times ``z_factor``) the kernels' arithmetic would overflow.
 
     Heights must be finite (NaN is nodata) and, after ``z_factor``, within
-    ±:data:`MAX_HEIGHT`; cell sizes within :data:`MIN_CELLSIZE` ..
-    :data:`MAX_CELLSIZE`. Two reductions over the heights, no copy.
+    ±:data:`MAX_HEIGHT` (cell sizes are held within :data:`MIN_CELLSIZE` ..
+    :data:`MAX_CELLSIZE` by :func:`resolve_cellsize`). Two reductions over the
+    heights, no copy.
 
     Raises
     ------
     ValueError
-        Naming the z-factor (``-z``) and the largest height, or the cell size.
+        Naming the z-factor (``-z``) and the largest height.
 
     Examples
     --------
-    >>> check_magnitudes(np.array([[1.0, 250.0]]), np.ones(1), np.ones(1), 1e308)  # doctest: +ELLIPSIS
+    >>> check_magnitudes(np.array([[1.0, 250.0]]), 1e308)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     ValueError: z_factor (-z) 1e+308 makes heights overflow: the largest height, 250, times 1e+308 is beyond ...
     """
-    for name, sizes in (("dy", dy), ("dx", dx)):
-        low, high = float(sizes.min()), float(sizes.max())
-        if not (MIN_CELLSIZE <= low and high <= MAX_CELLSIZE):
-            bad = low if low < MIN_CELLSIZE else high
-            raise ValueError(f"cell size {name} must be within {MIN_CELLSIZE:g}..{MAX_CELLSIZE:g} "
-                             f"ground units; got {bad:g}")
     if heights.size == 0:
         return
-    with np.errstate(invalid="ignore"):
-        low, high = float(np.fmin.reduce(heights, axis=None)), float(np.fmax.reduce(heights, axis=None))
+    # fmin/fmax skip NaN (nodata) without a warning; NaN only where every cell is nodata.
+    low, high = float(np.fmin.reduce(heights, axis=None)), float(np.fmax.reduce(heights, axis=None))
     largest = max(abs(low), abs(high))  # NaN only where every cell is nodata
     if math.isinf(largest):
         raise ValueError(f"heights must be finite numbers (NaN for nodata); found {high if high == largest else low:g}")

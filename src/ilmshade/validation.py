@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ["real_number", "check_azimuth", "check_altitude", "check_strength"]
+__all__ = ["real_number", "whole_number", "check_azimuth", "check_altitude", "check_strength"]
 
 
 def real_number(name: str, value) -> float:
@@ -31,6 +31,25 @@ def real_number(name: str, value) -> float:
     if not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number; got {value!r}")
     return value
+
+
+def whole_number(name: str, value, minimum: int) -> int:
+    """``value`` as an int of at least ``minimum``, or an error naming ``name``.
+
+    Examples
+    --------
+    >>> whole_number("levels", 5, 1)
+    5
+    >>> whole_number("levels", 0, 1)
+    Traceback (most recent call last):
+    ...
+    ValueError: levels must be at least 1; got 0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer; got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}; got {value}")
+    return int(value)
 
 
 def check_azimuth(azimuth) -> float:

@@ -85,7 +85,7 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     from ..terrain import check_magnitudes
 
     OrbitCamera(azimuth=azimuth, elevation=elevation, distance=1.0, fov_y=fov)
-    check_magnitudes(hm.z, hm.dy, hm.dx, z_factor)
+    check_magnitudes(hm.z, z_factor)
     if distance is None:
         return
     rows, cols = hm.shape
