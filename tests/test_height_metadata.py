@@ -18,8 +18,7 @@ from click.testing import CliRunner
 
 from faultkit import run_cli
 from ilmshade.cli import main
-from ilmshade.io import read_heightmap
-from ilmshade.tiled import open_source
+from ilmshade.io import open_raster, read_heightmap
 
 UTM = "EPSG:32617"
 TRANSFORM = Affine(2.0, 0.0, 500000.0, 0.0, -2.0, 4000000.0)
@@ -63,7 +62,7 @@ def read_quietly(path, **kw):
 
 
 def streamed(path, **kw):
-    source = open_source(path, warn=False, **kw)
+    source = open_raster(path, warn=False, **kw)
     rows, cols = source.shape
     tiles = [source.read((r, min(r + 16, rows), 0, cols)) for r in range(0, rows, 16)]
     return np.concatenate(tiles)

@@ -20,9 +20,8 @@ from click.testing import CliRunner
 
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
-from ilmshade.io import read_heightmap, write_raster
+from ilmshade.io import open_raster, read_heightmap, write_raster
 from ilmshade.terrain import Heightmap
-from ilmshade.tiled import open_source
 
 ROWS, COLS = 48, 56
 WEST, NORTH, DX, DY = 500000.0, 4000000.0, 30.0, 20.0
@@ -95,7 +94,7 @@ def test_reader_gives_north_up_heights_and_transform(dems, north_z, name):
     assert hm.transform == transform_of(False, False)
     assert hm.flipped == ORIENTATIONS[name]
     assert hm.file_transform == transform_of(*ORIENTATIONS[name])
-    source = open_source(dems[name], warn=False)
+    source = open_raster(dems[name], warn=False)
     assert source.transform == transform_of(False, False)
     assert source.file_transform == transform_of(*ORIENTATIONS[name])
     # any window, read streamed, is that window of the north-up heights

@@ -12,7 +12,7 @@ from rasterio.crs import CRS
 from ilmshade import tiled
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
-from ilmshade.io import limits
+from ilmshade.io import limits, open_raster
 from ilmshade.params import IlmParams
 
 NODATA = -9999.0
@@ -226,7 +226,7 @@ def test_streaming_refusals(geo_dem, tmp_path):
 
 
 def test_stream_raster_reports_progress_over_tiles(geo_dem, tmp_path):
-    source = tiled.open_source(geo_dem)
+    source = open_raster(geo_dem)
     product = tiled.WindowProduct("ilm", IlmParams(levels=3)).validate()
     seen = []
     summary = tiled.stream_raster(source, tmp_path / "p.tif", product, chunks=128, output_type="float32",

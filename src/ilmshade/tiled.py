@@ -45,13 +45,14 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import IlmshadeError, OutputError, RasterReadError, RasterTooLargeError
+from .errors import IlmshadeError, OutputError, RasterReadError
+from .io.source import RasterSource
 from .params import IlmParams, resolve_params
 from .terrain import flip_grid, flip_transform, orientation
 
@@ -61,8 +62,6 @@ __all__ = [
     "lambert",
     "shade",
     "WindowProduct",
-    "RasterSource",
-    "open_source",
     "Tile",
     "plan_tiles",
     "stream_raster",
@@ -88,8 +87,6 @@ SCHEDULER_TIMEOUT_S = 5
 #: Tasks kept queued per worker thread, so workers never wait and results never pile up.
 QUEUE_PER_SLOT = 2
 
-#: Input suffixes read whole by Pillow or NumPy: they cannot be streamed.
-WHOLE_FILE_SUFFIXES = (".npy", ".png", ".jpg", ".jpeg", ".bmp", ".gif", ".webp")
 
 
 # --------------------------------------------------------------------------------------------
@@ -602,172 +599,6 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None, z_fa
 # Streaming a raster file window by window
 # --------------------------------------------------------------------------------------------
 
-@dataclass
-class RasterSource:
-    """A heightmap file opened for reading in windows, with everything ``read_heightmap`` derives.
-
-    Made by :func:`open_source`. ``dy``/``dx`` are the per-row cell sizes of
-    the whole raster; :meth:`read` gives a window's heights exactly as
-    :func:`ilmshade.io.read_heightmap` gives those cells of the whole.
-    """
-
-    raster: Any  # ilmshade.io.geotiff.WindowedRaster (reading an absolute path)
-    dy: np.ndarray
-    dx: np.ndarray
-    cellsize_source: str
-    height_range: tuple[float, float] | None = None  # gray 0 → MIN, gray max → MAX
-    meta: dict = field(default_factory=dict)
-    name: str = ""  # the path as the user gave it, for messages
-
-    @property
-    def path(self) -> str:
-        return self.name or self.raster.path
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.raster.shape
-
-    @property
-    def transform(self):
-        return self.raster.transform
-
-    @property
-    def crs(self):
-        return self.raster.crs
-
-    @property
-    def nodata(self):
-        return self.raster.nodata
-
-    @property
-    def flipped(self) -> tuple[bool, bool]:
-        """How the file's grid is stored relative to the north-up windows read: (rows, cols) reversed."""
-        return self.raster.flipped
-
-    @property
-    def file_transform(self):
-        """The transform of the file's own grid, which outputs are written on."""
-        return self.raster.file_transform
-
-    def to_file(self, data: np.ndarray, window):
-        """``(data, window)`` of a north-up window's result moved onto the file's grid.
-
-        ``data`` is (bands, rows, cols) or (rows, cols); the window is
-        (row0, row1, col0, col1). Unchanged for north-up files.
-        """
-        if not any(self.flipped):
-            return data, window
-        from .terrain import flip_grid, flip_window
-
-        axes = (1, 2) if np.ndim(data) == 3 else (0, 1)
-        return (np.ascontiguousarray(flip_grid(data, self.flipped, axes)),
-                flip_window(window, self.shape, self.flipped))
-
-    def warn(self) -> None:
-        """Warn about what reading changes (RGB to luminance, heights converted between units)."""
-        self.raster.warn(self.path)
-
-    def reader(self) -> _WindowReader:
-        """What a tile needs to read its window: small and picklable (no cell sizes)."""
-        return _WindowReader(self.raster, self.height_range)
-
-    def read(self, window) -> np.ndarray:
-        """Heights of ``window`` = (row0, row1, col0, col1), nodata as NaN."""
-        return self.reader().read(window)
-
-
-@dataclass(frozen=True)
-class _WindowReader:
-    raster: Any
-    height_range: tuple[float, float] | None
-
-    def read(self, window) -> np.ndarray:
-        from .io import infinite_to_nodata
-
-        z = self.raster.read(window)
-        infinite_to_nodata(z)  # as read_heightmap: ±inf is nodata
-        if self.height_range is not None:
-            lo, hi = self.height_range
-            gmax = self.raster.gray_max
-            if (lo, hi) != (0.0, float(gmax)):  # exactly read_heightmap's mapping
-                z *= z.dtype.type((hi - lo) / gmax)
-                z += z.dtype.type(lo)
-        return z
-
-
-def open_source(path, *, band=None, height_range=None, cellsize=None, scale=None,
-                warn: bool = True) -> RasterSource:
-    """Open a GDAL raster for streaming: its header, band, nodata rule and per-row cell sizes.
-
-    Parameters are those of :func:`ilmshade.io.read_heightmap`, checked in
-    the same order with the same messages; no pixel is read and no memory
-    limit applies. ``warn``: warn here that RGB bands become luminance and
-    heights are converted between units (else call :meth:`RasterSource.warn`).
-    Windows are of the north-up grid, whatever the file's order (see
-    :meth:`RasterSource.to_file` for writing results back onto it).
-
-    Raises
-    ------
-    RasterReadError
-        Missing or unreadable file, a band to choose, a PNG or ``.npy``
-        (read whole, not in windows), a bad georeference.
-    RasterTooLargeError
-        A header claiming absurd dimensions.
-    IlmshadeError
-        A bad ``height_range``, ``cellsize`` or ``scale``.
-    """
-    from .io import (
-        _check_height_range,
-        _check_input_path,
-        _check_scale,
-        _given_cellsize,
-        _per_row,
-        _resolve_cellsize,
-        geotiff,
-    )
-    from .io.limits import MAX_CELLS, MAX_SIDE
-
-    name = os.fspath(path)
-    if isinstance(name, bytes):
-        name = os.fsdecode(name)
-    _check_input_path(name)
-    suffix = Path(name).suffix.lower()
-    if suffix in WHOLE_FILE_SUFFIXES:
-        raise RasterReadError(
-            f"{name}: {suffix} files are read whole, not in tiles; convert it to a GeoTIFF "
-            "(gdal_translate) to stream it"
-        )
-    height_range = _check_height_range(name, height_range)
-    scale = _check_scale(name, scale)
-    if cellsize is not None and not _per_row(cellsize):
-        _given_cellsize(name, cellsize, 1)  # fail before reading the file
-    raster = geotiff.WindowedRaster(name, band=band, convert_units=cellsize is None and scale is None)
-    rows, cols = raster.shape
-    if rows < 1 or cols < 1:
-        raise RasterReadError(f"{name} has no cells ({rows} × {cols})")
-    if rows > MAX_SIDE or cols > MAX_SIDE or rows * cols > MAX_CELLS:
-        raise RasterTooLargeError(
-            f"{name}: header claims {rows} × {cols} cells (a corrupt file or a decompression bomb); "
-            "refusing to read it"
-        )
-    dy, dx, how = _resolve_cellsize(name, rows, raster.transform, raster.crs, cellsize, scale)
-    meta = dict(raster.meta)
-    if height_range is not None:
-        if raster.gray_max is None:
-            raise IlmshadeError(
-                f"{name} holds {meta.get('dtype', 'real')} heights, not 8- or 16-bit gray levels; "
-                "--height-range applies to gray images only (use --zfactor to scale heights)"
-            )
-        meta["height_range"] = height_range
-        meta["height_range_source"] = "given with --height-range"
-    if warn:
-        raster.warn(name)
-    if not name.startswith("/vsi") and "://" not in name:
-        # Workers elsewhere (--scheduler) read the same path from their own working folder.
-        raster.path = os.path.abspath(name)
-    return RasterSource(raster, dy, dx, how, height_range, meta, name)
-
-
 @dataclass(frozen=True)
 class Tile:
     """One window of a tiled run.
@@ -818,7 +649,7 @@ def plan_tiles(shape, tile_shape, halo: int) -> list[Tile]:
 class _TileTask:
     """Everything a worker needs for one tile (the rows' cell sizes only, not the whole raster's)."""
 
-    reader: _WindowReader
+    reader: Any  # RasterSource.reader(): small and picklable
     product: WindowProduct | None  # None: statistics of the heights only
     tile: Tile
     dy: np.ndarray
@@ -1249,7 +1080,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     Parameters
     ----------
     source : RasterSource
-        From :func:`open_source`.
+        From :func:`ilmshade.io.open_raster`.
     output : path
         A ``.tif``/``.tiff`` file.
     product : WindowProduct

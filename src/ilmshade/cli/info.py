@@ -29,12 +29,13 @@ def info(input, band, z_factor, scale, cellsize, height_range):
 
     from ..io import read_heightmap
     from ..io.limits import BYTES_PER_CELL, format_bytes, processing_mode
-    from ..tiled import DEFAULT_CHUNKS, WHOLE_FILE_SUFFIXES, open_source, raster_statistics
+    from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
+    from ..tiled import DEFAULT_CHUNKS, raster_statistics
 
     streamable = input.suffix.lower() not in WHOLE_FILE_SUFFIXES and input.is_file()
     terrain = dict(band=band, height_range=height_range,
                    cellsize=tuple(cellsize) if cellsize else None, scale=scale)
-    source = open_source(input, **terrain, warn=False) if streamable else None
+    source = open_raster(input, **terrain, warn=False) if streamable else None
     mode, need, available = processing_mode(*source.shape) if source is not None else ("memory", 0, None)
     have = "" if available is None else f" of the {format_bytes(available)} available"
     if mode == "memory":

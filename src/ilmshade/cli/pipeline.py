@@ -214,7 +214,7 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
     """
     from ..errors import OutputError
     from ..io.limits import format_bytes, processing_mode, too_large_to_stream_unasked
-    from ..tiled import WHOLE_FILE_SUFFIXES, open_source
+    from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
 
     explicit = chunks is not None or scheduler is not None or cog
     terrain = dict(band=band, height_range=height_range,
@@ -222,7 +222,7 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
     if not explicit:
         if input_path.suffix.lower() in WHOLE_FILE_SUFFIXES or not input_path.is_file():
             return None  # read whole; the in-memory reader reports any problem
-        source = open_source(input_path, **terrain, warn=False)  # warned once, below or by the reader
+        source = open_raster(input_path, **terrain, warn=False)  # warned once, below or by the reader
         rows, cols = source.shape
         mode, need, available = processing_mode(rows, cols)
         if mode == "memory":
@@ -243,7 +243,7 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
     if output_path.suffix.lower() not in (".tif", ".tiff"):
         raise OutputError(f"{flags} stream{'s' * (' / ' not in flags)} into a GeoTIFF; "
                           f"{output_path} must end in .tif or .tiff")
-    return open_source(input_path, **terrain), chunks
+    return open_raster(input_path, **terrain), chunks
 
 
 

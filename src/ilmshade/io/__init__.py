@@ -4,7 +4,9 @@
 - ``.png`` (and ``.jpg``, ``.bmp``, ``.gif``, ``.webp``): images via Pillow
   (:mod:`ilmshade.io.png`).
 - anything else: any raster GDAL reads — GeoTIFF, ESRI ASCII grid ``.asc``,
-  ``.img``, ``.vrt``, ... — via rasterio (:mod:`ilmshade.io.geotiff`).
+  ``.img``, ``.vrt``, ... — via rasterio (:mod:`ilmshade.io.geotiff`), always
+  through :func:`~ilmshade.io.source.open_raster`, whole (:func:`read_heightmap`)
+  or window by window (:mod:`ilmshade.tiled`).
 
 Outputs are GeoTIFF (``.tif``/``.tiff``), PNG or ``.npy``, always written
 atomically (:mod:`ilmshade.io.atomic`). Every reader checks the size in the
@@ -28,11 +30,25 @@ import numpy as np
 
 from ..encoding import BYTE_NODATA, byte_to_intensity, intensity_to_byte
 from ..errors import IlmshadeError, OutputError, RasterReadError
-from ..terrain import Heightmap, cellsize_from_transform, flip_grid, resolve_cellsize
+from ..terrain import Heightmap, flip_grid
 from .atomic import atomic_output
 from .limits import check_fits_in_memory
+from .source import (
+    RasterSource,
+    _check_height_range,
+    _check_input_path,
+    _check_scale,
+    _given_cellsize,
+    _is_virtual,
+    _per_row,
+    _resolve_cellsize,
+    infinite_to_nodata,
+    open_raster,
+    warn_infinite,
+)
 
-__all__ = ["read_heightmap", "write_raster", "check_output_path", "check_fits_in_memory",
+__all__ = ["read_heightmap", "open_raster", "RasterSource", "write_raster", "check_output_path",
+           "check_fits_in_memory",
            "atomic_output", "OUTPUT_FORMATS", "KINDS", "OUTPUT_TYPES"]
 
 #: Extensions read with Pillow; ``.npy`` is read with NumPy, everything else with GDAL.
@@ -86,110 +102,15 @@ def warn_luminance(name: str) -> None:
 # --------------------------------------------------------------------------- reading
 
 
-def _is_virtual(name: str) -> bool:
-    return name.startswith("/vsi") or "://" in name
-
-
-def _check_input_path(name: str) -> None:
-    if _is_virtual(name):
-        return
-    if not os.path.lexists(name):
-        raise RasterReadError(f"{name} does not exist; check the path")
-    if not os.path.exists(name):
-        raise RasterReadError(f"{name} is a broken link; check where it points")
-    if os.path.isdir(name):
-        raise RasterReadError(f"{name} is a folder, not a raster file; give the path of a file in it")
-    if not os.path.isfile(name):
-        raise RasterReadError(f"{name} is not a regular file; give the path of a raster file")
-    if not os.access(name, os.R_OK):
-        raise RasterReadError(f"{name} cannot be read: permission denied")
-
-
-def _number(value) -> bool:
-    return (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-            and math.isfinite(value))
-
-
-def _check_height_range(name: str, height_range):
-    if height_range is None:
-        return None
-    try:
-        lo, hi = height_range
-    except (TypeError, ValueError):
-        lo = hi = None
-    if not (_number(lo) and _number(hi) and lo < hi):
-        raise IlmshadeError(
-            f"{name}: height range must be two numbers MIN MAX with MIN < MAX "
-            f"(--height-range MIN MAX); got {height_range!r}"
-        )
-    return float(lo), float(hi)
-
-
-def _check_scale(name: str, scale):
-    if scale is None:
-        return None
-    if not (_number(scale) and scale > 0):
-        raise IlmshadeError(f"{name}: scale (-s) must be a positive number; got {scale!r}")
-    return float(scale)
-
-
-def _given_cellsize(name: str, cellsize, rows: int):
-    try:
-        return resolve_cellsize(cellsize, rows)
-    except (TypeError, ValueError) as err:
-        raise IlmshadeError(
-            f"{name}: unusable --cellsize {cellsize!r} ({err}); give one or two positive numbers DY DX"
-        ) from None
-
-
-def _per_row(cellsize) -> bool:
-    """Whether ``cellsize`` is a pair of per-row arrays (checked once the rows are known)."""
-    return (isinstance(cellsize, (tuple, list)) and len(cellsize) == 2
-            and any(np.ndim(v) >= 1 for v in cellsize))
-
-
-def _sizes(values: np.ndarray) -> str:
-    lo, hi = float(values.min()), float(values.max())
-    return f"{lo:g}" if lo == hi else f"{lo:g}..{hi:g}"
-
-
-def _resolve_cellsize(name, rows, transform, crs, cellsize, scale):
-    """Per-row (dy, dx) and the sentence saying where they came from."""
-    if cellsize is not None:
-        dy, dx = _given_cellsize(name, cellsize, rows)
-        return dy, dx, f"given with --cellsize: {_sizes(dy)} × {_sizes(dx)}"
-    if transform is None:
-        if scale is not None:
-            dy, dx = resolve_cellsize(scale, rows)
-            return dy, dx, f"no georeference: 1 × 1 pixel × scale {scale:g} (-s)"
-        dy, dx = resolve_cellsize(1.0, rows)
-        return dy, dx, "no georeference: 1 × 1 (use --cellsize DY DX)"
-    try:
-        dy, dx, how = cellsize_from_transform(transform, crs, rows, scale=scale)
-    except IlmshadeError as err:
-        raise RasterReadError(f"{name}: {err}; or give the cell size with --cellsize DY DX") from None
-    except ValueError as err:  # resolve_cellsize on a degenerate transform
-        raise RasterReadError(
-            f"{name}: bad cell size from the transform ({err}); fix the georeference or give --cellsize DY DX"
-        ) from None
-    if scale is not None:
-        how = f"{how} (-s): {_sizes(dy)} × {_sizes(dx)}"
-    return dy, dx, how
-
-
 def _reader(name: str):
-    suffix = Path(name).suffix.lower()
-    if suffix == ".npy":
+    """The reader of a file read whole: NumPy's or Pillow's (GDAL rasters: :func:`open_raster`)."""
+    if Path(name).suffix.lower() == ".npy":
         from . import npy
 
         return npy
-    if suffix in PILLOW_SUFFIXES and not _is_virtual(name):
-        from . import png
+    from . import png
 
-        return png
-    from . import geotiff
-
-    return geotiff
+    return png
 
 
 def _all_nan(z: np.ndarray) -> bool:
@@ -207,34 +128,6 @@ def _all_nan(z: np.ndarray) -> bool:
     flat = z.reshape(-1)
     block = 1 << 16
     return all(np.isnan(flat[start:start + block]).all() for start in range(0, flat.size, block))
-
-
-def infinite_to_nodata(z: np.ndarray) -> int:
-    """Make the ±inf cells of ``z`` NaN (nodata) in place, a block of rows at a time; how many there were.
-
-    Examples
-    --------
-    >>> z = np.array([[1.0, np.inf], [-np.inf, 2.0]])
-    >>> infinite_to_nodata(z), z.tolist()
-    (2, [[1.0, nan], [nan, 2.0]])
-    """
-    if z.dtype.kind != "f":
-        return 0
-    rows = max(1, (1 << 16) // max(1, z.shape[-1]))
-    count = 0
-    for start in range(0, z.shape[0], rows):
-        part = z[start:start + rows]
-        bad = np.isinf(part)
-        if bad.any():
-            part[bad] = np.nan
-            count += int(np.count_nonzero(bad))
-    return count
-
-
-def warn_infinite(name: str, count: int) -> None:
-    """Warn that ``count`` ±inf cells are read as nodata."""
-    warnings.warn(f"{name}: {count} cell{'s' * (count != 1)} hold ±inf; read as nodata",
-                  UserWarning, stacklevel=3)
 
 
 def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=None) -> Heightmap:
@@ -301,6 +194,9 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
     name = os.fspath(path)
     if isinstance(name, bytes):
         name = os.fsdecode(name)
+    if _reads_with_gdal(name):
+        return _read_whole_raster(name, band=band, height_range=height_range, cellsize=cellsize,
+                                  scale=scale)
     _check_input_path(name)
     height_range = _check_height_range(name, height_range)
     scale = _check_scale(name, scale)
@@ -359,6 +255,39 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
     dy, dx, how = found["cellsize"]
     return Heightmap(z, dy, dx, transform=content.transform, crs=content.crs, nodata=content.nodata,
                      cellsize_source=how, source=name, meta=meta, flipped=content.flipped)
+
+
+def _reads_with_gdal(name: str) -> bool:
+    """Whether ``name`` is read by GDAL (through :func:`open_raster`), not by NumPy or Pillow."""
+    suffix = Path(name).suffix.lower()
+    return not (suffix == ".npy" or (suffix in PILLOW_SUFFIXES and not _is_virtual(name)))
+
+
+def _read_whole_raster(name: str, *, band, height_range, cellsize, scale) -> Heightmap:
+    """A GDAL raster read whole: :func:`open_raster`, the memory check, then every cell."""
+    source = open_raster(name, band=band, height_range=height_range, cellsize=cellsize, scale=scale,
+                         warn=False)
+    rows, cols = source.shape
+    check_fits_in_memory(rows, cols, what=name)  # before any pixel is read
+    source.warn()
+    z, infinite = source.read_whole()
+    meta = dict(source.meta)
+    if _all_nan(z):
+        if source.nodata is not None:
+            what = f"value {source.nodata:g}"
+        elif meta.get("mask"):
+            what = meta["mask"]
+        else:
+            what = "NaN"
+        if infinite:
+            what = f"{what} or ±inf: {infinite} infinite cell{'s' * (infinite != 1)}"
+        raise RasterReadError(f"{name} holds no data: every cell is nodata ({what})")
+    if infinite:
+        warn_infinite(name, infinite)
+        meta["infinite"] = f"{infinite} ±inf cell{'s' * (infinite != 1)} read as nodata"
+    return Heightmap(z, source.dy, source.dx, transform=source.transform, crs=source.crs,
+                     nodata=source.nodata, cellsize_source=source.cellsize_source, source=name,
+                     meta=meta, flipped=source.flipped)
 
 
 # --------------------------------------------------------------------------- writing
