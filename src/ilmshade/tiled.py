@@ -180,12 +180,10 @@ class WindowProduct:
     @property
     def halo(self) -> int:
         """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for Horn."""
-        if self.kind == "lambert" or (self.kind == "shade" and self.strength == 0.0):
-            return 1
-        return max(1, self.ilm.plan().reach)
+        return self.halo_for(None)
 
     def halo_for(self, shape) -> int:
-        """:attr:`halo` on a grid of ``shape``: never more than the grid's longer side.
+        """:attr:`halo` on a grid of ``shape`` (None: any grid): never more than the grid's longer side.
 
         Samples beyond it fall outside the grid from every cell and are left
         out of the plan (``shape`` of :func:`ilmshade.ilm.ray_plan`), so a

@@ -238,9 +238,18 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
         meta["height_range"] = (0.0, float(content.gray_max))
         meta["height_range_source"] = "gray units (use --height-range MIN MAX)"
 
+    _check_some_data(name, z, content.nodata, meta, infinite)
+
+    dy, dx, how = found["cellsize"]
+    return Heightmap(z, dy, dx, transform=content.transform, crs=content.crs, nodata=content.nodata,
+                     cellsize_source=how, source=name, meta=meta, flipped=content.flipped)
+
+
+def _check_some_data(name: str, z: np.ndarray, nodata, meta: dict, infinite: int) -> None:
+    """Refuse heights that are all nodata; warn about (and note in ``meta``) ±inf cells read as nodata."""
     if _all_nan(z):
-        if content.nodata is not None:
-            what = f"value {content.nodata:g}"
+        if nodata is not None:
+            what = f"value {nodata:g}"
         elif meta.get("mask"):
             what = meta["mask"]
         else:
@@ -251,10 +260,6 @@ def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=N
     if infinite:
         warn_infinite(name, infinite)
         meta["infinite"] = f"{infinite} ±inf cell{'s' * (infinite != 1)} read as nodata"
-
-    dy, dx, how = found["cellsize"]
-    return Heightmap(z, dy, dx, transform=content.transform, crs=content.crs, nodata=content.nodata,
-                     cellsize_source=how, source=name, meta=meta, flipped=content.flipped)
 
 
 def _reads_with_gdal(name: str) -> bool:
@@ -272,19 +277,7 @@ def _read_whole_raster(name: str, *, band, height_range, cellsize, scale) -> Hei
     source.warn()
     z, infinite = source.read_whole()
     meta = dict(source.meta)
-    if _all_nan(z):
-        if source.nodata is not None:
-            what = f"value {source.nodata:g}"
-        elif meta.get("mask"):
-            what = meta["mask"]
-        else:
-            what = "NaN"
-        if infinite:
-            what = f"{what} or ±inf: {infinite} infinite cell{'s' * (infinite != 1)}"
-        raise RasterReadError(f"{name} holds no data: every cell is nodata ({what})")
-    if infinite:
-        warn_infinite(name, infinite)
-        meta["infinite"] = f"{infinite} ±inf cell{'s' * (infinite != 1)} read as nodata"
+    _check_some_data(name, z, source.nodata, meta, infinite)
     return Heightmap(z, source.dy, source.dx, transform=source.transform, crs=source.crs,
                      nodata=source.nodata, cellsize_source=source.cellsize_source, source=name,
                      meta=meta, flipped=source.flipped)
