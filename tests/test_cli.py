@@ -1,5 +1,8 @@
 """Every command through click's runner, checking the files it writes and how it fails."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import rasterio
@@ -380,19 +383,32 @@ def test_programs_importing_the_library_keep_numpys_defaults():
 
 
 def test_the_warm_up_compiles_the_kernel_a_projected_raster_takes():
-    """The background warm-up runs the paired ILM kernel, as the shading of a real projected DEM does."""
-    from unittest import mock
+    """After the background warm-up, shading a real projected DEM compiles (or loads) no kernel more.
 
-    from ilmshade import lighting
-    from ilmshade.cli.pipeline import warm_up_cells
-    from ilmshade.kernels import ilm_numba
+    In a fresh interpreter, so that nothing else has compiled anything yet.
+    """
+    code = """
+import numpy as np
+from ilmshade import lighting
+from ilmshade.cli.pipeline import warm_up_cells
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.kernels import bytes_numba, horn_numba, ilm_numba
 
-    with mock.patch.object(ilm_numba, "paired_rows", wraps=ilm_numba.paired_rows) as paired, \
-            mock.patch.object(ilm_numba, "ray_rows", wraps=ilm_numba.ray_rows) as single:
-        lighting.shade(warm_up_cells(), 315, 45)
-        assert (paired.call_count, single.call_count) == (1, 0)
-        lighting.shade(mountains_and_valleys(120, seed=1), 315, 45)  # a projected DEM: the same kernel
-        assert (paired.call_count, single.call_count) == (2, 0)
+def compiled():
+    return {f"{m.__name__}.{n}": len(f.signatures) for m in (ilm_numba, horn_numba, bytes_numba)
+            for n, f in vars(m).items() if hasattr(f, "signatures")}
+
+lighting.shade(warm_up_cells(), 315, 45)
+before = compiled()
+hm = mountains_and_valleys(120, seed=1)
+lighting.shade(hm.z.astype(np.float32), 315, 45, cellsize=(hm.dy, hm.dx))
+after = compiled()
+print(sum(before.values()), [k for k in after if after[k] != before[k]])
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    warmed, more = out.stdout.split(" ", 1)
+    assert int(warmed) > 0  # the warm-up did load kernels
+    assert more.strip() == "[]"
 
 
 def test_one_version_source():

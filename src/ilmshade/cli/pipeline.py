@@ -152,13 +152,15 @@ def warming_up(work):
 def warm_up_cells():
     """The few cells :func:`warming_up` computes on: float32, as most heightmaps are read.
 
-    A tilted plane of 64 × 3 cells, so the ILM takes the kernel a real
+    A tilted plane of 128 × 100 cells, so the ILM takes the kernels a real
     projected raster takes: the paired one (bands as tall as the reach, up to
-    L = 64), without skipping (a flat grid would be all skippable).
+    L = 64), after the sample that decides against skipping (which runs where
+    the ILM's work pays for it: here up to L = 10 with D = 8); a flat grid
+    would be all skippable.
     """
     import numpy as np
 
-    return np.add.outer(np.arange(64), np.arange(3)).astype(np.float32)
+    return np.add.outer(np.arange(128), np.arange(100)).astype(np.float32)
 
 
 def say(quiet: bool, message: str) -> None:
