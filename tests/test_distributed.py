@@ -14,6 +14,7 @@ from rasterio.crs import CRS
 from ilmshade import intensity_level_map, shade, tiled
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
+from ilmshade.tiled import runners
 
 
 def run(*args):
@@ -79,7 +80,7 @@ def test_cli_local_cluster_of_two_worker_processes(dem, tmp_path):
 
 
 def test_unreachable_scheduler_is_one_clear_line(dem, tmp_path, monkeypatch):
-    monkeypatch.setattr(tiled, "SCHEDULER_TIMEOUT_S", 1)
+    monkeypatch.setattr(runners, "SCHEDULER_TIMEOUT_S", 1)
     out = tmp_path / "o.tif"
     result = run("shade", dem, out, "--scheduler", "tcp://127.0.0.1:1")
     assert result.exit_code == 1

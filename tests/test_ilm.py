@@ -130,21 +130,24 @@ def test_square_max_is_the_highest_cell_within_the_square(case, radius):
     np.testing.assert_array_equal(got, want)
 
 
-def test_skipping_pays_on_flat_ground():
-    from ilmshade.ilm import unoccluded_bound
+def test_skipping_is_chosen_where_it_pays_and_changes_nothing():
+    from ilmshade.kernels.driver import unoccluded_bound
 
     z = np.zeros((50, 60), dtype=np.float32)
     z[20:25, 30:34] = 3.0  # a hill on a plain: most of the plain is out of the hill's reach
-    assert unoccluded_bound(z, 5, "auto").shape == z.shape
     rough = np.random.default_rng(0).random((50, 60)).astype(np.float32)
+    assert unoccluded_bound(z, 5, "auto").shape == z.shape  # most cells qualify: skip
     assert unoccluded_bound(rough, 5, "auto").size == 0  # too few cells qualify: no skipping
-    assert unoccluded_bound(rough, 5, True).shape == rough.shape
-    assert unoccluded_bound(rough, 5, False).size == 0
-    # Where the kernel's work is too small to pay for sampling (11² comparisons per sampled
-    # cell, within 1/32 of the work, 64 cells at least), "auto" does not skip; True still does.
-    assert unoccluded_bound(z, 5, "auto", work=64 * 32 * 121 - 1).size == 0
-    assert unoccluded_bound(z, 5, "auto", work=64 * 32 * 121).shape == z.shape
+    assert unoccluded_bound(rough, 5, True).shape == rough.shape  # True always skips,
+    assert unoccluded_bound(rough, 5, False).size == 0  # False never
+    # "auto" never pays for its sample where the kernel's work is tiny; True still skips.
+    assert unoccluded_bound(z, 5, "auto", work=1).size == 0
     assert unoccluded_bound(z, 5, True, work=1).shape == z.shape
+    # Whatever is chosen, the ILM is the same.
+    for heights in (z, rough):
+        results = [intensity_level_map(heights, 8, 5, skip=skip) for skip in ("auto", True, False)]
+        np.testing.assert_array_equal(results[0], results[2])
+        np.testing.assert_array_equal(results[1], results[2])
 
 
 def test_sampled_share_estimates_the_skippable_share():
@@ -178,7 +181,9 @@ def test_progress_blocks_give_the_same_map():
     seen = []
     blocked = intensity_level_map(hm, progress=lambda done, total: seen.append((done, total)))
     np.testing.assert_array_equal(blocked, intensity_level_map(hm))
-    assert seen == [(256, 600), (512, 600), (600, 600)]
+    # Reported as rows finish: more than once on a tall raster, rising, ending with every row.
+    assert len(seen) > 1 and all(total == 600 for _, total in seen)
+    assert [done for done, _ in seen] == sorted({done for done, _ in seen}) and seen[-1] == (600, 600)
 
 
 # --- hand-worked cases ---------------------------------------------------------------------

@@ -123,13 +123,13 @@ def test_geotiff_float32_lowest_nodata(tmp_path):
 
 
 def test_float32_max_nodata_rounded_in_text_still_matches():
-    from ilmshade.io import geotiff
+    from ilmshade.terrain import nodata_values
 
     low = float(np.finfo(np.float32).min)
-    assert geotiff._nodata_values(-3.40282e38, "float32") == [-3.40282e38, low]
-    assert geotiff._nodata_values(low, "float32") == [low]
-    assert geotiff._nodata_values(-3.40282e38, "float64") == [-3.40282e38]
-    assert geotiff._nodata_values(-9999.0, "float32") == [-9999.0]
+    assert nodata_values(-3.40282e38, "float32") == [-3.40282e38, low]
+    assert nodata_values(low, "float32") == [low]
+    assert nodata_values(-3.40282e38, "float64") == [-3.40282e38]
+    assert nodata_values(-9999.0, "float32") == [-9999.0]
 
 
 def test_geographic_cellsize_per_row_near_60N(tmp_path):

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from ilmshade import intensity_level_map, shade, shade_color
 from ilmshade.datasets import mountains_and_valleys
-from ilmshade.ilm import intensity_level_map, ray_plan
-from ilmshade.lighting import shade, shade_color
+from ilmshade.ilm import ray_plan
 from ilmshade.params import ILM_PARAMETERS, IlmParams, resolve_params
 from ilmshade.tiled import WindowProduct
 

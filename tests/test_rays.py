@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ilmshade import intensity_level_map
-from ilmshade.ilm import (
+from ilmshade.kernels import HORIZON_TOLERANCE
+from ilmshade.rays import (
     SPARSE_DENSE,
     blocker_distances,
     direction_steps,
@@ -24,7 +25,6 @@ from ilmshade.ilm import (
     resolve_levels,
     resolve_weights,
 )
-from ilmshade.kernels import HORIZON_TOLERANCE
 
 
 def bilinear(z, r, c, ro, co):
@@ -198,7 +198,7 @@ def test_paired_directions_equal_the_ray_kernel_bit_for_bit(case):
     Whatever the band height and wherever a block of rows ends; and so the
     numpy reference holds it too.
     """
-    from ilmshade.ilm import grid_pairs
+    from ilmshade.kernels.driver import grid_pairs
     from ilmshade.kernels.ilm_numba import paired_rows, ray_rows
     from ilmshade.kernels.reference import rays_reference
 
@@ -220,7 +220,7 @@ def test_paired_directions_equal_the_ray_kernel_bit_for_bit(case):
 
 
 def test_only_grid_rays_are_paired():
-    from ilmshade.ilm import grid_pairs
+    from ilmshade.kernels.driver import grid_pairs
 
     assert grid_pairs(ray_plan(4, 5)) is not None
     assert grid_pairs(ray_plan(8, 5, step=2)) is not None
@@ -231,24 +231,24 @@ def test_only_grid_rays_are_paired():
     assert grid_pairs(ray_plan(1, 5)) is None  # no opposite direction
 
 
-def test_the_ilm_pairs_directions_where_it_can():
-    """``intensity_level_map`` takes the paired kernel for the paper's rays on projected grids."""
-    from unittest import mock
+def test_the_ilm_is_the_same_whichever_kernel_runs():
+    """Paired or one direction at a time, the public ILM equals the one-direction kernel bit for bit.
 
-    from ilmshade.ilm import kernel_call
-    from ilmshade.kernels import ilm_numba
+    On the paper's rays with one cell size (where the paired kernel may run),
+    with per-row cell sizes and with angle sectors (where it cannot).
+    """
+    from ilmshade.kernels.driver import kernel_call
 
     z = (300 * np.random.default_rng(4).random((200, 150))).astype(np.float32)
-    with mock.patch.object(ilm_numba, "paired_rows", wraps=ilm_numba.paired_rows) as spy:
-        uniform = intensity_level_map(z, 8, 10, cellsize=30.0)
-        assert spy.call_count == 1
-        per_row = intensity_level_map(z, 8, 10, cellsize=(np.full(200, 30.0), np.linspace(20, 21, 200)))
-        sectors = intensity_level_map(z, 16, 10, cellsize=30.0)
-        assert spy.call_count == 1  # neither a per-row cell size nor bilinear rays are paired
-    assert per_row.min() < 0.9 and sectors.min() < 0.9 and uniform.min() < 0.9
-    run, single = kernel_call(z, ray_plan(8, 10), np.full(200, 30.0), np.full(200, 30.0), 0, paired=False)
-    run()
-    np.testing.assert_array_equal(uniform, single)
+    cases = [(8, 30.0), (4, 30.0), (8, (np.full(200, 30.0), np.linspace(20, 21, 200))), (16, 30.0)]
+    for directions, cellsize in cases:
+        public = intensity_level_map(z, directions, 10, cellsize=cellsize)
+        dy, dx = cellsize if isinstance(cellsize, tuple) else (np.full(200, cellsize),) * 2
+        for paired in (False, "auto", True):
+            run, single = kernel_call(z, ray_plan(directions, 10), dy, dx, 0, paired=paired)
+            run()
+            np.testing.assert_array_equal(public, single)
+        assert public.min() < 0.9  # rough ground: the comparison is not vacuous
 
 
 def test_float32_sectors_agree_with_float64_on_a_real_dem():
@@ -412,7 +412,7 @@ def test_blockers_hide_later_levels():
     the blocker it is hidden (nothing counts: ILM 1); without it, sample 34
     would count with the weight of levels 32..37.
     """
-    from ilmshade.ilm import RayPlan, run_plan
+    from ilmshade.kernels.driver import RayPlan, run_plan
 
     z = np.zeros((1, 60))
     z[0, 30] = 50.0

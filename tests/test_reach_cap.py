@@ -18,8 +18,9 @@ import rasterio
 from affine import Affine
 from click.testing import CliRunner
 
+from ilmshade import intensity_level_map
 from ilmshade.cli import main
-from ilmshade.ilm import MAX_REACH, RULE_MODES, check_parameters, intensity_level_map, ray_plan, run_plan
+from ilmshade.ilm import MAX_REACH, RULE_MODES, check_parameters, ray_plan, run_plan
 from ilmshade.kernels.reference import rays_reference
 from ilmshade.params import IlmParams
 from ilmshade.terrain import as_grid

@@ -14,6 +14,7 @@ from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.io import limits, open_raster
 from ilmshade.params import IlmParams
+from ilmshade.tiled import stream
 
 NODATA = -9999.0
 
@@ -172,7 +173,7 @@ def test_interrupted_run_leaves_nothing_and_keeps_the_input(big_dem, tmp_path, m
     before = digest(big_dem)
     out = tmp_path / "out.tif"
     calls = []
-    original = tiled._run_tile
+    original = stream._run_tile
 
     def interrupting(task):
         calls.append(task.tile.index)
@@ -180,7 +181,7 @@ def test_interrupted_run_leaves_nothing_and_keeps_the_input(big_dem, tmp_path, m
             raise KeyboardInterrupt
         return original(task)
 
-    monkeypatch.setattr(tiled, "_run_tile", interrupting)
+    monkeypatch.setattr(stream, "_run_tile", interrupting)
     result = run("shade", big_dem, out, "--chunks", "256")
     assert result.exit_code == 130
     assert "no output was written" in result.stderr
@@ -194,7 +195,7 @@ def test_failing_tile_leaves_nothing(geo_dem, tmp_path, monkeypatch):
     def failing(task):
         raise OSError("disk on fire")
 
-    monkeypatch.setattr(tiled, "_run_tile", failing)
+    monkeypatch.setattr(stream, "_run_tile", failing)
     for extra in ((), ("--cog",)):
         result = run("ilm", geo_dem, out, "--chunks", "64", *extra)
         assert result.exit_code == 1 and "disk on fire" in result.stderr

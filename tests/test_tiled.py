@@ -16,6 +16,7 @@ from rasterio.crs import CRS
 
 from ilmshade import intensity_level_map, lambert, read_heightmap, shade, tiled
 from ilmshade.terrain import geographic_cellsize
+from ilmshade.tiled import lazy
 
 CHUNKS = [(3, 3), (7, 5), (64, 33)]
 
@@ -210,7 +211,7 @@ def test_lazy_input_works_under_dask_threads():
 
 
 def test_min_chunks_and_plan_tiles():
-    assert tiled._min_chunks((7, 7, 7, 1), 5) == (7, 7, 8)
+    assert lazy._min_chunks((7, 7, 7, 1), 5) == (7, 7, 8)
     tiles = tiled.plan_tiles((10, 9), (4, 4), halo=3)
     assert len(tiles) == 9
     covered = np.zeros((10, 9), dtype=int)

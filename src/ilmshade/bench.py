@@ -246,7 +246,8 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
     ``rounds`` times and each number is the median over the rounds, so a busy
     spell on a shared machine moves one round, not the table.
     """
-    from .ilm import intensity_level_map, kernel_call, kernel_work, ray_plan
+    from .ilm import intensity_level_map, ray_plan
+    from .kernels.driver import kernel_call, kernel_work
     from .kernels.jit import threads_for
 
     def timed(z, L):
@@ -316,7 +317,8 @@ def scaling_plot(by_n, by_L, path, info: dict) -> Path:
 def skipping(repeats: int = 5, side: int = 1000) -> Table:
     """What skipping cells that nothing can occlude saves (SPEC §6, "reduce the test points")."""
     from .datasets import jacksboro_dem
-    from .ilm import SKIP_MIN_FRACTION, SKIP_MIN_FRACTION_PAIRED, SKIP_SAMPLES, intensity_level_map, unoccluded_bound
+    from .ilm import intensity_level_map
+    from .kernels.driver import SKIP_MIN_FRACTION, SKIP_MIN_FRACTION_PAIRED, SKIP_SAMPLES, unoccluded_bound
 
     mountains = _terrain(side)
     terrains = {

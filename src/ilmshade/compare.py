@@ -348,9 +348,9 @@ def check_light(azimuth, altitude, z_factor) -> tuple[float, float]:
     ...
     ValueError: altitude must be in [0, 90] degrees above the horizon (90 = overhead); got 95
     """
-    from .validation import check_altitude, check_azimuth
+    from .validation import check_altitude, check_azimuth, check_z_factor
 
-    as_grid(np.zeros((1, 1)), None, z_factor)  # raises for a bad z_factor
+    check_z_factor(z_factor)
     return check_azimuth(azimuth), check_altitude(altitude)
 
 

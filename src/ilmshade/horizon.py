@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ilm import RayPlan, check_backend, direction_vectors, run_plan
+from .arrays import refuse_lazy
+from .kernels import Mode
+from .kernels.driver import RayPlan, check_backend, run_plan
+from .rays import direction_vectors
 from .terrain import as_grid
 from .validation import whole_number
 
 #: Horizon products and their kernel modes.
-PRODUCTS = {"svf": 2, "openness": 3}
+PRODUCTS = {"svf": Mode.SKY_VIEW, "openness": Mode.OPENNESS}
 
 #: Ray samplings: every step (bilinear, as the ILM) or RVT's rounded 1/3-cell radii.
 HORIZON_SAMPLINGS = ("every", "rvt")
@@ -72,6 +75,7 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
 
 
 def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend):
+    refuse_lazy(z, {"svf": "sky_view_factor", "openness": "positive_openness"}[product])
     plan = horizon_plan(directions, radius, sampling=sampling)
     check_backend(backend)
     heights, dy, dx = as_grid(z, cellsize, z_factor)

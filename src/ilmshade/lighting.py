@@ -7,13 +7,16 @@
   times :func:`shade`.
 
 The maths on plain arrays lives in :mod:`ilmshade.kernels.horn`; this module
-validates, reads cell sizes (:func:`ilmshade.terrain.as_grid`) and dispatches.
+validates and reads cell sizes (:func:`ilmshade.terrain.as_grid`), on numpy
+arrays and Heightmaps. The functions of the same names in :mod:`ilmshade`
+(:mod:`ilmshade.api`) take dask arrays and xarray DataArrays too.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .arrays import refuse_lazy
 from .color import resolve_color
 from .params import IlmParams, resolve_params
 from .terrain import Heightmap, as_grid, float_heights
@@ -86,15 +89,8 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     >>> lambert(np.zeros((2, 2)), altitude=90).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
 
-    A dask array or xarray DataArray gives a lazy result of the same values,
-    computed tile by tile with a halo of one cell (:mod:`ilmshade.tiled`).
     """
-    from .tiled import is_lazy
-
-    if is_lazy(z):
-        from . import tiled
-
-        return tiled.lambert(z, azimuth, altitude, cellsize, z_factor)
+    refuse_lazy(z, "lambert")
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
@@ -125,6 +121,7 @@ def lambert_bytes(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=No
     >>> lambert_bytes(np.zeros((1, 2)), altitude=90).tolist()
     [[255, 255]]
     """
+    refuse_lazy(z, "lambert_bytes")
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
@@ -231,19 +228,10 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     True
     >>> float(shade(np.zeros((3, 3)), altitude=90, ilm=np.full((3, 3), 0.5))[0, 0])
     0.5
-
-    A dask array or xarray DataArray gives a lazy result of the same values,
-    computed tile by tile with a halo of L cells (:mod:`ilmshade.tiled`).
     """
-    from .tiled import is_lazy
-
+    refuse_lazy(z, "shade")
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
-    if is_lazy(z):
-        from . import tiled
-
-        return tiled.shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, ilm=ilm,
-                           backend=backend, params=params)
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
@@ -320,6 +308,7 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     >>> [round(v, 4) for v in rgb[0, 0].tolist()], [round(v, 4) for v in rgb[1, 0].tolist()]
     ([0.0, 0.0, 0.8944], [0.8944, 0.0, 0.0])
     """
+    refuse_lazy(z, "shade_color")
     ramp = resolve_color(color)
     heights = z.z if isinstance(z, Heightmap) else float_heights(z)
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
@@ -327,8 +316,6 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, ilm=ilm,
                       backend=backend, params=params)
     # NaN cells: the intensity is NaN there, so all three channels are NaN.
-    if not isinstance(intensity, np.ndarray):  # lazy intensity: one expression, kept lazy
-        return (ramp(heights)[..., :3] * intensity[..., None]).astype(np.float32)
     # The ramp, a block of rows at a time: evaluated whole, its float64 temporaries took
     # about 200 bytes per cell (3.3 GB for 4000 × 4000). Percentages refer to the heights'
     # min..max over the whole grid, as the ramp finds them for the whole.

@@ -8,7 +8,7 @@ and the viewer hold one, and it lays out the rays (:meth:`IlmParams.plan`). A
 new parameter is added here, once.
 
 Only the standard library is imported here, so the command line's ``--help``
-stays fast; validation imports :mod:`ilmshade.ilm` when it runs.
+stays fast; validation imports :mod:`ilmshade.rays` when it runs.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ class IlmParams:
         try:
             return _plan_of(self, key)
         except TypeError:  # weights or levels that do not hash: laid out afresh
-            from .ilm import ray_plan
+            from .rays import ray_plan
 
             return ray_plan(**self.keywords(), shape=key)
 
@@ -129,7 +129,7 @@ _DEFAULTS = IlmParams()
 @functools.lru_cache(maxsize=128, typed=True)
 def _plan_of(params: IlmParams, shape):
     """:meth:`IlmParams.plan`, remembered per value and shape (a call costs a dict look-up)."""
-    from .ilm import ray_plan
+    from .rays import ray_plan
 
     return ray_plan(**params.keywords(), shape=shape)
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .errors import IlmshadeError
+from .validation import check_z_factor
 
 #: WGS84 semi-major axis (metres) and flattening.
 WGS84_A = 6378137.0
@@ -455,9 +456,7 @@ def as_grid(z, cellsize=None, z_factor: float = 1.0):
             raise ValueError(f"heights must have at least one cell; got shape {heights.shape}")
     if cellsize is None:
         cellsize = 1.0
-    if not (isinstance(z_factor, (int, float, np.integer, np.floating)) and math.isfinite(z_factor)
-            and z_factor > 0):
-        raise ValueError(f"z_factor must be a positive number; got {z_factor!r}")
+    check_z_factor(z_factor)
     dy, dx = resolve_cellsize(cellsize, heights.shape[0])
     check_magnitudes(heights, z_factor)
     if z_factor != 1:
@@ -510,3 +509,20 @@ def check_magnitudes(heights: np.ndarray, z_factor: float = 1.0) -> None:
             f"z_factor (-z) {z_factor:g} makes heights overflow: the largest height, {largest:g}, "
             f"times {z_factor:g} is beyond ±{MAX_HEIGHT:g}; use a z-factor of at most "
             f"{MAX_HEIGHT / largest:.3g}")
+
+
+#: The largest float32: a nodata written as text near it means it.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def nodata_values(nodata: float, src_dtype: str) -> list[float]:
+    """The values that mean nodata in data of ``src_dtype`` whose nodata is ``nodata``.
+
+    A float32 band's nodata written in text as, say, ``-3.40282e+38`` also
+    matches the lowest float32, which is what the writer meant.
+    """
+    values = [float(nodata)]
+    if np.dtype(src_dtype) == np.float32 and np.isfinite(nodata):
+        if abs(nodata) != FLOAT32_MAX and abs(abs(nodata) - FLOAT32_MAX) < 1e-5 * FLOAT32_MAX:
+            values.append(float(np.copysign(FLOAT32_MAX, nodata)))
+    return values

@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-__all__ = ["real_number", "whole_number", "check_azimuth", "check_altitude", "check_strength"]
+__all__ = ["real_number", "whole_number", "check_azimuth", "check_altitude", "check_strength",
+           "check_z_factor"]
 
 
 def real_number(name: str, value) -> float:
@@ -75,3 +76,19 @@ def check_strength(strength) -> float:
             f"strength must be in [0, 1] (0 = Lambert only, 1 = Lambert × ILM); got {strength:g}"
         )
     return strength
+
+
+def check_z_factor(z_factor) -> float:
+    """A vertical exaggeration: a positive finite number (1 = heights as they are).
+
+    Examples
+    --------
+    >>> check_z_factor(0)
+    Traceback (most recent call last):
+    ...
+    ValueError: z_factor must be a positive number; got 0
+    """
+    if not (isinstance(z_factor, (int, float, np.integer, np.floating)) and math.isfinite(z_factor)
+            and z_factor > 0):
+        raise ValueError(f"z_factor must be a positive number; got {z_factor!r}")
+    return float(z_factor)

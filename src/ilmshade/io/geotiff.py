@@ -18,9 +18,9 @@ from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import Window
 
 from ..errors import OutputError, RasterReadError
-from ..terrain import flip_in_place, flip_transform, flip_window, orientation, orientation_note
-from . import RasterContent, warn_luminance
+from ..terrain import flip_in_place, flip_transform, flip_window, nodata_values, orientation, orientation_note
 from .ascii_grid import check_ascii_grid
+from .content import RasterContent, warn_luminance
 
 #: Creation options every GeoTIFF gets unless ``--co`` overrides them.
 DEFAULT_CREATION_OPTIONS = {"TILED": "YES", "COMPRESS": "DEFLATE", "BIGTIFF": "IF_SAFER",
@@ -36,7 +36,6 @@ GDAL_ENV = {"GDAL_NUM_THREADS": "ALL_CPUS"}
 #: Dataset properties that are not creation options (``--co COUNT=3`` is refused).
 _PROFILE_KEYS = {"DRIVER", "WIDTH", "HEIGHT", "COUNT", "DTYPE", "CRS", "TRANSFORM", "NODATA"}
 
-_FLT_MAX = float(np.finfo(np.float32).max)
 _RGB = (ColorInterp.red, ColorInterp.green, ColorInterp.blue)
 
 
@@ -53,19 +52,6 @@ def _out_dtype(dtype: str) -> np.dtype:
     if dt == np.float32 or (dt.kind in "iub" and dt.itemsize <= 2):
         return np.dtype(np.float32)
     return np.dtype(np.float64)
-
-
-def _nodata_values(nodata: float, src_dtype: str) -> list[float]:
-    """The values that mean nodata in the data.
-
-    A float32 band's nodata written in text as, say, ``-3.40282e+38`` also
-    matches the lowest float32, which is what the writer meant.
-    """
-    values = [float(nodata)]
-    if np.dtype(src_dtype) == np.float32 and np.isfinite(nodata):
-        if abs(nodata) != _FLT_MAX and abs(abs(nodata) - _FLT_MAX) < 1e-5 * _FLT_MAX:
-            values.append(float(np.copysign(_FLT_MAX, nodata)))
-    return values
 
 
 def _gray_max(dtype: str) -> int | None:
@@ -352,7 +338,7 @@ class WindowedRaster:
                             _apply_mask(z, src.read(self.alpha, window=win))
                         elif self.masking == "nodata":
                             if not np.isnan(self.nodata):
-                                for value in _nodata_values(self.nodata, self.dtype):
+                                for value in nodata_values(self.nodata, self.dtype):
                                     z[z == value] = np.nan
                         elif self.masking == "mask":
                             _apply_mask(z, src.read_masks(self.band, window=win))

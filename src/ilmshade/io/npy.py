@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RasterReadError
-from . import RasterContent
+from .content import RasterContent
 
 
 def _one_line(err: Exception) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, PngImagePlugin
 
 from ..errors import RasterReadError, RasterTooLargeError
-from . import RasterContent, warn_luminance
+from .content import RasterContent, warn_luminance
 
 #: PNG text chunk holding "MIN MAX" of a 16-bit height PNG written by ilmshade.
 HEIGHT_RANGE_KEY = "ilmshade:height_range"

@@ -8,8 +8,31 @@
 - :mod:`ilmshade.kernels.horn` — Horn's gradient and Lambert in numpy (the
   reference), :mod:`ilmshade.kernels.horn_numba` — the same as one numba pass.
 - :mod:`ilmshade.kernels.bytes_numba` — intensities to gdaldem's bytes.
+- :mod:`ilmshade.kernels.driver` — a plan of rays in, the ray kernels' product out: which
+  kernel runs, in bands of how many rows, skipping, threads.
 - :mod:`ilmshade.kernels.jit` — the one place JIT options are set.
 """
+
+import enum
+
+
+class Mode(enum.IntEnum):
+    """What the ray kernels measure; the numba kernels take it as a plain ``int``.
+
+    The ILM modes (height and angle rules, SPEC §2) weigh each sample; the
+    horizon modes take the steepest sample of each ray (:mod:`ilmshade.horizon`).
+    """
+
+    HEIGHT = 0  #: the ILM, condition (b) by height (the paper's)
+    ANGLE = 1  #: the ILM, condition (b) by the horizon angle
+    SKY_VIEW = 2  #: the sky-view factor
+    OPENNESS = 3  #: positive openness, degrees
+
+    @property
+    def is_ilm(self) -> bool:
+        """Whether this is one of the ILM's rules (samples weighted, cells may be skipped)."""
+        return self <= Mode.ANGLE
+
 
 #: Grid steps (drow, dcol) of the paper's directions, in SPEC §2 order.
 STEPS_8 = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1))

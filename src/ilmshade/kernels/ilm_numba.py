@@ -146,8 +146,10 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
     dy, dx : 1-D float64, one per row
         Cell size of every row.
     mode : int
-        0: ILM by the height rule; 1: ILM by the angle rule; 2: sky-view
-        factor; 3: positive openness, degrees (see
+        ``int(Mode)`` (:class:`ilmshade.kernels.Mode`; a plain int in the
+        compiled code, so ``mode <= 1`` are the ILM modes): 0 ILM by the height
+        rule; 1 ILM by the angle rule; 2 sky-view factor; 3 positive openness,
+        degrees (see
         :func:`ilmshade.kernels.reference.rays_reference`, which this equals).
     out : 2-D float32, (rows, cols)
         Receives the result; NaN where the height is NaN.

@@ -10,11 +10,12 @@ import math
 
 import numpy as np
 
-from . import HORIZON_TOLERANCE
+from . import HORIZON_TOLERANCE, Mode
 
 #: What :func:`rays_reference` computes: the ILM by the height rule (the paper)
 #: or the angle (horizon) rule, the sky-view factor, or positive openness.
-MODES = {0: "ilm-height", 1: "ilm-angle", 2: "sky-view factor", 3: "positive openness"}
+MODES = {Mode.HEIGHT: "ilm-height", Mode.ANGLE: "ilm-angle", Mode.SKY_VIEW: "sky-view factor",
+         Mode.OPENNESS: "positive openness"}
 
 
 def shifted(z: np.ndarray, drow: int, dcol: int) -> np.ndarray:
@@ -60,7 +61,7 @@ def sampled(z: np.ndarray, row_off: float, col_off: float) -> np.ndarray:
     return a
 
 
-def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.ndarray:
+def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = Mode.HEIGHT) -> np.ndarray:
     """The ILM or a horizon product along the given rays, whole-grid numpy operations.
 
     Parameters
@@ -75,10 +76,10 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.nd
     dy, dx : ndarray, shape (rows,)
         Cell size of every row, in the heights' units; a sample's distance is
         ``hypot(row_off·dy, col_off·dx)`` with the test point's row's sizes.
-    mode : int
-        0: ILM, v(i) by the height rule (SPEC §2); 1: ILM by the angle rule
-        (a sample counts when not below the highest elevation angle of the
-        earlier samples, within a relative tolerance of
+    mode : Mode or int
+        :class:`~ilmshade.kernels.Mode`. 0 (``HEIGHT``): ILM, v(i) by the
+        height rule (SPEC §2); 1 (``ANGLE``): ILM by the angle rule (a
+        sample counts when not below the highest elevation angle of the earlier samples, within a relative tolerance of
         :data:`HORIZON_TOLERANCE` on its tangent); 2: sky-view factor, ``1 − mean_d sin(max(γ_d, 0))``
         with γ_d the horizon angle (the highest elevation angle of the
         samples); 3: positive openness in degrees, ``90 − mean_d γ_d``. A
@@ -101,7 +102,8 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.nd
     (0.292893, 0.292893)
     """
     if mode not in MODES:
-        raise ValueError(f"mode must be one of {sorted(MODES)}; got {mode!r}")
+        raise ValueError(f"mode must be one of {[int(m) for m in MODES]}; got {mode!r}")
+    mode = Mode(mode)
     z = np.asarray(z, dtype=np.float64)
     row_off = np.asarray(row_off, dtype=np.float64)
     col_off = np.asarray(col_off, dtype=np.float64)
@@ -118,28 +120,28 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = 0) -> np.nd
                 dh = zi - z
                 dist = np.hypot(row_off[d, k] * dy, col_off[d, k] * dx)  # test point's row
                 tangent = dh / dist
-                if mode == 0:
+                if mode is Mode.HEIGHT:
                     # v(i) = 1 unless (a) z0 > zi or (b) zi is below an earlier level.
                     visible = has_data & (zi >= z) & (zi >= highest)
                     highest = np.where(has_data, np.fmax(highest, zi), highest)
-                elif mode == 1:
+                elif mode is Mode.ANGLE:
                     # ... or (b) zi is below the horizon of the earlier levels (within a
                     # tolerance: the levels of a uniform slope are tied).
                     visible = (has_data & (zi >= z)
                                & (tangent >= highest - HORIZON_TOLERANCE * np.abs(highest)))
-                if mode <= 1:
+                if mode.is_ilm:
                     sin_theta = dh / np.sqrt(dh * dh + dist * dist)
                     total += np.where(visible, weights[k] * sin_theta, 0.0)
-                if mode >= 1:
+                if mode is not Mode.HEIGHT:
                     highest = np.where(has_data, np.fmax(highest, tangent), highest)
-            if mode == 2:
+            if mode is Mode.SKY_VIEW:
                 rise = np.maximum(highest, 0.0)
                 total += 1.0 - rise / np.sqrt(1.0 + rise * rise)  # 1 − sin(max(γ, 0))
-            elif mode == 3:
+            elif mode is Mode.OPENNESS:
                 total += np.where(np.isneginf(highest), 0.0, np.arctan(highest))
-    if mode <= 1:
+    if mode.is_ilm:
         result = 1.0 - total / directions
-    elif mode == 2:
+    elif mode is Mode.SKY_VIEW:
         result = total / directions
     else:
         result = np.degrees(np.pi / 2 - total / directions)

@@ -1,0 +1,274 @@
+"""The ray kernels' driver: a plan of rays and validated heights in, the kernel's product out.
+
+Everything between a :class:`RayPlan` and the numba kernels of
+:mod:`ilmshade.kernels.ilm_numba` (or the numpy reference): which kernel runs
+(the paired one for opposite grid directions, or one direction at a time),
+in bands of how many rows, whether cells nothing can occlude are skipped, and
+how many threads. Plain arrays and numbers in and out; the plans are laid out
+by :func:`ilmshade.ilm.ray_plan` and :func:`ilmshade.horizon.horizon_plan`.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import Mode
+
+__all__ = ["RayPlan", "BACKENDS", "check_backend", "run_plan", "kernel_call", "kernel_work",
+           "grid_pairs", "unoccluded_bound"]
+
+#: Backends of the ray kernels: the parallel numba kernels, or the plain numpy reference.
+BACKENDS = ("numba", "numpy")
+
+#: With ``skip="auto"``, cells that nothing can occlude are skipped when at
+#: least this share of the cells qualifies. Measured on islands in a flat sea
+#: (1000×1000, D = 8, L = 10, the angle rule: the ray kernel either way):
+#: skipping 63% of the cells saves 6%, 80% saves 41%, 92% saves 64%.
+SKIP_MIN_FRACTION = 0.6
+
+#: The same where the ILM could take the paired kernel (grid rays, the height
+#: rule, one cell size): skipping needs the ray kernel, which is about half as
+#: fast, so it pays later. Measured the same way: 80% costs 21% more, 86%
+#: breaks even, 92% saves 18%, 96% saves 44%.
+SKIP_MIN_FRACTION_PAIRED = 0.9
+
+#: Cells sampled to estimate that share before computing the full bound.
+SKIP_SAMPLES = 256
+
+#: The sample may cost at most this share of the ILM's own steps (a sampled
+#: cell costs (2·reach + 1)² comparisons, each about as dear as a step);
+#: where fewer than :data:`SKIP_MIN_SAMPLES` cells are affordable, ``"auto"``
+#: does not skip. Without it, sampling took a fifth of a 100×100 ILM's time.
+SKIP_SAMPLE_BUDGET = 1 / 32
+SKIP_MIN_SAMPLES = 64
+
+#: Rows per kernel call when progress is reported.
+PROGRESS_BLOCK_ROWS = 256
+
+
+@dataclass(frozen=True)
+class RayPlan:
+    """Where every ray samples and what each sample weighs: what the kernels compute from.
+
+    ``row_off[d, k]``, ``col_off[d, k]``: the k-th sample of direction d, in
+    cells from the test point (fractional offsets are interpolated bilinearly);
+    ``weights[k]``: its weight w_k (all directions alike; 0 for a level read
+    only as an earlier level for condition (b)); ``rule``: condition (b) of
+    v(i). Build one with :func:`ray_plan`.
+    """
+
+    row_off: np.ndarray
+    col_off: np.ndarray
+    weights: np.ndarray
+    rule: str = "height"
+
+    @property
+    def directions(self) -> int:
+        return self.row_off.shape[0]
+
+    @functools.cached_property
+    def reach(self) -> int:
+        """Cells from the test point to the farthest cell any sample reads (the tiling halo)."""
+        far = max(np.abs(self.row_off).max(initial=0.0), np.abs(self.col_off).max(initial=0.0))
+        return int(np.ceil(far))
+
+    @property
+    def samples(self) -> int:
+        """Samples per ray (K)."""
+        return self.row_off.shape[1]
+
+    @functools.cached_property
+    def pairs(self):
+        """:func:`grid_pairs` of this plan (worked out once: plans are remembered)."""
+        return grid_pairs(self)
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` if it is one of :data:`BACKENDS`, else a ValueError naming them."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    return backend
+
+
+def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend: str = "numba",
+             skip=False, progress=None) -> np.ndarray:
+    """Validated heights and rays → the kernel's product.
+
+    ``mode``: what the rays measure (:class:`~ilmshade.kernels.Mode`): the ILM
+    by the height or the angle rule, the sky-view factor or positive openness.
+    The numba kernel runs in blocks of rows when reporting progress.
+    """
+    if backend == "numpy":
+        from .reference import rays_reference
+
+        return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
+    from .jit import threads_for
+
+    rows = heights.shape[0]
+    with threads_for(kernel_work(heights, plan)):
+        run, out = kernel_call(heights, plan, dy, dx, mode, skip)
+        block = rows if progress is None else PROGRESS_BLOCK_ROWS
+        for start in range(0, rows, block):
+            stop = min(rows, start + block)
+            run(start, stop)
+            if progress is not None:
+                progress(stop, rows)
+    return out
+
+
+def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
+    """Inner-loop steps of the kernel: cells × directions × samples."""
+    return heights.size * plan.directions * plan.samples
+
+
+def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=False, paired="auto"):
+    """The numba kernel with its inputs laid out: ``(run, out)``.
+
+    ``run(start, stop)`` computes those rows into ``out`` (float32, the
+    heights' shape; complete once every row has been run). Everything but the
+    kernel itself — the skip bound, the band height, the kernel — is settled
+    here, once; call it (and ``run``) inside
+    ``threads_for(kernel_work(heights, plan))``.
+
+    ``paired``: whether the height-rule ILM of grid rays walks opposite
+    directions together (:func:`~ilmshade.kernels.ilm_numba.paired_rows`,
+    the same numbers bit for bit); ``"auto"`` where it can and pays.
+    """
+    import numba
+
+    from .ilm_numba import paired_rows, ray_rows
+
+    mode = Mode(mode)
+    rows, cols = heights.shape
+    weights = np.ascontiguousarray(plan.weights, dtype=np.float64)
+    pad = plan.reach + 1
+    threads = numba.get_num_threads()
+    pairs = None
+    if paired and mode is Mode.HEIGHT and dy.min() == dy.max() and dx.min() == dx.max():
+        pairs = plan.pairs
+    if pairs is not None:
+        paired_height = paired_band(rows, cols + 2 * pad, plan.reach, threads)
+        if paired == "auto" and paired_height < plan.reach:
+            pairs = None  # the rows above each band would cost more than the pairing saves
+    bound = unoccluded_bound(heights, plan.reach, skip if mode.is_ilm else False, kernel_work(heights, plan),
+                             SKIP_MIN_FRACTION if pairs is None else SKIP_MIN_FRACTION_PAIRED)
+    if bound.size:
+        pairs = None  # skipping needs the ray kernel
+    out = np.empty(heights.shape, dtype=np.float32)
+    band = band_rows(rows, cols + 2 * pad, threads) if pairs is None else paired_height
+    if pairs is not None:
+        step_r, step_c = pairs
+        cell_y, cell_x = float(dy[0]), float(dx[0])
+
+        def run(start: int = 0, stop: int = rows) -> None:
+            paired_rows(heights, pad, step_r, step_c, plan.samples, weights, cell_y, cell_x,
+                        plan.directions, out, start, stop, band)
+    else:
+        def run(start: int = 0, stop: int = rows) -> None:
+            ray_rows(heights, pad, plan.row_off, plan.col_off, weights, dy, dx, int(mode), out, start,
+                     stop, band, bound)
+
+    return run, out
+
+
+#: Cells of a band of :func:`~ilmshade.kernels.ilm_numba.paired_rows`, at most
+#: (three scratch arrays of this many cells per thread).
+PAIRED_BAND_CELLS = 1 << 19
+
+
+def paired_band(rows: int, width: int, reach: int, threads: int) -> int:
+    """Rows per band of :func:`~ilmshade.kernels.ilm_numba.paired_rows`.
+
+    Each band also walks ``reach`` rows above it, so bands are tall: about
+    max(64, 3·reach) rows (measured best from 400×400 to 4000×4000 at
+    L = 10 and 40), at most :data:`PAIRED_BAND_CELLS` cells, and cut so that
+    every thread gets the same number of bands. A tuning choice only: the
+    kernel's result is the same bit for bit whatever the band
+    (tests/test_rays.py).
+    """
+    target = min(max(64, 3 * reach), max(1, PAIRED_BAND_CELLS // width))
+    per_thread = max(1, round(rows / (threads * target)))
+    return max(1, -(-rows // (threads * per_thread)))
+
+
+def grid_pairs(plan: RayPlan):
+    """``(step_r, step_c)`` of the forward direction of each opposite pair, or None.
+
+    A plan qualifies when its D is even, direction ``d + D/2`` is the opposite
+    of direction ``d``, every level k is k whole steps out (every level,
+    whole step) and the first half's directions point forward in the flat
+    layout (a later row, or a later column of the same row) — the paper's
+    D = 4 and 8 with a whole ``step``.
+
+    Examples
+    --------
+    >>> from ilmshade.ilm import ray_plan
+    >>> grid_pairs(ray_plan(8, 3))
+    (array([0, 1, 1, 1]), array([ 1,  1,  0, -1]))
+    >>> grid_pairs(ray_plan(16, 3)) is None  # bilinear samples
+    True
+    """
+    d, k = plan.row_off.shape
+    if d % 2 or k == 0:
+        return None
+    rows, cols = plan.row_off, plan.col_off
+    half = d // 2
+    step_r, step_c = rows[:half, 0], cols[:half, 0]
+    levels = np.arange(1, k + 1)
+    if not (np.all(step_r == np.round(step_r)) and np.all(step_c == np.round(step_c))):
+        return None
+    step_r, step_c = step_r.astype(np.int64), step_c.astype(np.int64)
+    ahead = (step_r > 0) | ((step_r == 0) & (step_c > 0))
+    if not (ahead.all()
+            and np.array_equal(rows[:half], step_r[:, None] * levels)
+            and np.array_equal(cols[:half], step_c[:, None] * levels)
+            and np.array_equal(rows[half:], -rows[:half])
+            and np.array_equal(cols[half:], -cols[:half])):
+        return None
+    return step_r, step_c
+
+
+#: Cells (padding included) the kernel's inner loops run over at once, at most:
+#: a band of rows this size keeps its scratch rows in the core's cache.
+BAND_CELLS = 1 << 15
+
+
+def band_rows(rows: int, width: int, threads: int) -> int:
+    """Rows per band of :func:`~ilmshade.kernels.ilm_numba.ray_rows`.
+
+    At most :data:`BAND_CELLS` cells of ``width``, and small enough that every
+    one of ``threads`` threads gets four bands or more. A tuning choice only,
+    like :func:`paired_band`.
+    """
+    return max(1, min(BAND_CELLS // width, -(-rows // (4 * threads))))
+
+
+def unoccluded_bound(heights: np.ndarray, reach: int, skip, work: int | None = None,
+                     min_fraction: float = SKIP_MIN_FRACTION) -> np.ndarray:
+    """The kernel's ``bound``: the highest height within ``reach`` cells, or empty for no skipping.
+
+    With ``skip="auto"`` the bound is kept only if at least ``min_fraction``
+    of the cells are not lower than it; a sample of up to
+    :data:`SKIP_SAMPLES` cells decides first whether computing it is worth
+    it, within :data:`SKIP_SAMPLE_BUDGET` of the kernel's ``work``
+    (inner-loop steps, if given).
+    """
+    from .ilm_numba import sampled_unoccluded_share, square_max
+
+    empty = np.empty((0, 0), dtype=heights.dtype)
+    if skip is False:
+        return empty
+    if skip == "auto" and heights.size > 4 * SKIP_SAMPLES:
+        samples = SKIP_SAMPLES
+        if work is not None:
+            samples = min(samples, int(work * SKIP_SAMPLE_BUDGET) // (2 * reach + 1) ** 2)
+        if samples < SKIP_MIN_SAMPLES or sampled_unoccluded_share(heights, reach, samples) < min_fraction:
+            return empty
+    bound = np.empty_like(heights)
+    square_max(heights, reach, bound)
+    if skip == "auto" and np.count_nonzero(heights >= bound) < min_fraction * heights.size:
+        return empty
+    return bound

@@ -1,0 +1,204 @@
+"""What every window computes: :class:`WindowProduct`, the in-memory function of a tile.
+
+Used alike by the lazy arrays (:mod:`ilmshade.tiled.lazy`) and by streaming
+(:mod:`ilmshade.tiled.stream`), so a tile is computed by exactly the function
+that computes a whole raster in memory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import horizon as horizon_module
+from .. import ilm as ilm_module
+from .. import lighting
+from ..color import ColorRamp
+from ..kernels.driver import check_backend
+from ..params import IlmParams
+from ..validation import check_altitude, check_azimuth, check_strength, check_z_factor
+
+__all__ = ["WindowProduct", "kernel_guard"]
+
+_KERNEL_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def kernel_guard():
+    """Serialise kernel calls where numba's threading layer is not thread-safe.
+
+    numba's ``workqueue`` layer (used where neither OpenMP nor TBB is
+    available) aborts when two threads run parallel kernels at once; the
+    ``omp`` and ``tbb`` layers are thread-safe. The layer is known only after
+    the first parallel call, which is therefore serialised too.
+    """
+    try:
+        import numba
+
+        layer = numba.threading_layer()
+    except (ImportError, ValueError):  # not chosen yet
+        layer = None
+    if layer in ("omp", "tbb"):
+        yield
+        return
+    with _KERNEL_LOCK:
+        yield
+
+
+@dataclass(frozen=True)
+class WindowProduct:
+    """What is computed on every window: the ILM, Lambert, or Lambert × ILM (gray or in colour).
+
+    Calling it on a window of heights runs the in-memory function of
+    :mod:`ilmshade.ilm`, :mod:`ilmshade.lighting` or :mod:`ilmshade.horizon`
+    on it, with the window's per-row cell sizes: no formula is written twice.
+    Picklable, so it travels to dask workers.
+
+    Parameters
+    ----------
+    kind : {"ilm", "lambert", "lambert_bytes", "shade", "svf", "openness"}
+        What to compute: the function of the same name in memory
+        (:data:`KINDS`; ``"shade"`` with a ``ramp`` is ``shade_color``).
+    ilm : IlmParams
+        The ILM's parameters (:class:`ilmshade.params.IlmParams`).
+    backend : {"numba", "numpy"}
+        The ILM backend (see :func:`ilmshade.ilm.intensity_level_map`).
+    azimuth, altitude, strength
+        Light parameters (see :func:`ilmshade.lighting.shade`).
+    z_factor : float
+        Vertical exaggeration applied to the heights first.
+    horizon : (directions, radius, sampling)
+        For ``"svf"`` and ``"openness"`` (:mod:`ilmshade.horizon`).
+    ramp : ColorRamp, optional
+        For ``kind="shade"``: colour by height (``shade_color``); percentage
+        stops must already be resolved to heights (:meth:`with_height_range`),
+        since one window does not know the whole raster's range.
+
+    Examples
+    --------
+    >>> WindowProduct("ilm", IlmParams(levels=7)).halo, WindowProduct("lambert").halo
+    (7, 1)
+    """
+
+    kind: str
+    ilm: IlmParams = IlmParams()
+    azimuth: float = 315.0
+    altitude: float = 45.0
+    strength: float = 1.0
+    z_factor: float = 1.0
+    backend: str = "numba"
+    ramp: Any = None
+    horizon: tuple = (16, 10, "every")
+
+    #: What a window can compute: the in-memory function each kind runs.
+    KINDS = {"ilm": ilm_module.intensity_level_map, "lambert": lighting.lambert,
+             "lambert_bytes": lighting.lambert_bytes, "shade": lighting.shade,
+             "svf": horizon_module.sky_view_factor, "openness": horizon_module.positive_openness}
+
+    @property
+    def halo(self) -> int:
+        """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for Horn."""
+        return self.halo_for(None)
+
+    def halo_for(self, shape) -> int:
+        """:attr:`halo` on a grid of ``shape`` (None: any grid): never more than the grid's longer side.
+
+        Samples beyond it fall outside the grid from every cell and are left
+        out of the plan (``shape`` of :func:`ilmshade.ilm.ray_plan`), so a
+        halo that reaches across the whole grid holds everything the tiles
+        need, and ``-L 5000`` on a small raster reads no more than the raster.
+
+        Examples
+        --------
+        >>> WindowProduct("ilm", IlmParams(levels=5000)).halo_for((50, 60))
+        59
+        """
+        if self.kind in ("svf", "openness"):
+            directions, radius, sampling = self.horizon
+            return max(1, horizon_module.horizon_plan(directions, radius, sampling=sampling).reach)
+        if self.kind in ("lambert", "lambert_bytes") or (self.kind == "shade" and self.strength == 0.0):
+            return 1
+        return max(1, self.ilm.plan(shape=shape).reach)
+
+    @property
+    def bands(self) -> int:
+        """1, or 3 for RGB (shade with a colour ramp)."""
+        return 3 if self.ramp is not None else 1
+
+    @property
+    def dtype(self) -> np.dtype:
+        """The type of a window's values: uint8 for gdaldem's bytes, else float32."""
+        return np.dtype(np.uint8 if self.kind == "lambert_bytes" else np.float32)
+
+    @property
+    def needs_height_range(self) -> bool:
+        """Whether the ramp has percentage stops, which need the whole raster's height range."""
+        return self.ramp is not None and self.ramp.uses_percent
+
+    def with_height_range(self, low: float, high: float) -> WindowProduct:
+        """The same product with the ramp's percentage stops turned into heights of ``low..high``.
+
+        The colours are then exactly those ``shade_color`` gives the whole raster.
+        """
+        if not self.needs_height_range:
+            return self
+        values, colors = self.ramp.resolve((low, high))
+        stops = [(float(v), tuple(int(c) for c in rgba)) for v, rgba in zip(values, colors)]
+        return dataclasses.replace(self, ramp=ColorRamp(stops, nodata=self.ramp.nodata,
+                                                        name=self.ramp.name))
+
+    def validate(self) -> WindowProduct:
+        """Check every parameter now, before any tile is read; returns self.
+
+        The checks the in-memory functions make, with their messages
+        (:mod:`ilmshade.validation`, :meth:`IlmParams.validate`).
+        """
+        if self.kind not in self.KINDS:
+            raise ValueError(f"kind must be one of {', '.join(self.KINDS)}; got {self.kind!r}")
+        check_azimuth(self.azimuth)
+        check_altitude(self.altitude)
+        check_strength(self.strength)
+        check_z_factor(self.z_factor)
+        check_backend(self.backend)
+        if self.kind in ("ilm", "shade"):
+            self.ilm.validate()
+        if self.kind in ("svf", "openness"):
+            directions, radius, sampling = self.horizon
+            horizon_module.horizon_plan(directions, radius, sampling=sampling)
+        if self.ramp is not None and (self.kind != "shade" or not isinstance(self.ramp, ColorRamp)):
+            raise ValueError(f"a colour ramp goes with kind 'shade' and must be a ColorRamp; got "
+                             f"{type(self.ramp).__name__} with kind {self.kind!r}")
+        return self
+
+    def __call__(self, heights, dy, dx) -> np.ndarray:
+        """The product of one window: (rows, cols) of :attr:`dtype`, or (rows, cols, 3) with a ramp."""
+        cellsize = (dy, dx)
+        light = dict(cellsize=cellsize, z_factor=self.z_factor)
+        if self.kind == "ilm":
+            return ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm, **light)
+        if self.kind in ("svf", "openness"):
+            directions, radius, sampling = self.horizon
+            return self.KINDS[self.kind](heights, directions, radius, sampling=sampling,
+                                         backend=self.backend, **light)
+        if self.kind in ("lambert", "lambert_bytes"):
+            return self.KINDS[self.kind](heights, self.azimuth, self.altitude, **light)
+        common = dict(params=self.ilm, strength=self.strength, backend=self.backend, **light)
+        if self.ramp is None:
+            return lighting.shade(heights, self.azimuth, self.altitude, **common)
+        return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, **common)
+
+    def describe(self) -> tuple[str, str, str]:
+        """``(name, long name, units)`` of what it computes, for a DataArray of the result."""
+        if self.kind == "shade" and self.ramp is not None:
+            return "shade_color", "shaded colour (colour × Lambert × ILM)", "1"
+        return {"ilm": ("ilm", "Intensity Level Map", "1"),
+                "lambert": ("lambert", "Lambertian intensity", "1"),
+                "lambert_bytes": ("lambert_bytes", "Lambertian intensity as gdaldem bytes (0 = nodata)", "1"),
+                "shade": ("shade", "shaded intensity (Lambert × ILM)", "1"),
+                "svf": ("svf", "sky-view factor", "1"),
+                "openness": ("openness", "positive openness", "degrees")}[self.kind]

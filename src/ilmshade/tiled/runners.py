@@ -1,0 +1,289 @@
+"""Where tiles run: a few local threads, a local dask cluster, or a running dask scheduler.
+
+A runner has ``slots`` (tasks at once), ``submit``, ``wait`` and ``close``;
+:func:`run_all` keeps it fed with a bounded queue. dask.distributed is
+imported only for ``--scheduler``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from ..errors import IlmshadeError
+
+__all__ = ["open_runner", "parse_scheduler", "run_all", "runner_for", "tiles_at_once", "LOCAL_THREADS"]
+
+#: Tiles computed at once on local threads, each thread's kernels using its
+#: share of the cores. Two tiles at once overlap one tile's reading (GDAL) and
+#: its output's compression with the other's kernels, and keep memory at a few
+#: tiles.
+LOCAL_THREADS = 2
+
+#: Seconds to wait for a dask scheduler to answer.
+SCHEDULER_TIMEOUT_S = 5
+
+#: Tasks kept queued per worker thread, so workers never wait and results never pile up.
+QUEUE_PER_SLOT = 2
+
+
+def parse_scheduler(text: str):
+    """``"local"``, ``"local:N"`` or a scheduler address → ``("local", N)`` or ``("address", text)``.
+
+    Examples
+    --------
+    >>> parse_scheduler("local:3"), parse_scheduler("tcp://10.0.0.5:8786")
+    (('local', 3), ('address', 'tcp://10.0.0.5:8786'))
+    """
+    text = str(text).strip()
+    if text.lower() == "local":
+        return "local", os.cpu_count() or 1
+    if text.lower().startswith("local:"):
+        count = text.split(":", 1)[1]
+        if not count.isdigit() or int(count) < 1:
+            raise IlmshadeError(f"--scheduler {text}: local:N needs a number of workers N ≥ 1")
+        return "local", int(count)
+    if not text:
+        raise IlmshadeError("--scheduler needs a scheduler address (tcp://HOST:8786) or local:N")
+    return "address", text
+
+
+def _share_cores(tiles_at_once: int) -> None:
+    """In a tile thread: let its parallel kernels use this thread's share of the cores.
+
+    numba's thread count is per calling thread, so two tile threads on two
+    cores run one kernel thread each instead of competing with two each.
+    """
+    try:
+        import numba
+
+        numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS,
+                                         (os.cpu_count() or 1) // tiles_at_once)))
+    except (ImportError, ValueError):  # pragma: no cover - numba without threading support
+        pass
+
+
+class _ThreadRunner:
+    """Tiles on a few local threads (the kernels are parallel themselves)."""
+
+    def __init__(self, threads: int):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.slots = max(1, int(threads))
+        self._pool = ThreadPoolExecutor(self.slots, thread_name_prefix="ilmshade-tile",
+                                        initializer=_share_cores, initargs=(self.slots,))
+        self.description = f"on {self.slots} thread{'s' * (self.slots != 1)}"
+
+    def submit(self, fn, arg):
+        return self._pool.submit(fn, arg)
+
+    def wait(self, futures):
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        done, pending = wait(futures, return_when=FIRST_COMPLETED)
+        return done, pending
+
+    def close(self, failed: bool = False):
+        self._pool.shutdown(wait=not failed, cancel_futures=True)
+
+
+class _DaskRunner:
+    """Tiles on a dask.distributed cluster; results come back here and are written in one pass."""
+
+    def __init__(self, client, cluster=None, description="on a dask cluster"):
+        self._client = client
+        self._cluster = cluster
+        workers = client.nthreads()
+        self.workers = len(workers)
+        self.slots = max(1, sum(workers.values()))
+        self.description = description
+
+    def submit(self, fn, arg):
+        return self._client.submit(fn, arg, pure=False)
+
+    def wait(self, futures):
+        from distributed import wait
+
+        with self._client.as_current():  # wait() asks for the current client
+            result = wait(list(futures), return_when="FIRST_COMPLETED")
+        return set(result.done), set(result.not_done)
+
+    def close(self, failed: bool = False):
+        with contextlib.suppress(Exception):
+            self._client.close()
+        if self._cluster is not None:
+            with contextlib.suppress(Exception):
+                self._cluster.close()
+
+
+def _connect(address: str):
+    """A distributed Client for a running scheduler, or one clear error."""
+    from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        # Before a Client exists: one made for an address without a port (``foo``) failed,
+        # then hung for 10 s at exit closing itself and printed a TimeoutError traceback.
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls", "ws", "wss", "ucx"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as err:
+        raise IlmshadeError(f"--scheduler {address}: not a scheduler address ({err}); give "
+                            "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786) or local:N") from None
+    try:
+        client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        reason = " ".join(str(err).split()) or type(err).__name__
+        raise IlmshadeError(
+            f"cannot reach the dask scheduler at {address} ({reason}); check that `dask scheduler` "
+            "runs there and the address (tcp://HOST:8786), or use --scheduler local:N"
+        ) from None
+    try:
+        workers = client.nthreads()
+    except Exception:  # pragma: no cover - the scheduler went away just now
+        workers = {}
+    if not workers:
+        client.close()
+        raise IlmshadeError(f"the dask scheduler at {address} has no workers; start some with "
+                            f"`dask worker {address}`")
+    return client
+
+
+#: Where the local cluster listens: this machine only. Its scheduler and workers need a port
+#: each to talk (on 127.0.0.1, chosen by the system); their HTTP servers cannot be turned off
+#: in dask.distributed, and ``dashboard_address=None`` means the default, 0.0.0.0:8787 for
+#: the scheduler, so they get a system-chosen port on 127.0.0.1 with no routes served.
+LOCAL_HOST = "127.0.0.1"
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes on :data:`LOCAL_HOST`, which ignore Ctrl-C.
+
+    The worker processes start with SIGINT ignored (they inherit it): Ctrl-C
+    at the terminal reaches the whole process group, and each worker printed
+    its own traceback. The main process takes the KeyboardInterrupt and
+    closes the cluster, which stops them.
+    """
+    import logging
+    import signal
+
+    import dask
+    from distributed import LocalCluster
+
+    cores = os.cpu_count() or 1
+    kernel_threads = str(max(1, cores // workers))
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+    try:
+        with dask.config.set({"distributed.scheduler.http.routes": [],
+                              "distributed.worker.http.routes": []}):
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
+                                worker_dashboard_address=f"{LOCAL_HOST}:0",
+                                silence_logs=logging.ERROR,
+                                env={"NUMBA_NUM_THREADS": kernel_threads,
+                                     "OMP_NUM_THREADS": kernel_threads})
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
+
+
+def open_runner(scheduler: str | None = None, *, threads: int | None = None):
+    """Where the tiles run: local threads (default), ``local:N`` worker processes, or a scheduler.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        ``None``: :data:`LOCAL_THREADS` threads here. ``"local:N"``: a
+        dask.distributed ``LocalCluster`` of N worker processes (one thread
+        each, the cores shared out among their kernels). Anything else: the
+        address of a running dask scheduler (``tcp://host:8786``), given
+        :data:`SCHEDULER_TIMEOUT_S` seconds to answer.
+    threads : int, optional
+        Local threads when ``scheduler`` is None.
+
+    Returns
+    -------
+    A runner with ``slots`` (tasks at once), ``submit``, ``wait`` and ``close``.
+
+    Raises
+    ------
+    IlmshadeError
+        dask.distributed not installed, a bad ``local:N``, a scheduler that
+        cannot be reached or has no workers.
+    """
+    if scheduler is None:
+        return _ThreadRunner(threads or LOCAL_THREADS)
+    kind, value = parse_scheduler(scheduler)
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise IlmshadeError("--scheduler needs dask.distributed: pip install 'ilmshade[dask]'") from None
+    if kind == "address":
+        client = _connect(value)
+        workers = len(client.nthreads())
+        return _DaskRunner(client, description=f"on {workers} dask worker{'s' * (workers != 1)} at {value}")
+    from distributed import Client
+
+    cluster = _local_cluster(value)
+    try:
+        client = Client(cluster, set_as_default=False)
+    except BaseException:
+        cluster.close()
+        raise
+    return _DaskRunner(client, cluster, description=f"on a local dask cluster of {value} "
+                                                   f"worker{'s' * (value != 1)}")
+
+
+def tiles_at_once(scheduler: str | None, threads: int | None):
+    """``(tiles computed at once on this machine, how they run)``, or None on a remote cluster."""
+    if scheduler is None:
+        at_once = max(1, int(threads or LOCAL_THREADS))
+        return at_once, f"on {at_once} thread{'s' * (at_once != 1)}"
+    kind, value = parse_scheduler(scheduler)
+    if kind != "local":
+        return None
+    return value, f"on {value} local worker{'s' * (value != 1)}"
+
+
+def run_all(runner, fn, tasks, on_result: Callable[[Any], None], progress=None) -> None:
+    """``fn(task)`` of every task on ``runner``, a bounded number at a time; each result handed on as it finishes."""
+    total = len(tasks)
+    queue = iter(tasks)
+    pending: set = set()
+    done_count = 0
+
+    def top_up():
+        while len(pending) < runner.slots * QUEUE_PER_SLOT:
+            task = next(queue, None)
+            if task is None:
+                return
+            pending.add(runner.submit(fn, task))
+
+    top_up()
+    while pending:
+        done, pending = runner.wait(pending)
+        for future in done:
+            on_result(future.result())
+            done_count += 1
+            if progress is not None:
+                progress(done_count, total)
+        top_up()
+
+
+@contextlib.contextmanager
+def runner_for(runner, scheduler, threads):
+    """``runner``, or one opened (:func:`open_runner`) and closed around the block."""
+    own = runner is None
+    if own:
+        runner = open_runner(scheduler, threads=threads)
+    failed = True
+    try:
+        yield runner
+        failed = False
+    finally:
+        if own:
+            runner.close(failed=failed)
