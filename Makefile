@@ -17,12 +17,13 @@ $(STAMP): pyproject.toml Makefile
 run: $(STAMP)
 	$(VENV)/bin/ilmshade demo out/demo --overwrite
 
-# The lint step (ruff: pyflakes, pycodestyle errors, isort, bugbear, pyupgrade) runs first.
+# The lint step (ruff: pyflakes, pycodestyle errors, isort, bugbear, pyupgrade; then mypy) runs first.
 test: lint
 	$(PY) -m pytest src tests
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/mypy
 
 # Several minutes: rewrites docs/benchmarks.md and the scaling plot. The peer rows need RVT
 # (installed with the test dependencies) and gdaldem (gdal-bin).

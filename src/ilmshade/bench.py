@@ -39,7 +39,7 @@ class Table:
 
     title: str
     header: list[str]
-    rows: list[list[str]] = field(default_factory=list)
+    rows: list[list[object]] = field(default_factory=list)  # cells are printed with str()
     note: str = ""
 
     def markdown(self) -> str:
@@ -220,7 +220,7 @@ def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
             "ilmshade hillshade": _ilmshade() + ["hillshade", "-q", "--overwrite", str(src), str(out)],
             "ilmshade shade (D = 8, L = 5)": _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(out)],
         }
-        times = {name: [] for name in commands}
+        times: dict[str, list[float]] = {name: [] for name in commands}
         for args in commands.values():  # warm-up: page cache, JIT cache
             _run(args)
             out.unlink(missing_ok=True)
@@ -263,11 +263,13 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
     terrains = {side: _terrain(side) for side in sides}
     terrains.setdefault(L_side, _terrain(L_side))
     cases = [("n", side, 10) for side in sides] + [("L", L_side, L) for L in levels]
-    times = {case: [] for case in cases}
+    times: dict[tuple[str, int, int], list[tuple[float, float]]] = {case: [] for case in cases}
     for _ in range(rounds):
         for case in cases:
             times[case].append(timed(terrains[case[1]], case[2]))
-    by_n, by_L, rows = [], [], []
+    by_n: list[tuple[int, float, float]] = []
+    by_L: list[tuple[int, float, float]] = []
+    rows: list[list[object]] = []
     for against, side, L in cases:
         whole = statistics.median(t[0] for t in times[(against, side, L)])
         kernel = statistics.median(t[1] for t in times[(against, side, L)])
@@ -415,7 +417,7 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
                  lambda: skipping(repeats=3, side=200)]
     else:
         steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, skipping, memory, startup]
-    curves = None
+    curves: list | None = None
     for step in steps:
         table = step()
         if isinstance(table, tuple):  # scaling: the table and its two curves
@@ -424,5 +426,7 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
         echo(text)
         parts.append(text)
     if plot is not None:
-        scaling_plot(*curves, plot, info)
+        assert curves is not None  # scaling is one of the steps
+        by_n, by_L = curves
+        scaling_plot(by_n, by_L, plot, info)
     return "\n".join(parts)

@@ -14,12 +14,17 @@ from __future__ import annotations
 import math
 import os
 import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import IlmshadeError
 from .validation import real_number
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "ColorStop",
@@ -159,7 +164,8 @@ class ColorRamp:
     [0.0, 128.0, 255.0]
     """
 
-    def __init__(self, stops, nodata=(0, 0, 0, 0), name: str = "custom"):
+    def __init__(self, stops: Iterable[ColorStop | tuple[float | str, str | Sequence[int]]],
+                 nodata: str | Sequence[int] = (0, 0, 0, 0), name: str = "custom") -> None:
         if isinstance(stops, (str, bytes)):
             raise TypeError("stops must be a sequence of (value, colour) pairs")
         items = [_stop(item, i) for i, item in enumerate(stops)]
@@ -172,7 +178,7 @@ class ColorRamp:
         self.name = name
 
     @classmethod
-    def flat(cls, color, nodata=(0, 0, 0, 0)) -> ColorRamp:
+    def flat(cls, color: str | Sequence[int], nodata: str | Sequence[int] = (0, 0, 0, 0)) -> ColorRamp:
         """One colour for every height.
 
         Examples
@@ -190,12 +196,12 @@ class ColorRamp:
     def __repr__(self) -> str:
         return f"ColorRamp({self.name!r}, {len(self.stops)} stops)"
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         if not isinstance(other, ColorRamp):
             return NotImplemented
         return self.stops == other.stops and self.nodata == other.nodata
 
-    def resolve(self, height_range=(0.0, 100.0)) -> tuple[np.ndarray, np.ndarray]:
+    def resolve(self, height_range: tuple[float, float] = (0.0, 100.0)) -> tuple[np.ndarray, np.ndarray]:
         """Stop heights and colours for a given height range.
 
         Parameters
@@ -222,7 +228,7 @@ class ColorRamp:
         order = np.argsort(values, kind="stable")
         return values[order], colors[order]
 
-    def rgba255(self, z, height_range=None) -> np.ndarray:
+    def rgba255(self, z: ArrayLike, height_range: tuple[float, float] | None = None) -> np.ndarray:
         """Colours of heights as float64 RGBA in 0..255 (unrounded).
 
         Parameters
@@ -258,7 +264,7 @@ class ColorRamp:
         out[~nan] = colors[lo] + t * (colors[hi] - colors[lo])
         return out
 
-    def __call__(self, z, height_range=None) -> np.ndarray:
+    def __call__(self, z: ArrayLike, height_range: tuple[float, float] | None = None) -> np.ndarray:
         """Colours of heights as float32 RGBA in [0, 1].
 
         Parameters
@@ -274,7 +280,7 @@ class ColorRamp:
         """
         return (self.rgba255(z, height_range) / 255.0).astype(np.float32)
 
-    def to_bytes(self, z, height_range=None) -> np.ndarray:
+    def to_bytes(self, z: ArrayLike, height_range: tuple[float, float] | None = None) -> np.ndarray:
         """Colours as uint8 RGBA, rounded half up as ``gdaldem color-relief`` does.
 
         (GDAL 3.6 adds 0.45 instead of 0.5 before truncating, so an exact
@@ -340,7 +346,7 @@ def _channel(token: str, where: str, what: str) -> int:
     return value
 
 
-def read_color_relief(path) -> ColorRamp:
+def read_color_relief(path: str | os.PathLike[str]) -> ColorRamp:
     """Read a GDAL color-relief text file (the format ``gdaldem color-relief`` reads).
 
     Each line is ``elevation R G B [A]`` or ``elevation colour-name [A]``;
@@ -419,7 +425,7 @@ def read_color_relief(path) -> ColorRamp:
         else:
             raise IlmshadeError(f"{where}: unknown colour {rest[0]!r}; use R G B numbers or one of "
                                 f"{', '.join(NAMED_COLORS)}")
-        rgba_t = tuple(rgba)
+        rgba_t = (rgba[0], rgba[1], rgba[2], rgba[3])  # four channels by construction above
         if head.lower() == "nv":
             if nodata is None:
                 nodata = rgba_t
@@ -450,7 +456,7 @@ def read_color_relief(path) -> ColorRamp:
 COLOR_NAMES = ("gray", "hypsometric")
 
 
-def resolve_color(color) -> ColorRamp:
+def resolve_color(color: str | os.PathLike[str] | ColorRamp) -> ColorRamp:
     """Turn what ``--color`` accepts into a :class:`ColorRamp`.
 
     Parameters

@@ -6,15 +6,20 @@ run anywhere.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .terrain import Heightmap
+
+if TYPE_CHECKING:
+    from numpy.lib.npyio import NpzFile
 
 #: The default seed of the procedural terrain.
 DEFAULT_SEED = 7
 
 
-def mountains_and_valleys(size=200, seed: int = DEFAULT_SEED, *, relief: float = 1000.0,
+def mountains_and_valleys(size: int | tuple[int, int] = 200, seed: int = DEFAULT_SEED, *, relief: float = 1000.0,
                           cellsize: float = 30.0) -> Heightmap:
     """A procedural "mountains and valleys" heightmap like the paper's (200×200).
 
@@ -44,7 +49,9 @@ def mountains_and_valleys(size=200, seed: int = DEFAULT_SEED, *, relief: float =
     >>> hm.shape, round(hm.height_range()[1], 1)
     ((64, 64), 1000.0)
     """
-    rows, cols = (size, size) if np.isscalar(size) else size
+    # numpy's isscalar is a TypeGuard, so mypy narrows the int to numpy's whole scalar union.
+    shape: tuple[int, int] = (size, size) if np.isscalar(size) else size  # type: ignore[assignment]
+    rows, cols = shape
     rng = np.random.default_rng(seed)
     fy = np.fft.fftfreq(rows)[:, None]
     fx = np.fft.rfftfreq(cols)[None, :]
@@ -94,7 +101,8 @@ def jacksboro_dem() -> Heightmap:
 
     from .terrain import cellsize_from_transform
 
-    data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    # matplotlib's stub says ndarray | IO; an .npz file comes back as np.load's NpzFile.
+    data: NpzFile = cbook.get_sample_data("jacksboro_fault_dem.npz")  # type: ignore[assignment]
     z = np.asarray(data["elevation"])
     # The file's "ymin" is the northern edge (row 0 is north).
     north = max(float(data["ymin"]), float(data["ymax"]))

@@ -486,8 +486,8 @@ def figure_rule_profile(path, *, overwrite: bool = False) -> Path:
                 label=f"does not count (v = 0): {int((~v).sum())}")
         ax.plot([0], [z[0]], "k*", ms=14, label="test point")
         ax.plot([], [], " ", label=f"I_d = Σ v·w·sin θ = {intensity:.3f}")
-        for i in range(1, z.size):
-            ax.annotate(str(i), (x[i], z[i]), textcoords="offset points", xytext=(0, 8),
+        for level in range(1, z.size):
+            ax.annotate(str(level), (x[level], z[level]), textcoords="offset points", xytext=(0, 8),
                         ha="center", fontsize=7)
         ax.set_title(name, fontsize=10)
         ax.set_aspect("equal")

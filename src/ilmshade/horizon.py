@@ -18,6 +18,8 @@ turn the other way, which for D divisible by 4 is the same set of rays.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .arrays import refuse_lazy
@@ -26,6 +28,11 @@ from .kernels.driver import RayPlan, check_backend, run_plan
 from .rays import direction_vectors
 from .terrain import as_grid
 from .validation import whole_number
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from .terrain import Heightmap
 
 #: Horizon products and their kernel modes.
 PRODUCTS = {"svf": Mode.SKY_VIEW, "openness": Mode.OPENNESS}
@@ -82,7 +89,8 @@ def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, 
     return run_plan(heights, plan, dy, dx, PRODUCTS[product], backend=backend)
 
 
-def sky_view_factor(z, directions: int = 16, radius: int = 10, cellsize=None,
+def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
+                    cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                     z_factor: float = 1.0, *, sampling: str = "every",
                     backend: str = "numba") -> np.ndarray:
     """The sky-view factor: the share of the sky a cell sees, ``1 − mean_d sin(max(γ_d, 0))``.
@@ -121,7 +129,8 @@ def sky_view_factor(z, directions: int = 16, radius: int = 10, cellsize=None,
     return _horizon("svf", z, directions, radius, cellsize, z_factor, sampling, backend)
 
 
-def positive_openness(z, directions: int = 16, radius: int = 10, cellsize=None,
+def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
+                      cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                       z_factor: float = 1.0, *, sampling: str = "every",
                       backend: str = "numba") -> np.ndarray:
     """Positive openness in degrees: ``90 − mean_d γ_d``, γ_d the horizon angle of direction d.

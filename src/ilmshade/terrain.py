@@ -13,13 +13,19 @@ ellipsoid, so ``dx`` shrinks with ``cos(latitude)``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import IlmshadeError
 from .validation import check_z_factor
+
+if TYPE_CHECKING:
+    from affine import Affine
+    from numpy.typing import ArrayLike
+    from rasterio.crs import CRS
 
 #: WGS84 semi-major axis (metres) and flattening.
 WGS84_A = 6378137.0
@@ -27,7 +33,7 @@ WGS84_F = 1.0 / 298.257223563
 WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
 
 
-def geographic_cellsize(lat_deg: np.ndarray, dlat_deg: float, dlon_deg: float):
+def geographic_cellsize(lat_deg: ArrayLike, dlat_deg: float, dlon_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Metres per cell at the given latitudes on the WGS84 ellipsoid.
 
     Parameters
@@ -59,7 +65,7 @@ def geographic_cellsize(lat_deg: np.ndarray, dlat_deg: float, dlon_deg: float):
     return dy, np.maximum(dx, 0.0)
 
 
-def float_heights(values) -> np.ndarray:
+def float_heights(values: ArrayLike) -> np.ndarray:
     """Heights as a float array: float32 and float64 kept, small types to float32.
 
     Integers of up to 16 bits (and float16) become float32, which holds them
@@ -148,7 +154,8 @@ def _cellsize_range_message(name: str, value: float) -> str:
     return f"cell size {name} must be within {MIN_CELLSIZE:g}..{MAX_CELLSIZE:g} ground units; got {value:g}"
 
 
-def cellsize_from_transform(transform, crs, rows: int, scale: float | None = None):
+def cellsize_from_transform(transform: Affine, crs: CRS | None, rows: int,
+                            scale: float | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """Cell size in ground units from a raster's affine transform and CRS.
 
     Parameters
@@ -221,7 +228,7 @@ def cellsize_from_transform(transform, crs, rows: int, scale: float | None = Non
 NOT_FLIPPED = (False, False)
 
 
-def orientation(transform) -> tuple[bool, bool]:
+def orientation(transform: Affine | None) -> tuple[bool, bool]:
     """How a raster with ``transform`` is stored relative to north-up: (rows, cols) reversed.
 
     Rotated or sheared transforms (refused elsewhere) and no transform count as north-up.
@@ -237,7 +244,7 @@ def orientation(transform) -> tuple[bool, bool]:
     return (bool(transform.e > 0), bool(transform.a < 0))
 
 
-def flip_transform(transform, shape, flipped):
+def flip_transform(transform: Affine | None, shape: tuple[int, int], flipped: tuple[bool, bool]) -> Affine | None:
     """The transform of the same cells with the rows and/or columns of ``flipped`` reversed.
 
     Examples
@@ -257,7 +264,8 @@ def flip_transform(transform, shape, flipped):
     return type(transform)(a, b, c, d, e, f)
 
 
-def flip_window(window, shape, flipped):
+def flip_window(window: tuple[int, int, int, int], shape: tuple[int, int],
+                flipped: tuple[bool, bool]) -> tuple[int, int, int, int]:
     """The window (row0, row1, col0, col1) of the other grid holding the same cells."""
     r0, r1, c0, c1 = (int(v) for v in window)
     rows, cols = shape
@@ -268,8 +276,11 @@ def flip_window(window, shape, flipped):
     return r0, r1, c0, c1
 
 
-def flip_grid(array, flipped, axes=(0, 1)):
-    """``array`` with the row axis and/or column axis (``axes``) reversed: a view, no copy."""
+def flip_grid(array: Any, flipped: tuple[bool, bool], axes: tuple[int, int] = (0, 1)) -> Any:
+    """``array`` with the row axis and/or column axis (``axes``) reversed: a view, no copy.
+
+    ``array`` is a numpy or a dask array; the result is of the same kind.
+    """
     index = [slice(None)] * np.ndim(array)
     if flipped[0]:
         index[axes[0]] = slice(None, None, -1)
@@ -278,7 +289,7 @@ def flip_grid(array, flipped, axes=(0, 1)):
     return array[tuple(index)] if any(flipped) else array
 
 
-def flip_in_place(array: np.ndarray, flipped, block: int = 256) -> np.ndarray:
+def flip_in_place(array: np.ndarray, flipped: tuple[bool, bool], block: int = 256) -> np.ndarray:
     """Reverse the rows and/or columns of a 2-D array in place, with temporaries of ``block`` rows."""
     rows = array.shape[0]
     if flipped[1]:
@@ -297,10 +308,12 @@ def flip_in_place(array: np.ndarray, flipped, block: int = 256) -> np.ndarray:
     return array
 
 
-def orientation_note(flipped) -> str | None:
+def orientation_note(flipped: Sequence[bool]) -> str | None:
     """The sentence ``info`` shows for a raster that is not north-up, else None."""
-    what = {(True, False): "south-up raster", (False, True): "mirrored raster (columns east to west)",
-            (True, True): "south-up, mirrored raster"}.get(tuple(flipped))
+    notes: dict[tuple[bool, ...], str] = {
+        (True, False): "south-up raster", (False, True): "mirrored raster (columns east to west)",
+        (True, True): "south-up, mirrored raster"}
+    what = notes.get(tuple(flipped))
     return None if what is None else f"{what}: read flipped to north-up; outputs keep its grid"
 
 
@@ -373,12 +386,14 @@ class Heightmap:
         self.dy, self.dx = dy, dx
 
     @property
-    def file_transform(self):
+    def file_transform(self) -> Affine | None:
         """The transform of the source file's own grid (``transform`` unless the file is flipped)."""
         return flip_transform(self.transform, self.z.shape, self.flipped)
 
     @classmethod
-    def from_array(cls, z, cellsize=1.0, *, transform=None, crs=None, nodata=None, source=None):
+    def from_array(cls, z: ArrayLike, cellsize: float | tuple[ArrayLike, ArrayLike] = 1.0, *,
+                   transform: Affine | None = None, crs: CRS | None = None, nodata: float | None = None,
+                   source: str | None = None) -> Heightmap:
         """Wrap an array of heights; ``nodata`` cells become NaN.
 
         Parameters
@@ -426,7 +441,8 @@ class Heightmap:
         return float(np.nanmin(self.z)), float(np.nanmax(self.z))
 
 
-def as_grid(z, cellsize=None, z_factor: float = 1.0):
+def as_grid(z: ArrayLike | Heightmap, cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
+            z_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Heights, per-row cell sizes, after z_factor: the inputs every kernel takes.
 
     Parameters

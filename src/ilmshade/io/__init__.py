@@ -22,7 +22,9 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,6 +47,9 @@ from .source import (
     open_raster,
     warn_infinite,
 )
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["read_heightmap", "open_raster", "RasterSource", "write_raster", "check_output_path",
            "check_fits_in_memory",
@@ -96,7 +101,10 @@ def _all_nan(z: np.ndarray) -> bool:
     return all(np.isnan(flat[start:start + block]).all() for start in range(0, flat.size, block))
 
 
-def read_heightmap(path, *, band=None, height_range=None, cellsize=None, scale=None) -> Heightmap:
+def read_heightmap(path: str | os.PathLike[str], *, band: int | None = None,
+                   height_range: tuple[float, float] | None = None,
+                   cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
+                   scale: float | None = None) -> Heightmap:
     """Read a heightmap from a raster, an image or a ``.npy`` array.
 
     Parameters
@@ -252,7 +260,8 @@ def _read_whole_raster(name: str, *, band, height_range, cellsize, scale) -> Hei
 # --------------------------------------------------------------------------- writing
 
 
-def check_output_path(path, overwrite: bool = False, formats=None) -> Path:
+def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
+                      formats: Mapping[str, str] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written.
 
     Parameters
@@ -352,8 +361,9 @@ def _height_to_uint16(name: str, z: np.ndarray):
     return gray, (lo, hi)
 
 
-def write_raster(path, array, *, like=None, kind: str = "intensity", output_type: str = "byte",
-                 overwrite: bool = False, creation_options=None) -> Path:
+def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, like: Heightmap | None = None,
+                 kind: str = "intensity", output_type: str = "byte", overwrite: bool = False,
+                 creation_options: Mapping[str, object] | None = None) -> Path:
     """Write an intensity, RGB or height raster atomically, by extension.
 
     Parameters

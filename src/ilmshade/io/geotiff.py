@@ -516,7 +516,7 @@ class _CreationComplaints(logging.Handler):
 
     _CODES = ("CPLE_NotSupported", "CPLE_IllegalArg")
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(logging.WARNING)
         self.messages: list[str] = []
 

@@ -177,11 +177,12 @@ def usable_memory() -> tuple[int | None, int | None, str]:
     return max(0, int(available * USABLE_FRACTION) - PROCESS_BYTES), available, source
 
 
-def _memory_refusal(need: int, usable: int, available: int, source: str) -> tuple[str, str]:
+def _memory_refusal(need: int, usable: int, available: int | None, source: str) -> tuple[str, str]:
     """``(have, hint)`` for a refusal: how much may be used, and how to change it."""
     if source == "env":
         return (f"{MEMORY_LIMIT_ENV} allows only {format_bytes(usable)}",
                 f"or raise {MEMORY_LIMIT_ENV}")
+    assert available is not None  # usable_memory() derives a known usable from a known available
     return (f"only {format_bytes(usable)} of the {format_bytes(available)} available can be used "
             "safely", f"or set {MEMORY_LIMIT_ENV}")
 

@@ -17,13 +17,16 @@ import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import IlmshadeError, RasterReadError, RasterTooLargeError
 from ..terrain import cellsize_from_transform, resolve_cellsize
 from .limits import MAX_CELLS, MAX_SIDE
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["open_raster", "RasterSource", "WHOLE_FILE_SUFFIXES", "infinite_to_nodata"]
 
@@ -245,8 +248,10 @@ class _WindowReader:
         return (z, infinite) if count_infinite else z
 
 
-def open_raster(path, *, band=None, height_range=None, cellsize=None, scale=None,
-                warn: bool = True) -> RasterSource:
+def open_raster(path: str | os.PathLike[str], *, band: int | None = None,
+                height_range: tuple[float, float] | None = None,
+                cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
+                scale: float | None = None, warn: bool = True) -> RasterSource:
     """Open a GDAL raster: its header, band, nodata rule and per-row cell sizes; no pixel is read.
 
     The one way a GDAL raster is opened, by :func:`ilmshade.io.read_heightmap`

@@ -42,8 +42,10 @@ def machine() -> dict:
     from .. import __version__
     from ..bench import cpu_model
 
+    # moderngl's stubs leave out the module's __version__.
+    moderngl_version = moderngl.__version__  # type: ignore[attr-defined]
     return {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__, "moderngl": moderngl.__version__,
+            "numpy": np.__version__, "numba": numba.__version__, "moderngl": moderngl_version,
             "ilmshade": __version__, "date": datetime.date.today().isoformat()}
 
 
@@ -63,7 +65,7 @@ def _frame_times(renderer, camera, frames: int, warmup: int):
         renderer.draw(camera, off)
         renderer.draw(camera, on)
     ctx.finish()
-    times = {False: [], True: []}
+    times: dict[bool, list[float]] = {False: [], True: []}
     for i in range(frames):
         for shading in ((off, on) if i % 2 == 0 else (on, off)):
             begin = time.perf_counter()

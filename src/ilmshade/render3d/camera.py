@@ -134,7 +134,7 @@ class OrbitCamera:
     distance: float = 1.0
     fov_y: float = 35.0
     scene_radius: float = 1.0
-    _home: dict = field(default=None, repr=False, compare=False)
+    _home: dict | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.target = tuple(float(v) for v in self.target)
@@ -318,6 +318,7 @@ class OrbitCamera:
 
     def home(self) -> OrbitCamera:
         """The camera as first made (what a "reset view" key gives back)."""
+        assert self._home is not None  # set by __post_init__
         return replace(self, **self._home)
 
     def project(self, points, aspect: float) -> np.ndarray:

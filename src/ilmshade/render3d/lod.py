@@ -463,7 +463,7 @@ def variant_keys(lod: LodTerrain, levels: np.ndarray) -> list:
     grid = np.asarray(levels, dtype=np.int64).reshape(n_r, n_c)
     padded = np.full((n_r + 2, n_c + 2), -1, dtype=np.int64)
     padded[1:-1, 1:-1] = grid
-    keys = []
+    keys: list[tuple[int, ...] | None] = []
     for i in range(n_r):
         for j in range(n_c):
             level = int(grid[i, j])

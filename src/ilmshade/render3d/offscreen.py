@@ -139,7 +139,7 @@ class OffscreenRenderer:
                 self._resolve_rb = self.ctx.renderbuffer(self.size, 4)
                 self._resolve = self.ctx.framebuffer([self._resolve_rb])
             kwargs = {} if lod_tolerance is None else {"lod_tolerance": lod_tolerance}
-            self.scene = TerrainScene(self.ctx, geometry, color, **kwargs)
+            self.scene: TerrainScene | None = TerrainScene(self.ctx, geometry, color, **kwargs)
         except BaseException:
             self._release_targets()
             if self._own_ctx:
@@ -156,7 +156,9 @@ class OffscreenRenderer:
     def default_camera(self, azimuth: float = 180.0, elevation: float = 40.0,
                        distance: float | None = None, fov_y: float = 35.0) -> OrbitCamera:
         """The orbit camera that frames the whole terrain in this picture size."""
+        assert self.scene is not None, "the renderer was released"
         geometry = self.scene.geometry
+        assert geometry is not None  # set by TerrainScene.__init__
         return OrbitCamera.framing(geometry.bounds, self.aspect, azimuth=azimuth, elevation=elevation,
                                    distance=distance, fov_y=fov_y, points=geometry.framing_points())
 
@@ -166,6 +168,7 @@ class OffscreenRenderer:
         """Draw one frame into the framebuffer (no read-back)."""
         self.fbo.use()
         self.fbo.clear(*self.background, 1.0, depth=1.0)
+        assert self.scene is not None, "the renderer was released"
         self.scene.draw(camera, self.size, shading)
 
     def read(self) -> np.ndarray:

@@ -60,7 +60,8 @@ def _share_cores(tiles_at_once: int) -> None:
     try:
         import numba
 
-        numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS,
+        # numba.config sets its options through globals(), out of mypy's sight.
+        numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS,  # type: ignore[attr-defined]
                                          (os.cpu_count() or 1) // tiles_at_once)))
     except (ImportError, ValueError):  # pragma: no cover - numba without threading support
         pass
