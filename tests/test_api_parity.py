@@ -40,6 +40,15 @@ CASES = {
         z, 16, (3, 9), cellsize=cs, rule="angle"),
     "lambert": lambda z, cs: ilmshade.lambert(z, 100, 30, cellsize=cs, z_factor=2.0),
     "lambert_bytes": lambda z, cs: ilmshade.lambert_bytes(z, 100, 30, cellsize=cs),
+    "lambert_multidirectional": lambda z, cs: ilmshade.lambert(z, cellsize=cs, mode="multidirectional"),
+    "lambert_combined_zt": lambda z, cs: ilmshade.lambert(z, 100, 30, cellsize=cs, mode="combined",
+                                                          algorithm="zevenbergen-thorne"),
+    "lambert_bytes_igor_nodata": lambda z, cs: ilmshade.lambert_bytes(z, cellsize=cs, mode="igor",
+                                                                      edges="nodata"),
+    "shade_multidirectional_zt": lambda z, cs: ilmshade.shade(z, cellsize=cs, levels=3, mode="multidirectional",
+                                                              algorithm="zevenbergen-thorne"),
+    "shade_color_igor_nodata": lambda z, cs: ilmshade.shade_color(z, "hypsometric", cellsize=cs, levels=3,
+                                                                  mode="igor", edges="nodata"),
     "shade": lambda z, cs: ilmshade.shade(z, 200, 40, cellsize=cs, levels=5, strength=0.7),
     "shade_color_gray": lambda z, cs: ilmshade.shade_color(z, "gray", cellsize=cs, levels=3),
     "shade_color_hypsometric": lambda z, cs: ilmshade.shade_color(z, "hypsometric", cellsize=cs, levels=3),
@@ -99,6 +108,9 @@ def test_a_precomputed_ilm_gives_the_same_numbers_on_every_type(heights, kind, f
     got = call(as_dask(heights), cellsize=CELL, ilm=ilm_in, strength=0.5)
     assert isinstance(got, da.Array)
     np.testing.assert_array_equal(got.compute(), want)
+    light = dict(mode="combined", algorithm="zevenbergen-thorne", edges="nodata")
+    np.testing.assert_array_equal(call(as_dask(heights), cellsize=CELL, ilm=ilm_in, strength=0.5, **light),
+                                  call(heights, cellsize=CELL, ilm=level, strength=0.5, **light))
     from_dataarray = call(as_dataarray(heights), ilm=level, strength=0.5)
     assert isinstance(from_dataarray, xr.DataArray)
     np.testing.assert_array_equal(from_dataarray.values, want)

@@ -51,6 +51,25 @@ CASES = [
     ("no-arguments", ["shade"], None, "cli"),
     ("extra-argument", ["shade", "{d}/dem.tif", "{d}/new.tif", "{d}/x.tif"], None, "cli"),
     ("option-needs-value", ["shade", "{d}/dem.tif", "{d}/new.tif", "-z"], None, "cli"),
+    # gdaldem's light modes, -alg and edges
+    ("alg-foo", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-alg", "Foo"], None, "cli"),
+    ("alg-foo-shade", ["shade", "{d}/dem.tif", "{d}/new.tif", "-alg", "Foo"], None, "cli"),
+    ("two-modes", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-combined", "-igor"], None, "cli"),
+    ("three-modes-shade", ["shade", "{d}/dem.tif", "{d}/new.tif", "-multidirectional", "--combined", "-igor"],
+     None, "cli"),
+    ("multidirectional-with-az", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-multidirectional", "-az", "100"],
+     None, "cli"),
+    ("igor-with-alt", ["shade", "{d}/dem.tif", "{d}/new.tif", "-igor", "-alt", "30"], None, "cli"),
+    ("edges-bad", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "--edges", "nearest"], None, "cli"),
+    ("compute-edges-and-edges-nodata", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-compute_edges", "--edges",
+                                        "nodata"], None, "cli"),
+    ("modes-streamed", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-combined", "-igor", "--chunks", "16"],
+     None, "cli"),
+    # gdaldem-style options ilmshade does not take: named whole
+    ("gdaldem-of", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-of", "GTiff"], None, "cli"),
+    ("gdaldem-zero-for-flat", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-zero_for_flat"], None, "cli"),
+    ("gdaldem-compute-edges-on-ilm", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-compute_edges"], None, "cli"),
+    ("gdaldem-word-process", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-xscale", "2"], None, "process"),
     # -D
     ("D-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "0"], None, "cli"),
     ("D-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "-D", "-8"], None, "cli"),
@@ -102,7 +121,15 @@ CASES = [
     ("altitude-inf", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-alt", "-inf"], None, "cli"),
     ("altitude-high", ["shade", "{d}/dem.tif", "{d}/new.tif", "-alt", "91"], None, "cli"),
     ("altitude-low", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-alt", "-5"], None, "cli"),
-    ("strength-high", ["shade", "{d}/dem.tif", "{d}/new.tif", "--strength", "1.5"], None, "cli"),
+    ("strength-negative", ["shade", "{d}/dem.tif", "{d}/new.tif", "--strength", "-1"], None, "cli"),
+    ("contrast-reversed", ["shade", "{d}/dem.tif", "{d}/new.tif", "--contrast", "0.9,0.1"], None, "cli"),
+    ("contrast-word", ["shade", "{d}/dem.tif", "{d}/new.tif", "--contrast", "strong"], None, "cli"),
+    ("contrast-beyond-one", ["shade", "{d}/dem.tif", "{d}/new.tif", "--contrast", "0,1.5"], None, "cli"),
+    ("reach-zero", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "0m"], None, "cli"),
+    ("reach-negative", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-L", "-3m"], None, "cli"),
+    ("reach-unit", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "5ft"], None, "cli"),
+    ("reach-mixed", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "5,20m"], None, "cli"),
+    ("reach-too-far", ["shade", "{d}/dem.tif", "{d}/new.tif", "-L", "1e12m"], None, "cli"),
     ("strength-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "--strength", "nan"], None, "cli"),
     ("color-missing", ["shade", "{d}/dem.tif", "{d}/new.tif", "--color", "{d}/nope.txt"], None, "cli"),
     ("color-bad-file", ["shade", "{d}/dem.tif", "{d}/new.tif", "--color", "{d}/notes.txt"], None, "cli"),
@@ -291,6 +318,49 @@ def test_usage_error_is_one_line_naming_the_help():
     assert stderr.strip().splitlines() == [
         "Error: No such option '--frobnicate' (see 'ilmshade shade --help')"]
     assert code == 2  # usage errors exit 2, every other error 1 (docs/cli.md)
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["hillshade", "in.tif", "out.tif", "-compute_edges", "-of", "GTiff"],
+     "Error: No such option '-of'; OUT's extension picks the format (.tif, .png, .npy) "
+     "(see 'ilmshade hillshade --help')"),
+    (["ilm", "in.tif", "out.tif", "-compute_edges"],
+     "Error: No such option '-compute_edges'; ilmshade hillshade and shade compute edges by default "
+     "(--edges compute|nodata) (see 'ilmshade ilm --help')"),
+    (["hillshade", "in.tif", "out.tif", "-xscale", "2"],
+     "Error: No such option '-xscale'; ilmshade has --cellsize DY DX (or -s/--scale) "
+     "(see 'ilmshade hillshade --help')"),
+    (["hillshade", "in.tif", "out.tif", "-scale", "2"],  # not -s with the value 'cale'
+     "Error: No such option '-scale'; ilmshade has -s/--scale (see 'ilmshade hillshade --help')"),
+    (["hillshade", "in.tif", "out.tif", "-zero_for_flat"],  # not -z with the value 'ero_for_flat'
+     "Error: No such option '-zero_for_flat' (see 'ilmshade hillshade --help')"),
+    (["shade", "in.tif", "out.tif", "-combined", "-igor"],
+     "Error: -combined and -igor exclude each other: give one light mode (see 'ilmshade shade --help')"),
+    (["hillshade", "in.tif", "out.tif", "-alg", "Foo"],
+     "Error: Invalid value for '-alg' / '--algorithm': expected Horn or ZevenbergenThorne (as gdaldem's -alg); "
+     "got 'Foo' (see 'ilmshade hillshade --help')"),
+    (["hillshade", "in.tif", "out.tif", "-multidirectional", "--azimuth", "10"],
+     "Error: -multidirectional does not take -az/--azimuth (as in gdaldem) (see 'ilmshade hillshade --help')"),
+])
+def test_gdaldem_style_usage_errors_are_one_line_naming_the_option(argv, line):
+    code, stderr = run_in_process(argv, None)
+    assert code == 2
+    assert stderr.strip().splitlines() == [line]
+
+
+@pytest.mark.parametrize("argv", [["-s111120", "-z2", "-b1"], ["-qz", "2"], ["-az", "-30", "-alt=20"],
+                                  ["--cellsize", "-1", "-2"], ["-compute_edges", "-alg", "zevenbergenthorne"]])
+def test_what_looks_like_an_unknown_word_but_is_not(argv):
+    from click.testing import CliRunner
+
+    from ilmshade.cli import _Commands, unknown_single_dash_option
+
+    assert isinstance(main, _Commands)
+    command = main.get_command(None, "hillshade")
+    with main.make_context("ilmshade", ["hillshade", "x"], resilient_parsing=True) as ctx:
+        assert unknown_single_dash_option(command, ctx, ["in.tif", "out.tif", *argv, "--", "-weird"]) is None
+    assert CliRunner().invoke(main, ["hillshade", "--help"]).exit_code == 0
+    assert "No such option '-of'" in CliRunner().invoke(main, ["hillshade", "--help", "-of"]).stderr
 
 
 def test_memory_check_leaves_headroom(monkeypatch):

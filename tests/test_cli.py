@@ -15,7 +15,7 @@ from ilmshade import intensity_level_map, read_heightmap
 from ilmshade.cli import main
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.encoding import intensity_to_byte
-from ilmshade.lighting import combine, lambert
+from ilmshade.lighting import combine, lambert, shade
 
 NODATA = -9999.0
 
@@ -68,7 +68,7 @@ def assert_failed_cleanly(result, *paths, match):
 
 def test_ilm_writes_float32_geotiff_with_the_georeference(dem, tmp_path):
     out = tmp_path / "ilm.tif"
-    result = run("ilm", dem, out, "-D", "4", "-L", "7", "--weights", "linear")
+    result = run("ilm", dem, out, "-D", "4", "-L", "7", "--weights", "linear", "--rule", "height")
     assert result.exit_code == 0, result.output
     z, crs, transform = expected_heightmap(dem)
     want = intensity_level_map(z, 4, 7, "linear", cellsize=30.0)
@@ -84,7 +84,7 @@ def test_ilm_variants_from_the_command_line(dem, tmp_path):
     z, _, _ = expected_heightmap(dem)
     for args, kw in [(("-D", "16", "-L", "5,20", "--rule", "angle"),
                       dict(directions=16, levels=(5, 20), rule="angle")),
-                     (("-D", "6", "-L", "30", "--sampling", "sparse", "--step", "0.5"),
+                     (("-D", "6", "-L", "30", "--sampling", "sparse", "--step", "0.5", "--rule", "height"),
                       dict(directions=6, levels=30, sampling="sparse", step=0.5))]:
         out = tmp_path / "v.tif"
         result = run("ilm", dem, out, *args, "--overwrite")
@@ -110,7 +110,7 @@ def test_hillshade_matches_lambert_as_bytes(dem, tmp_path):
 
 def test_shade_is_lambert_times_ilm(dem, tmp_path):
     out = tmp_path / "shaded.tif"
-    result = run("shade", dem, out, "-L", "6", "--strength", "0.5")
+    result = run("shade", dem, out, "-L", "6", "--strength", "0.5", "--rule", "height", "--contrast", "none")
     assert result.exit_code == 0, result.output
     z, _, _ = expected_heightmap(dem)
     want = combine(lambert(z, 315, 45, cellsize=30.0),
@@ -121,9 +121,13 @@ def test_shade_is_lambert_times_ilm(dem, tmp_path):
     assert (got == 0).sum() == 20  # exactly the nodata hole
 
 
+#: The commands' defaults in the library's spelling: depth that shows (docs/cli.md).
+COMMAND_DEFAULTS = dict(levels="auto", rule="angle", contrast="auto", strength=0.85)
+
+
 def test_shade_float32_png_npy_and_colour(dem, tmp_path):
     z, _, _ = expected_heightmap(dem)
-    want = combine(lambert(z, cellsize=30.0), intensity_level_map(z, cellsize=30.0))
+    want = shade(z, cellsize=30.0, **COMMAND_DEFAULTS)
     assert run("shade", dem, tmp_path / "f.tif", "--output-type", "float32").exit_code == 0
     with rasterio.open(tmp_path / "f.tif") as src:
         np.testing.assert_allclose(src.read(1), want, atol=1e-6, equal_nan=True)
@@ -147,10 +151,18 @@ def test_shade_reads_png_heightmap_with_height_range(tmp_path):
     result = run("shade", tmp_path / "h.png", out, "--height-range", "100", "600", "--cellsize", "10", "10")
     assert result.exit_code == 0, result.output
     heights = 100 + gray.astype(np.float64) / 65535 * 500
-    want = intensity_to_byte(combine(lambert(heights, cellsize=10.0),
-                                     intensity_level_map(heights, cellsize=10.0)))
-    got = np.asarray(Image.open(out)).astype(int)
-    assert np.abs(got - want.astype(int)).max() <= 1  # float32 vs float64 heights
+    hm = read_heightmap(tmp_path / "h.png", height_range=(100, 600), cellsize=(10, 10))
+    np.testing.assert_allclose(hm.z, heights, rtol=1e-6)  # the gray levels mapped onto the range
+    want = intensity_to_byte(shade(hm, **COMMAND_DEFAULTS))
+    np.testing.assert_array_equal(np.asarray(Image.open(out)), want)
+
+
+def test_info_says_what_a_reach_is_in_cells(dem):
+    # 30 m cells: the auto reach is ten cells, 30m one cell, 2km 67 cells
+    for levels, line in (("auto", "-L auto → L=10 cells (300 m"), ("30m", "-L 30m → L=1 cell (30 m"),
+                         ("2km", "-L 2km → L=67 cells (2.01e+03 m"), ("5,20", "-L 5,20 → L=5,20 cells")):
+        result = run("info", dem, "-L", levels)
+        assert result.exit_code == 0 and line in result.stdout, result.output
 
 
 def test_info_describes_the_file(dem):

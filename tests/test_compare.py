@@ -189,6 +189,7 @@ def test_titles_say_the_parameters():
     titles = [cue.title for cue in comparison_cues(directions=4, levels=3, sectors=16)]
     assert titles == [
         "Lambert alone",
+        "Lambert × ILM (shade's default: auto reach, horizon rule, contrast auto)",
         "Lambert × ILM (paper, D=4, L=3)",
         "Lambert × ILM (16 angle sectors, L=3)",
         "Lambert × ILM (horizon rule, D=4, L=3)",
@@ -196,7 +197,7 @@ def test_titles_say_the_parameters():
         "Lambert × sky-view factor (D=4, radius 3)",
         "Lambert × min(1, openness/90°) (D=4, radius 3)",
     ]
-    assert "L=5,40" in comparison_cues(scales=(40, 5))[4].title
+    assert "L=5,40" in comparison_cues(scales=(40, 5))[5].title
 
 
 @pytest.mark.parametrize("params, error, match", [
@@ -235,10 +236,10 @@ def test_flat_terrain_scores_are_undefined():
 def test_scores_table_and_csv(jacksboro_results):
     _, results = jacksboro_results
     table = scores_table(results).splitlines()
-    assert table[0] == "| cue | panel | dark-means-deep score | seconds |"
+    assert table[0] == "| cue | panel | dark-means-deep score | depth contrast (levels) | seconds |"
     assert len(table) == 2 + len(results)
     for line, r in zip(table[2:], results):
-        assert line.startswith(f"| `{r.key}` | {r.title} | {r.score:.3f} |")
+        assert line.startswith(f"| `{r.key}` | {r.title} | {r.score:.3f} | {r.contrast:.1f} |")
     rows = list(csv.DictReader(scores_csv(results).splitlines()))
     assert [row["key"] for row in rows] == list(CUE_KEYS)
     assert [row["title"] for row in rows] == [r.title for r in results]
@@ -307,9 +308,9 @@ def test_compare_parameters_reach_the_panels(dem, tmp_path):
     assert result.exit_code == 0 and result.output == ""
     with open(outdir / "scores.csv", newline="", encoding="utf-8") as fh:
         titles = [row["title"] for row in csv.DictReader(fh)]
-    assert titles[1] == "Lambert × ILM (paper, D=4, L=3)"
-    assert titles[2] == "Lambert × ILM (12 angle sectors, L=3)"
-    assert titles[4] == "Lambert × multi-scale ILM (D=4, L=3,9)"
+    assert titles[2] == "Lambert × ILM (paper, D=4, L=3)"
+    assert titles[3] == "Lambert × ILM (12 angle sectors, L=3)"
+    assert titles[5] == "Lambert × multi-scale ILM (D=4, L=3,9)"
     text = (outdir / "scores.md").read_text(encoding="utf-8")
     assert "altitude 60°" in text and "reach 4 cells" in text
 
@@ -326,7 +327,7 @@ def test_existing_outputs_are_kept_without_overwrite(dem, tmp_path):
     assert sorted(p.name for p in outdir.iterdir()) == ["notes.txt", "scores.csv"]
     result = run("compare", dem, outdir, "--overwrite")
     assert result.exit_code == 0, result.output
-    assert (outdir / "scores.csv").read_text(encoding="utf-8").startswith("key,title,score,seconds")
+    assert (outdir / "scores.csv").read_text(encoding="utf-8").startswith("key,title,score,depth_contrast,seconds")
     assert (outdir / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in outdir.iterdir()) == sorted(OUTPUTS + ["notes.txt"])
 
@@ -389,3 +390,20 @@ def test_help_has_an_example():
     assert result.exit_code == 0
     assert "Example" in result.output and "ilmshade compare" in result.output
     assert "overhead" in result.output
+
+
+def test_depth_contrast_is_worked_out_from_the_tenths(jacksboro_results):
+    from ilmshade.compare import depth_contrast, relative_height
+    from ilmshade.encoding import intensity_to_byte
+
+    hm, results = jacksboro_results
+    rel = relative_height(hm, 5)
+    ok = np.isfinite(rel)
+    for r in results:
+        levels = intensity_to_byte(r.image).astype(float)[ok]
+        low, high = np.quantile(rel[ok], [0.1, 0.9])
+        want = levels[rel[ok] >= high].mean() - levels[rel[ok] <= low].mean()
+        assert r.contrast == pytest.approx(want) == pytest.approx(depth_contrast(r.image, rel))
+    by_key = {r.key: r for r in results}
+    assert abs(by_key["lambert"].contrast) < 10  # overhead light: Lambert alone shows no depth
+    assert by_key["default"].contrast > 3 * by_key["ilm"].contrast  # the stretch makes depth show

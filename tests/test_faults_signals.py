@@ -163,3 +163,39 @@ def test_sigkill_leaves_a_temp_file_the_next_run_removes(dem, tmp_path, extra):
     run = run_cli("shade", dem, tmp_path / "other.png", "-L", "2")
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["out.tif", "other.png", *keep])
+
+
+def test_a_sigterm_whose_exception_was_swallowed_still_publishes_nothing(tmp_path, monkeypatch):
+    """SIGTERM's exception is lost where it lands in a finaliser (Python ignores it there).
+
+    The handler also sets a flag that the writer checks before the rename: the
+    run still ends as terminated, with nothing written. (It went on and
+    published its output with exit 0 when the signal landed in a weakref
+    callback during a streamed write.)
+    """
+    from click.testing import CliRunner
+
+    from ilmshade.cli import main, pipeline
+    from ilmshade.errors import STOP_REQUESTED
+    from ilmshade.io import geotiff
+
+    dem = rough_dem(tmp_path / "dem.tif", 64, seed=2)
+    real = geotiff.verify
+
+    def verify_then_signal(path, **kwargs):
+        real(path, **kwargs)
+        try:
+            pipeline._raise_terminated(signal.SIGTERM, None)
+        except KeyboardInterrupt:
+            pass  # swallowed, as in a finaliser
+
+    monkeypatch.setattr(geotiff, "verify", verify_then_signal)
+    monkeypatch.setattr(pipeline, "_terminating", False)
+    before = snapshot(tmp_path)
+    try:
+        result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "out.tif")])
+    finally:
+        STOP_REQUESTED.clear()
+    assert result.exit_code == 143, result.output
+    assert result.stderr.strip() == "Terminated: no output was written."
+    assert snapshot(tmp_path) == before and not temp_files(tmp_path)

@@ -9,6 +9,7 @@ the normal-vector form the kernel uses.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -51,10 +52,14 @@ def test_east_tilted_plane_matches_the_analytic_cosine(azimuth, altitude, slope_
     # Interior columns see the whole plane: facing west (aspect 270).
     expected = cosine(slope_deg, 270.0, azimuth, altitude)
     np.testing.assert_allclose(got[:, 1:-1], expected, atol=2e-7)
-    # Edge columns: the missing column takes the edge column's heights, so
-    # Horn's difference spans one cell instead of two: half the gradient.
+    # Edge columns (gdaldem's -compute_edges): the missing column is extrapolated,
+    # 2·u − v, which on a plane is the plane itself.
+    np.testing.assert_allclose(got[1:-1, [0, -1]], expected, atol=2e-7)
+    # The four corners extrapolate their missing row only and take the nearest
+    # column, so Horn's difference spans one cell instead of two: half the gradient.
     half = math.degrees(math.atan(math.tan(math.radians(slope_deg)) / 2))
-    np.testing.assert_allclose(got[:, [0, -1]], cosine(half, 270.0, azimuth, altitude), atol=2e-7)
+    np.testing.assert_allclose(got[[0, 0, -1, -1], [0, -1, 0, -1]], cosine(half, 270.0, azimuth, altitude),
+                               atol=2e-7)
 
 
 def test_north_facing_plane():
@@ -306,6 +311,12 @@ def test_rotating_grid_and_light_together(z, az, alt, dy, dx, k):
     expected = np.rot90(lambert(z, az, alt, cellsize=(dy, dx)), k)
     cells = (dy, dx) if k % 2 == 0 else (dx, dy)
     got = lambert(np.rot90(z, k), az - 90.0 * k, alt, cellsize=cells)
+    if k % 2 and min(z.shape) >= 2:
+        # gdaldem's corners extrapolate the missing row and take the nearest
+        # column: a quarter turn swaps the two, so corners are left out.
+        corners = (np.array([0, 0, -1, -1]), np.array([0, -1, 0, -1]))
+        got, expected = got.copy(), expected.copy()
+        got[corners] = expected[corners] = 0.0
     np.testing.assert_allclose(got, expected, atol=1e-5)
 
 
@@ -357,10 +368,16 @@ def test_combine_propagates_nan():
     assert np.isnan(out[:2]).all() and out[2] == pytest.approx(0.25)
 
 
-@pytest.mark.parametrize("strength", [-0.01, 1.01, math.nan, math.inf])
+@pytest.mark.parametrize("strength", [-0.01, -1, math.nan, math.inf])
 def test_strength_is_validated(strength):
     with pytest.raises(ValueError, match="strength"):
         combine([0.5], [0.5], strength=strength)
+
+
+def test_a_strength_above_one_darkens_more_and_stops_at_black():
+    # 1 − s·(1 − ILM): s = 2 doubles the darkening, which stops at 0 (black), never below.
+    out = combine([0.8, 0.8, 0.8], [1.0, 0.75, 0.25], strength=2.0)
+    assert out.tolist() == [pytest.approx(0.8), pytest.approx(0.4), 0.0]
 
 
 def test_combine_shapes_must_match():
@@ -421,7 +438,7 @@ def test_shade_validates(terrain):
     with pytest.raises(ValueError, match="ilm"):
         shade(terrain, ilm=np.ones((3, 3)))
     with pytest.raises(ValueError, match="strength"):
-        shade(terrain, strength=2)
+        shade(terrain, strength=-1)
     with pytest.raises(ValueError, match="altitude"):
         shade(terrain, altitude=-5)
     with pytest.raises(ValueError, match="directions"):
@@ -531,3 +548,213 @@ def test_lambert_bytes_equal_encoded_lambert(case):
     got = lambert_bytes(z, az, alt, cellsize=(dy, dx))
     assert got.dtype == np.uint8
     np.testing.assert_array_equal(got, intensity_to_byte(lambert(z, az, alt, cellsize=(dy, dx))))
+
+
+# --- gdaldem's light modes, gradient algorithms and edge rule -----------------------------
+
+MODES = ("single", "multidirectional", "combined", "igor")
+ALGORITHMS = ("horn", "zevenbergen-thorne")
+
+
+@st.composite
+def _mode_cases(draw):
+    z, dy, dx, az, alt = draw(_lambert_cases())
+    return (z, dy, dx, az, alt, draw(st.sampled_from(MODES)), draw(st.sampled_from(ALGORITHMS)),
+            draw(st.sampled_from(["compute", "nodata"])))
+
+
+@given(case=_mode_cases())
+def test_numba_kernels_equal_the_numpy_reference_in_every_mode(case):
+    from ilmshade.kernels.horn import incomplete_windows, lambert_kernel, lambert_reference
+
+    z, dy, dx, az, alt, mode, algorithm, edges = case
+    options = dict(mode=mode, algorithm=algorithm, edges=edges)
+    fast = lambert_kernel(z, dy, dx, az, alt, **options)
+    ref = lambert_reference(z, dy, dx, az, alt, **options)
+    blank = np.isnan(z) | (incomplete_windows(z) if edges == "nodata" else False)
+    np.testing.assert_array_equal(np.isnan(fast), blank)
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
+    # The byte pass encodes each float64 intensity, intensity_to_byte its float32
+    # copy: they may round a value at a level's boundary apart, by one level.
+    from ilmshade.encoding import intensity_to_byte
+
+    as_bytes = lambert_kernel(z, dy, dx, az, alt, np.uint8, **options)
+    np.testing.assert_array_equal(as_bytes == 0, blank)
+    assert np.abs(as_bytes.astype(int) - intensity_to_byte(fast)).max(initial=0) <= 1
+
+
+def test_default_kernel_equals_the_general_one_in_single_mode():
+    # lambert_rows (the vectorised default) and shade_rows (every mode) agree on Horn's single light.
+    from ilmshade.kernels import horn_numba
+    from ilmshade.kernels.horn import MODE_CODES, igor_reference_angle, lambert_kernel, light_vector
+
+    z = mountains_and_valleys(40, seed=2).z.copy()
+    z[10:13, 5:9] = np.nan
+    dy, dx = np.full(40, 30.0), np.full(40, 25.0)
+    lx, ly, lz = light_vector(123.0, 33.0)
+    general = np.empty(z.shape, dtype=np.float32)
+    horn_numba.shade_rows(z, dy, dx, MODE_CODES["single"], 0, lx, ly, lz, math.cos(math.radians(33.0)),
+                          igor_reference_angle(123.0), general, False)
+    np.testing.assert_allclose(lambert_kernel(z, dy, dx, 123.0, 33.0), general, atol=1e-7, equal_nan=True)
+
+
+def test_edge_cells_extrapolate_as_gdaldem_compute_edges():
+    # One 3×4 grid worked through gdaldem's rule by hand (GDALGeneric3x3Processing, INTERPOL).
+    z = np.array([[1.0, 2.0, 4.0, 7.0],
+                  [2.0, 3.0, 7.0, 8.0],
+                  [0.0, 5.0, 6.0, 9.0]])
+    p, q = _gradient(z)
+    # Top row, column 1: the missing row is 2·row0 − row1 at columns 0..2.
+    a, b, c = 2 * 1 - 2, 2 * 2 - 3, 2 * 4 - 7
+    d, f, g, h, i = 1.0, 4.0, 2.0, 3.0, 7.0
+    assert p[0, 1] == pytest.approx(((c + 2 * f + i) - (a + 2 * d + g)) / 8)
+    assert q[0, 1] == pytest.approx(((a + 2 * b + c) - (g + 2 * h + i)) / 8)
+    # Middle row, column 0: the missing column is 2·col0 − col1 on rows 0..2.
+    a, d, g = 2 * 1 - 2, 2 * 2 - 3, 2 * 0 - 5
+    b, c, f, h, i = 1.0, 2.0, 3.0, 0.0, 5.0
+    assert p[1, 0] == pytest.approx(((c + 2 * f + i) - (a + 2 * d + g)) / 8)
+    assert q[1, 0] == pytest.approx(((a + 2 * b + c) - (g + 2 * h + i)) / 8)
+    # Top-left corner: the missing row extrapolated, the missing column the nearest.
+    a, b, c = 2 * 1 - 2, 2 * 1 - 2, 2 * 2 - 3
+    d, f, g, h, i = 1.0, 2.0, 2.0, 2.0, 3.0
+    assert p[0, 0] == pytest.approx(((c + 2 * f + i) - (a + 2 * d + g)) / 8)
+    assert q[0, 0] == pytest.approx(((a + 2 * b + c) - (g + 2 * h + i)) / 8)
+    # Bottom-right corner: the missing row 2·row2 − row1, the column the nearest.
+    g, h, i = 2 * 6 - 7, 2 * 9 - 8, 2 * 9 - 8
+    a, b, c, d, f = 7.0, 8.0, 8.0, 6.0, 9.0
+    assert p[2, 3] == pytest.approx(((c + 2 * f + i) - (a + 2 * d + g)) / 8)
+    assert q[2, 3] == pytest.approx(((a + 2 * b + c) - (g + 2 * h + i)) / 8)
+
+
+def _gradient(z, algorithm="horn"):
+    from ilmshade.kernels.horn import gradient
+
+    return gradient(z, np.ones(z.shape[0]), np.ones(z.shape[0]), algorithm)
+
+
+def test_an_extrapolation_from_nodata_takes_the_centre():
+    # Edge cell (0, 1): its missing north row is 2·row0 − row1; at column 2 the
+    # inner cell (1, 2) is NaN, so that extrapolation is NaN and takes the centre (5),
+    # as does (1, 2) itself; (0, 0) NaN → centre, and so its extrapolation.
+    z = np.array([[np.nan, 5.0, 6.0],
+                  [1.0, 2.0, np.nan],
+                  [4.0, 8.0, 9.0]])
+    p, q = _gradient(z)
+    a, b, c = 5.0, 2 * 5 - 2, 5.0
+    d, f = 5.0, 6.0
+    g, h, i = 1.0, 2.0, 5.0
+    assert p[0, 1] == pytest.approx(((c + 2 * f + i) - (a + 2 * d + g)) / 8)
+    assert q[0, 1] == pytest.approx(((a + 2 * b + c) - (g + 2 * h + i)) / 8)
+    got = lambert(z, 315, 45)
+    assert np.isnan(got).sum() == 2
+    assert got[0, 1] == pytest.approx(lambert_from_pq(p[0, 1], q[0, 1], 315, 45), abs=1e-7)
+
+
+def lambert_from_pq(p, q, azimuth, altitude):
+    lx, ly, lz = light_vector(azimuth, altitude)
+    return max(0.0, (lz - p * lx - q * ly) / math.sqrt(1 + p * p + q * q))
+
+
+def test_edges_nodata_blanks_the_ring_and_the_neighbours_of_nodata():
+    z = mountains_and_valleys(20, seed=4).z.copy()
+    z[8, 9] = np.nan
+    full = lambert(z)
+    blank = lambert(z, edges="nodata")
+    expected = np.zeros(z.shape, dtype=bool)
+    expected[[0, -1], :] = expected[:, [0, -1]] = True
+    expected[7:10, 8:11] = True
+    np.testing.assert_array_equal(np.isnan(blank), expected)
+    np.testing.assert_array_equal(blank[~expected], full[~expected])
+    from ilmshade.lighting import lambert_bytes
+
+    np.testing.assert_array_equal(lambert_bytes(z, edges="nodata") == 0, expected)
+    assert np.isnan(lambert(np.ones((2, 5)), edges="nodata")).all()  # every cell is an edge
+
+
+def test_zevenbergen_thorne_takes_the_four_neighbours():
+    z = np.array([[1.0, 2.0, 4.0],
+                  [2.0, 3.0, 7.0],
+                  [0.0, 5.0, 6.0]])
+    p, q = _gradient(z, "zevenbergen-thorne")
+    assert (p[1, 1], q[1, 1]) == pytest.approx(((7 - 2) / 2, (2 - 5) / 2))
+    assert lambert(z, 315, 45, algorithm="zevenbergen-thorne")[1, 1] == pytest.approx(
+        lambert_from_pq(2.5, -1.5, 315, 45), abs=1e-7)
+    # On a plane both algorithms find the plane's own gradient (edges extrapolated).
+    plane = east_plane(5, 6, 0.7) + np.arange(5.0)[:, None] * 0.3
+    for mode in MODES:
+        np.testing.assert_allclose(lambert(plane, mode=mode, algorithm="zevenbergen-thorne")[1:-1, 1:-1],
+                                   lambert(plane, mode=mode)[1:-1, 1:-1], atol=1e-6)
+
+
+@pytest.mark.parametrize("altitude", [10.0, 30.0, 45.0, 90.0])
+def test_flat_ground_in_every_mode(altitude):
+    flat = np.full((4, 5), 7.0)
+    sin_alt = math.sin(math.radians(altitude))
+    for mode, expected in [("single", sin_alt), ("multidirectional", sin_alt), ("combined", 1.0),
+                           ("igor", 1.0)]:
+        np.testing.assert_allclose(lambert(flat, 100.0, altitude, mode=mode), expected, atol=1e-7)
+
+
+@pytest.mark.parametrize("slope_deg", [10.0, 30.0, 60.0])
+def test_multidirectional_by_hand(slope_deg):
+    # A plane facing west (p = tan θ, q = 0): the 270° light has all the weight
+    # p², the 225° and 315° lights p²/2 each, 360° none (gdaldem's weights).
+    t = math.tan(math.radians(slope_deg))
+    z = east_plane(4, 5, t)
+    alt = 35.0
+    west = cosine(slope_deg, 270, 270, alt)
+    diagonal = cosine(slope_deg, 270, 225, alt)
+    expected = (t * t * west + 0.5 * t * t * 2 * diagonal) / (2 * t * t)
+    np.testing.assert_allclose(lambert(z, altitude=alt, mode="multidirectional")[1:-1, 1:-1], expected,
+                               atol=2e-7)
+    # The azimuth is not used.
+    np.testing.assert_array_equal(lambert(z, 10.0, alt, mode="multidirectional"),
+                                  lambert(z, 200.0, alt, mode="multidirectional"))
+
+
+def test_combined_by_hand():
+    t = math.tan(math.radians(30.0))
+    z = east_plane(4, 5, t)
+    cos_gamma = cosine(30.0, 270, 315, 45)
+    expected = max(0.0, 1 - math.acos(cos_gamma) * math.radians(30.0) * 4 / math.pi ** 2)
+    np.testing.assert_allclose(lambert(z, 315, 45, mode="combined")[1:-1, 1:-1], expected, atol=2e-7)
+
+
+@pytest.mark.parametrize("azimuth, facing, expected_share", [(270, 270, 0.0), (90, 270, 1.0), (0, 270, 0.5)])
+def test_igor_by_hand(azimuth, facing, expected_share):
+    # S = 1 − slope/90° · (1 − Δ/π), Δ between the aspect and 3π/2 − azimuth:
+    # a 30° slope facing the light keeps all its light, one facing away a third of it darker.
+    z = east_plane(4, 5, math.tan(math.radians(30.0)))  # faces west
+    shadowness = 1 - 30.0 / 90.0 * expected_share
+    got = lambert(z, azimuth, 45, mode="igor")[1:-1, 1:-1]
+    np.testing.assert_allclose(got, (255 * shadowness - 1) / 254, atol=2e-7)
+    # The altitude is not used.
+    np.testing.assert_array_equal(lambert(z, azimuth, 10, mode="igor"), lambert(z, azimuth, 80, mode="igor"))
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("mode", "Igor", "mode must be one of 'single', 'multidirectional', 'combined', 'igor'; got 'Igor'"),
+    ("mode", None, "mode must be one of"),
+    ("algorithm", "ZevenbergenThorne", "algorithm must be one of 'horn', 'zevenbergen-thorne'"),
+    ("edges", "nearest", "edges must be one of 'compute', 'nodata'; got 'nearest'"),
+])
+def test_mode_algorithm_and_edges_are_validated(name, value, message):
+    from ilmshade.lighting import lambert_bytes
+
+    z = np.zeros((3, 3))
+    for function in (lambert, lambert_bytes, shade, shade_color):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            function(z, **{name: value})
+
+
+def test_shade_passes_the_light_mode_on(terrain):
+    ilm = np.full(terrain.shape, 0.5, dtype=np.float32)
+    for mode in MODES:
+        for algorithm in ALGORITHMS:
+            options = dict(mode=mode, algorithm=algorithm)
+            light = lambert(terrain, **options)
+            np.testing.assert_allclose(shade(terrain, ilm=ilm, **options), light * 0.5, atol=1e-7)
+            np.testing.assert_allclose(shade_color(terrain, ilm=ilm, **options)[..., 1], light * 0.5,
+                                       atol=1e-6)
+    got = shade(terrain, levels=2, edges="nodata", mode="igor")
+    assert np.isnan(got[0]).all() and not np.isnan(got[1:-1, 1:-1]).any()

@@ -68,7 +68,8 @@ def test_render_writes_a_png_of_the_size_asked(dem, tmp_path):
         assert im.format == "PNG" and im.size == (64, 48) and im.mode == "RGB"
         pixels = np.asarray(im)
     assert pixels.std() > 10  # not a blank picture
-    assert f"wrote {out}" in result.output and "Lambert × ILM (D=8, L=5)" in result.output
+    assert f"wrote {out}" in result.output
+    assert "Lambert × ILM (D=8, L=10 (auto: 300 m), rule angle; contrast auto" in result.output
     assert "camera 200°/35°" in result.output and "light 270°/60°" in result.output
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ilmshade.datasets import mountains_and_valleys
-from ilmshade.kernels.horn import light_vector
+from ilmshade.kernels.horn import horn_gradient, lambert_from_gradient, light_vector
 from ilmshade.lighting import lambert
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.lod import (
@@ -119,12 +119,22 @@ def test_normal_of_the_corner_of_a_one_cell_peak_by_hand():
     np.testing.assert_allclose(n[1, 1], [0, 0, 1], atol=1e-7)  # the summit, by symmetry
 
 
+def nearest_edge_lambert(z, dy, dx, az, alt):
+    """Lambert with the mesh's edge rule (the nearest cell), which the 2-D shading had before
+    it took gdaldem's -compute_edges extrapolation: the two differ on the outer ring only."""
+    p, q = horn_gradient(z, np.broadcast_to(dy, z.shape[:1]), np.broadcast_to(dx, z.shape[:1]))
+    return lambert_from_gradient(p, q, light_vector(az, alt))
+
+
 def test_vertex_light_is_the_2d_lambert():
     hm = mountains_and_valleys(48)
     mesh = terrain_mesh(hm, z_factor=1.7)
     for az, alt in [(315, 45), (90, 20), (200, 70)]:
-        dot = np.clip(mesh.normals @ np.array(light_vector(az, alt)), 0, 1)
-        np.testing.assert_allclose(dot, lambert(hm, az, alt, z_factor=1.7).ravel(), atol=2e-6)
+        dot = np.clip(mesh.normals @ np.array(light_vector(az, alt)), 0, 1).reshape(hm.shape)
+        # Inside the outer ring, the 2-D shading's normals exactly.
+        np.testing.assert_allclose(dot[1:-1, 1:-1], lambert(hm, az, alt, z_factor=1.7)[1:-1, 1:-1], atol=2e-6)
+        # On it, the mesh keeps the nearest cell for the missing ones.
+        np.testing.assert_allclose(dot, nearest_edge_lambert(hm.z * 1.7, hm.dy, hm.dx, az, alt), atol=2e-6)
 
 
 # --------------------------------------------------------------------------------------------
@@ -163,9 +173,13 @@ def test_nodata_leaves_no_spikes_and_no_shading_holes():
     assert mesh.valid.sum() == valid.sum()
     assert np.all(mesh.ilm[mesh.valid] == 0.5) and np.all(mesh.ilm[~mesh.valid] == 1.0)
     # Next to the hole the normals are Horn's with the centre height for missing neighbours.
-    dot = mesh.normals @ np.array(light_vector(315, 45))
-    np.testing.assert_allclose(np.clip(dot, 0, 1)[mesh.valid],
-                               lambert(hole, 315, 45, z_factor=2.0)[valid], atol=2e-6)
+    dot = np.clip(mesh.normals @ np.array(light_vector(315, 45)), 0, 1)
+    inner = np.zeros(z.shape, dtype=bool)
+    inner[1:-1, 1:-1] = True
+    np.testing.assert_allclose(dot[(valid & inner).ravel()],
+                               lambert(hole, 315, 45, z_factor=2.0)[valid & inner], atol=2e-6)
+    np.testing.assert_allclose(dot[valid.ravel()], nearest_edge_lambert(z * 2.0, 30.0, 30.0, 315, 45)[valid],
+                               atol=2e-6)
     assert mesh.height_range == (float(np.nanmin(z)), float(np.nanmax(z)))
 
 

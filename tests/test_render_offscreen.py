@@ -148,6 +148,22 @@ def test_an_ilm_of_ones_changes_nothing(ctx):
     assert not is_sky(on).all() and is_sky(on[0]).all()  # sky along the top edge
 
 
+def test_the_shader_stretches_the_darkening_as_the_2d_path_does(ctx):
+    """Lambert × max(0, 1 − s·stretch(ILM)) in the shader equals ilmshade.lighting.combine's."""
+    from ilmshade.lighting import combine
+
+    flat = np.zeros((9, 9))
+    cam = top_down(terrain_mesh(flat, cellsize=10.0), (64, 48))
+    middle = (slice(12, 36), slice(20, 44))
+    for level in (1.0, 0.96, 0.9, 0.8, 0.55):
+        geometry = terrain_mesh(flat, np.full(flat.shape, level), cellsize=10.0)
+        for strength, stretch in ((0.85, (0.05, 0.3)), (2.0, (0.05, 0.3)), (1.0, None)):
+            picture = render(ctx, geometry, cam, Shading(light_altitude=90, strength=strength,
+                                                         contrast=stretch))[middle].astype(int)
+            want = combine([1.0], [level], strength, stretch or "none")[0]
+            assert np.all(np.abs(picture - 255 * want) <= 1), (level, strength, stretch)
+
+
 def test_a_hole_shows_the_sky_and_its_rim_is_lit(ctx):
     z = np.zeros((21, 21))
     z[8:13, 8:13] = np.nan
@@ -237,7 +253,9 @@ def test_bad_settings_are_refused(ctx):
     with pytest.raises(ValueError, match="altitude"):
         Shading(light_altitude=91)
     with pytest.raises(ValueError, match="strength"):
-        Shading(strength=2)
+        Shading(strength=-1)
+    with pytest.raises(ValueError, match="contrast"):
+        Shading(contrast=(0.5, 0.2))
     with pytest.raises(ValueError, match="size"):
         OffscreenRenderer(geometry, (0, 10), ctx=ctx)
     with pytest.raises(TypeError, match="geometry"):

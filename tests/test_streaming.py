@@ -107,6 +107,27 @@ def test_streamed_variants_equal_in_memory(geo_dem, tmp_path, extra):
     assert_same_raster(streamed, memory)
 
 
+LIGHT_MODES = [(), ("-multidirectional",), ("-combined",), ("-igor",), ("-alg", "ZevenbergenThorne"),
+               ("-multidirectional", "-alg", "ZevenbergenThorne"), ("-igor", "--edges", "nodata"),
+               ("-combined", "--edges", "nodata", "-alg", "ZevenbergenThorne")]
+
+
+@pytest.mark.parametrize("command", ["hillshade", "shade"])
+@pytest.mark.parametrize("flags", LIGHT_MODES, ids=lambda flags: "".join(flags) or "default")
+def test_streamed_light_modes_equal_in_memory(geo_dem, tmp_path, command, flags):
+    # Tiles' edges that are not the raster's lie in the halo: every mode and edge rule
+    # streams to the in-memory result, cell for cell (the holes straddle tile borders).
+    memory, streamed = tmp_path / "m.tif", tmp_path / "s.tif"
+    extra = ("-L", "4") if command == "shade" else ()
+    assert run(command, geo_dem, memory, *flags, *extra, "-q").exit_code == 0
+    result = run(command, geo_dem, streamed, *flags, *extra, "--chunks", "64")
+    assert result.exit_code == 0, result.output
+    assert_same_raster(streamed, memory)
+    mode = next((flag[1:] for flag in flags if flag in ("-multidirectional", "-combined", "-igor")), None)
+    if mode is not None:
+        assert f"{mode} light" in result.stdout
+
+
 def test_streamed_gray_levels_with_height_range(tmp_path):
     gray = (mountains_and_valleys((150, 120), seed=2).z / 1000 * 65535).astype(np.uint16)
     path = write_dem(tmp_path / "gray.tif", gray, nodata=None, dtype="uint16")

@@ -150,7 +150,7 @@ def test_errors_are_raised_at_call_time_not_compute_time():
     with pytest.raises(ValueError, match="altitude"):
         lambert(lazy, altitude=95)
     with pytest.raises(ValueError, match="strength"):
-        shade(lazy, strength=2)
+        shade(lazy, strength=-1)
     with pytest.raises(ValueError, match="2-D"):
         intensity_level_map(da.zeros((2, 3, 4), chunks=2))
     with pytest.raises(ValueError, match="one value per row"):
@@ -240,3 +240,34 @@ def test_dataarray_not_north_up_is_lit_as_the_ground_lies(tmp_path, flip):
         np.testing.assert_array_equal(got.x.values, stored.x.values)
         np.testing.assert_array_equal(got.y.values, stored.y.values)
         same(got.values, fn(north_up).isel(flip).values)
+
+
+@pytest.mark.parametrize("mode", ["single", "multidirectional", "combined", "igor"])
+@pytest.mark.parametrize("algorithm", ["horn", "zevenbergen-thorne"])
+def test_light_modes_need_a_halo_of_one_and_tile_to_the_whole(mode, algorithm):
+    from ilmshade.lighting import lambert_bytes
+    from ilmshade.tiled.product import WindowProduct
+
+    light = dict(mode=mode, algorithm=algorithm, edges="nodata")
+    assert WindowProduct("lambert", **light).validate().halo_for((50, 60)) == 1
+    assert WindowProduct("lambert_bytes", **light).halo == 1
+    z = np.random.default_rng(5).normal(size=(29, 31)).cumsum(0) * 4
+    z[9:12, 14:17] = np.nan
+    got = lambert(da.from_array(z, chunks=(6, 7)), cellsize=10.0, **light).compute()
+    np.testing.assert_array_equal(got, lambert(z, cellsize=10.0, **light))
+    bytes_ = ilmshade_lambert_bytes(da.from_array(z, chunks=(6, 7)), cellsize=10.0, **light).compute()
+    np.testing.assert_array_equal(bytes_, lambert_bytes(z, cellsize=10.0, **light))
+
+
+def ilmshade_lambert_bytes(*args, **kwargs):
+    import ilmshade
+
+    return ilmshade.lambert_bytes(*args, **kwargs)
+
+
+def test_window_product_checks_the_light_mode():
+    from ilmshade.tiled.product import WindowProduct
+
+    for field, value in [("mode", "sideways"), ("algorithm", "sobel"), ("edges", "wrap")]:
+        with pytest.raises(ValueError, match=f"{field} must be one of"):
+            WindowProduct("lambert", **{field: value}).validate()

@@ -21,6 +21,7 @@ in-memory functions on the arrays they read.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 from collections.abc import Callable
@@ -30,7 +31,7 @@ import numpy as np  # noqa: F401  (the namespace of the examples the functions c
 from . import horizon, ilm, lighting
 from .arrays import is_lazy
 from .color import resolve_color
-from .params import resolve_params
+from .params import ILM_PARAMETERS, IlmParams, resolve_params
 from .tiled import lazy
 from .tiled.product import WindowProduct
 
@@ -54,56 +55,58 @@ def _dispatching(in_memory: Callable, lazy_form: Callable) -> Callable:
     def public(z, *args, **kwargs):
         if not is_lazy(z):
             return in_memory(z, *args, **kwargs)
-        arguments = signature.bind(z, *args, **kwargs)
-        arguments.apply_defaults()
-        return lazy_form(**arguments.arguments)
+        bound = signature.bind(z, *args, **kwargs)
+        bound.apply_defaults()
+        arguments = dict(bound.arguments)
+        return lazy_form(arguments.pop("z"), **arguments)
 
     public.__module__ = __name__
     public.__doc__ = (in_memory.__doc__ or "").rstrip() + "\n" + _LAZY_NOTE
     return public
 
 
-def _ilm_params(directions, levels, weights, rule, step, sampling, params):
-    return resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
-                          step=step, sampling=sampling)
+#: The WindowProduct fields a public function's arguments fill by name (azimuth, strength,
+#: contrast, z_factor, backend, ...): a parameter added to both is passed on with no code here.
+#: ``ilm`` is not one: a function's ``ilm=`` is a precomputed ILM, the product's its parameters.
+_PRODUCT_FIELDS = frozenset(f.name for f in dataclasses.fields(WindowProduct)) - {"kind", "ilm", "ramp",
+                                                                                  "horizon"}
 
 
-def _lazy_ilm(z, directions, levels, weights, cellsize, z_factor, rule, step, sampling, backend, skip,
-              progress, params):
-    params = _ilm_params(directions, levels, weights, rule, step, sampling, params)
-    return lazy.apply(z, cellsize, WindowProduct("ilm", params, z_factor=z_factor, backend=backend))
+def _product(kind: str, arguments: dict, **fields) -> WindowProduct:
+    """The WindowProduct of ``kind`` with every argument that names one of its fields."""
+    given = {name: value for name, value in arguments.items() if name in _PRODUCT_FIELDS}
+    return WindowProduct(kind, **given, **fields)
+
+
+def _ilm_params(arguments: dict) -> IlmParams:
+    return resolve_params(arguments["params"], **{name: arguments[name] for name in ILM_PARAMETERS})
+
+
+def _lazy_ilm(z, **arguments):
+    return lazy.apply(z, arguments["cellsize"], _product("ilm", arguments, ilm=_ilm_params(arguments)))
 
 
 def _lazy_light(kind):
-    def lazy_form(z, azimuth, altitude, cellsize, z_factor):
-        return lazy.apply(z, cellsize, WindowProduct(kind, azimuth=azimuth, altitude=altitude,
-                                                     z_factor=z_factor))
+    def lazy_form(z, **arguments):
+        return lazy.apply(z, arguments["cellsize"], _product(kind, arguments))
 
     return lazy_form
 
 
-def _lazy_shade(z, azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step,
-                sampling, strength, ilm, backend, params, color=None):
-    params = _ilm_params(directions, levels, weights, rule, step, sampling, params)
+def _lazy_shade(z, **arguments):
+    color = arguments.get("color")
     ramp = None if color is None else resolve_color(color)
-    if ilm is not None:
-        return lazy.shade_with_ilm(z, ilm, cellsize, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
-                                   strength=strength, ramp=ramp)
-    product = WindowProduct("shade", params, azimuth=azimuth, altitude=altitude, strength=strength,
-                            z_factor=z_factor, backend=backend, ramp=ramp)
-    return lazy.apply(z, cellsize, product)
-
-
-def _lazy_shade_color(z, color, azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule,
-                      step, sampling, strength, ilm, backend, params):
-    return _lazy_shade(z, azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step,
-                       sampling, strength, ilm, backend, params, color=color)
+    if arguments["ilm"] is not None:
+        return lazy.shade_with_ilm(z, arguments["ilm"], arguments["cellsize"], _product("shade", arguments,
+                                                                                      ramp=ramp))
+    return lazy.apply(z, arguments["cellsize"], _product("shade", arguments, ilm=_ilm_params(arguments),
+                                                         ramp=ramp))
 
 
 def _lazy_horizon(kind):
-    def lazy_form(z, directions, radius, cellsize, z_factor, sampling, backend):
-        return lazy.apply(z, cellsize, WindowProduct(kind, horizon=(directions, radius, sampling),
-                                                     z_factor=z_factor, backend=backend))
+    def lazy_form(z, **arguments):
+        horizon = (arguments["directions"], arguments["radius"], arguments["sampling"])
+        return lazy.apply(z, arguments["cellsize"], _product(kind, arguments, horizon=horizon))
 
     return lazy_form
 
@@ -112,6 +115,6 @@ intensity_level_map = _dispatching(ilm.intensity_level_map, _lazy_ilm)
 lambert = _dispatching(lighting.lambert, _lazy_light("lambert"))
 lambert_bytes = _dispatching(lighting.lambert_bytes, _lazy_light("lambert_bytes"))
 shade = _dispatching(lighting.shade, _lazy_shade)
-shade_color = _dispatching(lighting.shade_color, _lazy_shade_color)
+shade_color = _dispatching(lighting.shade_color, _lazy_shade)
 sky_view_factor = _dispatching(horizon.sky_view_factor, _lazy_horizon("svf"))
 positive_openness = _dispatching(horizon.positive_openness, _lazy_horizon("openness"))

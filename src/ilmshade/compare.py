@@ -35,10 +35,13 @@ from .validation import whole_number
 
 __all__ = ["Cue", "CueResult", "CUE_KEYS", "relative_height", "spearman", "depth_score",
            "comparison_cues", "check_light", "compare_cues", "contact_sheet", "scores_table",
-           "scores_csv"]
+           "scores_csv", "depth_contrast"]
 
 #: The panels' keys, in the order they are computed and shown.
-CUE_KEYS = ("lambert", "ilm", "sectors", "angle", "multiscale", "svf", "openness")
+CUE_KEYS = ("lambert", "default", "ilm", "sectors", "angle", "multiscale", "svf", "openness")
+
+#: Share of the cells at each end of the relative height that the depth contrast compares.
+CONTRAST_SHARE = 0.1
 
 #: Colour of nodata cells in the contact sheet: a blue-gray no shading produces.
 NODATA_COLOUR = "#9fb3c8"
@@ -216,6 +219,35 @@ def depth_score(brightness, z, reach: int) -> float:
     return spearman(brightness, relative_height(z, reach))
 
 
+def depth_contrast(brightness, relative) -> float:
+    """How much darker the deepest tenth of the cells is than the highest tenth, in 8-bit levels.
+
+    The cells are ranked by their height relative to their neighbourhood
+    (``relative``, from :func:`relative_height`); the result is the mean byte
+    brightness (gdaldem's 1..255) of the highest :data:`CONTRAST_SHARE`
+    minus that of the deepest. Large when depth shows; about 0 for Lambert
+    alone under an overhead light. NaN cells are left out; NaN without enough cells.
+
+    Examples
+    --------
+    Bright (byte 255) above the median height, dark (byte 1) below:
+
+    >>> rel = np.arange(100.0).reshape(10, 10)
+    >>> depth_contrast((rel >= 50).astype(float), rel), depth_contrast(np.full((10, 10), 0.5), rel)
+    (254.0, 0.0)
+    """
+    from .encoding import intensity_to_byte
+
+    levels = intensity_to_byte(np.asarray(brightness, dtype=np.float64)).astype(np.float64)
+    relative = np.asarray(relative, dtype=np.float64)
+    ok = np.isfinite(relative) & np.isfinite(np.asarray(brightness, dtype=np.float64))
+    if ok.sum() < 2 / CONTRAST_SHARE:
+        return math.nan
+    r, b = relative[ok], levels[ok]
+    low, high = np.quantile(r, [CONTRAST_SHARE, 1 - CONTRAST_SHARE])
+    return float(b[r >= high].mean() - b[r <= low].mean())
+
+
 # --------------------------------------------------------------------------------------------
 # The cues
 # --------------------------------------------------------------------------------------------
@@ -238,7 +270,7 @@ class CueResult:
     """A computed panel: ``image`` (float32 in [0, 1], NaN = nodata), its score and its cost.
 
     ``seconds`` is the wall time to compute the panel from the heights,
-    Lambert included.
+    Lambert included; ``contrast`` its :func:`depth_contrast`.
     """
 
     key: str
@@ -246,6 +278,7 @@ class CueResult:
     image: np.ndarray
     score: float
     seconds: float
+    contrast: float = math.nan
 
 
 def _openness_term(directions: int, radius: int):
@@ -254,6 +287,20 @@ def _openness_term(directions: int, radius: int):
 
         return np.minimum(np.float32(1.0),
                           positive_openness(z, directions, radius, z_factor=z_factor) / np.float32(90.0))
+    return term
+
+
+def _default_term():
+    """The depth term of ``ilmshade shade`` with its defaults: ``1 − 0.85·stretch(ILM)``."""
+    def term(z, z_factor):
+        from .contrast import STRETCHED_STRENGTH, auto_range, stretch
+        from .ilm import intensity_level_map
+
+        ilm = intensity_level_map(z, z_factor=z_factor, levels="auto", rule="angle")
+        stretched = auto_range(ilm)
+        if stretched is None:
+            return ilm
+        return np.float32(1.0) - np.float32(STRETCHED_STRENGTH) * stretch(ilm, *stretched)
     return term
 
 
@@ -300,8 +347,8 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
 
     Examples
     --------
-    >>> [cue.title for cue in comparison_cues(levels=3)][:2]
-    ['Lambert alone', 'Lambert × ILM (paper, D=8, L=3)']
+    >>> [cue.title for cue in comparison_cues(levels=3)][2]
+    'Lambert × ILM (paper, D=8, L=3)'
     >>> comparison_cues(sectors=0)
     Traceback (most recent call last):
     ...
@@ -323,6 +370,8 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     shown = ",".join(map(str, scales))
     return [
         Cue("lambert", "Lambert alone", None),
+        Cue("default", "Lambert × ILM (shade's default: auto reach, horizon rule, contrast auto)",
+            _default_term()),
         Cue("ilm", f"Lambert × ILM (paper, D={D}, L={L})", _ilm_term(directions=D, levels=L)),
         Cue("sectors", f"Lambert × ILM ({sectors} angle sectors, L={L})",
             _ilm_term(directions=sectors, levels=L)),
@@ -360,7 +409,7 @@ def _warm_up(hm, cues, azimuth, altitude, z_factor) -> None:
 
     side = WARM_UP_CELLS
     if isinstance(hm, Heightmap):
-        patch = Heightmap(hm.z[:side, :side], hm.dy[:side], hm.dx[:side])
+        patch: Heightmap | np.ndarray = Heightmap(hm.z[:side, :side], hm.dy[:side], hm.dx[:side])
     else:
         patch = np.asarray(hm)[:side, :side]
     lambert(patch, azimuth, altitude, z_factor=z_factor)
@@ -429,7 +478,7 @@ def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor
             score = spearman(image, relative)
         except ValueError:  # a flat terrain or panel, or under 3 cells: no ranks to correlate
             score = math.nan
-        results.append(CueResult(cue.key, cue.title, image, score, seconds))
+        results.append(CueResult(cue.key, cue.title, image, score, seconds, depth_contrast(image, relative)))
         if progress is not None:
             progress(done, len(cues))
     return results
@@ -444,37 +493,39 @@ def _score_text(score: float, decimals: int) -> str:
 
 
 def scores_table(results: Sequence[CueResult]) -> str:
-    """The scores as a Markdown table: cue, panel, dark-means-deep score, seconds.
+    """The scores as a Markdown table: cue, panel, dark-means-deep score, depth contrast, seconds.
 
     Examples
     --------
-    >>> row = CueResult("ilm", "Lambert × ILM", np.zeros((1, 1)), 0.49512, 0.0123)
+    >>> row = CueResult("ilm", "Lambert × ILM", np.zeros((1, 1)), 0.49512, 0.0123, 41.27)
     >>> print(scores_table([row]))
-    | cue | panel | dark-means-deep score | seconds |
-    |---|---|---:|---:|
-    | `ilm` | Lambert × ILM | 0.495 | 0.012 |
+    | cue | panel | dark-means-deep score | depth contrast (levels) | seconds |
+    |---|---|---:|---:|---:|
+    | `ilm` | Lambert × ILM | 0.495 | 41.3 | 0.012 |
     """
-    lines = ["| cue | panel | dark-means-deep score | seconds |", "|---|---|---:|---:|"]
+    lines = ["| cue | panel | dark-means-deep score | depth contrast (levels) | seconds |",
+             "|---|---|---:|---:|---:|"]
     for r in results:
-        lines.append(f"| `{r.key}` | {r.title} | {_score_text(r.score, 3)} | {r.seconds:.3f} |")
+        contrast = "n/a" if math.isnan(r.contrast) else f"{r.contrast:.1f}"
+        lines.append(f"| `{r.key}` | {r.title} | {_score_text(r.score, 3)} | {contrast} | {r.seconds:.3f} |")
     return "\n".join(lines)
 
 
 def scores_csv(results: Sequence[CueResult]) -> str:
-    """The scores as CSV text with the header ``key,title,score,seconds``.
+    """The scores as CSV text with the header ``key,title,score,depth_contrast,seconds``.
 
     Examples
     --------
-    >>> row = CueResult("svf", "Lambert × sky-view factor (D=8, radius 5)", np.zeros((1, 1)), 0.5, 0.25)
+    >>> row = CueResult("svf", "Lambert × sky-view factor (D=8, radius 5)", np.zeros((1, 1)), 0.5, 0.25, 12.5)
     >>> print(scores_csv([row]), end="")
-    key,title,score,seconds
-    svf,"Lambert × sky-view factor (D=8, radius 5)",0.500000,0.2500
+    key,title,score,depth_contrast,seconds
+    svf,"Lambert × sky-view factor (D=8, radius 5)",0.500000,12.50,0.2500
     """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["key", "title", "score", "seconds"])
+    writer.writerow(["key", "title", "score", "depth_contrast", "seconds"])
     for r in results:
-        writer.writerow([r.key, r.title, f"{r.score:.6f}", f"{r.seconds:.4f}"])
+        writer.writerow([r.key, r.title, f"{r.score:.6f}", f"{r.contrast:.2f}", f"{r.seconds:.4f}"])
     return buffer.getvalue()
 
 
@@ -550,7 +601,9 @@ def contact_sheet(results: Sequence[CueResult], path, *, title: str, caption: st
     for ax, r in zip(axes, results):
         shown = ax.imshow(np.ma.masked_invalid(r.image), cmap=cmap, vmin=0.0, vmax=1.0,
                           aspect=aspect, interpolation="antialiased")
-        ax.set_title(f"{_two_lines(r.title)}\nscore {_score_text(r.score, 2)}", fontsize=9)
+        contrast = "" if math.isnan(r.contrast) else f", depth contrast {r.contrast:.0f}"
+        ax.set_title(f"{_two_lines(r.title)}\nscore {_score_text(r.score, 2)}{contrast}", fontsize=9)
+    assert shown is not None  # results is not empty
     fig.colorbar(shown, ax=list(axes), shrink=0.5, pad=0.01, label="brightness")
     fig.suptitle(title, fontsize=11)
     if caption:

@@ -14,13 +14,21 @@ arrays and Heightmaps. The functions of the same names in :mod:`ilmshade`
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .arrays import refuse_lazy
-from .color import resolve_color
+from .color import ColorRamp, resolve_color
+from .contrast import check_contrast, resolve_contrast, stretch
 from .params import IlmParams, resolve_params
 from .terrain import Heightmap, as_grid, float_heights
-from .validation import check_altitude, check_azimuth, check_strength
+from .validation import check_altitude, check_azimuth, check_shading, check_strength
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "lambert",
@@ -35,20 +43,25 @@ __all__ = [
 # Lambert, combination, shading
 # --------------------------------------------------------------------------------------------
 
-def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
-            z_factor: float = 1.0) -> np.ndarray:
+def lambert(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
+            cellsize: float | tuple[ArrayLike, ArrayLike] | None = None, z_factor: float = 1.0, *,
+            mode: str = "single", algorithm: str = "horn", edges: str = "compute") -> np.ndarray:
     """Lambertian intensity ``I_L = max(0, N·L̂)`` of every cell (SPEC §3, equation 1).
 
     N is the unit surface normal from Horn's 3×3 gradient, exactly as
     ``gdaldem hillshade`` computes it; row ``r`` uses its own cell size
     ``dy[r]``, ``dx[r]`` (geographic rasters have one per row). The byte
-    image ``intensity_to_byte(lambert(...))`` matches ``gdaldem hillshade``
-    to within one level on interior cells.
+    image ``intensity_to_byte(lambert(...))`` matches ``gdaldem hillshade
+    -compute_edges`` with the same mode and algorithm to within one level on
+    every cell, edges and neighbours of nodata included.
 
-    Edge cells: window cells outside the grid take the nearest in-grid cell.
-    Nodata: a NaN neighbour of a valid cell is replaced by that cell's own
-    height (as ``gdaldem -compute_edges`` does), so cells next to holes are
-    still shaded; NaN cells stay NaN.
+    Edge cells (``edges="compute"``, gdaldem's ``-compute_edges``): a window
+    cell beyond the grid is extrapolated linearly (``2·u − v``) from the two
+    cells before it. Nodata: a NaN window cell of a valid cell, or an
+    extrapolation from one, is replaced by that cell's own height, so cells
+    next to holes are still shaded; NaN cells stay NaN. ``edges="nodata"``
+    is gdaldem's default: the edge ring and every neighbour of a NaN cell are
+    NaN. (The rule in full: :mod:`ilmshade.kernels.horn`.)
 
     Parameters
     ----------
@@ -64,6 +77,19 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
         Cell size in height units; default the Heightmap's, or 1.
     z_factor : float
         Vertical exaggeration applied to the heights first (default 1).
+    mode : {"single", "multidirectional", "combined", "igor"}
+        The light, as gdaldem hillshade's: one light (default); four lights
+        from 225°, 270°, 315° and 360° weighted by the aspect
+        (``-multidirectional``, the azimuth is not used); the light times the
+        slope's darkening (``-combined``); igor's slope-and-aspect shading
+        (``-igor``, the altitude is not used). The formulas:
+        :mod:`ilmshade.kernels.horn`.
+    algorithm : {"horn", "zevenbergen-thorne"}
+        The gradient: Horn's 3×3 window (default) or Zevenbergen and Thorne's
+        four neighbours (gdaldem's ``-alg``).
+    edges : {"compute", "nodata"}
+        Edge cells and neighbours of nodata computed as ``gdaldem
+        -compute_edges`` (default), or NaN as gdaldem's default.
 
     Returns
     -------
@@ -73,7 +99,8 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     Raises
     ------
     ValueError
-        Azimuth not finite, altitude outside [0, 90], bad cell size or z_factor.
+        Azimuth not finite, altitude outside [0, 90], bad cell size or z_factor, unknown mode,
+        algorithm or edges.
 
     Examples
     --------
@@ -88,19 +115,26 @@ def lambert(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     0.0
     >>> lambert(np.zeros((2, 2)), altitude=90).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
+    >>> round(float(lambert(z, altitude=45, mode="multidirectional")[1, 1]), 4)   # four lights
+    0.9268
+    >>> lambert(z, altitude=90, edges="nodata")[:, 0].tolist()
+    [nan, nan, nan]
 
     """
     refuse_lazy(z, "lambert")
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
+    light = check_shading(mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
-    return lambert_kernel(heights, dy, dx, azimuth, altitude)
+    return lambert_kernel(heights, dy, dx, azimuth, altitude, **light)
 
 
-def lambert_bytes(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
-                  z_factor: float = 1.0) -> np.ndarray:
+def lambert_bytes(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
+                  cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
+                  z_factor: float = 1.0, *, mode: str = "single", algorithm: str = "horn",
+                  edges: str = "compute") -> np.ndarray:
     """:func:`lambert` encoded as ``gdaldem hillshade`` writes it, in one pass.
 
     Equal to ``intensity_to_byte(lambert(...))`` (1 + 254·I rounded, 0 =
@@ -108,7 +142,7 @@ def lambert_bytes(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=No
 
     Parameters
     ----------
-    z, azimuth, altitude, cellsize, z_factor
+    z, azimuth, altitude, cellsize, z_factor, mode, algorithm, edges
         As :func:`lambert`.
 
     Returns
@@ -124,14 +158,19 @@ def lambert_bytes(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=No
     refuse_lazy(z, "lambert_bytes")
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
+    light = check_shading(mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
-    return lambert_kernel(heights, dy, dx, azimuth, altitude, dtype=np.uint8)
+    return lambert_kernel(heights, dy, dx, azimuth, altitude, dtype=np.uint8, **light)
 
 
-def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
-    """Lambertian light times the ILM: ``I = I_L × (1 − s·(1 − ILM))`` (SPEC §4, equation 6).
+def combine(lambert: ArrayLike, ilm: ArrayLike, strength: float = 1.0,
+            contrast: str | Sequence[float] = "none") -> np.ndarray:
+    """Lambertian light times the ILM: ``I = I_L × max(0, 1 − s·d)`` (SPEC §4, equation 6).
+
+    ``d`` is the darkening ``1 − ILM``, or with a contrast stretch
+    ``clip((1 − ILM − low) / (high − low), 0, 1)`` (:mod:`ilmshade.contrast`).
 
     Parameters
     ----------
@@ -140,8 +179,12 @@ def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
     ilm : array_like of float
         Intensity Level Map in [0, 1], same shape.
     strength : float
-        ``s`` in [0, 1]: 0 gives ``I_L`` unchanged, 1 (default) the paper's
-        ``I_L × ILM``.
+        ``s`` ≥ 0: 0 gives ``I_L`` unchanged, 1 (default) the paper's
+        ``I_L × ILM``; above 1 the darkest cells go black.
+    contrast : "none", "auto" or (low, high)
+        ``"none"`` (default): the paper's equation exactly; ``"auto"``: the
+        darkening stretched between percentiles of this ILM; two numbers: a
+        fixed stretch (see :func:`ilmshade.contrast.check_contrast`).
 
     Returns
     -------
@@ -150,7 +193,7 @@ def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
     Raises
     ------
     ValueError
-        Shapes differ, or strength is outside [0, 1].
+        Shapes differ, strength is negative, or a bad contrast.
 
     Examples
     --------
@@ -158,6 +201,8 @@ def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
     [0.800000011920929, 0.4000000059604645]
     >>> [round(v, 6) for v in combine([0.8], [0.5], strength=0.5).tolist()]
     [0.6]
+    >>> [round(v, 6) for v in combine([0.8, 0.8], [0.9, 0.7], contrast=(0.1, 0.3)).tolist()]
+    [0.8, 0.0]
     """
     strength = check_strength(strength)
     light = np.array(lambert, dtype=np.float32)  # a copy: the result
@@ -166,26 +211,41 @@ def combine(lambert, ilm, strength: float = 1.0) -> np.ndarray:
         raise ValueError(
             f"ilm must have the shape of the Lambert intensity {light.shape}; got {level.shape}"
         )
-    return _combine_into(light, level, strength)
+    return _combine_into(light, level, strength, resolve_contrast(contrast, level))
 
 
-def _combine_into(light: np.ndarray, level: np.ndarray, strength: float) -> np.ndarray:
-    """``light ×= 1 − s·(1 − level)`` in place, in float32 (no full-size temporaries for s = 1)."""
-    if strength == 1.0:
+def _combine_into(light: np.ndarray, level: np.ndarray, strength: float,
+                  stretched: tuple[float, float] | None = None) -> np.ndarray:
+    """``light ×= max(0, 1 − s·d)`` in place, in float32 (no full-size temporaries for s = 1).
+
+    ``d = 1 − level``, or :func:`ilmshade.contrast.stretch` of it between the
+    two numbers of ``stretched``.
+    """
+    if stretched is not None:
+        factor = stretch(level, *stretched)
+        factor *= np.float32(-strength)
+        factor += np.float32(1.0)
+    elif strength == 1.0:
         light *= level
+        return light
     else:
         factor = level - np.float32(1.0)
         factor *= np.float32(strength)
         factor += np.float32(1.0)
-        light *= factor
+    if strength > 1.0:
+        np.maximum(factor, np.float32(0.0), out=factor)
+    light *= factor
     return light
 
 
-def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
-          z_factor: float = 1.0, *, directions: int = 8, levels=5, weights="uniform",
-          rule: str = "height", step: float = 1.0, sampling: str = "auto",
-          strength: float = 1.0, ilm=None, backend: str = "numba",
-          params: IlmParams | None = None) -> np.ndarray:
+def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
+          cellsize: float | tuple[ArrayLike, ArrayLike] | None = None, z_factor: float = 1.0, *,
+          directions: int = 8, levels: int | Sequence[int] | str = 5,
+          weights: str | Sequence[float] = "uniform", rule: str = "height", step: float = 1.0,
+          sampling: str = "auto", strength: float = 1.0, contrast: str | Sequence[float] = "none",
+          ilm: ArrayLike | None = None, backend: str = "numba",
+          params: IlmParams | None = None, mode: str = "single", algorithm: str = "horn",
+          edges: str = "compute") -> np.ndarray:
     """Shaded intensity with depth: Lambert × ILM (SPEC §3, §4).
 
     Parameters
@@ -203,7 +263,11 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
         ILM parameters (see :func:`ilmshade.ilm.intensity_level_map`);
         ignored when ``ilm`` is given.
     strength : float
-        How much the ILM darkens, in [0, 1] (see :func:`combine`); default 1.
+        How much the ILM darkens, ≥ 0 (see :func:`combine`); default 1.
+    contrast : "none", "auto" or (low, high)
+        The darkening as the paper has it (``"none"``, default), stretched
+        between percentiles of the whole ILM (``"auto"``), or between two
+        fixed numbers (see :mod:`ilmshade.contrast`).
     ilm : ndarray, optional
         A precomputed ILM of this heightmap (same shape), used instead of
         computing one.
@@ -211,6 +275,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
         The ILM backend (when ``ilm`` is not given).
     params : IlmParams, optional
         The ILM parameters as one value, instead of ``directions`` … ``sampling``.
+    mode, algorithm, edges
+        Lambert's light mode, gradient and edge rule (see :func:`lambert`).
 
     Returns
     -------
@@ -235,6 +301,8 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
+    contrast = check_contrast(contrast)
+    shading = check_shading(mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     if ilm is not None:
         level = np.asarray(ilm)
@@ -257,15 +325,20 @@ def shade(z, azimuth: float = 315.0, altitude: float = 45.0, cellsize=None,
                                     params=params)
     from .kernels.horn import lambert_kernel
 
-    light = lambert_kernel(heights, dy, dx, azimuth, altitude)
-    return _combine_into(light, np.asarray(level, dtype=np.float32), strength)
+    light = lambert_kernel(heights, dy, dx, azimuth, altitude, **shading)
+    level = np.asarray(level, dtype=np.float32)
+    return _combine_into(light, level, strength, resolve_contrast(contrast, level))
 
 
-def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
-                cellsize=None, z_factor: float = 1.0, *, directions: int = 8, levels=5,
-                weights="uniform", rule: str = "height", step: float = 1.0,
-                sampling: str = "auto", strength: float = 1.0, ilm=None,
-                backend: str = "numba", params: IlmParams | None = None) -> np.ndarray:
+def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorRamp = "gray",
+                azimuth: float = 315.0, altitude: float = 45.0,
+                cellsize: float | tuple[ArrayLike, ArrayLike] | None = None, z_factor: float = 1.0, *,
+                directions: int = 8, levels: int | Sequence[int] | str = 5,
+                weights: str | Sequence[float] = "uniform", rule: str = "height", step: float = 1.0,
+                sampling: str = "auto", strength: float = 1.0, contrast: str | Sequence[float] = "none",
+                ilm: ArrayLike | None = None, backend: str = "numba",
+                params: IlmParams | None = None, mode: str = "single", algorithm: str = "horn",
+                edges: str = "compute") -> np.ndarray:
     """A colour per cell, by height, times the shaded intensity (SPEC §4).
 
     The ramp is evaluated at the true heights (before ``z_factor``);
@@ -281,9 +354,11 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
         channels), ``"hypsometric"`` (:func:`hypsometric_ramp`), the path of a
         GDAL color-relief text file, or a :class:`ColorRamp`
         (see :func:`resolve_color`).
-    azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step, sampling, strength, ilm
+    azimuth, altitude, cellsize, z_factor, directions, levels, weights, rule, step, sampling, strength
         As for :func:`shade`.
-    backend, params
+    contrast, ilm
+        As for :func:`shade`.
+    backend, params, mode, algorithm, edges
         As for :func:`shade`.
 
     Returns
@@ -294,8 +369,8 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     Examples
     --------
     Heights 10 (north row) and 0 on 10 m cells, red at 0 and blue at 10,
-    overhead light: every cell sees the same slope (dz/dy = 0.5), so each
-    colour is scaled by 1/√1.25.
+    overhead light: every cell sees the same slope (dz/dy = 1, the missing rows
+    extrapolated as gdaldem -compute_edges does), so each colour is scaled by 1/√2.
 
     >>> import numpy as np
 
@@ -306,15 +381,15 @@ def shade_color(z, color="gray", azimuth: float = 315.0, altitude: float = 45.0,
     >>> rgb.shape
     (2, 2, 3)
     >>> [round(v, 4) for v in rgb[0, 0].tolist()], [round(v, 4) for v in rgb[1, 0].tolist()]
-    ([0.0, 0.0, 0.8944], [0.8944, 0.0, 0.0])
+    ([0.0, 0.0, 0.7071], [0.7071, 0.0, 0.0])
     """
     refuse_lazy(z, "shade_color")
     ramp = resolve_color(color)
     heights = z.z if isinstance(z, Heightmap) else float_heights(z)
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
-    intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, ilm=ilm,
-                      backend=backend, params=params)
+    intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, contrast=contrast,
+                      ilm=ilm, backend=backend, params=params, mode=mode, algorithm=algorithm, edges=edges)
     # NaN cells: the intensity is NaN there, so all three channels are NaN.
     # The ramp, a block of rows at a time: evaluated whole, its float64 temporaries took
     # about 200 bytes per cell (3.3 GB for 4000 × 4000). Percentages refer to the heights'

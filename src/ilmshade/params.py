@@ -43,7 +43,10 @@ class IlmParams:
         :func:`ilmshade.ilm.intensity_level_map`).
     levels : int, tuple of int or str
         L, the steps looked out (default 5), or several scales (``(5, 20, 80)``
-        or ``"5,20,80"``).
+        or ``"5,20,80"``); or a reach in ground units, ``"30m"``, ``"2km"``,
+        ``"10m,40m,160m"``, or ``"auto"`` (ten cells, held within 10 m and
+        1 km of ground), turned into cells by :meth:`in_cells` with the
+        raster's cell size (:func:`ilmshade.rays.levels_in_cells`).
     weights : str or tuple of float
         ``"uniform"`` (default), ``"linear"``, ``"inverse"`` or L weights.
     rule : {"height", "angle"}
@@ -86,6 +89,34 @@ class IlmParams:
         """A copy with some parameters changed."""
         return dataclasses.replace(self, **changes)
 
+    @property
+    def ground(self) -> bool:
+        """Whether ``levels`` is a reach in ground units (or ``"auto"``), to be turned into cells."""
+        from .rays import ground_reach
+
+        return ground_reach(self.levels) is not None
+
+    def in_cells(self, dy, dx) -> IlmParams:
+        """These parameters with a ground reach turned into levels for cells of ``dy`` × ``dx``.
+
+        ``dy``, ``dx``: the raster's cell sizes (numbers, or one per row). One
+        cell size stands for the raster (:func:`ilmshade.rays.representative_cell`).
+        Unchanged where ``levels`` are cells already.
+
+        Examples
+        --------
+        >>> IlmParams(levels="30m").in_cells(2.0, 2.0).levels, IlmParams(levels=7).in_cells(2.0, 2.0).levels
+        (15, 7)
+        """
+        if not self.ground:
+            return self
+        import numpy as np
+
+        from .rays import levels_in_cells, representative_cell
+
+        cell = representative_cell(np.atleast_1d(dy), np.atleast_1d(dx))
+        return self.replace(levels=levels_in_cells(self.levels, cell))
+
     def validate(self) -> IlmParams:
         """Check every parameter without laying out the rays (cheap for any L); returns self.
 
@@ -94,6 +125,12 @@ class IlmParams:
         ValueError, TypeError
             Naming the parameter and the accepted values (:func:`ilmshade.ilm.check_parameters`).
         """
+        if self.ground:
+            from .rays import ground_reach
+
+            ground_reach(self.levels)  # the reach's own checks; the rest with one level
+            self.replace(levels=1).plan(shape=(1, 1))
+            return self
         self.plan(shape=(1, 1))  # a plan cut to one cell: every check, no rays laid out
         return self
 

@@ -11,6 +11,8 @@ kernels' driver runs (:mod:`ilmshade.kernels.driver`). The public ILM is
 from __future__ import annotations
 
 import functools
+import math
+import re
 from collections.abc import Callable
 
 import numpy as np
@@ -195,6 +197,9 @@ def resolve_levels(levels, name: str = "levels") -> tuple[int, ...]:
     ((5,), (5, 20, 80))
     """
     if isinstance(levels, str):
+        if ground_reach(levels) is not None:
+            raise ValueError(f"{name} {levels!r} is a reach in ground units: turn it into cells with the "
+                             "cell size first (IlmParams.in_cells; the public functions do)")
         try:
             levels = [int(part) for part in levels.split(",")]
         except ValueError:
@@ -213,6 +218,104 @@ def resolve_levels(levels, name: str = "levels") -> tuple[int, ...]:
     if len(set(scales)) != len(scales):
         raise ValueError(f"{name} {scales} names a scale twice; give each scale once")
     return tuple(sorted(scales))
+
+
+#: Ground units a reach may be given in (``-L 30m``, ``-L 2km``), in metres.
+REACH_UNITS = {"m": 1.0, "km": 1000.0}
+
+#: ``levels="auto"``: this many cells, held within :data:`AUTO_REACH_GROUND` of ground, so
+#: that the ILM looks as far on a 1 m lidar tile (10 cells, 10 m) as it needs to, and no
+#: farther than a valley's width on a 90 m DEM (10 cells, 900 m). Chosen with the depth
+#: contrast and rank score of docs/compare.md.
+AUTO_REACH_CELLS = 10
+AUTO_REACH_GROUND = (10.0, 1000.0)
+
+_LOOKS_LIKE_DISTANCE = re.compile(r"[+-]?[0-9.]+(?:e[+-]?[0-9]+)?\s*[a-z]+")
+_DISTANCE = re.compile(r"(\d+(?:\.\d*)?|\.\d+)(?:e([+-]?\d+))?\s*([a-z]+)")
+
+
+def ground_reach(levels):
+    """The reach ``levels`` gives in ground units: metres (a tuple), ``"auto"``, or None for cells.
+
+    ``levels`` in cells (``5``, ``"5,20,80"``, ``(5, 20)``) give None. A
+    distance has a unit of :data:`REACH_UNITS`: ``"30m"``, ``"2km"``, and
+    several scales ``"10m,40m,160m"``.
+
+    Raises
+    ------
+    ValueError
+        A distance that is not positive, or an unknown unit, naming it.
+
+    Examples
+    --------
+    >>> ground_reach("30m"), ground_reach("10m, 2km"), ground_reach("auto"), ground_reach("5,20")
+    ((30.0,), (10.0, 2000.0), 'auto', None)
+    >>> ground_reach("5ft")
+    Traceback (most recent call last):
+    ...
+    ValueError: levels '5ft': unknown unit 'ft'; give a distance in m or km (e.g. 30m, 2km), or levels in cells
+    """
+    if not isinstance(levels, str):
+        return None
+    text = levels.strip().lower()
+    if text == "auto":
+        return "auto"
+    parts = [part.strip() for part in text.split(",")]
+    if not any(_LOOKS_LIKE_DISTANCE.fullmatch(part) for part in parts):
+        return None  # levels in cells (or not numbers at all: resolve_levels says so)
+    metres = []
+    for part in parts:
+        match = _DISTANCE.fullmatch(part)
+        if match is None:
+            raise ValueError(f"levels {levels!r}: {part!r} is not a distance; give a positive distance "
+                             "with a unit on every scale (e.g. 30m or 10m,40m,160m), or levels in cells")
+        number, exponent, unit = match.groups()
+        if unit not in REACH_UNITS:
+            raise ValueError(f"levels {levels!r}: unknown unit {unit!r}; give a distance in "
+                             f"{' or '.join(REACH_UNITS)} (e.g. 30m, 2km), or levels in cells")
+        value = float(number) * 10.0 ** int(exponent or 0) * REACH_UNITS[unit]
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"levels {levels!r}: a reach must be a positive distance; got {part!r}")
+        metres.append(value)
+    return tuple(metres)
+
+
+def levels_in_cells(levels, cell: float):
+    """``levels`` with a ground reach turned into whole cells of ``cell`` ground units; else unchanged.
+
+    A reach becomes ``round(reach / cell)`` levels (at least 1); ``"auto"``
+    becomes :data:`AUTO_REACH_CELLS`, held within :data:`AUTO_REACH_GROUND`.
+
+    Examples
+    --------
+    >>> levels_in_cells("30m", 1.0), levels_in_cells("2km", 30.0), levels_in_cells("10m,40m", 2.0)
+    (30, 67, (5, 20))
+    >>> levels_in_cells("auto", 1.0), levels_in_cells("auto", 0.25), levels_in_cells("auto", 250.0)
+    (10, 40, 4)
+    >>> levels_in_cells(7, 30.0)
+    7
+    """
+    reach = ground_reach(levels)
+    if reach is None:
+        return levels
+    if not (math.isfinite(cell) and cell > 0):
+        raise ValueError(f"a reach in ground units needs a positive cell size; got {cell!r}")
+    if reach == "auto":
+        low, high = AUTO_REACH_GROUND
+        return max(1, min(max(AUTO_REACH_CELLS, math.ceil(low / cell)), math.floor(high / cell)))
+    cells = sorted({max(1, round(value / cell)) for value in reach})
+    return cells[0] if len(cells) == 1 else tuple(cells)
+
+
+def representative_cell(dy, dx) -> float:
+    """One cell size for a ground reach: the median over rows of (dy + dx) / 2.
+
+    Geographic rasters have a dx per row; their reach in cells is the middle
+    rows', so a reach is exact there and off by the change of dx towards the
+    top and bottom rows.
+    """
+    dy, dx = np.asarray(dy, dtype=np.float64), np.asarray(dx, dtype=np.float64)
+    return float(np.median((dy + dx) / 2.0))
 
 
 def level_distances(longest: int, sampling: str) -> np.ndarray:

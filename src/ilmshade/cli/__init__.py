@@ -34,12 +34,107 @@ class _OneLineUsageError(click.ClickException):
     exit_code = USAGE_EXIT_STATUS
 
 
+#: What ilmshade offers for gdaldem's single-dash options it does not take by that name.
+GDALDEM_EQUIVALENTS = {
+    "-of": "OUT's extension picks the format (.tif, .png, .npy)",
+    "-co": "ilmshade has --co NAME=VALUE",
+    "-scale": "ilmshade has -s/--scale",
+    "-xscale": "ilmshade has --cellsize DY DX (or -s/--scale)",
+    "-yscale": "ilmshade has --cellsize DY DX (or -s/--scale)",
+    "-azimuth": "ilmshade has -az/--azimuth",
+    "-altitude": "ilmshade has -alt/--altitude",
+    "-band": "ilmshade has -b/--band",
+    "-quiet": "ilmshade has -q/--quiet",
+    "-compute_edges": "ilmshade hillshade and shade compute edges by default (--edges compute|nodata)",
+    "-multidirectional": "ilmshade hillshade and shade take it",
+    "-combined": "ilmshade hillshade and shade take it",
+    "-igor": "ilmshade hillshade and shade take it",
+    "-alg": "ilmshade hillshade and shade take -alg Horn|ZevenbergenThorne",
+}
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _takes(param: click.Parameter) -> int:
+    """How many values follow an option on the command line (0 for flags and counts)."""
+    return 0 if getattr(param, "is_flag", False) or getattr(param, "count", False) else param.nargs
+
+
+def _accepts(param: click.Parameter, value: str, ctx: click.Context) -> bool:
+    """Whether ``value``, attached to a short option (``-z2``), is a value it takes."""
+    try:
+        param.type.convert(value, param, ctx)
+    except click.BadParameter:
+        return False
+    return True
+
+
+def unknown_single_dash_option(command: click.Command, ctx: click.Context, args: list[str]) -> str | None:
+    """The first ``-word`` in ``args`` that is none of ``command``'s options, whole (gdaldem's style).
+
+    click reads an unknown ``-compute_edges`` as the short options ``-c -o …``
+    (or ``-zero_for_flat`` as ``-z`` with the value ``ero_for_flat``) and names
+    one letter; this finds the word the user typed. Values of options, negative
+    numbers, clusters of short flags (``-qb 2``) and attached values (``-z2``)
+    are not option names; nothing after ``--`` is looked at.
+    """
+    takes: dict[str, click.Parameter] = {}
+    for param in command.get_params(ctx):
+        if isinstance(param, click.Option):
+            for name in (*param.opts, *param.secondary_opts):
+                takes[name] = param
+    index = 0
+    while index < len(args):
+        token = args[index]
+        index += 1
+        if token == "--":
+            return None
+        if not token.startswith("-") or len(token) < 2 or _is_number(token):
+            continue
+        name, attached = token.split("=", 1)[0], "=" in token
+        if name in takes:
+            index += 0 if attached else _takes(takes[name])
+            continue
+        if token.startswith("--") or len(token) == 2:
+            return None  # click names these itself
+        for position, letter in enumerate(token[1:], start=1):
+            short = takes.get("-" + letter)
+            if short is None:
+                return name
+            if _takes(short):
+                rest = token[position + 1:]
+                if rest and not _accepts(short, rest, ctx):
+                    return name
+                if not rest:
+                    index += _takes(short)
+                break
+    return None
+
+
 class _Commands(click.Group):
     """The ``ilmshade`` group: click's usage errors become one line (docs/cli.md, Errors).
 
     click prints a usage error in three lines (usage, a hint, the error);
     every other error of ilmshade is one ``Error:`` line, so these are too.
+    An unknown gdaldem-style ``-word`` option is named whole, with what
+    ilmshade offers instead where it has an equivalent (:data:`GDALDEM_EQUIVALENTS`).
     """
+
+    def resolve_command(self, ctx, args):
+        name, command, rest = super().resolve_command(ctx, args)
+        if command is not None and not ctx.resilient_parsing:
+            unknown = unknown_single_dash_option(command, ctx, rest)
+            if unknown is not None:
+                hint = GDALDEM_EQUIVALENTS.get(unknown)
+                message = f"No such option '{unknown}'" + (f"; {hint}" if hint else "")
+                raise _OneLineUsageError(f"{message} (see '{ctx.command_path} {name} --help')")
+        return name, command, rest
 
     @staticmethod
     def _one_line(err: click.UsageError) -> _OneLineUsageError:

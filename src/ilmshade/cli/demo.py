@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import quiet_option
+from .options import contrast_option, quiet_option, strength_option
 from .pipeline import reports_errors, say
 
 #: Output files per terrain: figure number → file name suffix.
@@ -27,13 +27,15 @@ FIGURE_4_SIZE = (640, 480)
               help="Light azimuth, degrees clockwise from north.")
 @click.option("-alt", "--altitude", type=float, default=90.0, show_default=True,
               help="Light altitude; 90 is the paper's light from above.")
+@contrast_option("auto")
+@strength_option
 @click.option("--3d", "with_3d", is_flag=True,
               help="Also figure 4 for the procedural terrain: the same 3-D view without and with "
                    "the ILM (rendered headless through EGL, as `ilmshade render --compare`).")
 @click.option("--overwrite", is_flag=True, help="Replace figures left by an earlier run.")
 @quiet_option
 @reports_errors
-def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
+def demo(outdir, size, seed, azimuth, altitude, contrast, strength, with_3d, overwrite, quiet):
     """Write the paper's figures for the default terrains into OUTDIR (default ./ilmshade-demo).
 
     Two terrains: a seeded procedural "mountains and valleys" heightmap of
@@ -41,8 +43,10 @@ def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
     that matplotlib ships. For each: figure 1 (Lambert beside Lambert × ILM),
     figure 3 (heightmap beside ILM) and figure 5 (one row's height, ILM,
     Lambert and Lambert × ILM against position), with D = 8, L = 5 and
-    uniform weights, the paper's settings. With --3d, also figure 4 for the
-    procedural terrain: a perspective view without and with the ILM.
+    uniform weights, the paper's settings; its darkening is stretched over
+    each terrain's own range (--contrast auto; --contrast none is the paper's
+    Lambert × ILM exactly). With --3d, also figure 4 for the procedural
+    terrain: a perspective view without and with the ILM.
 
     \b
     Examples:
@@ -69,19 +73,23 @@ def demo(outdir, size, seed, azimuth, altitude, with_3d, overwrite, quiet):
 
         create_context().release()  # no EGL: say so before drawing anything
 
+    from ..contrast import default_strength
+
+    strength = default_strength(contrast) if strength is None else strength
     light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
     lines = []  # printed once every figure is written: all of them, or none (output_group)
     with output_group():
-        _draw(terrains, planned, light, azimuth, altitude, overwrite, lines)
+        _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overwrite, lines)
     for line in lines:
         say(quiet, line)
 
 
-def _draw(terrains, planned, light, azimuth, altitude, overwrite, lines):
+def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overwrite, lines):
     """Every figure of :func:`demo`; the result lines are added to ``lines``."""
     import numpy as np
 
     from .. import figures
+    from ..contrast import describe_contrast, resolve_contrast
     from ..ilm import intensity_level_map
     from ..lighting import combine, lambert
 
@@ -89,8 +97,11 @@ def _draw(terrains, planned, light, azimuth, altitude, overwrite, lines):
         hm = make()
         ilm = intensity_level_map(hm, 8, 5, "uniform")
         lam = lambert(hm, azimuth, altitude)
-        shaded = combine(lam, ilm)
-        figures.figure_lambert_vs_ilm(hm, lam, shaded, planned[name, 1], light=light, overwrite=overwrite)
+        stretch = resolve_contrast(contrast, ilm)
+        shaded = combine(lam, ilm, strength, stretch or "none")
+        darkening = f"{describe_contrast(stretch, contrast)}, strength {strength:g}"
+        figures.figure_lambert_vs_ilm(hm, lam, shaded, planned[name, 1], light=f"{light}; {darkening}",
+                                      overwrite=overwrite)
         figures.figure_heightmap_vs_ilm(hm, ilm, planned[name, 3], params="D = 8, L = 5, uniform",
                                         overwrite=overwrite)
         row = figures.profile_row(ilm)
@@ -99,14 +110,14 @@ def _draw(terrains, planned, light, azimuth, altitude, overwrite, lines):
         lines.append(f"{hm.source}: ILM {np.nanmin(ilm):.2f}..1, exactly 1 (nothing higher within "
                    f"reach) on {100 * np.mean(ilm == 1):.1f}% of the cells; in the darkest tenth "
                    f"brightness falls from {np.nanmean(lam[darkest]):.2f} (Lambert) to "
-                   f"{np.nanmean(shaded[darkest]):.2f} (Lambert × ILM)")
+                   f"{np.nanmean(shaded[darkest]):.2f} (Lambert × ILM; {darkening})")
         if (name, 4) in planned:
-            _figure_4(hm, ilm, planned[name, 4], azimuth, altitude, overwrite)
+            _figure_4(hm, ilm, planned[name, 4], azimuth, altitude, stretch, strength, overwrite)
         for n in sorted(n for (terrain, n) in planned if terrain == name):
             lines.append(f"  figure {n}: {planned[name, n]}")
 
 
-def _figure_4(hm, ilm, path, azimuth, altitude, overwrite):
+def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
     """Figure 4: the terrain in 3-D from the south, without and with the ILM."""
     from ..render3d.figure import figure_render_compare
     from ..render3d.lod import terrain_geometry
@@ -116,7 +127,7 @@ def _figure_4(hm, ilm, path, azimuth, altitude, overwrite):
     with OffscreenRenderer(terrain_geometry(hm, ilm), FIGURE_4_SIZE) as renderer:
         camera = renderer.default_camera()
         plain = renderer.render(camera, Shading(azimuth, altitude, ilm=False))
-        deep = renderer.render(camera, Shading(azimuth, altitude, ilm=True))
+        deep = renderer.render(camera, Shading(azimuth, altitude, ilm=True, strength=strength, contrast=stretch))
     caption = (f"camera from the south, {camera.elevation:g}° up; light azimuth {azimuth:g}°, "
                f"altitude {altitude:g}°; ILM D = 8, L = 5, uniform")
     figure_render_compare(plain, deep, path, title=hm.source, caption=caption, overwrite=overwrite)

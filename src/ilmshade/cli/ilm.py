@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (
+    contrast_option,
     ilm_options,
     input_argument,
     output_argument,
@@ -14,20 +15,30 @@ from .options import (
     streaming_options,
     terrain_options,
 )
-from .pipeline import check_ilm_parameters, open_input, prepare_output, progress_bar, reports_errors, say, stream
+from .pipeline import (
+    check_ilm_parameters,
+    describe_ilm,
+    open_input,
+    prepare_output,
+    progress_bar,
+    reports_errors,
+    say,
+    stream,
+)
 
 
 @click.command("ilm")
 @input_argument
 @output_argument
 @ilm_options
+@contrast_option("none")
 @terrain_options
 @output_type_option("float32")
 @output_options
 @streaming_options
 @quiet_option
 @reports_errors
-def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range,
+def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, height_range,
         output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
@@ -35,7 +46,8 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
     higher terrain encloses a cell. It depends only on the heights: compute it
     once, store it beside the terrain, and multiply any shading by it.
     OUT is a GeoTIFF (float32 by default, keeping IN's georeference), a PNG
-    (8-bit) or a .npy file.
+    (8-bit) or a .npy file. It is the raw ILM; with --contrast auto or
+    LOW,HIGH it is 1 − the stretched darkening that `shade` multiplies by.
 
     Rasters too large for memory are streamed tile by tile into a GeoTIFF
     (--chunks N to choose the tile side, --scheduler to use a dask cluster);
@@ -49,9 +61,11 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
     """
     import numpy as np
 
+    from ..contrast import describe_contrast, resolve_contrast, stretch
     from ..ilm import intensity_level_map
     from ..io import write_raster
 
+    what = "ILM" if contrast == "none" else "stretched ILM"
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type)
     check_ilm_parameters(ilm_params)
@@ -63,13 +77,28 @@ def ilm(input, output, ilm_params, band, z_factor, scale, cellsize, height_range
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, ilm_params=ilm_params, z_factor=z_factor)
-        say(quiet, f"wrote {output}: ILM of {rows}×{cols} cells, {ilm_params.describe()}, "
+            quiet=quiet, ilm_params=ilm_params, z_factor=z_factor, contrast=contrast)
+        source = plan[0]
+        say(quiet, f"wrote {output}: {what} of {rows}×{cols} cells, "
+                   f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product, contrast)}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
         result = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
+    stretched = resolve_contrast(contrast, result)
+    if stretched is not None:
+        result = 1.0 - stretch(result, *stretched)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
-    say(quiet, f"wrote {output}: ILM of {hm.shape[0]}×{hm.shape[1]} cells, {ilm_params.describe()}, "
+    shown = "" if contrast == "none" else f"; {describe_contrast(stretched, contrast)}"
+    say(quiet, f"wrote {output}: {what} of {hm.shape[0]}×{hm.shape[1]} cells, "
+               f"{describe_ilm(ilm_params, hm.dy, hm.dx)}{shown}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")
+
+
+def _stretch(product, asked) -> str:
+    from ..contrast import describe_contrast
+
+    if asked == "none":
+        return ""
+    return f"; {describe_contrast(None if product.contrast == 'none' else product.contrast, asked)}"

@@ -11,8 +11,10 @@ from .pipeline import reports_errors
 @click.command("info")
 @input_argument
 @terrain_options
+@click.option("-L", "--levels", default="auto", show_default=True, metavar="auto|L|30m",
+              help="A reach to translate into cells for this file, as `shade -L` takes it.")
 @reports_errors
-def info(input, band, z_factor, scale, cellsize, height_range):
+def info(input, band, z_factor, scale, cellsize, height_range, levels):
     """Describe IN as ilmshade reads it: size, cell size and how it was derived, CRS, nodata, heights.
 
     Pass the same terrain options you would give `shade` to see their effect.
@@ -24,10 +26,14 @@ def info(input, band, z_factor, scale, cellsize, height_range):
     Example:
       ilmshade info dem.tif
       ilmshade info dem_wgs84.tif -s 111120
+      ilmshade info lidar.tif -L 30m        # what a 30 m reach is in cells
     """
     import numpy as np
 
     from ..io import read_heightmap
+    from ..params import IlmParams
+
+    IlmParams(levels=levels).validate()  # a bad -L before the file is read
     from ..io.limits import BYTES_PER_CELL, format_bytes, processing_mode
     from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
     from ..tiled import DEFAULT_CHUNKS, raster_statistics
@@ -75,6 +81,7 @@ def info(input, band, z_factor, scale, cellsize, height_range):
          + (f" ({nodata_cells:,} cells)" if nodata_cells is not None else " (cells not counted)")),
         ("heights", ("not read" if lo is None else f"{lo:g} .. {hi:g}")
          + (f" (× z-factor {z_factor:g} when shading)" if z_factor != 1 else "")),
+        ("ILM reach", _reach(levels, hm)),
         ("in memory", f"about {rows * cols * BYTES_PER_CELL / 2**20:,.1f} MiB to shade"),
         ("processing", processing),
     ]
@@ -86,6 +93,20 @@ def info(input, band, z_factor, scale, cellsize, height_range):
 #: Reader findings shown on lines of their own (meta key → label), not in the file line.
 _OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
               "vertical_units": "vertical units", "infinite": "infinite"}
+
+
+def _reach(levels, hm) -> str:
+    """``-L auto → L=10 cells (10 m)``: what a reach becomes on this file's cells."""
+    from ..params import IlmParams
+    from ..rays import representative_cell, resolve_levels
+
+    asked = IlmParams(levels=levels).validate()
+    resolved = asked.in_cells(hm.dy, hm.dx).validate()
+    cell = representative_cell(hm.dy, hm.dx)
+    scales = resolve_levels(resolved.levels)
+    cells = ",".join(map(str, scales))
+    ground = ", ".join(f"{n * cell:.3g} m" for n in scales)
+    return f"-L {levels} → L={cells} cell{'s' * (scales != (1,))} ({ground} along a row or column)"
 
 
 def _cellsize(hm) -> str:

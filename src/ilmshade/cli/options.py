@@ -58,22 +58,89 @@ light_options = _compose(
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
 
+def _check_algorithm(ctx, param, value):
+    """gdaldem's -alg, in any case, as :func:`ilmshade.lighting.lambert`'s ``algorithm``."""
+    algorithm = {"horn": "horn", "zevenbergenthorne": "zevenbergen-thorne"}.get(value.lower())
+    if algorithm is None:
+        raise click.BadParameter(f"expected Horn or ZevenbergenThorne (as gdaldem's -alg); got {value!r}",
+                                 ctx=ctx, param=param)
+    return algorithm
+
+
+#: gdaldem hillshade's light modes: (keyword, flag, the light option that does not apply).
+_MODES = (("multidirectional", "-multidirectional", "azimuth"), ("combined", "-combined", None),
+          ("igor", "-igor", "altitude"))
+
+_shading_option_list = _compose(
+    click.option("-multidirectional", "--multidirectional", "multidirectional", is_flag=True,
+                 help="Four lights, from 225°, 270°, 315° and 360°, weighted by the slope's aspect "
+                      "(gdaldem's -multidirectional; -az does not apply)."),
+    click.option("-combined", "--combined", "combined", is_flag=True,
+                 help="The light times the darkening of steep slopes (gdaldem's -combined)."),
+    click.option("-igor", "--igor", "igor", is_flag=True,
+                 help="Igor's shading: slopes darkened by how much they face away from the light, flat "
+                      "ground white (gdaldem's -igor; -alt does not apply)."),
+    click.option("-alg", "--algorithm", "algorithm", default="Horn", show_default=True,
+                 metavar="Horn|ZevenbergenThorne", callback=_check_algorithm,
+                 help="Gradient: Horn's 3×3 window, or Zevenbergen and Thorne's four neighbours "
+                      "(smoother terrain), as gdaldem's -alg."),
+    click.option("--edges", type=click.Choice(["compute", "nodata"]), default="compute", show_default=True,
+                 help="Edge cells and neighbours of nodata: computed as gdaldem -compute_edges does "
+                      "(the missing cells extrapolated), or nodata as gdaldem writes them by default."),
+    click.option("-compute_edges", "--compute-edges", "compute_edges", is_flag=True,
+                 help="Accepted as in gdaldem; edges are computed by default (--edges compute)."),
+)
+
+
+def shading_options(fn):
+    """Lambert's light mode, gradient and edges, handed to the command as one dict, ``shading``.
+
+    ``{"mode", "algorithm", "edges"}`` as :func:`ilmshade.lighting.lambert` takes
+    them. The modes exclude each other, as in gdaldem, and so do
+    ``-multidirectional`` with ``-az`` and ``-igor`` with ``-alt``.
+    """
+
+    @functools.wraps(fn)
+    def collect(*args, **kwargs):
+        ctx = click.get_current_context()
+        given = [(mode, flag, unused) for mode, flag, unused in _MODES if kwargs.pop(mode)]
+        if len(given) > 1:
+            raise click.UsageError(f"{' and '.join(flag for _, flag, _ in given)} exclude each other: "
+                                   "give one light mode", ctx=ctx)
+        mode, flag, unused = given[0] if given else ("single", None, None)
+        source = ctx.get_parameter_source(unused) if unused else None
+        if source is not None and source != click.core.ParameterSource.DEFAULT:
+            option = {"azimuth": "-az/--azimuth", "altitude": "-alt/--altitude"}[unused]
+            raise click.UsageError(f"{flag} does not take {option} (as in gdaldem)", ctx=ctx)
+        compute_edges = kwargs.pop("compute_edges")
+        edges = kwargs.pop("edges")
+        if compute_edges and edges != "compute":
+            raise click.UsageError(f"-compute_edges and --edges {edges} exclude each other", ctx=ctx)
+        kwargs["shading"] = {"mode": mode, "algorithm": kwargs.pop("algorithm"), "edges": edges}
+        return fn(*args, **kwargs)
+
+    return _shading_option_list(collect)
+
+
 _ilm_option_list = _compose(
     click.option("-D", "--directions", type=int, default=8, show_default=True,
                  help="Directions looked along: 8 (with diagonals) or 4 are the paper's grid "
                       "directions; any other number gives evenly spaced azimuths sampled between "
                       "cells (16 or 32 remove the star around isolated peaks)."),
-    click.option("-L", "--levels", default="5", show_default=True, metavar="L|L1,L2,...",
-                 help="Steps looked out along each direction (≥ 1); several, e.g. 5,20,80, for a "
-                      "multi-scale ILM (the mean of every scale's ILM) in which valleys of every "
-                      "size read as deep."),
+    click.option("-L", "--levels", default="auto", show_default=True, metavar="auto|L|L1,L2,...|30m",
+                 help="How far each direction looks: auto (ten cells, held within 10 m and 1 km of "
+                      "ground, so depth shows on 1 m lidar and 90 m DEMs alike), L steps (≥ 1; the "
+                      "paper's is 5), several, e.g. 5,20,80, for a multi-scale ILM (the mean of every "
+                      "scale's ILM), or a ground distance: 30m, 2km, 10m,40m,160m (turned into "
+                      "steps from the cell size)."),
     click.option("--weights", default="uniform", show_default=True,
                  help="Level weights: uniform, linear, inverse, or L comma-separated "
                       "numbers summing to 1 (e.g. 0.4,0.3,0.2,0.1)."),
-    click.option("--rule", type=click.Choice(["height", "angle"]), default="height",
+    click.option("--rule", type=click.Choice(["height", "angle"]), default="angle",
                  show_default=True,
-                 help="Which levels count: height (the paper: none lower than an earlier level) "
-                      "or angle (the horizon rule: none below the horizon seen so far)."),
+                 help="Which levels count: angle (the horizon rule: none below the horizon seen so "
+                      "far; ranks depth best on real DEMs) or height (the paper's: none lower than "
+                      "an earlier level)."),
     click.option("--step", type=float, default=1.0, show_default=True,
                  help="Cells between levels along a ray (a diagonal step is one diagonal cell)."),
     click.option("--sampling", type=click.Choice(["auto", "every", "sparse"]), default="auto",
@@ -96,6 +163,33 @@ def ilm_options(fn):
         return fn(*args, **kwargs)
 
     return _ilm_option_list(collect)
+
+
+def _check_contrast(ctx, param, value):
+    from ..contrast import check_contrast
+
+    try:
+        return check_contrast(value)
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param=param) from None
+
+
+def contrast_option(default: str):
+    """``--contrast auto|none|LOW,HIGH`` with the command's default (:mod:`ilmshade.contrast`)."""
+    return click.option(
+        "--contrast", default=default, show_default=True, metavar="auto|none|LOW,HIGH",
+        callback=_check_contrast,
+        help="Stretch of the ILM's darkening d = 1 − ILM: auto (between its 1st and 93rd percentiles "
+             "over the whole raster, so depth shows on any DEM), none (the paper's Lambert × (1 − "
+             "s·d)), or LOW,HIGH (fixed, 0 ≤ LOW < HIGH ≤ 1, so tiles of a mosaic processed apart "
+             "match).")
+
+
+strength_option = click.option(
+    "--strength", type=click.FloatRange(min=0.0), default=None, metavar="S",
+    help="How much the ILM darkens: Lambert × max(0, 1 − S·d). Default 0.85 with a contrast stretch "
+         "(the deepest cells keep 15% of their light), 1 (the paper's Lambert × ILM) with "
+         "--contrast none; above 1 darkens more, down to black.")
 
 
 output_options = _compose(

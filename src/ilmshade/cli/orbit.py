@@ -11,6 +11,8 @@ from .render import (
     camera_options,
     check_camera,
     check_media_output,
+    lit_by,
+    lit_text,
     picture_options,
     shading_options,
     terrain_ilm,
@@ -86,7 +88,7 @@ def _mp4_writer(path, fps: float):
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
-          strength, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
+          strength, contrast, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
           height_range, size, samples, lod, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
@@ -112,13 +114,14 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     if kind == "MP4":
         _require_ffmpeg()
     check_ilm_parameters(ilm_params)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)
+        shading = lit_by(shading, ilm, contrast, strength)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             start = renderer.default_camera(azimuth, elevation, distance, fov)
@@ -144,6 +147,6 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
                     _write_gif(tmp, pictures, fps)
     finally:
         ctx.release()
-    lit = "Lambert" if no_ilm else f"Lambert × ILM ({ilm_params.describe()})"
+    lit = lit_text(hm, ilm_params, shading, contrast)
     say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
                f"{view_caption(start, shading, lit)}")

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import click
 
+from ..errors import STOP_REQUESTED
+
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwinds like Ctrl-C (temporary outputs are removed), exit status 143."""
@@ -28,6 +30,9 @@ def _raise_terminated(signum, frame):
     global _terminating
     if not _terminating:
         _terminating = True
+        # Also a flag the writer checks before publishing: the exception below is lost where the
+        # signal lands in a finaliser or weakref callback (Python ignores exceptions there).
+        STOP_REQUESTED.set()
         raise Terminated
 
 
@@ -83,11 +88,14 @@ def reports_errors(fn):
             warnings.showwarning = show
             try:
                 with interruptible_by_sigterm():
-                    return fn(*args, **kwargs)
+                    result = fn(*args, **kwargs)
+                if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
+                    raise Terminated
+                return result
             except click.ClickException:
                 raise
             except KeyboardInterrupt as exc:
-                terminated = isinstance(exc, Terminated)
+                terminated = isinstance(exc, Terminated) or _terminating
                 written = _published()[already:]
                 done = (f"after writing {', '.join(map(str, written))}" if written
                         else "no output was written")
@@ -180,6 +188,54 @@ def read_input(path: Path, *, band, height_range, cellsize, scale):
 def check_ilm_parameters(ilm_params) -> None:
     """Validate the ILM options (an :class:`~ilmshade.params.IlmParams`) before reading a possibly large input."""
     ilm_params.validate()
+
+
+def describe_ilm(asked, dy, dx) -> str:
+    """The ILM's parameters for a result line, a ground reach with the levels it became.
+
+    ``asked``: the :class:`~ilmshade.params.IlmParams` from the options;
+    ``dy``, ``dx``: the raster's cell sizes (metres, or the CRS's unit). E.g. ``D=8, L=10 (auto: 10 m), rule angle``.
+    """
+    resolved = asked.in_cells(dy, dx)
+    text = resolved.describe()
+    if asked.ground:
+        from ..rays import representative_cell
+
+        cell = representative_cell(dy, dx)
+        scales = resolved.levels if isinstance(resolved.levels, tuple) else (resolved.levels,)
+        ground = ",".join(f"{level * cell:.3g}" for level in scales)
+        how = "auto" if str(asked.levels).strip().lower() == "auto" else str(asked.levels).replace(" ", "")
+        text = text.replace(f"L={_levels_text(resolved.levels)}",
+                            f"L={_levels_text(resolved.levels)} ({how}: {ground} m)", 1)
+    return text
+
+
+def _levels_text(levels) -> str:
+    return ",".join(map(str, levels)) if isinstance(levels, tuple) else str(levels)
+
+
+def describe_light(shading: dict, azimuth: float, altitude: float) -> str:
+    """The light for a result line: the mode when it is not the default, and the angles it uses.
+
+    ``shading``: the ``{"mode", "algorithm", "edges"}`` of :func:`.options.shading_options`.
+
+    Examples
+    --------
+    >>> describe_light({"mode": "single", "algorithm": "horn", "edges": "compute"}, 315, 45)
+    'light azimuth 315°, altitude 45°'
+    >>> describe_light({"mode": "multidirectional", "algorithm": "zevenbergen-thorne", "edges": "nodata"}, 315, 30)
+    'multidirectional light (225°, 270°, 315°, 360°), altitude 30°, Zevenbergen–Thorne gradient, edges nodata'
+    """
+    mode = shading["mode"]
+    parts = {"single": [f"light azimuth {azimuth:g}°, altitude {altitude:g}°"],
+             "combined": [f"combined light, azimuth {azimuth:g}°, altitude {altitude:g}°"],
+             "multidirectional": [f"multidirectional light (225°, 270°, 315°, 360°), altitude {altitude:g}°"],
+             "igor": [f"igor light, azimuth {azimuth:g}°"]}[mode]
+    if shading["algorithm"] != "horn":
+        parts.append("Zevenbergen–Thorne gradient")
+    if shading["edges"] != "compute":
+        parts.append("edges nodata")
+    return ", ".join(parts)
 
 
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
@@ -279,7 +335,8 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
     from ..tiled import WindowProduct, stream_raster
 
     source, tile = plan
-    product = WindowProduct(kind, ilm_params or IlmParams(), **light).validate()
+    ilm_params = (ilm_params or IlmParams()).in_cells(source.dy, source.dx)
+    product = WindowProduct(kind, ilm_params, **light).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
         from ..tiled import fitting_chunks
 

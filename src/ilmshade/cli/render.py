@@ -6,12 +6,30 @@ defined here; moderngl and numpy are imported only when a command runs.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import click
 
-from .options import _compose, ilm_options, input_argument, output_argument, quiet_option, terrain_options
-from .pipeline import check_ilm_parameters, prepare_output, progress_bar, read_input, reports_errors, say
+from .options import (
+    _compose,
+    contrast_option,
+    ilm_options,
+    input_argument,
+    output_argument,
+    quiet_option,
+    strength_option,
+    terrain_options,
+)
+from .pipeline import (
+    check_ilm_parameters,
+    describe_ilm,
+    prepare_output,
+    progress_bar,
+    read_input,
+    reports_errors,
+    say,
+)
 
 camera_options = _compose(
     click.option("--azimuth", type=float, default=180.0, show_default=True,
@@ -31,8 +49,8 @@ shading_options = _compose(
                  help="Light azimuth, degrees clockwise from north."),
     click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
-    click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
-                 help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)); 1 is the paper's."),
+    strength_option,
+    contrast_option("auto"),
     click.option("--color", "color", default="gray", show_default=True, metavar="gray|hypsometric|FILE",
                  help="Colour multiplied by the shading: white, the built-in hypsometric ramp, "
                       "or a gdaldem color-relief text file."),
@@ -97,6 +115,29 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     check_distance(distance, max(float(np.linalg.norm([width, depth, relief])) / 2.0, 1e-6))
 
 
+def lit_by(shading, ilm, contrast, strength):
+    """``shading`` with the command's strength and the contrast's two numbers from the full ILM.
+
+    ``strength`` None: the default for the contrast
+    (:func:`ilmshade.contrast.default_strength`). ``ilm`` None (no ILM): no stretch.
+    """
+    from ..contrast import default_strength, resolve_contrast
+
+    strength = default_strength(contrast) if strength is None else strength
+    stretch = None if ilm is None else resolve_contrast(contrast, ilm)
+    return replace(shading, strength=strength, contrast=stretch)
+
+
+def lit_text(hm, ilm_params, shading, contrast) -> str:
+    """``Lambert × ILM (D=8, L=10 (auto: 10 m), rule angle; contrast auto …, strength 0.85)``."""
+    from ..contrast import describe_contrast
+
+    if not shading.ilm:
+        return "Lambert"
+    return (f"Lambert × ILM ({describe_ilm(ilm_params, hm.dy, hm.dx)}; "
+            f"{describe_contrast(shading.contrast, contrast)}, strength {shading.strength:g})")
+
+
 def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
     """The ILM of a heightmap with a progress bar, or None when it is not needed."""
     if not needed:
@@ -138,7 +179,7 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
-           color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
+           contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
@@ -164,7 +205,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
         raise click.UsageError("--compare shows the view both without and with the ILM; leave out --no-ilm")
     check_media_output(input, output, {".png": "PNG"}, overwrite)
     check_ilm_parameters(ilm_params)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, strength=strength)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm)
     from ..color import resolve_color
 
     ramp = resolve_color(color)
@@ -173,14 +214,15 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)
+        shading = lit_by(shading, ilm, contrast, strength)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
-            ilm_text = ilm_params.describe()
+            ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)
             if compare:
                 plain = renderer.render(camera, Shading(light_azimuth, light_altitude, ilm=False))
                 deep = renderer.render(camera, shading)
-                caption = view_caption(camera, shading, f"ILM {ilm_text}, {ilm_params.weights}")
+                caption = view_caption(camera, shading, f"{ilm_text}, {ilm_params.weights}")
                 figure_render_compare(plain, deep, output, title=hm.source or str(input),
                                       caption=caption, overwrite=overwrite)
                 what = "figure 4 (without and with ILM)"
@@ -190,6 +232,6 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
             drawn = renderer.scene.stats.triangles
     finally:
         ctx.release()
-    lit = "Lambert" if no_ilm else f"Lambert × ILM ({ilm_text})"
+    lit = "Lambert" if no_ilm else ilm_text
     say(quiet, f"wrote {output}: {what} of {hm.shape[0]}×{hm.shape[1]} points ({drawn:,} triangles), "
                f"{view_caption(camera, shading, lit)}")

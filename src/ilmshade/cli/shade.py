@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (
+    contrast_option,
     ilm_options,
     input_argument,
     light_options,
@@ -12,19 +13,32 @@ from .options import (
     output_options,
     output_type_option,
     quiet_option,
+    shading_options,
     streaming_options,
+    strength_option,
     terrain_options,
 )
-from .pipeline import check_ilm_parameters, open_input, prepare_output, progress_bar, reports_errors, say, stream
+from .pipeline import (
+    check_ilm_parameters,
+    describe_ilm,
+    describe_light,
+    open_input,
+    prepare_output,
+    progress_bar,
+    reports_errors,
+    say,
+    stream,
+)
 
 
 @click.command("shade")
 @input_argument
 @output_argument
 @light_options
+@shading_options
 @ilm_options
-@click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
-              help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)); 1 is the paper's.")
+@strength_option
+@contrast_option("auto")
 @click.option("--color", "color", default="gray", show_default=True, metavar="gray|hypsometric|FILE",
               help="Colour multiplied by the shading: gray, the built-in hypsometric ramp, "
                    "or a gdaldem color-relief text file (elevation R G B per line).")
@@ -34,13 +48,17 @@ from .pipeline import check_ilm_parameters, open_input, prepare_output, progress
 @streaming_options
 @quiet_option
 @reports_errors
-def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
+def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contrast, color, band,
           z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, chunks,
           cog, scheduler, quiet):
     """Shade IN so that depth shows: Lambert × ILM, written to OUT.
 
     Valleys and pits that plain hillshading lights like summits are darkened
-    by how much higher terrain encloses them ("dark means deep"). OUT keeps
+    by how much higher terrain encloses them ("dark means deep"). By default
+    the ILM looks ten cells out (held within 10 m and 1 km of ground) by the
+    horizon rule, and its darkening is stretched over the raster's own range
+    (--contrast auto), so depth shows on a 1 m lidar tile and a 90 m DEM
+    alike; -L 5 --rule height --contrast none is the paper's. OUT keeps
     IN's georeference: a Byte GeoTIFF like gdaldem's (1..255, 0 = nodata),
     float32 with --output-type float32, an 8-bit PNG, or .npy. With --color
     the output is RGB.
@@ -58,6 +76,7 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
     """
     from .. import lighting
     from ..color import resolve_color
+    from ..contrast import default_strength, resolve_contrast
     from ..ilm import intensity_level_map
     from ..io import write_raster
 
@@ -65,8 +84,9 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
                    output_type=output_type)
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else resolve_color(color)
+    strength = default_strength(contrast) if strength is None else strength
     plan, hm = open_input(
-        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, params=ilm_params),
+        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, params=ilm_params, **shading),
         chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
         cellsize=cellsize, scale=scale, quiet=quiet)
     if plan is not None:
@@ -74,20 +94,41 @@ def shade(input, output, azimuth, altitude, ilm_params, strength, color, band,
             plan, output, "shade", label="Shading tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
             quiet=quiet, ilm_params=ilm_params, azimuth=azimuth,
-            altitude=altitude, strength=strength, z_factor=z_factor, ramp=ramp)
+            altitude=altitude, strength=strength, contrast=contrast, z_factor=z_factor, ramp=ramp, **shading)
+        source = plan[0]
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
-                   f"({ilm_params.describe()}, light {azimuth:g}°/{altitude:g}°; {summary.how})")
+                   f"({describe_ilm(ilm_params, source.dy, source.dx)}; "
+                   f"{_darkening(summary.product.contrast, contrast, strength)}; "
+                   f"{_light(shading, azimuth, altitude)}; {summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
         ilm = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
+    stretch = resolve_contrast(contrast, ilm)  # "auto": the two numbers, reported below
     if ramp is None:
-        result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength, ilm=ilm)
+        result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength,
+                                contrast=stretch or "none", ilm=ilm, **shading)
         kind = "intensity"
     else:
         result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
-                             strength=strength, ilm=ilm)
+                                      strength=strength, contrast=stretch or "none", ilm=ilm, **shading)
         kind = "rgb"
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options)
     say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
-               f"({ilm_params.describe()}, light {azimuth:g}°/{altitude:g}°)")
+               f"({describe_ilm(ilm_params, hm.dy, hm.dx)}; {_darkening(stretch, contrast, strength)}; "
+               f"{_light(shading, azimuth, altitude)})")
+
+
+def _light(shading: dict, azimuth: float, altitude: float) -> str:
+    """``light 315°/45°`` for the result line, or the light mode in full when it is not the default."""
+    if shading == {"mode": "single", "algorithm": "horn", "edges": "compute"}:
+        return f"light {azimuth:g}°/{altitude:g}°"
+    return describe_light(shading, azimuth, altitude)
+
+
+def _darkening(stretch, asked, strength: float) -> str:
+    """``contrast auto 0.0123..0.201, strength 0.85`` for the result line."""
+    from ..contrast import describe_contrast
+
+    stretch = None if stretch == "none" else stretch
+    return f"{describe_contrast(stretch, asked)}, strength {strength:g}"

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import click
 
-from .options import ilm_options, input_argument, quiet_option, terrain_options
-from .pipeline import check_ilm_parameters, read_input, reports_errors, say
+from .options import contrast_option, ilm_options, input_argument, quiet_option, strength_option, terrain_options
+from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
 from .render import LOD_CHOICE, terrain_ilm
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds
@@ -51,8 +53,8 @@ Examples:
               help="Light azimuth, degrees clockwise from north.")
 @click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
               help="Light altitude, degrees above the horizon (90 = overhead).")
-@click.option("--strength", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
-              help="How much the ILM darkens: Lambert × (1 − s·(1 − ILM)).")
+@strength_option
+@contrast_option("auto")
 @click.option("--color", type=click.Choice(["gray", "hypsometric"]), default="gray", show_default=True,
               help="Colour multiplied by the shading (C switches it).")
 @click.option("--no-ilm", is_flag=True, help="Start with Lambert alone (I switches).")
@@ -69,7 +71,7 @@ Examples:
               help="Close after this many frames (default: when the window is closed).")
 @quiet_option
 @reports_errors
-def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_params,
+def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm, ilm_params,
          band, z_factor, scale, cellsize, height_range, size, lod, window, frames, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
@@ -85,10 +87,14 @@ def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_para
         click.echo(f"Warning: explicit --weights fit L = {ilm_params.levels} only; the L and K keys will report "
                    "an error (use a preset: uniform, linear, inverse)",
                    err=True)
+    from ..contrast import default_strength, resolve_contrast
+
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
-                              strength=strength, z_factor=z_factor, color=color, ilm_params=ilm_params)
+                              strength=default_strength(contrast) if strength is None else strength,
+                              z_factor=z_factor, color=color, ilm_params=ilm_params, contrast=contrast)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
+    settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
     try:
         viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
@@ -98,4 +104,4 @@ def view(input, light_azimuth, light_altitude, strength, color, no_ilm, ilm_para
     s = viewer.settings
     say(quiet, f"viewed {hm.shape[0]}×{hm.shape[1]} points for {viewer.frames} frames; last settings: "
                f"light {s.light_azimuth:g}°/{s.light_altitude:g}°, ILM {'on' if s.ilm else 'off'} "
-               f"({s.ilm_params.describe()}), z_factor {s.z_factor:.3g}")
+               f"({describe_ilm(s.ilm_params, hm.dy, hm.dx)}), z_factor {s.z_factor:.3g}")

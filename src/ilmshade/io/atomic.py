@@ -34,7 +34,7 @@ import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from ..errors import OutputError
+from ..errors import OutputError, check_not_stopped
 
 #: Side files GDAL may write next to a dataset; they travel with it.
 SIDECAR_SUFFIXES = (".aux.xml", ".msk", ".ovr")
@@ -78,7 +78,7 @@ def remove_stale_temporaries(folder) -> list[Path]:
     removed: never a file of a live process, of another host (a shared
     folder), or any other file.
     """
-    removed = []
+    removed: list[Path] = []
     here, me = _host_tag(), os.getpid()
     try:
         entries = list(os.scandir(folder))
@@ -100,6 +100,7 @@ def remove_stale_temporaries(folder) -> list[Path]:
 
 #: Every output this process has published, in order (for an honest message on interruption).
 PUBLISHED: list[Path] = []
+
 
 #: The open :func:`output_group`'s pending renames (None outside a group).
 _GROUP: contextvars.ContextVar = contextvars.ContextVar("ilmshade_output_group", default=None)
@@ -128,6 +129,7 @@ def output_group() -> Iterator[None]:
     _GROUP.reset(token)
     try:
         with signals_held():
+            check_not_stopped()
             for i, (tmp, path, overwrite) in enumerate(pending):
                 _publish_with_sidecars(tmp, path, overwrite)
                 pending[i] = None
@@ -185,8 +187,8 @@ def signals_held() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        for signum in dict.fromkeys(pending):  # now, under the handlers of before
-            signal.raise_signal(signum)
+        for received in dict.fromkeys(pending):  # now, under the handlers of before
+            signal.raise_signal(received)
 
 
 def _umask() -> int:
@@ -354,6 +356,7 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
             group.append((tmp, path, overwrite))  # renamed when the group ends
             return
         with signals_held():
+            check_not_stopped()
             _publish_with_sidecars(tmp, path, overwrite)
     except BaseException:
         if tmp is not None:

@@ -5,8 +5,9 @@
   vectorised: the oracle the tests hold every fast path to.
 - :mod:`ilmshade.kernels.ilm_numba` — the numba parallel ray kernels (one
   direction at a time, and opposite grid directions walked together), the default.
-- :mod:`ilmshade.kernels.horn` — Horn's gradient and Lambert in numpy (the
-  reference), :mod:`ilmshade.kernels.horn_numba` — the same as one numba pass.
+- :mod:`ilmshade.kernels.horn` — Horn's (and Zevenbergen–Thorne's) gradient and
+  Lambert with gdaldem's light modes and edges in numpy (the reference),
+  :mod:`ilmshade.kernels.horn_numba` — the same as one numba pass.
 - :mod:`ilmshade.kernels.bytes_numba` — intensities to gdaldem's bytes.
 - :mod:`ilmshade.kernels.driver` — a plan of rays in, the ray kernels' product out: which
   kernel runs, in bands of how many rows, skipping, threads.

@@ -14,13 +14,48 @@ and Horn's gradient, as ``gdaldem hillshade`` computes it, is::
     dz/dx (east)  = ((c + 2f + i) - (a + 2d + g)) / (8·dx[r])
     dz/dy (north) = ((a + 2b + c) - (g + 2h + i)) / (8·dy[r])
 
-Window cells outside the grid take the nearest in-grid cell (edge padding);
-NaN window cells of a valid centre take the centre's height. The result is
-NaN exactly where the centre is NaN.
+Zevenbergen and Thorne's (gdaldem's ``-alg ZevenbergenThorne``) takes the four
+direct neighbours only: ``(f - d) / (2·dx[r])`` and ``(b - h) / (2·dy[r])``.
 
-:func:`horn_gradient` and :func:`lambert_from_gradient` are the plain numpy
-reference; :func:`lambert_kernel` runs the numba kernel :func:`lambert_rows`,
-which computes the same in one parallel pass without temporaries.
+Edges (``edges="compute"``, as ``gdaldem -compute_edges``, read from GDAL's
+``apps/gdaldem_lib.cpp``, ``GDALGeneric3x3Processing`` and ``INTERPOL``): a window
+cell beyond the grid is extrapolated from the two cells before it, ``2·u − v``
+(``u`` the edge cell, ``v`` the one inside it). On the first and last rows the
+missing row is extrapolated, and the columns beyond the side edges take the
+nearest column (so the four corners extrapolate the row only); on the other
+rows the missing column is extrapolated. An extrapolation from a NaN cell is
+NaN, and every NaN window cell of a valid centre then takes the centre's
+height. A grid one cell wide takes the nearest cell across (gdaldem writes such
+a grid as nodata). ``edges="nodata"`` (gdaldem without ``-compute_edges``)
+computes the same and then blanks every cell whose window is not whole: the
+edge ring and the neighbours of NaN cells. The result is NaN exactly where
+the centre is NaN (and, with ``"nodata"``, where it is blanked).
+
+The light modes (``mode``), as gdaldem's ``hillshade`` (``GDALHillshadeAlg``,
+``GDALHillshadeMultiDirectionalAlg``, ``GDALHillshadeCombinedAlg``,
+``GDALHillshadeIgorAlg``), with ``p``, ``q`` the gradient east and north,
+``s = p² + q²`` and ``n(az) = (lz − p·lx(az) − q·ly(az)) / sqrt(1 + s)``:
+
+- ``single``: ``max(0, n(azimuth))``.
+- ``multidirectional`` (USGS, Mark 1992; the azimuth is not used):
+  ``Σ w_k · max(0, n(k)) / (2·s)`` over ``k`` = 225°, 270°, 315°, 360° with
+  ``w_225 = s/2 + p·q``, ``w_270 = p²``, ``w_315 = s/2 − p·q``, ``w_360 = q²``;
+  ``sin(altitude)`` where the ground is flat.
+- ``combined``: ``max(0, 1 − acos(n(azimuth)) · atan(sqrt(s)) · 4/π²)``.
+- ``igor``: gdaldem writes ``255·S`` with ``S = 1 − slope/90° · (1 − Δ/π)``,
+  ``Δ`` the angle between the aspect ``atan2(−north, −east)`` of the raw
+  differences and ``3π/2 − azimuth``; the intensity is ``(255·S − 1) / 254``
+  clipped to [0, 1], so that the one byte mapping ``1 + 254·I`` gives
+  gdaldem's bytes.
+
+Every mode's byte is then ``1 + 254·I`` rounded, as gdaldem's (its
+multidirectional ``1 + 127·Σ…`` is the same number).
+
+:func:`lambert_reference` (with :func:`window_cells`, :func:`gradient` and
+:func:`intensity_from_gradient`) is the plain numpy reference;
+:func:`lambert_kernel` runs the numba kernels of :mod:`.horn_numba`, which
+compute the same in one parallel pass without temporaries.
+:func:`horn_gradient` keeps the nearest-cell edges the 3-D mesh's normals use.
 """
 
 from __future__ import annotations
@@ -59,7 +94,11 @@ def light_vector(azimuth: float, altitude: float) -> tuple[float, float, float]:
 
 
 def horn_gradient(z: np.ndarray, dy: np.ndarray, dx: np.ndarray):
-    """Horn's gradient (dz/dx east, dz/dy north) of every cell.
+    """Horn's gradient (dz/dx east, dz/dy north) of every cell, edges by the nearest cell.
+
+    Window cells outside the grid take the nearest in-grid cell (the 3-D
+    mesh's normals, :mod:`ilmshade.render3d.mesh`); the shading's edges are
+    gdaldem's, :func:`gradient`.
 
     Parameters
     ----------
@@ -82,32 +121,128 @@ def horn_gradient(z: np.ndarray, dy: np.ndarray, dx: np.ndarray):
     >>> float(p[1, 1]), float(q[1, 1])
     (0.5, 0.0)
     """
+    return gradient(z, dy, dx, "horn", "nearest")
+
+
+def window_cells(z: np.ndarray, edges: str = "compute") -> list[np.ndarray]:
+    """The nine window cells ``a … i`` of every cell (see the module docstring), as nine grids.
+
+    Parameters
+    ----------
+    z : ndarray, 2-D
+        Heights; NaN is nodata.
+    edges : {"compute", "nodata", "nearest"}
+        Window cells beyond the grid: extrapolated as ``gdaldem -compute_edges``
+        ("compute", and "nodata", which blanks later), or the nearest cell.
+
+    Returns
+    -------
+    list of 9 float64 ndarrays, each of ``z``'s shape
+        ``[a, b, c, d, e, f, g, h, i]``; NaN cells of a valid centre hold the centre's height.
+
+    Examples
+    --------
+    The left column of the middle row of a plane rising 1 per column: the
+    missing cell west of column 0 is extrapolated, 2·0 − 1 = −1.
+
+    >>> z = np.tile(np.arange(4.0), (3, 1))
+    >>> float(window_cells(z)[3][1, 0]), float(window_cells(z, "nearest")[3][1, 0])
+    (-1.0, 0.0)
+    """
     z = np.asarray(z, dtype=np.float64)
     rows, cols = z.shape
     padded = np.pad(z, 1, mode="edge")
-    centre = z
-    has_nan = bool(np.isnan(z).any())
+    cells = [padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols].copy()
+             for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+    if edges != "nearest":
+        with np.errstate(invalid="ignore"):
+            if rows >= 2:
+                # First and last rows: the missing row, 2·u − v, at the (nearest) window columns.
+                north = np.pad(2.0 * z[0] - z[1], 1, mode="edge")
+                south = np.pad(2.0 * z[-1] - z[-2], 1, mode="edge")
+                for dc in (-1, 0, 1):
+                    cells[1 + dc][0] = north[1 + dc:1 + dc + cols]
+                    cells[7 + dc][-1] = south[1 + dc:1 + dc + cols]
+                middle = slice(1, rows - 1)
+            else:
+                middle = slice(0, 1)
+            if cols >= 2:
+                # The other rows: the missing column, 2·u − v, at the window's rows.
+                west = np.pad(2.0 * z[:, 0] - z[:, 1], 1, mode="edge")
+                east = np.pad(2.0 * z[:, -1] - z[:, -2], 1, mode="edge")
+                for dr in (-1, 0, 1):
+                    rows_of = slice(middle.start + 1 + dr, middle.stop + 1 + dr)
+                    cells[3 * (dr + 1)][middle, 0] = west[rows_of]
+                    cells[3 * (dr + 1) + 2][middle, -1] = east[rows_of]
+    for cell in cells:
+        missing = np.isnan(cell)
+        if missing.any():
+            np.copyto(cell, z, where=missing)
+    return cells
 
-    def window(dr: int, dc: int) -> np.ndarray:
-        # dr, dc in {-1, 0, 1}: the neighbour at (r + dr, c + dc).
-        w = padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
-        if has_nan:
-            w = np.where(np.isnan(w), centre, w)
-        return w
 
-    a, b, c = window(-1, -1), window(-1, 0), window(-1, 1)
-    d, f = window(0, -1), window(0, 1)
-    g, h, i = window(1, -1), window(1, 0), window(1, 1)
-    east = (c + 2.0 * f + i) - (a + 2.0 * d + g)
-    north = (a + 2.0 * b + c) - (g + 2.0 * h + i)
-    dx8 = 8.0 * np.asarray(dx, dtype=np.float64)[:, None]
-    dy8 = 8.0 * np.asarray(dy, dtype=np.float64)[:, None]
-    p = east / dx8
-    q = north / dy8
-    if has_nan:
-        nan = np.isnan(centre)
-        p[nan] = np.nan
-        q[nan] = np.nan
+def incomplete_windows(z: np.ndarray) -> np.ndarray:
+    """Where a cell's 3×3 window is not whole: the edge ring, NaN cells and their neighbours.
+
+    The cells ``gdaldem hillshade`` writes as nodata without ``-compute_edges``.
+
+    Examples
+    --------
+    >>> z = np.zeros((4, 5)); z[2, 2] = np.nan
+    >>> incomplete_windows(z).astype(int).tolist()
+    [[1, 1, 1, 1, 1], [1, 1, 1, 1, 1], [1, 1, 1, 1, 1], [1, 1, 1, 1, 1]]
+    >>> incomplete_windows(np.zeros((3, 4))).astype(int).tolist()
+    [[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 1, 1]]
+    """
+    nan = np.isnan(np.asarray(z))
+    rows, cols = nan.shape
+    out = np.ones(nan.shape, dtype=bool)
+    if rows > 2 and cols > 2:
+        out[1:-1, 1:-1] = False
+        if nan.any():
+            padded = np.pad(nan, 1)
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    out |= padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+    return out
+
+
+def _differences(cells, algorithm: str):
+    """The raw differences (east, north) of the window cells and their divisor (8 or 2)."""
+    a, b, c, d, _, f, g, h, i = cells
+    if algorithm == "zevenbergen-thorne":
+        return f - d, b - h, 2.0
+    return (c + 2.0 * f + i) - (a + 2.0 * d + g), (a + 2.0 * b + c) - (g + 2.0 * h + i), 8.0
+
+
+def gradient(z: np.ndarray, dy: np.ndarray, dx: np.ndarray, algorithm: str = "horn",
+             edges: str = "compute"):
+    """The gradient (dz/dx east, dz/dy north) of every cell by Horn's or Zevenbergen–Thorne's window.
+
+    Parameters
+    ----------
+    z : ndarray, 2-D, float
+        Heights, row 0 north; NaN is nodata.
+    dy, dx : ndarray of float, shape (rows,)
+        Cell size of each row in the heights' units.
+    algorithm : {"horn", "zevenbergen-thorne"}
+    edges : {"compute", "nodata", "nearest"}
+        See :func:`window_cells` (``"nodata"`` gives the same gradients as ``"compute"``).
+
+    Returns
+    -------
+    p, q : ndarray of float64, same shape as ``z``; NaN where ``z`` is NaN.
+
+    Examples
+    --------
+    >>> z = np.tile(np.arange(3.0) * 2, (3, 1))
+    >>> p, q = gradient(z, np.full(3, 4.0), np.full(3, 4.0), "zevenbergen-thorne")
+    >>> p.tolist()[1], float(q[1, 1])
+    ([0.5, 0.5, 0.5], 0.0)
+    """
+    east, north, k = _differences(window_cells(z, edges), algorithm)
+    p = east / (k * np.asarray(dx, dtype=np.float64)[:, None])
+    q = north / (k * np.asarray(dy, dtype=np.float64)[:, None])
     return p, q
 
 
@@ -137,9 +272,90 @@ def lambert_from_gradient(p: np.ndarray, q: np.ndarray, light) -> np.ndarray:
     return np.clip(dot, 0.0, 1.0).astype(np.float32)
 
 
+def _normalized_angle(angle):
+    """gdaldem's ``NormalizeAngle``: ``angle`` mod 2π, in [0, 2π)."""
+    angle = np.fmod(angle, 2.0 * math.pi)
+    return np.where(angle < 0, angle + 2.0 * math.pi, angle)
+
+
+def igor_reference_angle(azimuth: float) -> float:
+    """The angle gdaldem's igor shading compares aspects with: ``3π/2 − azimuth``, in [0, 2π).
+
+    Examples
+    --------
+    >>> round(igor_reference_angle(315.0), 6) == round(math.radians(315.0), 6)
+    True
+    """
+    return float(_normalized_angle(1.5 * math.pi - math.radians(azimuth)))
+
+
+def intensity_from_gradient(p: np.ndarray, q: np.ndarray, mode: str, azimuth: float, altitude: float,
+                            aspect: np.ndarray | None = None) -> np.ndarray:
+    """The intensity of a light ``mode`` from the gradient (the module docstring's formulas).
+
+    Parameters
+    ----------
+    p, q : ndarray of float
+        dz/dx east and dz/dy north.
+    mode : {"single", "multidirectional", "combined", "igor"}
+    azimuth, altitude : float
+        Light direction in degrees (multidirectional takes the altitude only; igor the azimuth only).
+    aspect : ndarray of float, optional
+        For ``"igor"``: ``atan2(−north, −east)`` of the raw differences (gdaldem's aspect).
+
+    Returns
+    -------
+    ndarray of float32 in [0, 1], NaN where p or q is NaN.
+
+    Examples
+    --------
+    Flat ground: every mode but igor gives sin(altitude); igor gives 1.
+
+    >>> zero = np.zeros(1)
+    >>> [round(float(intensity_from_gradient(zero, zero, m, 315, 30, zero)[0]), 6)
+    ...  for m in ("single", "multidirectional", "combined", "igor")]
+    [0.5, 0.5, 1.0, 1.0]
+    """
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if mode == "single":
+        return lambert_from_gradient(p, q, light_vector(azimuth, altitude))
+    s = p * p + q * q
+    root = np.sqrt(1.0 + s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if mode == "multidirectional":
+            _, _, lz = light_vector(0.0, altitude)
+            cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
+            diagonal = -math.cos(math.radians(225.0)) * cos_alt
+            lit = [np.maximum(0.0, lz + (p + q) * diagonal), np.maximum(0.0, lz + p * cos_alt),
+                   np.maximum(0.0, lz + (p - q) * diagonal), np.maximum(0.0, lz - q * cos_alt)]
+            weights = [0.5 * s + p * q, p * p, 0.5 * s - p * q, q * q]
+            total = sum(w * v for w, v in zip(weights, lit))
+            value = np.where(s == 0.0, lz, total / (2.0 * s * root))
+        elif mode == "combined":
+            lx, ly, lz = light_vector(azimuth, altitude)
+            cosine = np.clip((lz - p * lx - q * ly) / root, -1.0, 1.0)
+            value = 1.0 - np.arccos(cosine) * np.arctan(np.sqrt(s)) * (4.0 / (math.pi * math.pi))
+        elif mode == "igor":
+            slope = np.degrees(np.arctan(np.sqrt(s)))
+            difference = np.abs(_normalized_angle(aspect) - igor_reference_angle(azimuth))
+            difference = np.where(difference > math.pi, 2.0 * math.pi - difference, difference)
+            shadowness = 1.0 - slope / 90.0 * (1.0 - difference / math.pi)
+            value = (255.0 * shadowness - 1.0) / 254.0
+        else:
+            raise ValueError(f"unknown mode {mode!r}")
+    return np.clip(value, 0.0, 1.0).astype(np.float32)
+
+
+#: The kernels' numbers for the light modes and gradient algorithms.
+MODE_CODES = {"single": 0, "multidirectional": 1, "combined": 2, "igor": 3}
+ALGORITHM_CODES = {"horn": 0, "zevenbergen-thorne": 1}
+
+
 def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
-                   azimuth: float, altitude: float, dtype=np.float32) -> np.ndarray:
-    """Lambertian intensity ``max(0, N·L)`` of every cell (validated inputs).
+                   azimuth: float, altitude: float, dtype=np.float32, *, mode: str = "single",
+                   algorithm: str = "horn", edges: str = "compute") -> np.ndarray:
+    """Lambertian intensity ``max(0, N·L)`` of every cell, or another light mode (validated inputs).
 
     Parameters
     ----------
@@ -149,10 +365,16 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
         Cell size of each row.
     azimuth, altitude : float
         Light direction in degrees (see :func:`light_vector`).
-
     dtype : float32 or uint8
         float32 intensities, or the bytes gdaldem writes (1 + 254·I rounded,
         0 = nodata), computed in the same pass.
+    mode : {"single", "multidirectional", "combined", "igor"}
+        The light mode (module docstring); "single" with Horn is the default
+        numba pass :func:`~.horn_numba.lambert_rows`, the others :func:`~.horn_numba.shade_rows`.
+    algorithm : {"horn", "zevenbergen-thorne"}
+        The gradient's window.
+    edges : {"compute", "nodata"}
+        gdaldem's ``-compute_edges`` rule, or its default (incomplete windows blanked).
 
     Returns
     -------
@@ -165,20 +387,33 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     [[255, 255], [255, 255]]
     >>> lambert_kernel(z, np.ones(2), np.ones(2), 315.0, 90.0).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
+    >>> lambert_kernel(np.zeros((3, 3)), np.ones(3), np.ones(3), 315.0, 90.0, np.uint8, edges="nodata").tolist()
+    [[0, 0, 0], [0, 255, 0], [0, 0, 0]]
     """
     from .jit import threads_for
 
     out = np.empty(z.shape, dtype=dtype)
+    as_bytes = out.dtype == np.uint8
+    z = np.ascontiguousarray(z)
+    dy = np.ascontiguousarray(dy, dtype=np.float64)
+    dx = np.ascontiguousarray(dx, dtype=np.float64)
     lx, ly, lz = light_vector(azimuth, altitude)
+    kernels = _numba()
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
-        _numba().lambert_rows(np.ascontiguousarray(z), np.ascontiguousarray(dy, dtype=np.float64),
-                              np.ascontiguousarray(dx, dtype=np.float64), lx, ly, lz, out,
-                              out.dtype == np.uint8)
+        if mode == "single" and algorithm == "horn":
+            kernels.lambert_rows(z, dy, dx, lx, ly, lz, out, as_bytes)
+        else:
+            cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
+            kernels.shade_rows(z, dy, dx, MODE_CODES[mode], ALGORITHM_CODES[algorithm], lx, ly, lz,
+                               cos_alt, igor_reference_angle(azimuth), out, as_bytes)
+    if edges == "nodata":
+        out[incomplete_windows(z)] = 0 if as_bytes else np.nan
     return out
 
 
 def lambert_reference(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
-                      azimuth: float, altitude: float) -> np.ndarray:
+                      azimuth: float, altitude: float, *, mode: str = "single", algorithm: str = "horn",
+                      edges: str = "compute") -> np.ndarray:
     """:func:`lambert_kernel` by the plain numpy reference (the tests' oracle).
 
     Examples
@@ -188,8 +423,16 @@ def lambert_reference(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     >>> bool(np.allclose(k, lambert_reference(z, np.ones(3), np.ones(3), 200.0, 30.0), atol=1e-6))
     True
     """
-    p, q = horn_gradient(z, dy, dx)
-    return lambert_from_gradient(p, q, light_vector(azimuth, altitude))
+    cells = window_cells(z, edges)
+    east, north, k = _differences(cells, algorithm)
+    p = east / (k * np.asarray(dx, dtype=np.float64)[:, None])
+    q = north / (k * np.asarray(dy, dtype=np.float64)[:, None])
+    aspect = np.arctan2(-north, -east) if mode == "igor" else None
+    out = intensity_from_gradient(p, q, mode, azimuth, altitude, aspect)
+    out[np.isnan(np.asarray(z, dtype=np.float64))] = np.nan
+    if edges == "nodata":
+        out[incomplete_windows(z)] = np.nan
+    return out
 
 
 def _numba():

@@ -10,7 +10,9 @@ Every grid point is a vertex, in ground units:
 
 The vertex normal is Horn's, exactly the normal of the 2-D shading (SPEC §3,
 :func:`ilmshade.kernels.horn.horn_gradient`), so a render seen from straight
-above matches ``ilmshade shade``. The ILM is one value per vertex. Each grid
+above matches ``ilmshade shade`` — but on the outer ring of vertices, where the
+mesh takes the nearest cell for the missing ones and the 2-D shading
+extrapolates them as ``gdaldem -compute_edges`` does. The ILM is one value per vertex. Each grid
 square becomes two triangles, split along the diagonal from its north-east to
 its south-west corner and wound counter-clockwise seen from above
 (200×200 points → 79,202 triangles).

@@ -20,6 +20,8 @@ from importlib import resources
 
 import numpy as np
 
+from ..contrast import check_contrast
+from ..validation import check_strength
 from .lod import DEFAULT_TOLERANCE, LodTerrain, level_indices, select_levels, variant_keys
 from .mesh import TerrainMesh
 
@@ -95,7 +97,12 @@ class Shading:
     ilm : bool
         Multiply by the ILM (True) or show Lambert alone.
     strength : float
-        ``s`` in [0, 1]: ``I = I_L × (1 − s·(1 − ILM))`` (SPEC §4); 1 is the paper's.
+        ``s`` ≥ 0: ``I = I_L × max(0, 1 − s·d)`` with ``d = 1 − ILM`` (SPEC §4); 1
+        is the paper's.
+    contrast : (low, high), optional
+        The darkening stretched between these two numbers first, as in 2-D
+        (:func:`ilmshade.contrast.stretch`; resolve ``"auto"`` with
+        :func:`ilmshade.contrast.resolve_contrast` on the full-resolution ILM).
 
     Examples
     --------
@@ -107,15 +114,18 @@ class Shading:
     light_altitude: float = 45.0
     ilm: bool = True
     strength: float = 1.0
+    contrast: tuple[float, float] | None = None
 
     def __post_init__(self):
         _number("light azimuth", self.light_azimuth)
         altitude = _number("light altitude", self.light_altitude)
         if not 0.0 <= altitude <= 90.0:
             raise ValueError(f"light altitude must be in [0, 90] degrees (90 = overhead); got {altitude:g}")
-        strength = _number("strength", self.strength)
-        if not 0.0 <= strength <= 1.0:
-            raise ValueError(f"strength must be in [0, 1]; got {strength:g}")
+        check_strength(self.strength)
+        if self.contrast is not None:
+            stretch = check_contrast(tuple(self.contrast))
+            if not isinstance(stretch, tuple):
+                raise ValueError("Shading's contrast is two numbers (low, high); resolve 'auto' first")
 
     @property
     def ilm_strength(self) -> float:
@@ -180,7 +190,7 @@ class _Part:
             data = np.ascontiguousarray(arrays[field], dtype=np.float32)
             self.buffers[field] = ctx.buffer(data.tobytes())
             self.content.append((self.buffers[field], f"{comps}f", attr))
-        self.vaos = {}
+        self.vaos: dict = {}  # index list key -> vertex array
 
     def vao(self, key, index_buffer):
         vao = self.vaos.get(key)
@@ -199,6 +209,7 @@ class _Part:
         texels = np.empty((len(arrays["ilm"]), 4), dtype=np.float16)
         texels[:, :3] = arrays["normals"]
         texels[:, 3] = arrays["ilm"]
+        assert self.texture is not None  # called for tiles only, which have one
         self.texture.write(texels.tobytes())
         self.texture.build_mipmaps()
 
@@ -253,7 +264,7 @@ class TerrainScene:
         self.ramp.repeat_x = False
         self.ramp.repeat_y = False
         self.lod_tolerance = float(lod_tolerance)
-        self.geometry = None
+        self.geometry: TerrainMesh | LodTerrain | None = None
         self._parts: list[_Part] = []
         self._index_buffers: dict = {}  # index list key -> (buffer, number of indices)
         self._color = color
@@ -265,11 +276,13 @@ class TerrainScene:
     @property
     def bounds(self) -> np.ndarray:
         """Box of the terrain's valid vertices."""
+        assert self.geometry is not None  # set in __init__
         return self.geometry.bounds
 
     def set_color(self, color) -> None:
         """Change the colour ramp."""
         self._color = color
+        assert self.geometry is not None  # set in __init__
         self.ramp.write(ramp_colors(color, self.geometry.height_range).tobytes())
 
     def set_geometry(self, geometry, fields=None) -> None:
@@ -281,9 +294,12 @@ class TerrainScene:
         if not isinstance(geometry, (TerrainMesh, LodTerrain)):
             raise TypeError(f"geometry must be a TerrainMesh or LodTerrain; got {type(geometry).__name__}")
         old = self.geometry
+        # The ignores: mypy does not narrow `old` from type(old) is type(geometry).
         same = (old is not None and type(old) is type(geometry) and old.shape == geometry.shape
-                and (not isinstance(geometry, TerrainMesh) or np.array_equal(old.indices, geometry.indices))
-                and (not isinstance(geometry, LodTerrain) or old.tile_size == geometry.tile_size))
+                and (not isinstance(geometry, TerrainMesh)
+                     or np.array_equal(old.indices, geometry.indices))  # type: ignore[union-attr]
+                and (not isinstance(geometry, LodTerrain)
+                     or old.tile_size == geometry.tile_size))  # type: ignore[union-attr]
         if same and self._parts:
             fields = tuple(fields) if fields else tuple(f for _, f, _ in ATTRIBUTES)
             if isinstance(geometry, TerrainMesh):
@@ -324,16 +340,19 @@ class TerrainScene:
         ctx = self.ctx
         width, height = viewport
         prog = self.program
+        assert self.geometry is not None  # set in __init__
         prog["view_projection"].write(
             np.ascontiguousarray(camera.view_projection(width / height).T, dtype=np.float32).tobytes())
         prog["light"].value = tuple(float(v) for v in shading.light)
         prog["ilm_strength"].value = shading.ilm_strength
+        prog["ilm_stretched"].value = shading.contrast is not None
+        prog["ilm_stretch"].value = tuple(float(v) for v in (shading.contrast or (0.0, 1.0)))
         prog["height_range"].value = tuple(float(v) for v in self.geometry.height_range)
         prog["ramp"].value = 0
         self.ramp.use(0)
         tiled = isinstance(self.geometry, LodTerrain)
         prog["shade_from_texture"].value = tiled
-        if tiled:
+        if isinstance(self.geometry, LodTerrain):
             prog["tile_points"].value = int(self.geometry.tile_size)
             prog["shading"].value = 1
         ctx.enable(ctx.DEPTH_TEST)
@@ -355,6 +374,7 @@ class TerrainScene:
                 if key is None:
                     continue
                 buffer, count = self._index_list(key)
+                assert part.texture is not None  # tiles have one
                 part.texture.use(1)
                 part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
                 stats.triangles += count // 3

@@ -24,12 +24,17 @@ import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..contrast import resolve_contrast
 from ..params import ILM_PARAMETERS, IlmParams
 from .camera import OrbitCamera
 from .scene import BACKGROUND, Shading, TerrainScene, load_program
+
+if TYPE_CHECKING:
+    import moderngl
 
 __all__ = ["KEYS", "ViewerSettings", "TerrainViewer", "run_viewer", "check_display", "keys_help",
            "WINDOW_CLASSES", "NoDisplayError"]
@@ -88,11 +93,13 @@ class ViewerSettings:
     z_factor: float = 1.0
     ilm_params: IlmParams = IlmParams()
     color: str = "gray"
+    contrast: Any = "none"  # "none", "auto" or (low, high), as for ilmshade.contrast
+    stretch: tuple[float, float] | None = None  # the contrast's two numbers for the current ILM
 
     @property
     def shading(self) -> Shading:
         """The uniforms of these settings."""
-        return Shading(self.light_azimuth, self.light_altitude, self.ilm, self.strength)
+        return Shading(self.light_azimuth, self.light_altitude, self.ilm, self.strength, self.stretch)
 
     @property
     def terrain_key(self) -> tuple:
@@ -110,7 +117,8 @@ def _build(hm, settings: ViewerSettings, lod, tile_size):
     from .lod import terrain_geometry
 
     ilm = intensity_level_map(hm, z_factor=settings.z_factor, params=settings.ilm_params)
-    return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size)
+    stretch = resolve_contrast(settings.contrast, ilm)  # "auto": from this ILM, the full-resolution one
+    return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size), stretch
 
 
 class TextOverlay:
@@ -128,8 +136,8 @@ class TextOverlay:
             self.font = ImageFont.load_default(size=font_size)
         except (TypeError, OSError):  # Pillow without FreeType: the small bitmap font
             self.font = ImageFont.load_default()
-        self.text = None
-        self.texture = None
+        self.text: str | None = None
+        self.texture: moderngl.Texture | None = None
         self.size = (0, 0)
 
     def set_text(self, text: str) -> None:
@@ -203,7 +211,9 @@ class TerrainViewer:
         self.lod = lod
         self.tile_size = tile_size
         if geometry is None:
-            geometry = _build(hm, settings, lod, tile_size)
+            geometry, stretch = _build(hm, settings, lod, tile_size)
+            settings = replace(settings, stretch=stretch)
+            self.settings = settings
         self._built_key = settings.terrain_key
         self.scene = TerrainScene(self.ctx, geometry, settings.color)
         width, height = self.viewport
@@ -212,8 +222,8 @@ class TerrainViewer:
         self.overlay = TextOverlay(self.ctx)
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ilmshade-ilm")
         self._job: Future | None = None
-        self._job_key = None
-        self._failed_key = None
+        self._job_key: tuple | None = None
+        self._failed_key: tuple | None = None
         self.error: str | None = None
         self.frame_ms = 0.0
         self.draw_ms = 0.0
@@ -243,6 +253,7 @@ class TerrainViewer:
         z, built = self._built_key  # what the terrain on screen was built with
         ilm = f"ILM on (D={built.directions}, L={_levels_text(built.levels)})" if s.ilm else "ILM off"
         if self.busy:
+            assert self._job_key is not None  # set with the job
             jz, job = self._job_key
             ilm += (f" - computing D={job.directions}, L={_levels_text(job.levels)}"
                     + (f", z x{jz:.3g}" if jz != z else "") + "...")
@@ -339,8 +350,9 @@ class TerrainViewer:
             return False
         self._job = None
         key = self._job_key
+        assert key is not None  # set with the job
         try:
-            geometry = job.result()
+            geometry, stretch = job.result()
         except Exception as exc:  # a bad setting: keep the old terrain, say why on screen
             self.error = " ".join(str(exc).split())
             self._failed_key = key
@@ -350,6 +362,7 @@ class TerrainViewer:
             self._failed_key = None
             z_same = key[0] == self._built_key[0]
             self.scene.set_geometry(geometry, fields=("ilm",) if z_same else None)
+            self.settings = replace(self.settings, stretch=stretch)
             self._built_key = key
             uploaded = True
         self._start_job()  # the keys may have moved on while it ran

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..arrays import is_dask, is_dataarray
+from ..contrast import HISTOGRAM_BINS, check_contrast, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA
 from ..lighting import combine
 from ..params import IlmParams  # noqa: F401  (the examples' namespace)
@@ -152,7 +153,9 @@ class _LazyGrid:
             if flipped[0]:
                 dy, dx = dy[::-1].copy(), dx[::-1].copy()
         elif transform is not None:
-            dy, dx, _ = cellsize_from_transform(flip_transform(transform, arr.shape, flipped), crs, rows)
+            north_up = flip_transform(transform, arr.shape, flipped)
+            assert north_up is not None  # flip_transform gives None only for no transform
+            dy, dx, _ = cellsize_from_transform(north_up, crs, rows)
         else:
             dy, dx = resolve_cellsize(_coordinate_spacing(arr), rows)
         data = flip_grid(arr.data, flipped)
@@ -195,6 +198,17 @@ class _LazyGrid:
         else:
             low, high = np.fmin.reduce(self.data, axis=None), np.fmax.reduce(self.data, axis=None)
         return None if np.isnan(high) else (float(low), float(high))
+
+    def histogram(self, ilm) -> np.ndarray:
+        """The darkening histogram of an ILM of this grid (:func:`ilmshade.contrast.darkening_histogram`)."""
+        if not is_dask(ilm):
+            return darkening_histogram(np.asarray(ilm))
+        import dask
+
+        per_block = ilm.map_blocks(_block_histogram, dtype=np.int64, drop_axis=[0, 1], new_axis=[0],
+                                   chunks=((HISTOGRAM_BINS,) * (ilm.numblocks[0] * ilm.numblocks[1]),))
+        counts = dask.compute(per_block)[0]
+        return counts.reshape(-1, HISTOGRAM_BINS).sum(axis=0)
 
     def wrap(self, result, product: WindowProduct):
         """The result as the input was given: a dask array, or a DataArray with its coordinates.
@@ -327,38 +341,48 @@ def apply(z, cellsize, product: WindowProduct):
     """
     product.validate()
     grid = _LazyGrid.of(z, cellsize)
+    if product.ilm.ground:  # a reach in ground units: levels from the whole grid's cell size
+        product = dataclasses.replace(product, ilm=product.ilm.in_cells(grid.dy, grid.dx))
     if product.needs_height_range:
         height_range = grid.height_range()
         if height_range is not None:
             product = product.with_height_range(*height_range)
+    if product.needs_contrast_range:  # the whole raster's ILM first: one pass over a dask array
+        product = product.with_contrast_range(range_from_histogram(grid.histogram(grid.compute(
+            product.ilm_product.validate()))))
     return grid.wrap(grid.compute(product), product)
 
 
-def shade_with_ilm(z, ilm, cellsize, *, azimuth, altitude, z_factor, strength, ramp=None):
-    """Lambert × a precomputed ILM (numpy, dask or DataArray of the same shape), block by block.
+def shade_with_ilm(z, ilm, cellsize, product: WindowProduct):
+    """``product`` (a shade) with a precomputed ILM (numpy, dask or DataArray of the same shape).
 
-    Lambert is computed with a halo of 1 and combined with the ILM's blocks;
-    with a ``ramp`` (``shade_color``), each cell's colour by height times that.
+    Lambert is computed with a halo of 1 and combined with the ILM's blocks
+    (a contrast ``"auto"`` from the given ILM's histogram); with a ``ramp``
+    (``shade_color``), each cell's colour by height times that.
     """
-    strength = check_strength(strength)
-    product = WindowProduct("shade", azimuth=azimuth, altitude=altitude, z_factor=z_factor, ramp=ramp)
+    ramp = product.ramp
+    product.validate()
+    strength = check_strength(product.strength)
     grid = _LazyGrid.of(z, cellsize)
-    light = grid.compute(dataclasses.replace(product, kind="lambert", ramp=None).validate())
+    light = grid.compute(dataclasses.replace(product, kind="lambert", ramp=None, contrast="none").validate())
     level = ilm.data if is_dataarray(ilm) else ilm
     if np.ndim(level) == 3 and np.shape(level)[0] == 1:  # one band, as rioxarray gives it
         level = level[0]
     shape = tuple(grid.data.shape)
     if tuple(np.shape(level)) != shape:
         raise ValueError(f"ilm must have the heightmap's shape {shape}; got {tuple(np.shape(level))}")
+    contrast = check_contrast(product.contrast)
+    if contrast == "auto":
+        contrast = range_from_histogram(grid.histogram(level)) or "none"
     lazily = is_dask(light) or is_dask(level)
     if lazily:
         da = _dask_array()
         light = da.asarray(light)
         level = da.asarray(level).rechunk(light.chunks)
-        result = da.map_blocks(combine, light, level, strength=strength, dtype=np.float32,
+        result = da.map_blocks(combine, light, level, strength=strength, contrast=contrast, dtype=np.float32,
                                meta=np.empty((0, 0), dtype=np.float32))
     else:
-        result = combine(light, np.asarray(level), strength)
+        result = combine(light, np.asarray(level), strength, contrast)
     if ramp is not None:
         # The colour of every cell's true height (before z_factor), on the input's own grid.
         heights = flip_grid(grid.data, grid.flipped)
@@ -379,6 +403,10 @@ def _colored(heights, intensity, ramp, height_range):
     out = np.empty(heights.shape + (3,), dtype=np.float32)
     np.multiply(ramp(heights, height_range)[..., :3], intensity[..., None], out=out)
     return out
+
+
+def _block_histogram(block):
+    return darkening_histogram(block)
 
 
 def _block_reduce(block, ufunc):

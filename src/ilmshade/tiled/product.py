@@ -10,8 +10,9 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -19,9 +20,10 @@ from .. import horizon as horizon_module
 from .. import ilm as ilm_module
 from .. import lighting
 from ..color import ColorRamp
+from ..contrast import check_contrast, stretch
 from ..kernels.driver import check_backend
 from ..params import IlmParams
-from ..validation import check_altitude, check_azimuth, check_strength, check_z_factor
+from ..validation import check_altitude, check_azimuth, check_shading, check_strength, check_z_factor
 
 __all__ = ["WindowProduct", "kernel_guard"]
 
@@ -70,6 +72,9 @@ class WindowProduct:
         The ILM backend (see :func:`ilmshade.ilm.intensity_level_map`).
     azimuth, altitude, strength
         Light parameters (see :func:`ilmshade.lighting.shade`).
+    mode, algorithm, edges
+        Lambert's light mode, gradient and edge rule (see :func:`ilmshade.lighting.lambert`);
+        a window's edges that are not the raster's lie in the halo, so tiles equal the whole.
     z_factor : float
         Vertical exaggeration applied to the heights first.
     horizon : (directions, radius, sampling)
@@ -94,15 +99,21 @@ class WindowProduct:
     backend: str = "numba"
     ramp: Any = None
     horizon: tuple = (16, 10, "every")
+    contrast: Any = "none"
+    mode: str = "single"
+    algorithm: str = "horn"
+    edges: str = "compute"
 
     #: What a window can compute: the in-memory function each kind runs.
-    KINDS = {"ilm": ilm_module.intensity_level_map, "lambert": lighting.lambert,
-             "lambert_bytes": lighting.lambert_bytes, "shade": lighting.shade,
-             "svf": horizon_module.sky_view_factor, "openness": horizon_module.positive_openness}
+    KINDS: ClassVar[dict[str, Callable[..., np.ndarray]]] = {
+        "ilm": ilm_module.intensity_level_map, "lambert": lighting.lambert,
+        "lambert_bytes": lighting.lambert_bytes, "shade": lighting.shade,
+        "svf": horizon_module.sky_view_factor, "openness": horizon_module.positive_openness}
 
     @property
     def halo(self) -> int:
-        """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for Horn."""
+        """Cells a window needs beyond the cells it computes: the rays' reach for the ILM, 1 for the
+        3×3 gradient (Horn's or Zevenbergen–Thorne's, whatever the light mode)."""
         return self.halo_for(None)
 
     def halo_for(self, shape) -> int:
@@ -163,6 +174,8 @@ class WindowProduct:
         check_azimuth(self.azimuth)
         check_altitude(self.altitude)
         check_strength(self.strength)
+        check_contrast(self.contrast)
+        check_shading(self.mode, self.algorithm, self.edges)
         check_z_factor(self.z_factor)
         check_backend(self.backend)
         if self.kind in ("ilm", "shade"):
@@ -178,19 +191,45 @@ class WindowProduct:
     def __call__(self, heights, dy, dx) -> np.ndarray:
         """The product of one window: (rows, cols) of :attr:`dtype`, or (rows, cols, 3) with a ramp."""
         cellsize = (dy, dx)
-        light = dict(cellsize=cellsize, z_factor=self.z_factor)
+        if self.contrast == "auto":  # a window cannot know the whole raster's percentiles
+            raise ValueError("contrast 'auto' must be resolved for the whole raster before tiles are "
+                             "computed (with_contrast_range)")
         if self.kind == "ilm":
-            return ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm, **light)
+            level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm,
+                                                   cellsize=cellsize, z_factor=self.z_factor)
+            stretched = check_contrast(self.contrast)
+            return level if stretched == "none" else np.float32(1.0) - stretch(level, *stretched)
         if self.kind in ("svf", "openness"):
             directions, radius, sampling = self.horizon
             return self.KINDS[self.kind](heights, directions, radius, sampling=sampling,
-                                         backend=self.backend, **light)
+                                         backend=self.backend, cellsize=cellsize, z_factor=self.z_factor)
         if self.kind in ("lambert", "lambert_bytes"):
-            return self.KINDS[self.kind](heights, self.azimuth, self.altitude, **light)
-        common = dict(params=self.ilm, strength=self.strength, backend=self.backend, **light)
+            return self.KINDS[self.kind](heights, self.azimuth, self.altitude, cellsize=cellsize,
+                                         z_factor=self.z_factor, mode=self.mode, algorithm=self.algorithm,
+                                         edges=self.edges)
         if self.ramp is None:
-            return lighting.shade(heights, self.azimuth, self.altitude, **common)
-        return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, **common)
+            return lighting.shade(heights, self.azimuth, self.altitude, params=self.ilm, strength=self.strength,
+                                  contrast=self.contrast, backend=self.backend, cellsize=cellsize,
+                                  z_factor=self.z_factor, mode=self.mode,
+                                  algorithm=self.algorithm, edges=self.edges)
+        return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, params=self.ilm,
+                                    strength=self.strength, contrast=self.contrast, backend=self.backend,
+                                    cellsize=cellsize, z_factor=self.z_factor, mode=self.mode,
+                                    algorithm=self.algorithm, edges=self.edges)
+
+    @property
+    def needs_contrast_range(self) -> bool:
+        """Whether the stretch is ``"auto"``, whose two numbers come from the whole raster's ILM."""
+        return self.kind in ("ilm", "shade") and self.contrast == "auto"
+
+    @property
+    def ilm_product(self) -> WindowProduct:
+        """The product of the ILM alone, with these ILM parameters (the first pass of ``"auto"``)."""
+        return dataclasses.replace(self, kind="ilm", ramp=None, contrast="none")
+
+    def with_contrast_range(self, contrast_range) -> WindowProduct:
+        """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch)."""
+        return dataclasses.replace(self, contrast="none" if contrast_range is None else tuple(contrast_range))
 
     def describe(self) -> tuple[str, str, str]:
         """``(name, long name, units)`` of what it computes, for a DataArray of the result."""

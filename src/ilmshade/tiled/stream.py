@@ -10,6 +10,7 @@ the raster's size. This is what ``ilmshade ilm|shade --chunks N`` runs.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 import time
@@ -19,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..contrast import HISTOGRAM_BINS, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff
@@ -70,7 +72,7 @@ def plan_tiles(shape, tile_shape, halo: int) -> list[Tile]:
     th, tw = (int(v) for v in tile_shape)
     if th < 1 or tw < 1:
         raise ValueError(f"tiles must be at least 1 × 1 cells; got {th} × {tw}")
-    tiles = []
+    tiles: list[Tile] = []
     for r0 in range(0, rows, th):
         r1 = min(rows, r0 + th)
         for c0 in range(0, cols, tw):
@@ -121,8 +123,12 @@ def _run_tile(task: _TileTask) -> _TileResult:
     del heights
     values = values[inner]
     low, high = _range(values)
+    if task.output_type == "histogram":  # the darkening's histogram of an ILM tile ("auto" contrast)
+        return _TileResult(task.tile, darkening_histogram(values), valid, low, high)
     bands = np.moveaxis(values, -1, 0) if values.ndim == 3 else values[None]
-    if task.output_type == "byte":
+    if task.output_type == "byte" and bands.dtype == np.uint8:  # a product of bytes (lambert_bytes)
+        data = np.ascontiguousarray(bands)
+    elif task.output_type == "byte":
         data = intensity_to_byte(bands)
     else:
         data = np.ascontiguousarray(bands, dtype=np.float32)
@@ -225,6 +231,7 @@ class StreamSummary:
     low: float
     high: float
     seconds: float
+    product: WindowProduct | None = None  # what was computed: levels in cells, the contrast's numbers
 
     @property
     def how(self) -> str:
@@ -297,6 +304,9 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     user_options = geotiff.creation_options(creation_options)  # refuses bad --co before any work
     block = geotiff.stream_block_shape(creation_options, int(chunks))
     tile_shape = _tile_shape(int(chunks), block)
+    if product.ilm.ground:  # a reach in ground units: levels from the whole raster's cell size
+        product = dataclasses.replace(product, ilm=product.ilm.in_cells(source.dy, source.dx))
+    product.validate()
     halo = product.halo_for(source.shape)
     tiles = plan_tiles(source.shape, tile_shape, halo)
     check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
@@ -310,6 +320,17 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner)
             if not math.isnan(low):
                 product = product.with_height_range(low, high)
+        if product.needs_contrast_range:
+            # A first pass over every tile's ILM: their histograms add up to the whole raster's,
+            # so the stretch is the one the whole raster in memory gets.
+            counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
+
+            def count(result: _TileResult):
+                assert result.data is not None  # histogram tiles carry their counts
+                counts[:] += result.data
+
+            run_all(runner, _run_tile, _tasks(source, tiles, product.ilm_product, "histogram"), count)
+            product = product.with_contrast_range(range_from_histogram(counts))
         with atomic_output(out, overwrite=overwrite) as tmp:
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
             try:
@@ -319,6 +340,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                                               options=user_options if not cog else None, block=block,
                                               final_name=str(out)) as dst:
                     def write(result: _TileResult):
+                        assert result.data is not None  # tiles of a product carry data
                         geotiff.write_window(dst, *source.to_file(result.data, result.tile.window), final_name=str(out))
                         totals["valid"] += result.valid
                         if not math.isnan(result.low):
@@ -341,4 +363,4 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     low = totals["low"] if totals["low"] != math.inf else math.nan
     high = totals["high"] if totals["high"] != -math.inf else math.nan
     return StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, low, high,
-                         time.perf_counter() - started)
+                         time.perf_counter() - started, product)

@@ -3,9 +3,11 @@
 // (SPEC §3-§5). One file per program: ilmshade.render3d.scene.load_program compiles the
 // VERTEX_SHADER and FRAGMENT_SHADER parts.
 //
-//   I = max(0, N . L) * (1 - ilm_strength * (1 - ILM)) ; colour = ramp(height) * I
+//   d = 1 - ILM, or stretched: clamp((1 - ILM - low) / (high - low), 0, 1) (ilmshade.contrast)
+//   I = max(0, N . L) * max(0, 1 - ilm_strength * d) ; colour = ramp(height) * I
 //
-// ilm_strength = 0 switches the ILM off (the factor is exactly 1); 1 is the paper's Lambert x ILM.
+// ilm_strength = 0 switches the ILM off (the factor is exactly 1); 1 without a stretch is the
+// paper's Lambert x ILM. The stretch's two numbers are the 2-D path's (ilmshade.contrast.stretch).
 //
 // The full mesh takes N and the ILM from its vertices. The tiled level-of-detail path takes them
 // from each tile's mipmapped texture instead (shade_from_texture), so a tile drawn with few
@@ -45,7 +47,9 @@ void main() {
 #elif defined FRAGMENT_SHADER
 
 uniform vec3 light;            // unit vector towards the light (east, north, up)
-uniform float ilm_strength;    // 0 = ILM off, s in (0, 1]
+uniform float ilm_strength;    // 0 = ILM off, s > 0
+uniform bool ilm_stretched;    // the darkening stretched between ilm_stretch.x and .y
+uniform vec2 ilm_stretch;
 uniform vec2 height_range;     // true heights at the two ends of the colour ramp
 uniform sampler2D ramp;        // RAMP_SIZE x 1 colours, low to high
 uniform bool shade_from_texture;
@@ -74,7 +78,11 @@ void main() {
     }
     n = normalize(n);
     float lambert = max(dot(n, light), 0.0);
-    float level = 1.0 - ilm_strength * (1.0 - ilm);
+    float darkening = 1.0 - ilm;
+    if (ilm_stretched) {
+        darkening = clamp((darkening - ilm_stretch.x) / (ilm_stretch.y - ilm_stretch.x), 0.0, 1.0);
+    }
+    float level = max(0.0, 1.0 - ilm_strength * darkening);
     float span = height_range.y - height_range.x;
     float t = span > 0.0 ? clamp((v_height - height_range.x) / span, 0.0, 1.0) : 0.0;
     // Texel centres: t = 0 samples the first colour, t = 1 the last.

@@ -1,0 +1,178 @@
+"""How much the ILM darkens, stretched so that depth shows on any DEM (``--contrast``).
+
+The paper's combination (SPEC §4, eq. 6) darkens a cell by ``s·(1 − ILM)``. On
+real terrain ``1 − ILM`` is small (sin θ is small on real slopes: a mean of
+0.03–0.06 on a 1 m lidar tile), so the picture barely differs from plain
+hillshade. A contrast stretches the darkening first, like the 8-bit stretch
+the Relief Visualization Toolbox applies to its sky-view factor:
+
+``d = 1 − ILM``, ``d' = clip((d − low) / (high − low), 0, 1)``, ``I = I_L × max(0, 1 − s·d')``
+
+- ``"none"``: no stretch, ``d' = d`` — the paper's equation 6 exactly.
+- ``(low, high)``: a fixed stretch, so that tiles of a mosaic processed apart match.
+- ``"auto"``: ``low`` and ``high`` are percentiles of ``d`` over the whole raster
+  (:data:`AUTO_PERCENTILES`), read from a histogram of :data:`HISTOGRAM_BINS`
+  equal bins of ``d`` in [0, 1]. Histograms of tiles add up exactly (they are
+  counts), so a raster streamed tile by tile or held as a dask array gets the
+  same two numbers, and so the same picture, as the whole raster in memory. A
+  percentile is the centre of the bin where the cumulative count reaches it:
+  within half a bin (1/131,072) of the exact quantile.
+
+:func:`stretch` is the one place the stretch is written; the 3-D shader
+applies the same two numbers (``render3d/shaders/terrain.glsl``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .validation import real_number
+
+__all__ = ["AUTO_PERCENTILES", "HISTOGRAM_BINS", "check_contrast", "darkening_histogram",
+           "range_from_histogram", "auto_range", "resolve_contrast", "stretch", "describe_contrast",
+           "default_strength", "STRETCHED_STRENGTH"]
+
+#: Percentiles of the darkening ``1 − ILM`` that ``"auto"`` stretches to 0 and 1. Chosen on a
+#: 1 m lidar tile and the 90 m Jacksboro DEM (docs/compare.md): with the commands' default
+#: strength the deepest few percent are darkened to 15% of their light, not to black, and
+#: depth reads more strongly than in RVT's sky-view factor on both.
+AUTO_PERCENTILES = (1.0, 93.0)
+
+#: The commands' strength where the darkening is stretched: the deepest cells keep 15% of
+#: their light (1, the paper's, where it is not: ``--contrast none``).
+STRETCHED_STRENGTH = 0.85
+
+
+def default_strength(contrast) -> float:
+    """The commands' ``--strength`` when not given: :data:`STRETCHED_STRENGTH`, or 1 without a stretch."""
+    return 1.0 if check_contrast(contrast) == "none" else STRETCHED_STRENGTH
+
+
+#: Bins of the darkening histogram over [0, 1].
+HISTOGRAM_BINS = 1 << 16
+
+#: What ``contrast`` may be besides two numbers.
+CONTRAST_NAMES = ("none", "auto")
+
+
+def check_contrast(contrast):
+    """``"none"``, ``"auto"`` or ``(low, high)`` with 0 ≤ low < high ≤ 1; an error naming it otherwise.
+
+    Text ``"LOW,HIGH"`` (the command line's spelling) is read as two numbers.
+
+    Examples
+    --------
+    >>> check_contrast("auto"), check_contrast("0.02,0.3"), check_contrast((0, 0.5))
+    ('auto', (0.02, 0.3), (0.0, 0.5))
+    >>> check_contrast("0.9,0.1")
+    Traceback (most recent call last):
+    ...
+    ValueError: contrast LOW,HIGH must have 0 ≤ LOW < HIGH ≤ 1 (darkening 1 − ILM); got 0.9,0.1
+    """
+    if isinstance(contrast, str):
+        text = contrast.strip().lower()
+        if text in CONTRAST_NAMES:
+            return text
+        parts = text.split(",")
+        if len(parts) != 2:
+            raise ValueError(f"contrast must be auto, none or LOW,HIGH (two numbers in [0, 1]); got {contrast!r}")
+        try:
+            contrast = tuple(float(p) for p in parts)
+        except ValueError:
+            raise ValueError(f"contrast must be auto, none or LOW,HIGH (two numbers in [0, 1]); "
+                             f"got {contrast!r}") from None
+    if not isinstance(contrast, Sequence) or len(contrast) != 2:
+        raise ValueError(f"contrast must be 'auto', 'none' or (low, high); got {contrast!r}")
+    low, high = (real_number("contrast", v) for v in contrast)
+    if not 0.0 <= low < high <= 1.0:
+        raise ValueError(f"contrast LOW,HIGH must have 0 ≤ LOW < HIGH ≤ 1 (darkening 1 − ILM); "
+                         f"got {low:g},{high:g}")
+    return (low, high)
+
+
+def darkening_histogram(ilm) -> np.ndarray:
+    """Counts of ``1 − ILM`` in :data:`HISTOGRAM_BINS` equal bins of [0, 1] (NaN left out); int64.
+
+    Examples
+    --------
+    >>> counts = darkening_histogram(np.array([1.0, 0.5, np.nan, 0.0], dtype=np.float32))
+    >>> int(counts.sum()), int(counts[0]), int(counts[HISTOGRAM_BINS // 2]), int(counts[-1])
+    (3, 1, 1, 1)
+    """
+    level = np.asarray(ilm)
+    darkening = (np.float32(1.0) - level[~np.isnan(level)].astype(np.float32)).astype(np.float64)
+    index = np.clip((darkening * HISTOGRAM_BINS).astype(np.int64), 0, HISTOGRAM_BINS - 1)
+    return np.bincount(index, minlength=HISTOGRAM_BINS).astype(np.int64)
+
+
+def range_from_histogram(counts, percentiles=AUTO_PERCENTILES) -> tuple[float, float] | None:
+    """``(low, high)`` at ``percentiles`` of a darkening histogram, or None without data.
+
+    Each is the centre of the bin where the cumulative count first reaches
+    that share of the cells. Where both fall in one bin (a flat raster, say)
+    ``high`` is put a bin above ``low``, so the stretch is defined.
+
+    Examples
+    --------
+    >>> counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64); counts[[0, HISTOGRAM_BINS // 2]] = 50
+    >>> range_from_histogram(counts, (1, 93))
+    (7.62939453125e-06, 0.5000076293945312)
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    if total == 0:
+        return None
+    cumulative = np.cumsum(counts)
+    bins = []
+    for percentile in percentiles:
+        target = max(1, math.ceil(total * float(percentile) / 100.0))
+        bins.append(int(np.searchsorted(cumulative, target)))
+    low_bin, high_bin = bins
+    high_bin = max(high_bin, low_bin + 1)
+    return ((low_bin + 0.5) / HISTOGRAM_BINS, min(1.0, (high_bin + 0.5) / HISTOGRAM_BINS))
+
+
+def auto_range(ilm) -> tuple[float, float] | None:
+    """The ``"auto"`` stretch of an ILM held in memory: :func:`range_from_histogram` of its histogram."""
+    return range_from_histogram(darkening_histogram(ilm))
+
+
+def resolve_contrast(contrast, ilm=None) -> tuple[float, float] | None:
+    """``contrast`` as the two numbers of the stretch, or None for the paper's equation (``"none"``).
+
+    ``"auto"`` needs the ILM of the whole raster (``ilm``); None where it has no data.
+    """
+    contrast = check_contrast(contrast)
+    if contrast == "none":
+        return None
+    if contrast == "auto":
+        if ilm is None:
+            raise ValueError("contrast 'auto' needs the ILM of the whole raster")
+        return auto_range(ilm)
+    return contrast
+
+
+def stretch(ilm, low: float, high: float) -> np.ndarray:
+    """The stretched darkening ``clip((1 − ILM − low) / (high − low), 0, 1)``, float32; NaN stays NaN.
+
+    Examples
+    --------
+    >>> stretch(np.array([1.0, 0.9, 0.8, 0.5, np.nan]), 0.1, 0.3).round(6).tolist()
+    [0.0, 0.0, 0.5, 1.0, nan]
+    """
+    darkening = np.float32(1.0) - np.asarray(ilm, dtype=np.float32)
+    darkening -= np.float32(low)
+    darkening *= np.float32(1.0 / (high - low))
+    return np.clip(darkening, np.float32(0.0), np.float32(1.0), out=darkening)
+
+
+def describe_contrast(contrast_range: tuple[float, float] | None, asked="none") -> str:
+    """A phrase for result lines: ``contrast auto 0.0123..0.201`` or ``no contrast stretch``."""
+    if contrast_range is None:
+        return "no contrast stretch" if asked == "none" else "contrast auto (no data)"
+    low, high = contrast_range
+    how = "auto " if asked == "auto" else ""
+    return f"contrast {how}{low:.3g}..{high:.3g}"
