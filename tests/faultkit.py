@@ -38,8 +38,12 @@ def snapshot(folder: Path) -> dict[str, str]:
     return out
 
 
+#: Lines a run may write to stderr besides its error: progress in a log, and the first run's note.
+INFORMATIONAL = ("Progress: ", "Note: compiling the kernels")
+
+
 def error_lines(stderr: str) -> list[str]:
-    return [line for line in stderr.splitlines() if line.strip()]
+    return [line for line in stderr.splitlines() if line.strip() and not line.startswith(INFORMATIONAL)]
 
 
 def assert_one_error_line(returncode: int, stderr: str, *, allow_warnings: bool = False) -> str:

@@ -431,3 +431,44 @@ def test_one_version_source():
 
     assert importlib.metadata.version("ilmshade") == ilmshade.__version__
     assert CliRunner().invoke(main, ["--version"]).output.strip() == f"ilmshade, version {ilmshade.__version__}"
+
+
+def test_progress_is_written_as_lines_in_a_log_after_five_seconds():
+    from ilmshade.cli import pipeline
+
+    now = [0.0]
+    lines = []
+    update = pipeline._progress_lines("ILM", clock=lambda: now[0])
+    import click
+
+    original = click.echo
+    try:
+        click.echo = lambda message, err=False: lines.append((message, err))
+        for done, at in [(100, 1.0), (200, 4.9), (300, 5.1), (320, 5.2), (350, 11.0), (400, 12.0), (1000, 13.0)]:
+            now[0] = at
+            update(done, 1000)
+    finally:
+        click.echo = original
+    # Nothing in the first 5 s; then at each new tenth, or after 5 s without one; the end.
+    assert [m for m, _ in lines] == ["Progress: ILM 30% (300 of 1,000)", "Progress: ILM 35% (350 of 1,000)",
+                                     "Progress: ILM 40% (400 of 1,000)", "Progress: ILM 100% (1,000 of 1,000)"]
+    assert all(err for _, err in lines)
+
+
+def test_the_first_run_says_it_is_compiling_once(tmp_path):
+    """With an empty kernel cache a run says why it is slow, once; the next run says nothing."""
+    import os
+
+    from ilmshade.io import write_raster
+
+    dem = tmp_path / "dem.tif"
+    write_raster(dem, mountains_and_valleys(64, seed=2), kind="height")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    command = [sys.executable, "-m", "ilmshade", "hillshade", str(dem), str(tmp_path / "out.tif"), "--overwrite"]
+    first = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
+    second = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
+    quiet = subprocess.run([*command, "-q"], capture_output=True, text=True,
+                           env=dict(env, NUMBA_CACHE_DIR=str(tmp_path / "cache2")), check=True)
+    note = "Note: compiling the kernels for this machine, first run only…"
+    assert first.stderr.count(note) == 1, first.stderr
+    assert note not in second.stderr and quiet.stderr == ""

@@ -28,7 +28,17 @@ import time
 import pytest
 import rasterio
 
-from faultkit import catches_signal, group_alive, rough_dem, run_cli, snapshot, start_cli, temp_files, wait_until
+from faultkit import (
+    catches_signal,
+    error_lines,
+    group_alive,
+    rough_dem,
+    run_cli,
+    snapshot,
+    start_cli,
+    temp_files,
+    wait_until,
+)
 
 SLOW_WRITE = ("--output-type", "float32", "--co", "ZLEVEL=9", "--co", "NUM_THREADS=1")
 STREAMED = ("--chunks", "64")
@@ -62,8 +72,7 @@ def _finish(proc, timeout=60):
 
 def _assert_terminated(returncode, stderr, folder, before):
     assert returncode == 143, f"exit {returncode}; stderr:\n{stderr}"
-    lines = [line for line in stderr.splitlines() if line.strip()]
-    assert lines == ["Terminated: no output was written."], stderr
+    assert error_lines(stderr) == ["Terminated: no output was written."], stderr
     assert not temp_files(folder)
     assert snapshot(folder) == before
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -108,11 +109,19 @@ def reports_errors(fn):
     return wrapper
 
 
+#: Where stderr is not a terminal (a log, a notebook's ``!``), progress is written as lines: the
+#: first once a run has taken this many seconds, then at every tenth done or this often.
+LOG_EVERY_S = 5.0
+
+
 @contextlib.contextmanager
 def progress_bar(label: str, quiet: bool):
-    """A ``callback(done, total)`` drawing a bar on a terminal; ``None`` when quiet or piped."""
-    if quiet or not sys.stderr.isatty():
+    """A ``callback(done, total)``: a bar on a terminal, ``Progress:`` lines otherwise; ``None`` when quiet."""
+    if quiet:
         yield None
+        return
+    if not sys.stderr.isatty():
+        yield _progress_lines(label)
         return
     bar = None
     shown = 0
@@ -130,8 +139,36 @@ def progress_bar(label: str, quiet: bool):
             bar.__exit__(None, None, None)
 
 
+def _progress_lines(label: str, clock=time.monotonic):
+    """``callback(done, total)`` writing ``Progress: ILM 40% (160 of 400)`` lines (see :data:`LOG_EVERY_S`).
+
+    Nothing for a run shorter than :data:`LOG_EVERY_S`; then a line at every
+    tenth done, or every :data:`LOG_EVERY_S` seconds, whichever comes first.
+    """
+    started = clock()
+    last = {"at": started, "tenth": -1}
+
+    def update(done: int, total: int) -> None:
+        now = clock()
+        if total <= 0 or now - started < LOG_EVERY_S:
+            return
+        tenth = 10 * done // total
+        if tenth > last["tenth"] or now - last["at"] >= LOG_EVERY_S:
+            click.echo(f"Progress: {label} {100 * done / total:.0f}% ({done:,} of {total:,})", err=True)
+            last.update(at=now, tenth=tenth)
+
+    return update
+
+
+#: A warm-up still running this many seconds after it started is compiling (loading the disk
+#: cache takes about half a second): the first run on a machine, or after an upgrade.
+COMPILING_AFTER_S = 1.5
+
+_said_compiling = False
+
+
 @contextlib.contextmanager
-def warming_up(work):
+def warming_up(work, quiet: bool = False):
     """Run ``work`` — the command's kernels on a few cells — in a background thread meanwhile.
 
     The first call of any compiled kernel in a process costs about half a
@@ -140,8 +177,15 @@ def warming_up(work):
     GDAL with the GIL released, so the two overlap; the thread is joined when
     the block ends, before the real computation starts. Errors in ``work``
     are ignored: the real call reports them.
+
+    Where the block ends with the warm-up still running after
+    :data:`COMPILING_AFTER_S`, the kernels are being compiled (an empty
+    cache): one ``Note:`` line says so, unless ``quiet``, instead of seconds
+    of silence.
     """
     import threading
+
+    global _said_compiling
 
     def quietly():
         try:
@@ -150,9 +194,15 @@ def warming_up(work):
             pass
 
     thread = threading.Thread(target=quietly, name="ilmshade-warm-up", daemon=True)
+    started = time.monotonic()
     thread.start()
     try:
         yield
+        if not quiet and not _said_compiling:
+            thread.join(timeout=max(0.0, COMPILING_AFTER_S - (time.monotonic() - started)))
+            if thread.is_alive():
+                _said_compiling = True
+                click.echo("Note: compiling the kernels for this machine, first run only…", err=True)
     finally:
         thread.join()
 
@@ -314,7 +364,7 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
     Meanwhile ``warm_up(cells)`` — the command's kernels on
     :func:`warm_up_cells` — runs in the background (:func:`warming_up`).
     """
-    with warming_up(lambda: warm_up(warm_up_cells())):
+    with warming_up(lambda: warm_up(warm_up_cells()), quiet=quiet):
         plan = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
                               band=band, height_range=height_range, cellsize=cellsize, scale=scale,
                               quiet=quiet)
