@@ -105,7 +105,7 @@ def _lazy_shade(z, **arguments):
 
 def _lazy_horizon(kind):
     def lazy_form(z, **arguments):
-        horizon = (arguments["directions"], arguments["radius"], arguments["sampling"])
+        horizon = (arguments["directions"], arguments["radius"], arguments["sampling"], arguments["noise"])
         return lazy.apply(z, arguments["cellsize"], _product(kind, arguments, horizon=horizon))
 
     return lazy_form

@@ -40,14 +40,38 @@ PRODUCTS = {"svf": Mode.SKY_VIEW, "openness": Mode.OPENNESS}
 #: Ray samplings: every step (bilinear, as the ILM) or RVT's rounded 1/3-cell radii.
 HORIZON_SAMPLINGS = ("every", "rvt")
 
+#: RVT's noise removal (``svf_noise`` 0..3): the share of the radius, in percent, that the
+#: rays skip near the cell (RVT's ``sc_svf_r_min``), so small bumps cast no horizon.
+NOISE_PERCENT = (0.0, 10.0, 20.0, 40.0)
 
-def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "every") -> RayPlan:
+
+def first_radius(radius: int, noise: int = 0) -> int:
+    """Where the rays start, in cells: RVT's ``svf_r_min``, ``max(round(radius · p / 100), 1)``.
+
+    ``p`` is :data:`NOISE_PERCENT` of ``noise`` (0 none, 1 low, 2 medium, 3
+    high), rounded half to even as RVT does.
+
+    Examples
+    --------
+    >>> [first_radius(10, noise) for noise in range(4)]
+    [1, 1, 2, 4]
+    """
+    noise = whole_number("noise", noise, 0)
+    if noise >= len(NOISE_PERCENT):
+        raise ValueError(f"noise must be 0, 1, 2 or 3 (none, low, medium, high, as RVT's svf_noise); "
+                         f"got {noise}")
+    return int(max(np.round(radius * NOISE_PERCENT[noise] * 0.01, decimals=0), 1))
+
+
+def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "every",
+                 noise: int = 0) -> RayPlan:
     """The rays of a horizon product: D directions out to ``radius`` cells.
 
     ``"every"`` samples steps 1..radius along :func:`ilmshade.ilm.direction_vectors`
     (bilinear between cells); ``"rvt"`` samples whole cells at radii in 1/3-cell
     steps (see the module docstring). Directions with fewer distinct cells
-    repeat their last one, which changes no horizon.
+    repeat their last one, which changes no horizon. ``noise`` (RVT's
+    ``svf_noise``, 0..3) starts the rays at :func:`first_radius` instead of 1.
 
     Examples
     --------
@@ -59,11 +83,12 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
     radius = whole_number("radius", radius, 1)
     if sampling not in HORIZON_SAMPLINGS:
         raise ValueError(f"sampling must be one of {', '.join(HORIZON_SAMPLINGS)}; got {sampling!r}")
+    start = first_radius(radius, noise)
     if sampling == "every":
-        along = np.arange(1, radius + 1)[None, :, None] * direction_vectors(directions)[:, None, :]
+        along = np.arange(start, radius + 1)[None, :, None] * direction_vectors(directions)[:, None, :]
         rows, cols = along[..., 0], along[..., 1]
     else:
-        radii = 1.0 + np.arange(3 * (radius - 1) + 1) / 3.0
+        radii = start + np.arange(3 * (radius - start) + 1) / 3.0
         angle = 2.0 * np.pi * np.arange(directions) / directions
         rays = []
         for a in angle:
@@ -81,18 +106,19 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
                    weights=np.full(samples, 1.0 / samples))
 
 
-def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend):
-    refuse_lazy(z, {"svf": "sky_view_factor", "openness": "positive_openness"}[product])
-    plan = horizon_plan(directions, radius, sampling=sampling)
+def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend, noise=0):
+    names = {"svf": "sky_view_factor", "openness": "positive_openness", "both": "sky_view_and_openness"}
+    refuse_lazy(z, names[product])
+    plan = horizon_plan(directions, radius, sampling=sampling, noise=noise)
     check_backend(backend)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
-    return run_plan(heights, plan, dy, dx, PRODUCTS[product], backend=backend)
+    return run_plan(heights, plan, dy, dx, PRODUCTS.get(product, Mode.HORIZONS), backend=backend)
 
 
 def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
                     cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                     z_factor: float = 1.0, *, sampling: str = "every",
-                    backend: str = "numba") -> np.ndarray:
+                    backend: str = "numba", noise: int = 0) -> np.ndarray:
     """The sky-view factor: the share of the sky a cell sees, ``1 − mean_d sin(max(γ_d, 0))``.
 
     Parameters
@@ -110,6 +136,10 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
         Toolbox's rounded 1/3-cell radii (see :func:`horizon_plan`).
     backend : {"numba", "numpy"}
         The numba kernel or the plain numpy reference.
+    noise : {0, 1, 2, 3}
+        RVT's ``svf_noise``: the rays start 0, 10, 20 or 40% of the radius
+        out (at least one cell; :func:`first_radius`), so small bumps near a
+        cell cast no horizon.
 
     Returns
     -------
@@ -126,13 +156,13 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
     >>> round(float(sky_view_factor(z, 4, 1)[1, 1]), 4), round(1 - 2 ** -0.5, 4)
     (0.2929, 0.2929)
     """
-    return _horizon("svf", z, directions, radius, cellsize, z_factor, sampling, backend)
+    return _horizon("svf", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
 
 
 def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
                       cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                       z_factor: float = 1.0, *, sampling: str = "every",
-                      backend: str = "numba") -> np.ndarray:
+                      backend: str = "numba", noise: int = 0) -> np.ndarray:
     """Positive openness in degrees: ``90 − mean_d γ_d``, γ_d the horizon angle of direction d.
 
     90° on a plane, above 90° on ridges and summits (the horizon lies below),
@@ -147,4 +177,27 @@ def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: in
     >>> float(positive_openness(np.zeros((5, 5)), 8, 2)[2, 2])
     90.0
     """
-    return _horizon("openness", z, directions, radius, cellsize, z_factor, sampling, backend)
+    return _horizon("openness", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
+
+
+def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
+                          cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
+                          z_factor: float = 1.0, *, sampling: str = "every",
+                          backend: str = "numba", noise: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``(sky-view factor, positive openness)`` from one walk of the rays.
+
+    Both products take the same horizon angles; the kernel's
+    :attr:`~ilmshade.kernels.Mode.HORIZONS` sums both from them, so each
+    equals :func:`sky_view_factor` and :func:`positive_openness` bit for bit
+    at about the cost of one. Parameters as for :func:`sky_view_factor`.
+    numpy and Heightmaps only.
+
+    Examples
+    --------
+    >>> z = np.ones((3, 3)); z[1, 1] = 0
+    >>> svf, opn = sky_view_and_openness(z, 4, 1)
+    >>> round(float(svf[1, 1]), 4), float(opn[1, 1])
+    (0.2929, 45.0)
+    """
+    both = _horizon("both", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
+    return both[0], both[1]

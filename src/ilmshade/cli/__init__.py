@@ -17,6 +17,7 @@ from .bench import bench
 from .compare import compare
 from .demo import demo
 from .hillshade import hillshade
+from .horizon import openness, svf
 from .ilm import ilm
 from .info import info
 from .orbit import orbit
@@ -36,8 +37,8 @@ class _OneLineUsageError(click.ClickException):
 
 #: What ilmshade offers for gdaldem's single-dash options it does not take by that name.
 GDALDEM_EQUIVALENTS = {
-    "-of": "OUT's extension picks the format (.tif, .png, .npy)",
-    "-co": "ilmshade has --co NAME=VALUE",
+    "-of": "ilm, shade and hillshade take -of/--format DRIVER; elsewhere OUT's extension picks the format",
+    "-co": "ilm, shade and hillshade take -co/--co NAME=VALUE",
     "-scale": "ilmshade has -s/--scale",
     "-xscale": "ilmshade has --cellsize DY DX (or -s/--scale)",
     "-yscale": "ilmshade has --cellsize DY DX (or -s/--scale)",
@@ -171,5 +172,5 @@ def main():
     """
 
 
-for command in (shade, ilm, hillshade, info, demo, compare, render, orbit, view, bench):
+for command in (shade, ilm, hillshade, svf, openness, info, demo, compare, render, orbit, view, bench):
     main.add_command(command)

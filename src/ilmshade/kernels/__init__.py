@@ -28,6 +28,7 @@ class Mode(enum.IntEnum):
     ANGLE = 1  #: the ILM, condition (b) by the horizon angle
     SKY_VIEW = 2  #: the sky-view factor
     OPENNESS = 3  #: positive openness, degrees
+    HORIZONS = 4  #: both the sky-view factor and openness, from one walk of the rays
 
     @property
     def is_ilm(self) -> bool:

@@ -128,7 +128,8 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=Fal
     """The numba kernel with its inputs laid out: ``(run, out)``.
 
     ``run(start, stop)`` computes those rows into ``out`` (float32, the
-    heights' shape; complete once every row has been run). Everything but the
+    heights' shape, or ``(2, rows, cols)`` for :attr:`Mode.HORIZONS`: the
+    sky-view factor and openness; complete once every row has been run). Everything but the
     kernel itself — the skip bound, the band height, the kernel — is settled
     here, once; call it (and ``run``) inside
     ``threads_for(kernel_work(heights, plan))``.
@@ -157,7 +158,9 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=Fal
                              SKIP_MIN_FRACTION if pairs is None else SKIP_MIN_FRACTION_PAIRED)
     if bound.size:
         pairs = None  # skipping needs the ray kernel
-    out = np.empty(heights.shape, dtype=np.float32)
+    stacked = 2 if mode is Mode.HORIZONS else 1  # mode 4: two results, one above the other
+    buffer = np.empty((stacked * rows, cols), dtype=np.float32)
+    out = buffer if stacked == 1 else buffer.reshape(2, rows, cols)
     band = band_rows(rows, cols + 2 * pad, threads) if pairs is None else paired_height
     if pairs is not None:
         step_r, step_c = pairs
@@ -168,7 +171,7 @@ def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=Fal
                         plan.directions, out, start, stop, band)
     else:
         def run(start: int = 0, stop: int = rows) -> None:
-            ray_rows(heights, pad, plan.row_off, plan.col_off, weights, dy, dx, int(mode), out, start,
+            ray_rows(heights, pad, plan.row_off, plan.col_off, weights, dy, dx, int(mode), buffer, start,
                      stop, band, bound)
 
     return run, out

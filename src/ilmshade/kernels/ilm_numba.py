@@ -149,10 +149,12 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
         ``int(Mode)`` (:class:`ilmshade.kernels.Mode`; a plain int in the
         compiled code, so ``mode <= 1`` are the ILM modes): 0 ILM by the height
         rule; 1 ILM by the angle rule; 2 sky-view factor; 3 positive openness,
-        degrees (see
+        degrees; 4 both from one walk of the rays (see
         :func:`ilmshade.kernels.reference.rays_reference`, which this equals).
-    out : 2-D float32, (rows, cols)
-        Receives the result; NaN where the height is NaN.
+    out : 2-D float32, (rows, cols), or (2·rows, cols) for mode 4
+        Receives the result; NaN where the height is NaN. Mode 4 writes the
+        sky-view factor into rows ``0:rows`` and openness into
+        ``rows:2·rows``, the very numbers of modes 2 and 3, bit for bit.
     row_start, row_stop : int
         The block of rows to compute (the whole grid is read as needed).
     band : int
@@ -181,7 +183,8 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
         total = np.zeros(size, dtype=z.dtype)
         # The ILM sums the first half of the directions here, the second in ``later``: the
         # order in which :func:`paired_rows` sums them, so the two agree bit for bit.
-        later = np.zeros(size if mode <= 1 else 0, dtype=z.dtype)
+        # Mode 4 sums openness's angles there, beside the sky-view factor's terms in ``total``.
+        later = np.zeros(size if mode <= 1 or mode == 4 else 0, dtype=z.dtype)
         highest = np.empty(size, dtype=z.dtype)
         sample = np.empty(size, dtype=z.dtype)
         starts = np.empty(size + 1, dtype=np.int64)
@@ -286,6 +289,14 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
                     for j in range(tops.shape[0]):
                         if tops[j] > -np.inf:
                             acc[j] += math.atan(tops[j])
+                elif mode == 4:
+                    angles = later[slot:slot + (r1 - r0) * W]
+                    for j in range(tops.shape[0]):
+                        rise = tops[j] if tops[j] > zero else zero
+                        acc[j] += one - rise / np.sqrt(one + rise * rise)
+                    for j in range(tops.shape[0]):
+                        if tops[j] > -np.inf:
+                            angles[j] += math.atan(tops[j])
             r0 = r1
         for r in range(b0, b1):
             heights = z[r]
@@ -295,10 +306,16 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
             if mode <= 1:
                 rest = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
                 _ilm_row(heights, sums, rest, ndir, line)
-            elif mode == 2:
+            elif mode == 2 or mode == 4:
                 for c in range(cols):
                     value = sums[c] / ndir
                     line[c] = np.nan if math.isnan(heights[c]) else value
+                if mode == 4:
+                    angles = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
+                    line = out[rows + r]
+                    for c in range(cols):
+                        value = math.degrees(math.pi / 2 - angles[c] / ndir)
+                        line[c] = np.nan if math.isnan(heights[c]) else value
             else:
                 for c in range(cols):
                     value = math.degrees(math.pi / 2 - sums[c] / ndir)

@@ -15,7 +15,7 @@ from . import HORIZON_TOLERANCE, Mode
 #: What :func:`rays_reference` computes: the ILM by the height rule (the paper)
 #: or the angle (horizon) rule, the sky-view factor, or positive openness.
 MODES = {Mode.HEIGHT: "ilm-height", Mode.ANGLE: "ilm-angle", Mode.SKY_VIEW: "sky-view factor",
-         Mode.OPENNESS: "positive openness"}
+         Mode.OPENNESS: "positive openness", Mode.HORIZONS: "sky-view factor and positive openness"}
 
 
 def shifted(z: np.ndarray, drow: int, dcol: int) -> np.ndarray:
@@ -82,12 +82,13 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = Mode.HEIGHT
         sample counts when not below the highest elevation angle of the earlier samples, within a relative tolerance of
         :data:`HORIZON_TOLERANCE` on its tangent); 2: sky-view factor, ``1 − mean_d sin(max(γ_d, 0))``
         with γ_d the horizon angle (the highest elevation angle of the
-        samples); 3: positive openness in degrees, ``90 − mean_d γ_d``. A
+        samples); 3: positive openness in degrees, ``90 − mean_d γ_d``; 4: both,
+        stacked (``[0]`` the sky-view factor, ``[1]`` openness). A
         direction with no sample in the grid has γ_d = 0.
 
     Returns
     -------
-    ndarray of float32; NaN where z is NaN.
+    ndarray of float32, z's shape ((2, rows, cols) for mode 4); NaN where z is NaN.
 
     Examples
     --------
@@ -111,6 +112,7 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = Mode.HEIGHT
     dx = np.asarray(dx, dtype=np.float64)[:, None]
     directions, samples = row_off.shape
     total = np.zeros(z.shape, dtype=np.float64)
+    angles = np.zeros(z.shape, dtype=np.float64)  # mode 4: openness's sum beside the sky-view factor's
     with np.errstate(invalid="ignore", divide="ignore"):
         for d in range(directions):
             highest = np.full(z.shape, -np.inf)  # highest earlier sample: height, or tan γ
@@ -134,17 +136,21 @@ def rays_reference(z, row_off, col_off, weights, dy, dx, mode: int = Mode.HEIGHT
                     total += np.where(visible, weights[k] * sin_theta, 0.0)
                 if mode is not Mode.HEIGHT:
                     highest = np.where(has_data, np.fmax(highest, tangent), highest)
-            if mode is Mode.SKY_VIEW:
+            if mode in (Mode.SKY_VIEW, Mode.HORIZONS):
                 rise = np.maximum(highest, 0.0)
                 total += 1.0 - rise / np.sqrt(1.0 + rise * rise)  # 1 − sin(max(γ, 0))
-            elif mode is Mode.OPENNESS:
-                total += np.where(np.isneginf(highest), 0.0, np.arctan(highest))
+            if mode in (Mode.OPENNESS, Mode.HORIZONS):
+                angles += np.where(np.isneginf(highest), 0.0, np.arctan(highest))
+    if mode is Mode.HORIZONS:
+        svf, opn = total / directions, np.degrees(np.pi / 2 - angles / directions)
+        svf[np.isnan(z)] = opn[np.isnan(z)] = np.nan
+        return np.stack([svf, opn]).astype(np.float32)
     if mode.is_ilm:
         result = 1.0 - total / directions
     elif mode is Mode.SKY_VIEW:
         result = total / directions
     else:
-        result = np.degrees(np.pi / 2 - total / directions)
+        result = np.degrees(np.pi / 2 - angles / directions)
     result[np.isnan(z)] = np.nan
     return result.astype(np.float32)
 

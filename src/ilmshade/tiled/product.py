@@ -77,8 +77,9 @@ class WindowProduct:
         a window's edges that are not the raster's lie in the halo, so tiles equal the whole.
     z_factor : float
         Vertical exaggeration applied to the heights first.
-    horizon : (directions, radius, sampling)
-        For ``"svf"`` and ``"openness"`` (:mod:`ilmshade.horizon`).
+    horizon : (directions, radius, sampling[, noise])
+        For ``"svf"`` and ``"openness"`` (:mod:`ilmshade.horizon`); ``noise``
+        (RVT's ``svf_noise``) is 0 when left out.
     ramp : ColorRamp, optional
         For ``kind="shade"``: colour by height (``shade_color``); percentage
         stops must already be resolved to heights (:meth:`with_height_range`),
@@ -130,11 +131,17 @@ class WindowProduct:
         59
         """
         if self.kind in ("svf", "openness"):
-            directions, radius, sampling = self.horizon
-            return max(1, horizon_module.horizon_plan(directions, radius, sampling=sampling).reach)
+            directions, radius, options = self._horizon_arguments
+            return max(1, horizon_module.horizon_plan(directions, radius, **options).reach)
         if self.kind in ("lambert", "lambert_bytes") or (self.kind == "shade" and self.strength == 0.0):
             return 1
         return max(1, self.ilm.plan(shape=shape).reach)
+
+    @property
+    def _horizon_arguments(self) -> tuple[Any, Any, dict[str, Any]]:
+        """``(directions, radius, {"sampling", "noise"})`` of :attr:`horizon`."""
+        directions, radius, sampling, *rest = self.horizon
+        return directions, radius, {"sampling": sampling, "noise": rest[0] if rest else 0}
 
     @property
     def bands(self) -> int:
@@ -181,8 +188,8 @@ class WindowProduct:
         if self.kind in ("ilm", "shade"):
             self.ilm.validate()
         if self.kind in ("svf", "openness"):
-            directions, radius, sampling = self.horizon
-            horizon_module.horizon_plan(directions, radius, sampling=sampling)
+            directions, radius, options = self._horizon_arguments
+            horizon_module.horizon_plan(directions, radius, **options)
         if self.ramp is not None and (self.kind != "shade" or not isinstance(self.ramp, ColorRamp)):
             raise ValueError(f"a colour ramp goes with kind 'shade' and must be a ColorRamp; got "
                              f"{type(self.ramp).__name__} with kind {self.kind!r}")
@@ -200,8 +207,8 @@ class WindowProduct:
             stretched = check_contrast(self.contrast)
             return level if stretched == "none" else np.float32(1.0) - stretch(level, *stretched)
         if self.kind in ("svf", "openness"):
-            directions, radius, sampling = self.horizon
-            return self.KINDS[self.kind](heights, directions, radius, sampling=sampling,
+            directions, radius, options = self._horizon_arguments
+            return self.KINDS[self.kind](heights, directions, radius, **options,
                                          backend=self.backend, cellsize=cellsize, z_factor=self.z_factor)
         if self.kind in ("lambert", "lambert_bytes"):
             return self.KINDS[self.kind](heights, self.azimuth, self.altitude, cellsize=cellsize,

@@ -1,0 +1,203 @@
+"""``ilmshade svf`` and ``ilmshade openness``: the sky-view factor and positive openness of a heightmap.
+
+Both look for the horizon along the same rays (:mod:`ilmshade.horizon`); asked
+for both (``svf IN OUT --openness OPEN_OUT``, or ``openness IN OUT --svf
+SVF_OUT``), a raster read into memory takes one walk of the rays for the two
+(the kernel's ``Mode.HORIZONS``); a streamed one is streamed twice, once per
+output.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .options import (
+    input_argument,
+    output_argument,
+    output_options,
+    quiet_option,
+    streaming_options,
+    terrain_options,
+)
+from .pipeline import open_input, prepare_output, reports_errors, say, stream
+
+#: What each command writes: (name on the result line, progress label).
+_NAMES = {"svf": ("sky-view factor", "SVF tiles"), "openness": ("positive openness", "openness tiles")}
+
+
+def _horizon_options(other: str):
+    """RVT's parameters (its names in the help), and the option writing the other product too."""
+    other_flag = {"svf": "--svf", "openness": "--openness"}[other]
+    other_help = {"svf": "Also write the sky-view factor to SVF_OUT (float32, 0..1) from the same rays.",
+                  "openness": "Also write positive openness to OPEN_OUT (float32 degrees) from the same "
+                              "rays: in memory one walk of the rays gives both."}[other]
+    metavar = {"svf": "SVF_OUT", "openness": "OPEN_OUT"}[other]
+    decorators = [
+        click.option("-D", "--directions", type=int, default=16, show_default=True, metavar="N",
+                     help="Directions looked along, evenly spaced azimuths (RVT's svf_n_dir)."),
+        click.option("--radius", type=int, default=10, show_default=True, metavar="CELLS",
+                     help="How far each direction looks for the horizon, in cells (RVT's svf_r_max)."),
+        click.option("--noise", type=int, default=0, show_default=True, metavar="0..3",
+                     help="Noise removal as RVT's svf_noise: the rays start 0, 10, 20 or 40% of the "
+                          "radius out (at least one cell), so small bumps near a cell cast no horizon."),
+        click.option("--sampling", type=click.Choice(["every", "rvt"]), default="every",
+                     show_default=True,
+                     help="Samples along each ray: every cell step (bilinear between cells), or RVT's "
+                          "(radii in 1/3-cell steps rounded to whole cells; equals RVT within 1e-3)."),
+        click.option(other_flag, "other_output", type=click.Path(path_type=Path), default=None,
+                     metavar=metavar, help=other_help),
+    ]
+
+    def apply(fn):
+        for decorator in reversed(decorators):
+            fn = decorator(fn)
+        return fn
+
+    return apply
+
+
+def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, directions, radius, noise,
+         sampling, band, z_factor, scale, cellsize, height_range, overwrite, creation_options, chunks,
+         cog, scheduler, quiet) -> None:
+    """Write ``kind`` (``"svf"`` or ``"openness"``) of IN to OUT, and the other product to ``other_output``."""
+    from ..errors import OutputError
+    from ..horizon import first_radius, horizon_plan
+
+    other = "openness" if kind == "svf" else "svf"
+    outputs = {kind: output}
+    if other_output is not None:
+        if other_output.resolve() == output.resolve():
+            raise OutputError(f"{output} is asked for both products; give the "
+                              f"{'--openness' if kind == 'svf' else '--svf'} output another name")
+        outputs[other] = other_output
+    horizon_plan(directions, radius, sampling=sampling, noise=noise)  # every check, before any work
+    for path in outputs.values():  # PNG is 8-bit (openness / 180°); everything else float32
+        prepare_output(input, path, overwrite, creation_options=creation_options, cog=cog,
+                       output_type=_output_type(path))
+    streams = chunks is not None or cog or scheduler is not None
+    for path in outputs.values():
+        if streams and path.suffix.lower() not in (".tif", ".tiff"):
+            raise OutputError(f"--chunks / --cog / --scheduler stream into GeoTIFFs; {path} must end in "
+                              ".tif or .tiff")
+    options = dict(sampling=sampling, noise=noise)
+    start = first_radius(radius, noise)
+    rays = (f"D={directions}, radius {radius} cells, sampling {sampling}"
+            + (f", noise {noise} (rays from {start} cells)" if noise else ""))
+    mode = "both" if len(outputs) == 2 else kind
+
+    def warm_up(cells):
+        from ..horizon import positive_openness, sky_view_and_openness, sky_view_factor
+
+        {"svf": sky_view_factor, "openness": positive_openness,
+         "both": sky_view_and_openness}[mode](cells, directions, radius, **options)
+
+    plan, hm = open_input(input, output, warm_up=warm_up, chunks=chunks, scheduler=scheduler, cog=cog,
+                          band=band, height_range=height_range, cellsize=cellsize, scale=scale,
+                          quiet=quiet)
+    if plan is not None:
+        for path in outputs.values():
+            if path.suffix.lower() not in (".tif", ".tiff"):
+                raise OutputError(f"{input} is streamed tile by tile, and only GeoTIFF output can be: "
+                                  f"{path} must end in .tif or .tiff")
+        for what, path in outputs.items():  # streamed: one pass per output
+            (rows, cols), summary = stream(
+                plan, path, what, label=_NAMES[what][1], output_type="float32",
+                creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
+                quiet=quiet, horizon=(directions, radius, sampling, noise), z_factor=z_factor)
+            say(quiet, f"wrote {path}: {_NAMES[what][0]} of {rows}×{cols} cells, {rays}, "
+                       f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
+        return
+    import numpy as np
+
+    from ..horizon import positive_openness, sky_view_and_openness, sky_view_factor
+    from ..io import write_raster
+
+    if mode == "both":
+        svf, opn = sky_view_and_openness(hm, directions, radius, z_factor=z_factor, **options)
+        results = {"svf": svf, "openness": opn}
+    else:
+        function = sky_view_factor if kind == "svf" else positive_openness
+        results = {kind: function(hm, directions, radius, z_factor=z_factor, **options)}
+    for what, path in outputs.items():
+        values = results[what]
+        written = values
+        if what == "openness" and path.suffix.lower() == ".png":
+            written = values / np.float32(180.0)  # 8-bit PNG: 0° black, 180° white
+        write_raster(path, written, like=hm, kind="intensity", output_type=_output_type(path),
+                     overwrite=overwrite, creation_options=creation_options)
+        say(quiet, f"wrote {path}: {_NAMES[what][0]} of {hm.shape[0]}×{hm.shape[1]} cells, {rays}, "
+                   f"range {np.nanmin(values):.3f}..{np.nanmax(values):.3f}")
+
+
+def _output_type(path: Path) -> str:
+    return "byte" if path.suffix.lower() == ".png" else "float32"
+
+
+@click.command("svf")
+@input_argument
+@output_argument
+@_horizon_options("openness")
+@terrain_options
+@output_options
+@streaming_options
+@quiet_option
+@reports_errors
+def svf(input, output, directions, radius, noise, sampling, other_output, band, z_factor, scale, cellsize,
+        height_range, overwrite, creation_options, chunks, cog, scheduler, quiet):
+    """Compute the sky-view factor of IN and write it to OUT.
+
+    The share of the sky each cell sees, 1 − mean over the directions of
+    sin(max(γ, 0)), γ the horizon angle within the radius: 1 on a plane or a
+    summit, lower in valleys and pits. OUT is a float32 GeoTIFF on IN's grid,
+    a .npy file or an 8-bit PNG. With --openness OPEN_OUT positive openness
+    is written too, from the same horizons.
+
+    Rasters too large for memory are streamed tile by tile into a GeoTIFF
+    (--chunks N to choose the tile side, --scheduler to use a dask cluster);
+    the result is the same, cell for cell.
+
+    \b
+    Examples:
+      ilmshade svf dem.tif svf.tif                       # 16 directions, radius 10 cells
+      ilmshade svf dem.tif svf.tif --sampling rvt --noise 1 --openness opns.tif
+      ilmshade svf big_dem.tif big_svf.tif --chunks 2048 --cog
+    """
+    _run("svf", input, output, other_output, directions=directions, radius=radius, noise=noise,
+         sampling=sampling, band=band, z_factor=z_factor, scale=scale, cellsize=cellsize,
+         height_range=height_range, overwrite=overwrite, creation_options=creation_options,
+         chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)
+
+
+@click.command("openness")
+@input_argument
+@output_argument
+@_horizon_options("svf")
+@terrain_options
+@output_options
+@streaming_options
+@quiet_option
+@reports_errors
+def openness(input, output, directions, radius, noise, sampling, other_output, band, z_factor, scale,
+             cellsize, height_range, overwrite, creation_options, chunks, cog, scheduler, quiet):
+    """Compute the positive openness of IN, in degrees, and write it to OUT.
+
+    90° − the mean over the directions of the horizon angle γ within the
+    radius: 90° on a plane, more on ridges and summits, less in valleys.
+    OUT is a float32 GeoTIFF on IN's grid, a .npy file, or an 8-bit PNG
+    (openness / 180°). With --svf SVF_OUT the sky-view factor is written
+    too, from the same horizons.
+
+    Rasters too large for memory are streamed tile by tile into a GeoTIFF
+    (--chunks N, --scheduler), the same cell for cell.
+
+    \b
+    Examples:
+      ilmshade openness dem.tif opns.tif --directions 32 --radius 20
+      ilmshade openness dem.tif opns.tif --svf svf.tif
+    """
+    _run("openness", input, output, other_output, directions=directions, radius=radius, noise=noise,
+         sampling=sampling, band=band, z_factor=z_factor, scale=scale, cellsize=cellsize,
+         height_range=height_range, overwrite=overwrite, creation_options=creation_options,
+         chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)
