@@ -66,7 +66,32 @@ CASES = [
     ("modes-streamed", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-combined", "-igor", "--chunks", "16"],
      None, "cli"),
     # gdaldem-style options ilmshade does not take: named whole
-    ("gdaldem-of", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-of", "GTiff"], None, "cli"),
+    ("gdaldem-of-elsewhere", ["render", "{d}/dem.tif", "{d}/new.png", "-of", "PNG"], None, "cli"),
+    # -of/--format, -co, --alpha, --overviews (issue 14, outputs)
+    ("of-unknown", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-of", "NoSuchDriver"], None, "cli"),
+    ("of-reads-only", ["hillshade", "{d}/dem.tif", "{d}/new.adf", "-of", "AIG"], None, "cli"),
+    ("of-vector", ["hillshade", "{d}/dem.tif", "{d}/new.shp", "-of", "ESRI Shapefile"], None, "cli"),
+    ("of-memory", ["hillshade", "{d}/dem.tif", "{d}/new.mem", "-of", "MEM"], None, "cli"),
+    ("of-jpeg-float32", ["ilm", "{d}/dem.tif", "{d}/new.jpg", "-of", "JPEG", "--output-type", "float32"],
+     None, "cli"),
+    ("of-jpeg-alpha", ["shade", "{d}/dem.tif", "{d}/new.jpg", "-of", "JPEG", "--color", "hypsometric",
+                       "--alpha"], None, "cli"),
+    ("of-jpeg-bad-co", ["hillshade", "{d}/dem.tif", "{d}/new.jpg", "-of", "JPEG", "-co", "QUALITY=500"],
+     None, "cli"),
+    ("of-hfa-unknown-co", ["hillshade", "{d}/dem.tif", "{d}/new.img", "-of", "HFA", "-co", "FROB=1"],
+     None, "cli"),
+    ("of-over-existing", ["hillshade", "{d}/dem.tif", "{d}/out.tif", "--overwrite", "-of", "JPEG",
+                          "-co", "NOPE=1"], None, "cli"),
+    ("of-streamed", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-of", "HFA", "--chunks", "16"], None, "cli"),
+    ("co-png-unknown", ["hillshade", "{d}/dem.tif", "{d}/new.png", "-co", "FROB=1"], None, "cli"),
+    ("co-npy", ["hillshade", "{d}/dem.tif", "{d}/new.npy", "-co", "COMPRESS=LZW"], None, "cli"),
+    ("co-dash-bad", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-co", "COMPRESS=NOPE"], None, "cli"),
+    ("alpha-float32", ["shade", "{d}/dem.tif", "{d}/new.tif", "--color", "hypsometric", "--alpha",
+                       "--output-type", "float32"], None, "cli"),
+    ("alpha-streamed", ["shade", "{d}/dem.tif", "{d}/new.tif", "--alpha", "--chunks", "16"], None, "cli"),
+    ("alpha-npy", ["shade", "{d}/dem.tif", "{d}/new.npy", "--alpha"], None, "cli"),
+    ("overviews-png", ["hillshade", "{d}/dem.tif", "{d}/new.png", "--overviews"], None, "cli"),
+    ("ilm-png-float32-asked", ["ilm", "{d}/dem.tif", "{d}/new.png", "--output-type", "float32"], None, "cli"),
     ("gdaldem-zero-for-flat", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-zero_for_flat"], None, "cli"),
     ("gdaldem-compute-edges-on-ilm", ["ilm", "{d}/dem.tif", "{d}/new.tif", "-compute_edges"], None, "cli"),
     ("gdaldem-word-process", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-xscale", "2"], None, "process"),
@@ -114,6 +139,23 @@ CASES = [
     ("step-text", ["shade", "{d}/dem.tif", "{d}/new.tif", "--step", "one"], None, "cli"),
     ("sampling-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--sampling", "some"], None, "cli"),
     ("rule-bad", ["shade", "{d}/dem.tif", "{d}/new.tif", "--rule", "slope"], None, "cli"),
+    # svf and openness
+    ("svf-radius-zero", ["svf", "{d}/dem.tif", "{d}/new.tif", "--radius", "0"], None, "cli"),
+    ("svf-directions-zero", ["svf", "{d}/dem.tif", "{d}/new.tif", "--directions", "0"], None, "cli"),
+    ("svf-noise-seven", ["svf", "{d}/dem.tif", "{d}/new.tif", "--noise", "7"], None, "cli"),
+    ("svf-noise-negative-chunks", ["svf", "{d}/dem.tif", "{d}/new.tif", "--noise", "-1", "--chunks", "16"],
+     None, "cli"),
+    ("svf-output-exists", ["svf", "{d}/dem.tif", "{d}/out.tif"], None, "cli"),
+    ("svf-openness-output-exists", ["svf", "{d}/dem.tif", "{d}/new.tif", "--openness", "{d}/out.tif"],
+     None, "cli"),
+    ("svf-openness-same-output", ["svf", "{d}/dem.tif", "{d}/new.tif", "--openness", "{d}/new.tif"],
+     None, "cli"),
+    ("openness-radius-zero", ["openness", "{d}/dem.tif", "{d}/new.tif", "--radius", "0"], None, "cli"),
+    ("openness-output-exists", ["openness", "{d}/dem.tif", "{d}/out.tif", "--svf", "{d}/new.tif"],
+     None, "cli"),
+    ("openness-svf-png-streamed", ["openness", "{d}/dem.tif", "{d}/new.tif", "--svf", "{d}/s.png",
+                                   "--chunks", "16"], None, "cli"),
+    ("openness-sampling-bad", ["openness", "{d}/dem.tif", "{d}/new.tif", "--sampling", "thirds"], None, "cli"),
     # light
     ("azimuth-nan", ["shade", "{d}/dem.tif", "{d}/new.tif", "-az", "nan"], None, "cli"),
     ("azimuth-inf", ["hillshade", "{d}/dem.tif", "{d}/new.tif", "-az", "inf"], None, "cli"),
@@ -313,17 +355,17 @@ def test_bad_input_fails_cleanly(folder, argv, env, how):
 
 
 def test_usage_error_is_one_line_naming_the_help():
-    code, stderr = run_in_process(["shade", "--frobnicate"], None)
+    code, stderr = run_in_process(["shade", "--nonesuch"], None)
     assert code != 0
     assert stderr.strip().splitlines() == [
-        "Error: No such option '--frobnicate' (see 'ilmshade shade --help')"]
+        "Error: No such option '--nonesuch' (see 'ilmshade shade --help')"]
     assert code == 2  # usage errors exit 2, every other error 1 (docs/cli.md)
 
 
 @pytest.mark.parametrize("argv, line", [
-    (["hillshade", "in.tif", "out.tif", "-compute_edges", "-of", "GTiff"],
-     "Error: No such option '-of'; OUT's extension picks the format (.tif, .png, .npy) "
-     "(see 'ilmshade hillshade --help')"),
+    (["render", "in.tif", "out.png", "-of", "PNG"],
+     "Error: No such option '-of'; ilm, shade and hillshade take -of/--format DRIVER; elsewhere OUT's "
+     "extension picks the format (see 'ilmshade render --help')"),
     (["ilm", "in.tif", "out.tif", "-compute_edges"],
      "Error: No such option '-compute_edges'; ilmshade hillshade and shade compute edges by default "
      "(--edges compute|nodata) (see 'ilmshade ilm --help')"),
@@ -360,7 +402,7 @@ def test_what_looks_like_an_unknown_word_but_is_not(argv):
     with main.make_context("ilmshade", ["hillshade", "x"], resilient_parsing=True) as ctx:
         assert unknown_single_dash_option(command, ctx, ["in.tif", "out.tif", *argv, "--", "-weird"]) is None
     assert CliRunner().invoke(main, ["hillshade", "--help"]).exit_code == 0
-    assert "No such option '-of'" in CliRunner().invoke(main, ["hillshade", "--help", "-of"]).stderr
+    assert "No such option '-xscale'" in CliRunner().invoke(main, ["hillshade", "--help", "-xscale"]).stderr
 
 
 def test_memory_check_leaves_headroom(monkeypatch):

@@ -171,7 +171,8 @@ def test_sigkill_leaves_a_temp_file_the_next_run_removes(dem, tmp_path, extra):
 
     run = run_cli("shade", dem, tmp_path / "other.png", "-L", "2")
     assert run.returncode == 0, run.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["out.tif", "other.png", *keep])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["out.tif", "other.png", "other.pgw", "other.png.aux.xml", *keep])  # shade's PNG: world file, CRS
 
 
 def test_a_sigterm_whose_exception_was_swallowed_still_publishes_nothing(tmp_path, monkeypatch):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (
+    format_options,
     input_argument,
     light_options,
     output_argument,
@@ -26,11 +27,12 @@ from .pipeline import describe_light, open_input, prepare_output, reports_errors
 @terrain_options
 @output_type_option("byte")
 @output_options
+@format_options
 @streaming_options
 @quiet_option
 @reports_errors
 def hillshade(input, output, azimuth, altitude, shading, band, z_factor, scale, cellsize, height_range,
-              output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
+              output_type, overwrite, creation_options, driver, overviews, chunks, cog, scheduler, quiet):
     """Shade IN with Lambert's law alone (N·L) and write OUT, as gdaldem hillshade.
 
     Horn's gradient (or -alg ZevenbergenThorne), the light modes
@@ -52,9 +54,9 @@ def hillshade(input, output, azimuth, altitude, shading, band, z_factor, scale, 
     from ..lighting import lambert, lambert_bytes
 
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
-                   output_type=output_type)
+                   output_type=output_type, driver=driver)
     # Byte output (GeoTIFF, PNG) is encoded in the shading pass itself: no float copy.
-    as_bytes = output_type == "byte" and output.suffix.lower() != ".npy"
+    as_bytes = output_type == "byte" and (driver is not None or output.suffix.lower() != ".npy")
     lambert_of = lambert_bytes if as_bytes else lambert
     light = describe_light(shading, azimuth, altitude)
     plan, hm = open_input(input, output, warm_up=lambda cells: lambert_of(cells, azimuth, altitude, **shading),
@@ -64,10 +66,12 @@ def hillshade(input, output, azimuth, altitude, shading, band, z_factor, scale, 
         (rows, cols), summary = stream(
             plan, output, "lambert_bytes" if as_bytes else "lambert", label="Shading tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, azimuth=azimuth, altitude=altitude, z_factor=z_factor, **shading)
+            quiet=quiet, driver=driver, overviews=overviews, azimuth=azimuth, altitude=altitude,
+            z_factor=z_factor, **shading)
         say(quiet, f"wrote {output}: Lambert shading of {rows}×{cols} cells, {light} ({summary.how})")
         return
     result = lambert_of(hm, azimuth, altitude, z_factor=z_factor, **shading)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
-                 overwrite=overwrite, creation_options=creation_options)
+                 overwrite=overwrite, creation_options=creation_options, driver=driver,
+                 overviews=overviews, world_file=True)
     say(quiet, f"wrote {output}: Lambert shading of {hm.shape[0]}×{hm.shape[1]} cells, {light}")

@@ -6,6 +6,7 @@ import click
 
 from .options import (
     contrast_option,
+    format_options,
     ilm_options,
     input_argument,
     output_argument,
@@ -35,11 +36,12 @@ from .pipeline import (
 @terrain_options
 @output_type_option("float32")
 @output_options
+@format_options
 @streaming_options
 @quiet_option
 @reports_errors
 def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, height_range,
-        output_type, overwrite, creation_options, chunks, cog, scheduler, quiet):
+        output_type, overwrite, creation_options, driver, overviews, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
     The ILM is 1 where nothing within reach is higher and darker the more
@@ -63,11 +65,22 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
 
     from ..contrast import describe_contrast, resolve_contrast, stretch
     from ..ilm import intensity_level_map
-    from ..io import write_raster
+    from ..io import holds_float32, write_raster
 
     what = "ILM" if contrast == "none" else "stretched ILM"
+    encoding = ""
+    given = click.get_current_context().get_parameter_source("output_type")
+    if (output_type == "float32" and given == click.core.ParameterSource.DEFAULT
+            and not holds_float32(output, driver)):
+        # PNG, JPEG, ...: 8-bit, as --output-type byte writes it
+        output_type, encoding = "byte", " (8-bit: 1 + 254·ILM, 0 = nodata)"
+    elif output_type == "float32" and not holds_float32(output, driver):
+        from ..errors import OutputError
+
+        raise OutputError(f"{output}: this format is 8-bit; use --output-type byte (1 + 254·ILM, "
+                          "0 = nodata), or write a .tif or .npy for float32 values")
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
-                   output_type=output_type)
+                   output_type=output_type, driver=driver)
     check_ilm_parameters(ilm_params)
     plan, hm = open_input(
         input, output, warm_up=lambda cells: intensity_level_map(cells, params=ilm_params),
@@ -77,7 +90,8 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
         (rows, cols), summary = stream(
             plan, output, "ilm", label="ILM tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, ilm_params=ilm_params, z_factor=z_factor, contrast=contrast)
+            quiet=quiet, ilm_params=ilm_params, driver=driver, overviews=overviews, z_factor=z_factor,
+            contrast=contrast)
         source = plan[0]
         say(quiet, f"wrote {output}: {what} of {rows}×{cols} cells, "
                    f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product, contrast)}, "
@@ -89,9 +103,10 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
     if stretched is not None:
         result = 1.0 - stretch(result, *stretched)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
-                 overwrite=overwrite, creation_options=creation_options)
+                 overwrite=overwrite, creation_options=creation_options, driver=driver,
+                 overviews=overviews, world_file=True)
     shown = "" if contrast == "none" else f"; {describe_contrast(stretched, contrast)}"
-    say(quiet, f"wrote {output}: {what} of {hm.shape[0]}×{hm.shape[1]} cells, "
+    say(quiet, f"wrote {output}{encoding}: {what} of {hm.shape[0]}×{hm.shape[1]} cells, "
                f"{describe_ilm(ilm_params, hm.dy, hm.dx)}{shown}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")
 

@@ -75,7 +75,7 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
         ("derived", hm.cellsize_source),
         ("CRS", _crs(hm.crs)),
         ("transform", "none" if transform is None else
-         f"origin ({transform.c:g}, {transform.f:g}), pixel ({transform.a:g}, {transform.e:g})"),
+         f"origin ({transform.c:.15g}, {transform.f:.15g}), pixel ({transform.a:.15g}, {transform.e:.15g})"),
         *((label, hm.meta[key]) for key, label in _OWN_LINES.items() if key in hm.meta),
         ("nodata", ("none" if hm.nodata is None else f"{hm.nodata:g}")
          + (f" ({nodata_cells:,} cells)" if nodata_cells is not None else " (cells not counted)")),

@@ -194,10 +194,23 @@ strength_option = click.option(
 
 output_options = _compose(
     click.option("--overwrite", is_flag=True, help="Replace OUT if it exists."),
-    click.option("--co", "creation_options", multiple=True, metavar="NAME=VALUE",
+    click.option("-co", "--co", "creation_options", multiple=True, metavar="NAME=VALUE",
                  callback=_parse_creation_options,
-                 help="GeoTIFF creation option (repeatable), e.g. --co COMPRESS=LZW."),
+                 help="Creation option of OUT's GDAL driver (repeatable; -co as gdaldem), e.g. "
+                      "--co COMPRESS=LZW; one the driver does not accept is an error."),
 )
+
+format_options = _compose(
+    click.option("-of", "--format", "driver", default=None, metavar="DRIVER",
+                 help="GDAL raster driver of OUT (GTiff, PNG, JPEG, HFA, ENVI, netCDF, ... any that "
+                      "can create; as gdaldem's -of). Default: from OUT's extension (.tif, .png, .npy)."),
+    click.option("--overviews", is_flag=True,
+                 help="Add averaged overviews (2, 4, 8, ... down to 256 cells) to a GeoTIFF OUT."),
+)
+
+alpha_option = click.option(
+    "--alpha", is_flag=True,
+    help="Add an alpha band to RGB output (--color): 255 where there is data, 0 where nodata.")
 
 
 streaming_options = _compose(

@@ -289,24 +289,29 @@ def describe_light(shading: dict, azimuth: float, altitude: float) -> str:
 
 
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
-                   creation_options=None, cog: bool = False, output_type: str = "byte") -> None:
+                   creation_options=None, cog: bool = False, output_type: str = "byte",
+                   driver=None, bands: int = 1) -> None:
     """Check OUT before any work: writable folder, supported format, not IN, not clobbering.
 
     ``formats`` (extension → name) replaces the raster formats for other outputs.
     ``creation_options`` (``--co``) are tried on a GeoTIFF in memory, so an
-    option GDAL would ignore is refused now, not after the computation.
+    option GDAL would ignore is refused now, not after the computation; so is
+    an output ``driver`` (``-of``) that cannot hold ``bands`` bands of the type.
     """
     from ..errors import OutputError
-    from ..io import check_output_path
+    from ..io import check_output_format, check_output_path
 
     if output_path.exists() and input_path.exists() and output_path.resolve() == input_path.resolve():
         raise OutputError(f"{output_path} is also the input; write the result to another file")
-    check_output_path(output_path, overwrite=overwrite, formats=formats)
-    if creation_options and output_path.suffix.lower() in (".tif", ".tiff"):
+    check_output_path(output_path, overwrite=overwrite, formats=formats, driver=driver)
+    dtype = "uint8" if output_type == "byte" else "float32"
+    if cog and creation_options and output_path.suffix.lower() in (".tif", ".tiff"):
         from ..io.geotiff import check_creation_options
 
-        check_creation_options(creation_options, cog=cog,
-                               dtype="uint8" if output_type == "byte" else "float32")
+        check_creation_options(creation_options, cog=cog, dtype=dtype)
+    elif formats is None:
+        check_output_format(output_path, driver, dtype=dtype, bands=bands,
+                            creation_options=creation_options)
 
 
 def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
@@ -373,8 +378,20 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
     return plan, hm
 
 
+def _check_streamable(output: Path, driver, alpha: bool) -> None:
+    """Streaming writes a GeoTIFF: refuse ``-of`` another driver and ``--alpha`` before any tile."""
+    from ..errors import OutputError
+    from ..io import output_format
+
+    if (driver is not None and output_format(output, driver) != "GeoTIFF") or alpha:
+        what = "--alpha" if alpha else f"-of {driver}"
+        raise OutputError(f"{output}: streamed tile by tile, OUT is a GeoTIFF; {what} applies to outputs "
+                          "written whole (drop --chunks/--cog/--scheduler, or write a .tif)")
+
+
 def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
-           cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, **light):
+           cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, driver=None,
+           alpha: bool = False, overviews: bool = False, **light):
     """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
 
     ``kind``, ``ilm_params`` (an :class:`~ilmshade.params.IlmParams`) and
@@ -385,6 +402,7 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
     from ..tiled import WindowProduct, stream_raster
 
     source, tile = plan
+    _check_streamable(output, driver, alpha)
     ilm_params = (ilm_params or IlmParams()).in_cells(source.dy, source.dx)
     product = WindowProduct(kind, ilm_params, **light).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
@@ -394,5 +412,5 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
     with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
         summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
                                 creation_options=creation_options, cog=cog, overwrite=overwrite,
-                                scheduler=scheduler, progress=progress)
+                                scheduler=scheduler, progress=progress, overviews=overviews)
     return source.shape, summary

@@ -5,7 +5,9 @@ from __future__ import annotations
 import click
 
 from .options import (
+    alpha_option,
     contrast_option,
+    format_options,
     ilm_options,
     input_argument,
     light_options,
@@ -45,12 +47,14 @@ from .pipeline import (
 @terrain_options
 @output_type_option("byte")
 @output_options
+@format_options
+@alpha_option
 @streaming_options
 @quiet_option
 @reports_errors
 def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contrast, color, band,
-          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, chunks,
-          cog, scheduler, quiet):
+          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, driver,
+          overviews, alpha, chunks, cog, scheduler, quiet):
     """Shade IN so that depth shows: Lambert × ILM, written to OUT.
 
     Valleys and pits that plain hillshading lights like summits are darkened
@@ -81,7 +85,11 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
     from ..io import write_raster
 
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
-                   output_type=output_type)
+                   output_type=output_type, driver=driver, bands=(1 if color == "gray" else 3) + alpha)
+    if alpha and output_type != "byte":
+        from ..errors import OutputError
+
+        raise OutputError("--alpha needs Byte output (--output-type byte)")
     check_ilm_parameters(ilm_params)
     ramp = None if color == "gray" else resolve_color(color)
     strength = default_strength(contrast) if strength is None else strength
@@ -93,7 +101,8 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
         (rows, cols), summary = stream(
             plan, output, "shade", label="Shading tiles", output_type=output_type,
             creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, ilm_params=ilm_params, azimuth=azimuth,
+            quiet=quiet, ilm_params=ilm_params, driver=driver, alpha=alpha, overviews=overviews,
+            azimuth=azimuth,
             altitude=altitude, strength=strength, contrast=contrast, z_factor=z_factor, ramp=ramp, **shading)
         source = plan[0]
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
@@ -113,7 +122,8 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
                                       strength=strength, contrast=stretch or "none", ilm=ilm, **shading)
         kind = "rgb"
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
-                 overwrite=overwrite, creation_options=creation_options)
+                 overwrite=overwrite, creation_options=creation_options, driver=driver, alpha=alpha,
+                 overviews=overviews, world_file=True)
     say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
                f"({describe_ilm(ilm_params, hm.dy, hm.dx)}; {_darkening(stretch, contrast, strength)}; "
                f"{_light(shading, azimuth, altitude)})")

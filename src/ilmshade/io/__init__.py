@@ -8,8 +8,9 @@
   through :func:`~ilmshade.io.source.open_raster`, whole (:func:`read_heightmap`)
   or window by window (:mod:`ilmshade.tiled`).
 
-Outputs are GeoTIFF (``.tif``/``.tiff``), PNG or ``.npy``, always written
-atomically (:mod:`ilmshade.io.atomic`). Every reader checks the size in the
+Outputs are GeoTIFF (``.tif``/``.tiff``), PNG or ``.npy`` by extension, or
+any GDAL raster driver that can create (``driver=``, :mod:`ilmshade.io.formats`),
+always written atomically (:mod:`ilmshade.io.atomic`). Every reader checks the size in the
 file's header against the available memory before allocating anything
 (:mod:`ilmshade.io.limits`).
 
@@ -52,7 +53,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 __all__ = ["read_heightmap", "open_raster", "RasterSource", "write_raster", "check_output_path",
-           "check_fits_in_memory",
+           "check_fits_in_memory", "output_format", "check_output_format", "holds_float32",
            "atomic_output", "OUTPUT_FORMATS", "KINDS", "OUTPUT_TYPES"]
 
 #: Extensions read with Pillow; ``.npy`` is read with NumPy, everything else with GDAL.
@@ -67,7 +68,7 @@ KINDS = ("intensity", "rgb", "height")
 #: GeoTIFF sample types for intensity and RGB output.
 OUTPUT_TYPES = ("byte", "float32")
 
-_OUTPUT_LIST = ".tif or .tiff (GeoTIFF), .png or .npy"
+_OUTPUT_LIST = ".tif or .tiff (GeoTIFF), .png or .npy, or name a GDAL driver with -of"
 
 
 # --------------------------------------------------------------------------- reading
@@ -261,7 +262,7 @@ def _read_whole_raster(name: str, *, band, height_range, cellsize, scale) -> Hei
 
 
 def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
-                      formats: Mapping[str, str] | None = None) -> Path:
+                      formats: Mapping[str, str] | None = None, *, driver: str | None = None) -> Path:
     """Check, before any work, that ``path`` can be written.
 
     Parameters
@@ -273,6 +274,9 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     formats : dict, optional
         Accepted lower-case extensions → format name, for outputs other than
         rasters (e.g. ``{".gif": "GIF"}``); default :data:`OUTPUT_FORMATS`.
+    driver : str, optional
+        A GDAL driver (``-of``): any extension is accepted, the driver must
+        exist and make files (:func:`output_format`).
 
     Returns
     -------
@@ -300,7 +304,9 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     accepted = _OUTPUT_LIST
     if formats is not None:
         accepted = " or ".join(f"{s} ({name})" for s, name in formats.items())
-    if suffix not in (OUTPUT_FORMATS if formats is None else formats):
+    if driver is not None:
+        output_format(out, driver)
+    elif suffix not in (OUTPUT_FORMATS if formats is None else formats):
         what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
         raise OutputError(f"{out}: {what}; the output must end in {accepted}")
     if out.is_dir():
@@ -315,6 +321,85 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     if not overwrite and os.path.lexists(out):
         raise OutputError(f"{out} exists; pass --overwrite to replace it")
     return out
+
+
+def output_format(path, driver: str | None = None) -> str:
+    """What :func:`write_raster` writes at ``path``: ``"GeoTIFF"``, ``"PNG"``, ``"NumPy"`` or a GDAL driver's name.
+
+    Without ``driver``, from the extension (:data:`OUTPUT_FORMATS`); ``-of
+    GTiff`` and ``-of PNG`` are ilmshade's own GeoTIFF and PNG writers.
+
+    Examples
+    --------
+    >>> output_format("a.tif"), output_format("a.img", "hfa"), output_format("a.x", "png")
+    ('GeoTIFF', 'HFA', 'PNG')
+    """
+    if driver is None:
+        suffix = Path(os.fspath(path)).suffix.lower()
+        if suffix not in OUTPUT_FORMATS:
+            raise OutputError(f"{path}: cannot write '{suffix}' files; the output must end in {_OUTPUT_LIST}")
+        return OUTPUT_FORMATS[suffix]
+    from .formats import resolve_driver
+
+    name = resolve_driver(driver)
+    return {"GTiff": "GeoTIFF"}.get(name, name)
+
+
+def _gdal_driver(fmt: str, creation_options) -> str | None:
+    """The GDAL driver writing ``fmt`` through CreateCopy, or None for ilmshade's own writers.
+
+    PNG is written with Pillow, except with creation options, which GDAL's PNG driver checks.
+    """
+    if fmt in ("GeoTIFF", "NumPy") or (fmt == "PNG" and not creation_options):
+        return None
+    return fmt
+
+
+def check_output_format(path, driver: str | None = None, *, dtype: str = "uint8", bands: int = 1,
+                        creation_options: Mapping[str, object] | None = None) -> str:
+    """Refuse, before any work, an output its format cannot hold; returns :func:`output_format`'s name.
+
+    A GDAL driver (``-of``, or PNG with ``--co``) is tried on a small raster of
+    ``bands`` bands of ``dtype`` with the creation options
+    (:func:`ilmshade.io.formats.check_driver`); GeoTIFF creation options are
+    tried as :func:`ilmshade.io.geotiff.check_creation_options` does.
+    """
+    fmt = output_format(path, driver)
+    if fmt == "GeoTIFF":
+        if creation_options:
+            from .geotiff import check_creation_options
+
+            check_creation_options(dict(creation_options), dtype=dtype)
+        return fmt
+    if creation_options and fmt == "NumPy":
+        raise OutputError(f"{path}: creation options (--co) apply to GDAL outputs only, not .npy")
+    gdal = _gdal_driver(fmt, creation_options)
+    if gdal is not None:
+        from .formats import check_driver
+
+        check_driver(gdal, dtype=dtype, count=bands, options=creation_options,
+                     suffix=Path(os.fspath(path)).suffix, name=str(path))
+    return fmt
+
+
+def holds_float32(path, driver: str | None = None) -> bool:
+    """Whether the output at ``path`` (with ``driver``) can hold float32 values: not PNG, JPEG, ...
+
+    Examples
+    --------
+    >>> holds_float32("a.tif"), holds_float32("a.png"), holds_float32("a.jpg", "JPEG")
+    (True, False, False)
+    """
+    fmt = output_format(path, driver)
+    if fmt in ("GeoTIFF", "NumPy"):
+        return True
+    if fmt == "PNG":
+        return False
+    try:
+        check_output_format(path, driver, dtype="float32")
+    except OutputError:
+        return False
+    return True
 
 
 def _float_array(array, kind: str) -> np.ndarray:
@@ -361,15 +446,35 @@ def _height_to_uint16(name: str, z: np.ndarray):
     return gray, (lo, hi)
 
 
+def _alpha(data: np.ndarray) -> np.ndarray:
+    """The alpha band of Byte gray (rows, cols) or RGB (rows, cols, 3): 255 with data, 0 where nodata (0)."""
+    valid = data != BYTE_NODATA
+    if valid.ndim == 3:
+        valid = valid.all(axis=2)
+    return np.where(valid, np.uint8(255), np.uint8(0))
+
+
+def _world_file(image: Path, driver: str, transform, crs, *, aux: bool) -> None:
+    """The world file of a PNG or JPEG ``image`` (and with ``aux`` its CRS in ``.aux.xml``), if georeferenced."""
+    if transform is None or driver not in ("PNG", "JPEG"):
+        return
+    from .formats import write_crs_aux, write_world_file
+
+    write_world_file(image, transform)
+    if aux and crs is not None:
+        write_crs_aux(image, crs)
+
+
 def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, like: Heightmap | None = None,
                  kind: str = "intensity", output_type: str = "byte", overwrite: bool = False,
-                 creation_options: Mapping[str, object] | None = None) -> Path:
-    """Write an intensity, RGB or height raster atomically, by extension.
+                 creation_options: Mapping[str, object] | None = None, driver: str | None = None,
+                 alpha: bool = False, overviews: bool = False, world_file: bool = False) -> Path:
+    """Write an intensity, RGB or height raster atomically, by extension or GDAL driver.
 
     Parameters
     ----------
     path : str or os.PathLike
-        ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``.
+        ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``; any name with ``driver``.
     array : ndarray or Heightmap
         ``kind="intensity"``: 2-D floats in [0, 1], NaN = nodata.
         ``kind="rgb"``: (rows, cols, 3) floats in [0, 1], NaN = nodata.
@@ -392,9 +497,26 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
     overwrite : bool
         Replace an existing file.
     creation_options : dict, optional
-        GeoTIFF creation options (``--co NAME=VALUE``), overriding the
-        defaults TILED=YES, COMPRESS=DEFLATE (ZLEVEL=1 with PREDICTOR=2 for
-        Byte, 3 for float32), BIGTIFF=IF_SAFER, NUM_THREADS=ALL_CPUS.
+        Creation options (``--co NAME=VALUE``) of the GDAL driver. For
+        GeoTIFF they override the defaults TILED=YES, COMPRESS=DEFLATE
+        (ZLEVEL=1 with PREDICTOR=2 for Byte, 3 for float32),
+        BIGTIFF=IF_SAFER, NUM_THREADS=ALL_CPUS; a PNG with creation options
+        is written by GDAL's PNG driver.
+    driver : str, optional
+        A GDAL raster driver that can create (``-of``: ``"JPEG"``, ``"HFA"``,
+        ``"ENVI"``, ...); default from the extension. ``"GTiff"`` and
+        ``"PNG"`` are the GeoTIFF and PNG writers.
+    alpha : bool
+        Add an alpha band (255 with data, 0 nodata) to intensity or RGB Byte output.
+    overviews : bool
+        Add averaged overviews to GeoTIFF output.
+
+    world_file : bool
+        PNG and JPEG outputs of a georeferenced ``like`` get an ESRI world
+        file (``.pgw``, ``.jgw``) and, with a CRS, an ``.aux.xml`` holding it,
+        written and published with the image (``ilm``, ``shade`` and
+        ``hillshade`` ask for them; GDAL's JPEG driver writes its
+        ``.aux.xml`` anyway).
 
     Returns
     -------
@@ -417,8 +539,8 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
     ...     np.load(out).dtype
     dtype('float32')
     """
-    out = check_output_path(path, overwrite)
-    fmt = OUTPUT_FORMATS[out.suffix.lower()]
+    out = check_output_path(path, overwrite, driver=driver)
+    fmt = output_format(out, driver)
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}")
     if output_type not in OUTPUT_TYPES:
@@ -433,20 +555,28 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
     encoded = arr.dtype == np.uint8 and kind != "height"  # bytes 1..255 with 0 = nodata
     if like is not None and like.shape != arr.shape[:2]:
         raise ValueError(f"array of shape {arr.shape[:2]} does not match like's shape {like.shape}")
-    if creation_options and fmt != "GeoTIFF":
-        raise OutputError(f"{out}: creation options (--co) apply to GeoTIFF output only")
+    if creation_options and fmt == "NumPy":
+        raise OutputError(f"{out}: creation options (--co) apply to GDAL outputs only, not .npy")
     if fmt == "PNG" and output_type == "float32" and kind != "height":
-        raise OutputError(f"{out}: PNG output is 8-bit; write a .tif or .npy for float32 values")
+        raise OutputError(f"{out}: PNG output is 8-bit; use --output-type byte, or write a .tif or .npy "
+                          "for float32 values")
+    if alpha and (kind == "height" or output_type != "byte" or fmt == "NumPy"):
+        raise OutputError(f"{out}: --alpha applies to Byte intensity or RGB output in a raster format")
+    if overviews and fmt != "GeoTIFF":
+        raise OutputError(f"{out}: --overviews applies to GeoTIFF output only")
     name = str(out)
     if like is not None and any(like.flipped):
         # Heights are north-up inside the library; the output goes back onto the input's own
         # grid (south-up and/or mirrored), so it overlays the input pixel for pixel.
         arr = np.ascontiguousarray(flip_grid(arr, like.flipped))
 
-    if fmt == "GeoTIFF":
+    transform = like.file_transform if like is not None else None
+    crs = like.crs if like is not None else None
+    gdal = _gdal_driver(fmt, creation_options)
+    if fmt == "GeoTIFF" or gdal is not None:
         from . import geotiff
 
-        options = geotiff.creation_options(creation_options)
+        options = geotiff.creation_options(creation_options) if fmt == "GeoTIFF" else creation_options
         rgb = kind == "rgb"
         if kind == "height":
             nodata = _height_nodata(like)
@@ -459,15 +589,26 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data = arr if encoded else intensity_to_byte(arr)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "uint8", BYTE_NODATA
+            if alpha:
+                bands.append(_alpha(data))
         else:
             data = byte_to_intensity(arr) if encoded else arr.astype(np.float32, copy=False)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "float32", math.nan
-        transform = like.file_transform if like is not None else None
-        crs = like.crs if like is not None else None
         with atomic_output(out, overwrite=overwrite) as tmp:
-            geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
-                          rgb=rgb, options=options, final_name=name)
+            if gdal is None:
+                geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
+                              rgb=rgb, options=options, final_name=name, alpha=alpha,
+                              overviews=overviews)
+            else:
+                from . import formats
+
+                colors = ["red", "green", "blue"] if rgb else ["gray"]
+                formats.write(tmp, bands, dtype=dtype, nodata=None if alpha else nodata,
+                              transform=transform, crs=crs, colorinterp=colors + ["alpha"] * alpha,
+                              driver=gdal, options=options, final_name=name)
+                if world_file:
+                    _world_file(tmp, gdal, transform, crs, aux=False)
     elif fmt == "PNG":
         from . import png
 
@@ -476,8 +617,12 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data, height_range = _height_to_uint16(name, arr)
         else:
             data = arr if encoded else intensity_to_byte(arr)
+            if alpha:
+                data = np.dstack([data, _alpha(data)])
         with atomic_output(out, overwrite=overwrite) as tmp:
             png.write(tmp, data, height_range=height_range)
+            if world_file:
+                _world_file(tmp, "PNG", transform, crs, aux=True)
     else:
         from . import npy
 

@@ -240,11 +240,51 @@ def _sidecars(name) -> list[Path]:
     return [Path(str(name) + s) for s in SIDECAR_SUFFIXES]
 
 
+#: ``.STEM.ilmshade-PID-HOST-XXXXXXXX``: the part every file written for one output shares.
+_TEMP_BASE = re.compile(r"(?P<base>\..*\.ilmshade-[1-9][0-9]*-[0-9a-f]{6}-[a-z0-9_]{8})(?P<rest>\..*)?")
+
+
+def _companions(tmp: Path) -> list[tuple[Path, str]]:
+    """Files written beside ``tmp`` under its temporary name with another suffix, and that suffix.
+
+    A driver's own side files that replace the suffix or add one (ENVI's
+    ``.hdr``, ASCII grid's ``.prj``, a world file ``.pgw``), besides the GDAL
+    side files of :data:`SIDECAR_SUFFIXES`: e.g. ``(.../.out.ilmshade-…-k2j4x9qa.tmp.hdr, ".hdr")``.
+    The name is unique to this output (its random part), so nothing else matches.
+    """
+    match = _TEMP_BASE.fullmatch(tmp.name)
+    if match is None:
+        return []
+    base = match["base"]
+    own = {tmp.name, *(side.name for side in _sidecars(tmp))}
+    try:
+        names = os.listdir(tmp.parent)
+    except OSError:
+        return []
+    found = []
+    for name in names:
+        if name in own or not name.startswith(base + "."):
+            continue
+        rest = name[len(base):]
+        rest = rest[len(".tmp"):] if rest.startswith(".tmp.") else rest
+        if rest.startswith(".tiles"):  # the streamed COG's intermediate: never published
+            continue
+        found.append((tmp.parent / name, rest))
+    return found
+
+
+#: World files of an image suffix: an older output's is removed when the new one comes without.
+WORLD_FILE_SUFFIXES = {".png": (".pgw", ".pngw", ".wld"), ".jpg": (".jgw", ".jpgw", ".wld"),
+                       ".jpeg": (".jgw", ".jpegw", ".wld")}
+
+
 def _discard(tmp: Path) -> None:
-    """Remove a temporary output and the side files GDAL may have written beside it."""
+    """Remove a temporary output and the side files GDAL (or the writer) wrote beside it."""
     _remove(tmp)
     for side in _sidecars(tmp):
         _remove(side)
+    for companion, _ in _companions(tmp):
+        _remove(companion)
 
 
 def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool) -> None:
@@ -254,6 +294,7 @@ def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool) -> None:
     (GDAL would apply its nodata, scale, statistics or mask to the new data),
     so after the rename each is replaced by the new file's own or removed.
     """
+    companions = _companions(tmp)  # before the rename, which takes tmp's own name away
     _publish(tmp, path, overwrite)
     PUBLISHED.append(path)
     for side_tmp, side_final in zip(_sidecars(tmp), _sidecars(path)):
@@ -261,6 +302,15 @@ def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool) -> None:
             os.replace(side_tmp, side_final)
         else:
             _remove(side_final)
+    published = set()
+    for companion, suffix in companions:
+        final = path.with_name(path.stem + suffix)
+        os.replace(companion, final)
+        published.add(final)
+    for suffix in WORLD_FILE_SUFFIXES.get(path.suffix.lower(), ()):
+        older = path.with_suffix(suffix)
+        if older not in published:
+            _remove(older)
 
 
 def _disk_error(path: Path, err: OSError) -> OutputError:
@@ -294,8 +344,10 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
         An empty temporary file in the destination folder, named
         ``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp.SUFFIX``. Write the output
         there (replacing it is fine). GDAL side files written beside it
-        (``.aux.xml``, ``.msk``, ``.ovr``) are moved along with it; those of
-        an older file at ``path`` are removed.
+        (``.aux.xml``, ``.msk``, ``.ovr``) and any file named like it with
+        another suffix (ENVI's ``.hdr``, a world file ``.pgw``) are moved
+        along with it; the GDAL side files and world files of an older file
+        at ``path`` are removed.
 
     Raises
     ------

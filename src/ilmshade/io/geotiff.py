@@ -612,8 +612,12 @@ def _gtiff_options(options, dtype, rgb: bool) -> dict:
 
 
 def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, options=None,
-          final_name=None) -> None:
-    """Write 2-D arrays as the bands of a GeoTIFF at ``path`` (driver GTiff, always)."""
+          final_name=None, alpha=False, overviews=False) -> None:
+    """Write 2-D arrays as the bands of a GeoTIFF at ``path`` (driver GTiff, always).
+
+    ``alpha``: the last band is an alpha band (colour interpretation alpha).
+    ``overviews``: add averaged overviews (:func:`add_overviews`).
+    """
     rows, cols = bands[0].shape
     opts = _gtiff_options(options, dtype, rgb)
     name = final_name or str(path)
@@ -623,12 +627,51 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
             with _libtiff_printing(), rasterio.Env(**GDAL_ENV), _refusing_bad_options(name), rasterio.open(
                     path, "w", driver="GTiff", width=cols, height=rows, count=len(bands),
                     dtype=dtype, nodata=nodata, crs=crs, transform=transform, **opts) as dst:
-                if rgb:
-                    dst.colorinterp = _RGB
+                if rgb or alpha:
+                    dst.colorinterp = ((_RGB if rgb else (ColorInterp.gray,))
+                                       + ((ColorInterp.alpha,) if alpha else ()))
                 _write_bands(dst, bands)
     except _GDAL_ERRORS as err:
         raise OutputError(f"{name}: GDAL cannot write it ({_printed_detail() or _one_line(err)})") from None
+    if overviews:
+        add_overviews(path, final_name=name)
     verify(path, final_name=name)
+
+
+#: Overviews stop at the first level whose longer side is at most this many cells.
+OVERVIEW_SMALLEST = 256
+
+
+def overview_factors(rows: int, cols: int) -> list[int]:
+    """Overview levels 2, 4, 8, ... until the longer side is at most 256 cells (at least one level).
+
+    Examples
+    --------
+    >>> overview_factors(1000, 600), overview_factors(100, 100), overview_factors(1, 1)
+    ([2, 4], [2], [])
+    """
+    side = max(rows, cols)
+    factors = [2] if side >= 2 else []
+    while factors and -(-side // factors[-1]) > OVERVIEW_SMALLEST:
+        factors.append(factors[-1] * 2)
+    return factors
+
+
+def add_overviews(path, *, final_name=None) -> None:
+    """Add averaged internal overviews (:func:`overview_factors`) to the GeoTIFF at ``path``."""
+    from rasterio.enums import Resampling
+
+    name = final_name or str(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            with _libtiff_printing(), rasterio.Env(**GDAL_ENV), rasterio.open(path, "r+") as dst:
+                factors = overview_factors(dst.height, dst.width)
+                if factors:
+                    dst.build_overviews(factors, Resampling.average)
+                    dst.update_tags(ns="rio_overview", resampling="average")
+    except _GDAL_ERRORS as err:
+        raise OutputError(f"{name}: GDAL cannot add overviews ({_printed_detail() or _one_line(err)})") from None
 
 
 #: Side of the internal tiles of streamed GeoTIFFs unless ``--co BLOCKXSIZE/BLOCKYSIZE`` say otherwise.

@@ -247,7 +247,7 @@ def _tile_shape(chunks: int, block) -> tuple[int, int]:
 def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                   chunks: int = DEFAULT_CHUNKS, output_type: str = "byte", creation_options=None,
                   cog: bool = False, overwrite: bool = False, scheduler: str | None = None,
-                  threads: int | None = None, progress=None) -> StreamSummary:
+                  threads: int | None = None, progress=None, overviews: bool = False) -> StreamSummary:
     """Compute ``product`` over a raster tile by tile and write it into a GeoTIFF as tiles finish.
 
     Each tile reads its window with a halo of ``product.halo`` cells, so the
@@ -280,6 +280,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     scheduler, threads
         Where the tiles run (see :func:`open_runner`).
     progress : callable(done_tiles, total_tiles), optional
+    overviews : bool
+        Add averaged overviews (``--overviews``; a COG has them anyway).
 
     Returns
     -------
@@ -353,6 +355,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                 if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes
                     geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
                 else:
+                    if overviews:
+                        geotiff.add_overviews(tmp, final_name=str(out))
                     geotiff.verify(tmp, final_name=str(out))
             finally:
                 if cog:
