@@ -150,3 +150,39 @@ def test_the_auto_reach_is_ten_cells_held_within_10_m_and_1_km():
 def test_bad_contrasts_are_refused_by_name(bad, match):
     with pytest.raises(ValueError, match=match):
         check_contrast(bad)
+
+
+def _geographic(tmp_path):
+    """5' cells from 60°N to 50°N: dx 4.6..6.0 km, dy 9.3 km, so 100 km is 14 cells north, 13 south."""
+    z = mountains_and_valleys(120, seed=5).z.astype(np.float32)
+    path = tmp_path / "geo.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=120, height=120, count=1, dtype="float32",
+                       crs="EPSG:4326", transform=Affine(1 / 12, 0, 10.0, 0, -1 / 12, 60.0),
+                       nodata=-9999.0) as dst:
+        dst.write(z, 1)
+    return path
+
+
+def test_a_ground_reach_is_the_same_ground_on_every_row_of_a_geographic_raster(tmp_path):
+    hm = ilmshade.read_heightmap(_geographic(tmp_path))
+    bands = ilmshade.IlmParams(levels="100km").row_bands(hm.dy, hm.dx)
+    assert [p.levels for _, _, p in bands] == [14, 13]  # more cells where dx is smaller (north)
+    got = ilmshade.intensity_level_map(hm, levels="100km")
+    for start, stop, params in bands:  # each band as if the whole raster had its levels
+        np.testing.assert_array_equal(got[start:stop], ilmshade.intensity_level_map(hm, params=params)[start:stop])
+    np.testing.assert_allclose(ilmshade.intensity_level_map(hm, levels="100km", backend="numpy"), got, atol=1e-5)
+    lazy = ilmshade.intensity_level_map(da.from_array(hm.z, chunks=(17, 23)), cellsize=(hm.dy, hm.dx),
+                                        levels="100km")
+    np.testing.assert_array_equal(lazy.compute(), got)
+
+
+def test_a_streamed_ground_reach_equals_in_memory_on_a_geographic_raster(tmp_path):
+    dem = _geographic(tmp_path)
+    runner = CliRunner()
+    args = ["shade", str(dem), "-L", "100km"]
+    whole = runner.invoke(main, [*args[:2], str(tmp_path / "whole.tif"), *args[2:]])
+    tiled = runner.invoke(main, [*args[:2], str(tmp_path / "tiled.tif"), *args[2:], "--chunks", "32"])
+    assert whole.exit_code == 0 and tiled.exit_code == 0, whole.output + tiled.output
+    assert "L=13..14 (100km:" in whole.output
+    with rasterio.open(tmp_path / "whole.tif") as a, rasterio.open(tmp_path / "tiled.tif") as b:
+        np.testing.assert_array_equal(a.read(), b.read())

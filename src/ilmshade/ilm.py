@@ -19,7 +19,7 @@ import numpy as np
 
 from .arrays import refuse_lazy
 from .kernels import Mode
-from .kernels.driver import BACKENDS, RayPlan, check_backend, run_plan  # noqa: F401  (re-exported)
+from .kernels.driver import BACKENDS, RayPlan, check_backend, run_bands, run_plan  # noqa: F401  (re-exported)
 from .params import ILM_PARAMETERS, IlmParams, resolve_params  # noqa: F401  (re-exported)
 from .rays import (  # noqa: F401  (re-exported: the ILM's parameters and their checks)
     DIRECTION_STEPS,
@@ -65,7 +65,7 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
         scales (e.g. ``(5, 20, 80)``) give the multi-scale ILM, the mean of the
         ILMs of every scale (see :func:`ray_plan`). A reach in ground units
         (``"30m"``, ``"2km"``, ``"10m,40m,160m"``, or ``"auto"``) becomes
-        levels from the cell size (:meth:`IlmParams.in_cells`).
+        levels from each row's cell size (:meth:`IlmParams.row_bands`).
     weights : str or sequence of float
         ``"uniform"`` (default, the paper's), ``"linear"``, ``"inverse"``, or
         L positive numbers summing to 1 (see :func:`resolve_weights`).
@@ -117,17 +117,19 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     refuse_lazy(z, "intensity_level_map")
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
-    if params.ground:  # a reach in ground units: the cell size says how many levels
+    if params.ground:  # a reach in ground units: each row's cell size says how many levels
         params.validate()
         check_backend(backend)
+        if skip not in ("auto", True, False):
+            raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
         heights, dy, dx = as_grid(z, cellsize, z_factor)
-        params = params.in_cells(dy, dx)
-        plan = params.plan(shape=heights.shape)
-    else:
-        # The plan first (it validates every parameter, cheaply for any L), cut to the grid's shape.
-        plan = params.plan(shape=np.shape(z.z if isinstance(z, Heightmap) else z))
-        check_backend(backend)
-        heights, dy, dx = as_grid(z, cellsize, z_factor)
+        bands = [(a, b, p.plan(shape=heights.shape)) for a, b, p in params.row_bands(dy, dx)]
+        return run_bands(heights, bands, dy, dx, RULE_MODES[params.rule], backend=backend, skip=skip,
+                         progress=progress)
+    # The plan first (it validates every parameter, cheaply for any L), cut to the grid's shape.
+    plan = params.plan(shape=np.shape(z.z if isinstance(z, Heightmap) else z))
+    check_backend(backend)
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
     if skip not in ("auto", True, False):
         raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,

@@ -45,8 +45,8 @@ class IlmParams:
         L, the steps looked out (default 5), or several scales (``(5, 20, 80)``
         or ``"5,20,80"``); or a reach in ground units, ``"30m"``, ``"2km"``,
         ``"10m,40m,160m"``, or ``"auto"`` (ten cells, held within 10 m and
-        1 km of ground), turned into cells by :meth:`in_cells` with the
-        raster's cell size (:func:`ilmshade.rays.levels_in_cells`).
+        1 km of ground), turned into cells row by row from each row's cell
+        size by :meth:`row_bands` (:func:`ilmshade.rays.levels_in_cells`).
     weights : str or tuple of float
         ``"uniform"`` (default), ``"linear"``, ``"inverse"`` or L weights.
     rule : {"height", "angle"}
@@ -100,8 +100,9 @@ class IlmParams:
         """These parameters with a ground reach turned into levels for cells of ``dy`` × ``dx``.
 
         ``dy``, ``dx``: the raster's cell sizes (numbers, or one per row). One
-        cell size stands for the raster (:func:`ilmshade.rays.representative_cell`).
-        Unchanged where ``levels`` are cells already.
+        cell size stands for the raster (:func:`ilmshade.rays.representative_cell`,
+        its middle rows'): what ``ilmshade info`` reports; the ILM itself takes
+        each row's (:meth:`row_bands`). Unchanged where ``levels`` are cells already.
 
         Examples
         --------
@@ -116,6 +117,50 @@ class IlmParams:
 
         cell = representative_cell(np.atleast_1d(dy), np.atleast_1d(dx))
         return self.replace(levels=levels_in_cells(self.levels, cell))
+
+    def row_bands(self, dy, dx) -> list[tuple[int, int, IlmParams]]:
+        """``(first row, row after the last, parameters in cells)`` of each band of rows sharing levels.
+
+        A ground reach becomes levels row by row, from each row's own cell size
+        (``(dy + dx) / 2``): on a geographic raster, whose dx shrinks towards
+        the pole, the same ground reach is more cells far north. Consecutive
+        rows with the same levels form one band; a projected raster (or levels
+        in cells) is one band.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> dx = np.array([30.0, 30.0, 20.0, 20.0, 20.0])
+        >>> [(a, b, p.levels) for a, b, p in IlmParams(levels="300m").row_bands(np.full(5, 30.0), dx)]
+        [(0, 2, 10), (2, 5, 12)]
+        """
+        import numpy as np
+
+        from .rays import levels_in_cells
+
+        dy, dx = np.atleast_1d(np.asarray(dy, dtype=np.float64)), np.atleast_1d(np.asarray(dx, dtype=np.float64))
+        rows = max(dy.size, dx.size)
+        if not self.ground:
+            return [(0, rows, self)]
+        cells = np.broadcast_to((dy + dx) / 2.0, (rows,))
+        levels_of: dict[float, Any] = {}
+        bands: list[tuple[int, int, IlmParams]] = []
+        for row, cell in enumerate(cells.tolist()):
+            if cell not in levels_of:
+                levels_of[cell] = levels_in_cells(self.levels, cell)
+            levels = levels_of[cell]
+            if bands and bands[-1][2].levels == levels:
+                bands[-1] = (bands[-1][0], row + 1, bands[-1][2])
+            else:
+                bands.append((row, row + 1, self.replace(levels=levels)))
+        return bands
+
+    def widest(self, dy, dx) -> IlmParams:
+        """The parameters of the band of rows that looks farthest (:meth:`row_bands`): the tiles' halo."""
+        from .rays import resolve_levels
+
+        bands = self.row_bands(dy, dx)
+        return max((p for _, _, p in bands), key=lambda p: resolve_levels(p.levels)[-1])
 
     def validate(self) -> IlmParams:
         """Check every parameter without laying out the rays (cheap for any L); returns self.

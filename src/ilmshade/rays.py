@@ -308,11 +308,11 @@ def levels_in_cells(levels, cell: float):
 
 
 def representative_cell(dy, dx) -> float:
-    """One cell size for a ground reach: the median over rows of (dy + dx) / 2.
+    """One cell size that stands for a raster: the median over rows of (dy + dx) / 2.
 
-    Geographic rasters have a dx per row; their reach in cells is the middle
-    rows', so a reach is exact there and off by the change of dx towards the
-    top and bottom rows.
+    What a reach is "in cells" for a whole raster (``ilmshade info``, the
+    result lines); the ILM itself turns a reach into levels row by row
+    (:meth:`ilmshade.params.IlmParams.row_bands`).
     """
     dy, dx = np.asarray(dy, dtype=np.float64), np.asarray(dx, dtype=np.float64)
     return float(np.median((dy + dx) / 2.0))

@@ -244,19 +244,27 @@ def describe_ilm(asked, dy, dx) -> str:
     """The ILM's parameters for a result line, a ground reach with the levels it became.
 
     ``asked``: the :class:`~ilmshade.params.IlmParams` from the options;
-    ``dy``, ``dx``: the raster's cell sizes (metres, or the CRS's unit). E.g. ``D=8, L=10 (auto: 10 m), rule angle``.
+    ``dy``, ``dx``: the raster's cell sizes (metres, or the CRS's unit). E.g.
+    ``D=8, L=10 (auto: 10 m), rule angle``; a geographic raster whose rows
+    need different levels for the same reach, ``L=10..12 (1km: 1e+03 m)``.
     """
-    resolved = asked.in_cells(dy, dx)
+    bands = asked.row_bands(dy, dx)
+    resolved = bands[0][2]
     text = resolved.describe()
     if asked.ground:
-        from ..rays import representative_cell
+        import numpy as np
 
-        cell = representative_cell(dy, dx)
-        scales = resolved.levels if isinstance(resolved.levels, tuple) else (resolved.levels,)
-        ground = ",".join(f"{level * cell:.3g}" for level in scales)
+        from ..rays import resolve_levels
+
         how = "auto" if str(asked.levels).strip().lower() == "auto" else str(asked.levels).replace(" ", "")
-        text = text.replace(f"L={_levels_text(resolved.levels)}",
-                            f"L={_levels_text(resolved.levels)} ({how}: {ground} m)", 1)
+        first = _levels_text(resolved.levels)
+        shown = sorted({_levels_text(p.levels) for _, _, p in bands}, key=lambda t: resolve_levels(t)[-1])
+        levels = shown[0] if len(shown) == 1 else f"{shown[0]}..{shown[-1]}"
+        middle = bands[len(bands) // 2][2]  # the rows in the middle, as info reports
+        scales = resolve_levels(middle.levels)
+        cell = float(np.median((np.asarray(dy) + np.asarray(dx)) / 2.0))
+        ground = ",".join(f"{level * cell:.3g}" for level in scales)
+        text = text.replace(f"L={first}", f"L={levels} ({how}: {ground} m)", 1)
     return text
 
 
@@ -403,8 +411,7 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
 
     source, tile = plan
     _check_streamable(output, driver, alpha)
-    ilm_params = (ilm_params or IlmParams()).in_cells(source.dy, source.dx)
-    product = WindowProduct(kind, ilm_params, **light).validate()
+    product = WindowProduct(kind, ilm_params or IlmParams(), **light).for_raster(source.dy, source.dx).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
         from ..tiled import fitting_chunks
 

@@ -119,6 +119,42 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend:
     return out
 
 
+def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = "numba", skip=False,
+              progress=None) -> np.ndarray:
+    """:func:`run_plan` where bands of rows have plans of their own: ``bands`` of ``(start, stop, plan)``.
+
+    Each band's rows are computed with its plan over the whole grid (so a ray
+    reads the rows above and below the band as it would without bands) and
+    copied into one result. One band is :func:`run_plan` itself.
+    """
+    if len(bands) == 1:
+        return run_plan(heights, bands[0][2], dy, dx, mode, backend=backend, skip=skip, progress=progress)
+    rows = heights.shape[0]
+    out = np.empty(heights.shape, dtype=np.float32)
+    for start, stop, plan in bands:
+        if backend == "numpy":
+            from .reference import rays_reference
+
+            # Rows beyond the reach are never read: the band with its reach above and below.
+            top, bottom = max(0, start - plan.reach), min(rows, stop + plan.reach)
+            part = rays_reference(heights[top:bottom], plan.row_off, plan.col_off, plan.weights, dy[top:bottom],
+                                  dx[top:bottom], Mode(mode))
+            out[start:stop] = part[start - top:stop - top]
+            continue
+        from .jit import threads_for
+
+        with threads_for(kernel_work(heights[start:stop], plan)):
+            run, whole = kernel_call(heights, plan, dy, dx, mode, skip)
+            block = stop - start if progress is None else PROGRESS_BLOCK_ROWS
+            for first in range(start, stop, block):
+                last = min(stop, first + block)
+                run(first, last)
+                if progress is not None:
+                    progress(last, rows)
+        out[start:stop] = whole[start:stop]
+    return out
+
+
 def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
     """Inner-loop steps of the kernel: cells × directions × samples."""
     return heights.size * plan.directions * plan.samples

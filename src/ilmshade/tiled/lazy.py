@@ -341,8 +341,7 @@ def apply(z, cellsize, product: WindowProduct):
     """
     product.validate()
     grid = _LazyGrid.of(z, cellsize)
-    if product.ilm.ground:  # a reach in ground units: levels from the whole grid's cell size
-        product = dataclasses.replace(product, ilm=product.ilm.in_cells(grid.dy, grid.dx))
+    product = product.for_raster(grid.dy, grid.dx)  # a ground reach: the halo of its farthest rows
     if product.needs_height_range:
         height_range = grid.height_range()
         if height_range is not None:

@@ -101,6 +101,7 @@ class WindowProduct:
     ramp: Any = None
     horizon: tuple = (16, 10, "every")
     contrast: Any = "none"
+    widest: IlmParams | None = None  # a ground reach's farthest-looking levels on the raster (for_raster)
     mode: str = "single"
     algorithm: str = "horn"
     edges: str = "compute"
@@ -135,7 +136,24 @@ class WindowProduct:
             return max(1, horizon_module.horizon_plan(directions, radius, **options).reach)
         if self.kind in ("lambert", "lambert_bytes") or (self.kind == "shade" and self.strength == 0.0):
             return 1
-        return max(1, self.ilm.plan(shape=shape).reach)
+        params = self.ilm
+        if params.ground:  # the rows that look farthest, on the raster this product runs over
+            if self.widest is None:
+                raise ValueError("a reach in ground units needs the raster's cell sizes for the tiles' halo: "
+                                 "use WindowProduct.for_raster(dy, dx)")
+            params = self.widest
+        return max(1, params.plan(shape=shape).reach)
+
+    def for_raster(self, dy, dx) -> WindowProduct:
+        """This product on a raster of these per-row cell sizes: a ground reach's widest levels, for the halo.
+
+        Every window still turns the reach into levels row by row from its own
+        rows' cell sizes (:meth:`IlmParams.row_bands`), as the whole raster in
+        memory does, so tiles equal it; the halo must hold the farthest rows'.
+        """
+        if not self.ilm.ground:
+            return self
+        return dataclasses.replace(self, widest=self.ilm.widest(dy, dx))
 
     @property
     def _horizon_arguments(self) -> tuple[Any, Any, dict[str, Any]]:

@@ -10,7 +10,6 @@ the raster's size. This is what ``ilmshade ilm|shade --chunks N`` runs.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import math
 import os
 import time
@@ -306,8 +305,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     user_options = geotiff.creation_options(creation_options)  # refuses bad --co before any work
     block = geotiff.stream_block_shape(creation_options, int(chunks))
     tile_shape = _tile_shape(int(chunks), block)
-    if product.ilm.ground:  # a reach in ground units: levels from the whole raster's cell size
-        product = dataclasses.replace(product, ilm=product.ilm.in_cells(source.dy, source.dx))
+    product = product.for_raster(source.dy, source.dx)  # a ground reach: the halo of its farthest rows
     product.validate()
     halo = product.halo_for(source.shape)
     tiles = plan_tiles(source.shape, tile_shape, halo)
