@@ -201,7 +201,7 @@ def test_help_has_examples_and_the_viewer_keys():
 
     for line in keys_help().splitlines():
         assert line.strip() in text  # the help lists exactly the bindings the viewer has
-    assert len(KEYS) == 12 and "Esc" in text and "left drag" in text
+    assert len(KEYS) == 13 and "Esc" in text and "left drag" in text
     assert "figure 4" in run("demo", "--help").output
 
 

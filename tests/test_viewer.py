@@ -207,3 +207,128 @@ def test_every_key_has_an_action():
     names = [action for _, action, _ in KEYS]
     assert len(set(names)) == len(names)
     assert all(hasattr(TerrainViewer, "_" + action) for action in names)
+
+
+# --- Z / X keep the terrain framed; R resets everything; H shows the keys; the docs' table ----------
+
+def raised_terrain(n=40, base=500.0):
+    """A terrain on a base of ``base`` metres, as real DEMs are (Z used to lift it out of the view)."""
+    from ilmshade.terrain import Heightmap
+
+    return Heightmap.from_array(mountains_and_valleys(n).z + base, cellsize=30.0)
+
+
+def steady(view):
+    """Fix the on-screen line (it shows the frame time), so that pictures compare pixel for pixel."""
+    view.status_line = lambda: "ILM test"
+    return view
+
+
+def edges(picture, overlay):
+    """The picture's border pixels, less those under the on-screen line (drawn 8 pixels in)."""
+    h, w = picture.shape[:2]
+    border = np.zeros((h, w), bool)
+    border[[0, -1]] = border[:, [0, -1]] = True
+    border[8:8 + overlay.size[1], 8:8 + overlay.size[0]] = False
+    return picture[border].astype(int)
+
+
+def test_z_keeps_the_terrain_in_the_view():
+    require_viewer()
+    wnd = headless_window()
+    view = TerrainViewer(wnd, raised_terrain(), ViewerSettings(ilm_params=IlmParams(levels=2)))
+    try:
+        aspect = SIZE[0] / SIZE[1]
+        first = view.camera
+        sky = np.array([round(255 * c) for c in BACKGROUND])
+        for presses in range(1, 11):
+            view.act("z_up")
+            view.wait(timeout=60)
+            geometry = view.scene.geometry
+            assert geometry.z_factor == pytest.approx(1.25 ** presses)
+            # The terrain's projected bounding box is inside the picture (and still fills much of it).
+            ndc = view.camera.project(geometry.framing_points(), aspect)
+            low, high = ndc[:, :2].min(axis=0), ndc[:, :2].max(axis=0)
+            assert np.all(low >= -1.0) and np.all(high <= 1.0), presses
+            assert np.max(high - low) > 1.0
+            assert np.all(np.abs(ndc[:, 2]) <= 1.0)  # between the clip planes
+            picture = frame(view)
+        assert np.all(np.abs(edges(picture, view.overlay) - sky) <= 1)  # sky all round: nothing cut off
+        assert np.any(np.abs(picture[SIZE[1] // 2].astype(int) - sky) > 2)  # the terrain in the middle
+        for _ in range(10):
+            view.act("z_down")
+        view.wait(timeout=60)
+        assert view.settings.z_factor == pytest.approx(1.0)
+        assert view.camera.target == pytest.approx(first.target)
+        assert view.camera.distance == pytest.approx(first.distance)
+    finally:
+        view.release()
+        wnd.destroy()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_r_gives_back_the_first_picture(seed):
+    require_viewer()
+    wnd = headless_window()
+    settings = ViewerSettings(ilm_params=IlmParams(levels=2), contrast="auto")
+    view = steady(TerrainViewer(wnd, raised_terrain(32), settings))
+    try:
+        frame(view)
+        first = frame(view)
+        first_settings, first_camera = view.settings, view.camera
+        rng = np.random.default_rng(seed)
+        actions = [action for _, action, _ in KEYS if action != "reset_view"]
+        for step in range(25):
+            view.act(actions[rng.integers(len(actions))])
+            if step % 5 == 0:
+                view.camera = view.camera.orbit(float(rng.uniform(-90, 90)), -10).zoom(0.7).pan(0.1, 0)
+                frame(view)
+            if step == 12:
+                view.wait(timeout=60)
+        view.act("z_up")  # a job is running when R is pressed (seed 0..2 all end so)
+        changed = frame(view)
+        assert not np.array_equal(changed, first)
+        view.act("reset_view")
+        view.wait(timeout=60)
+        assert view.settings == first_settings and view.camera == first_camera
+        assert view.camera.scene_radius == first_camera.scene_radius and not view.show_help
+        frame(view)
+        assert np.array_equal(frame(view), first)
+    finally:
+        view.release()
+        wnd.destroy()
+
+
+def test_h_shows_and_hides_the_keys(viewer):
+    steady(viewer)
+    frame(viewer)
+    plain = frame(viewer)
+    viewer.act("toggle_help")
+    assert viewer.show_help
+    helped = frame(viewer)
+    text = viewer.help_overlay.text
+    assert text == viewer_module.help_text()
+    assert len(text.splitlines()) == len(KEYS) + 2 and "Esc\tquit" in text
+    for key, _, _ in KEYS:
+        assert any(line.split("\t")[0] in (key, key.title()) for line in text.splitlines())
+    assert all(ord(ch) < 128 or ch == "°" for ch in text)  # what Pillow's default font can draw
+    assert viewer.help_overlay.size[1] > 5 * viewer.overlay.size[1]  # several lines
+    assert not np.array_equal(helped, plain)
+    viewer.act("toggle_help")
+    assert not viewer.show_help and np.array_equal(frame(viewer), plain)
+
+
+def test_the_docs_key_table_is_keys():
+    from pathlib import Path
+
+    from ilmshade.render3d.viewer import KEY_LABELS
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "rendering.md").read_text(encoding="utf-8")
+    lines = text.splitlines()
+    start = lines.index("| key | does |")
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append(tuple(cell.strip() for cell in line.strip().strip("|").split("|")))
+    assert rows == [(KEY_LABELS.get(key, key), text) for key, _, text in KEYS] + [("Esc", "quit")]

@@ -32,7 +32,8 @@ Keys:
   L   ILM levels L + 1, every scale (recomputed in the background)
   K   ILM levels L − 1, every scale, at least 1
   C   colour: gray ↔ hypsometric
-  R   back to the first view
+  R   reset: the first z_factor, ILM parameters, light, ILM on/off, colour and camera
+  H   show / hide this list of keys over the view
   Esc quit
 
 D, L and z_factor changes recompute the ILM in a background thread: the

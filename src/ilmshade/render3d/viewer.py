@@ -36,8 +36,8 @@ from .scene import BACKGROUND, Shading, TerrainScene, load_program
 if TYPE_CHECKING:
     import moderngl
 
-__all__ = ["KEYS", "ViewerSettings", "TerrainViewer", "run_viewer", "check_display", "keys_help",
-           "WINDOW_CLASSES", "NoDisplayError"]
+__all__ = ["KEYS", "KEY_LABELS", "ViewerSettings", "TerrainViewer", "run_viewer", "check_display", "keys_help",
+           "help_text", "WINDOW_CLASSES", "NoDisplayError"]
 
 #: Key bindings: moderngl-window key name, action, what it does (shown by ``ilmshade view --help``).
 KEYS = (
@@ -52,7 +52,8 @@ KEYS = (
     ("L", "levels_up", "ILM levels L + 1, every scale (recomputed in the background)"),
     ("K", "levels_down", "ILM levels L − 1, every scale, at least 1"),
     ("C", "toggle_color", "colour: gray ↔ hypsometric"),
-    ("R", "reset_view", "back to the first view"),
+    ("R", "reset_view", "reset: the first z_factor, ILM parameters, light, ILM on/off, colour and camera"),
+    ("H", "toggle_help", "show / hide this list of keys over the view"),
 )
 
 #: Window backends of moderngl-window that ``ilmshade view --window`` accepts.
@@ -70,10 +71,24 @@ class NoDisplayError(RuntimeError):
     """The desktop viewer cannot open a window (no display, no window library)."""
 
 
+#: How the keys are written for people (``--help``, the docs' table).
+KEY_LABELS = {"LEFT": "←", "RIGHT": "→", "UP": "↑", "DOWN": "↓"}
+
+#: Pillow's default font has few symbols besides ASCII and the degree sign: the on-screen help uses these.
+_ASCII = str.maketrans({"←": "Left", "→": "->", "↑": "Up", "↓": "Down", "×": "x", "÷": "/", "−": "-",
+                        "↔": "<->"})
+
+
 def keys_help() -> str:
     """The key bindings as lines for ``--help``."""
-    names = {"LEFT": "←", "RIGHT": "→", "UP": "↑", "DOWN": "↓"}
-    return "\n".join(f"  {names.get(key, key):<3} {text}" for key, _, text in KEYS)
+    return "\n".join(f"  {KEY_LABELS.get(key, key):<3} {text}" for key, _, text in KEYS)
+
+
+def help_text() -> str:
+    """The key bindings as the lines of the on-screen help (``H``), in the default font's characters."""
+    names = {"LEFT": "Left", "RIGHT": "Right", "UP": "Up", "DOWN": "Down"}
+    lines = [f"{names.get(key, key)}\t{text.translate(_ASCII)}" for key, _, text in KEYS]
+    return "\n".join(["Keys\t(H hides this)"] + lines + ["Esc\tquit"])
 
 
 @dataclass(frozen=True)
@@ -122,7 +137,11 @@ def _build(hm, settings: ViewerSettings, lod, tile_size):
 
 
 class TextOverlay:
-    """One line of text drawn over the view (rasterised with Pillow when it changes)."""
+    """Text drawn over the view (rasterised with Pillow when it changes).
+
+    One line or several (``"\\n"``); a tab in a line starts a second column, aligned
+    across the lines (the on-screen key list).
+    """
 
     def __init__(self, ctx, font_size: int = 14):
         from PIL import ImageFont
@@ -147,10 +166,19 @@ class TextOverlay:
 
         self.text = text
         probe = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
-        left, top, right, bottom = probe.textbbox((0, 0), text, font=self.font)
-        width, height = int(right - left) + 12, int(bottom - top) + 10
+        rows = [line.split("\t", 1) for line in text.split("\n")]
+        boxes = [[probe.textbbox((0, 0), cell or " ", font=self.font) for cell in row] for row in rows]
+        top = min(box[1] for row in boxes for box in row)
+        line_height = max(box[3] for row in boxes for box in row) - top + 3
+        column = max((row[0][2] for row in boxes if len(row) > 1), default=0) + 10  # second column's x
+        width = max(row[-1][2] + (column if len(row) > 1 else 0) for row in boxes)
+        width, height = int(width) + 12, int(line_height * len(rows) - 3) + 10
         image = Image.new("RGBA", (width, height), (0, 0, 0, 150))
-        ImageDraw.Draw(image).text((6 - left, 5 - top), text, font=self.font, fill=(255, 255, 255, 255))
+        draw = ImageDraw.Draw(image)
+        for i, row in enumerate(rows):
+            for j, cell in enumerate(row):
+                draw.text((6 + j * column, 5 - top + i * line_height), cell, font=self.font,
+                          fill=(255, 255, 255, 255))
         if self.texture is None or self.texture.size != (width, height):
             if self.texture is not None:
                 self.texture.release()
@@ -158,7 +186,8 @@ class TextOverlay:
         self.texture.write(image.tobytes())
         self.size = (width, height)
 
-    def draw(self, viewport: tuple[int, int], margin: int = 8) -> None:
+    def draw(self, viewport: tuple[int, int], margin: int = 8, *, top: float | None = None) -> None:
+        """Draw at ``margin`` pixels from the left and the top (or ``top`` pixels from the top)."""
         if self.texture is None:
             return
         ctx = self.ctx
@@ -166,7 +195,8 @@ class TextOverlay:
         ctx.enable(ctx.BLEND)
         ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
         self.program["viewport"].value = (float(viewport[0]), float(viewport[1]))
-        self.program["rect"].value = (float(margin), float(margin), float(self.size[0]), float(self.size[1]))
+        y = float(margin if top is None else top)
+        self.program["rect"].value = (float(margin), y, float(self.size[0]), float(self.size[1]))
         self.program["text"].value = 0
         self.texture.use(0)
         self.vao.render(ctx.TRIANGLE_STRIP)
@@ -217,9 +247,17 @@ class TerrainViewer:
         self._built_key = settings.terrain_key
         self.scene = TerrainScene(self.ctx, geometry, settings.color)
         width, height = self.viewport
+        # The camera follows the terrain when z_factor changes: it keeps its place relative to
+        # the terrain's framing (see _follow_terrain), one framing per z_factor built.
+        self._frame_aspect = width / height
+        self._framings = {settings.z_factor: self._framing(geometry)}
+        self._camera_z = settings.z_factor  # the z_factor whose framing self.camera is relative to
         self.camera = camera or OrbitCamera.framing(geometry.bounds, width / height,
                                                     points=geometry.framing_points())
+        self._first = (settings, self.camera)  # what R goes back to
         self.overlay = TextOverlay(self.ctx)
+        self.help_overlay = TextOverlay(self.ctx)
+        self.show_help = False
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ilmshade-ilm")
         self._job: Future | None = None
         self._job_key: tuple | None = None
@@ -329,7 +367,43 @@ class TerrainViewer:
         self.scene.set_color(color)
 
     def _reset_view(self):
-        self.camera = self.camera.home()
+        settings, camera = self._first
+        self.settings = settings
+        self.scene.set_color(settings.color)
+        self.camera = camera
+        self._camera_z = settings.z_factor
+        self.show_help = False  # the first picture has no key list
+        self.error = None
+        self._start_job()  # the first z_factor and ILM parameters, if the terrain shown has others
+
+    def _toggle_help(self):
+        self.show_help = not self.show_help
+
+    # --- the camera follows z_factor -----------------------------------------------------------
+
+    def _framing(self, geometry) -> OrbitCamera:
+        return OrbitCamera.framing(geometry.bounds, self._frame_aspect, points=geometry.framing_points())
+
+    def _follow_terrain(self, z_factor: float, geometry) -> None:
+        """Move the camera with the terrain just built for ``z_factor`` (heights scale about 0).
+
+        The camera keeps its place relative to the terrain's framing: its target moves as the
+        framing's target does (with the terrain's centre), its distance and scene radius scale as
+        the framing's do, its direction stays. The first camera under the first z_factor is the
+        framing, so Z, X keep the terrain in the picture and Z then X give back the same camera.
+        """
+        new = self._framings.get(z_factor)
+        if new is None:
+            new = self._framings[z_factor] = self._framing(geometry)
+        if z_factor == self._camera_z:
+            return
+        old = self._framings[self._camera_z]
+        cam = self.camera
+        target = np.asarray(cam.target) + (np.asarray(new.target) - np.asarray(old.target))
+        self.camera = replace(cam, target=tuple(float(v) for v in target),
+                              distance=cam.distance * new.distance / old.distance,
+                              scene_radius=cam.scene_radius * new.scene_radius / old.scene_radius)
+        self._camera_z = z_factor
 
     # --- background ILM ----------------------------------------------------------------------
 
@@ -362,6 +436,7 @@ class TerrainViewer:
             self._failed_key = None
             z_same = key[0] == self._built_key[0]
             self.scene.set_geometry(geometry, fields=("ilm",) if z_same else None)
+            self._follow_terrain(key[0], geometry)
             self.settings = replace(self.settings, stretch=stretch)
             self._built_key = key
             uploaded = True
@@ -431,11 +506,15 @@ class TerrainViewer:
             self._status_at = now
             self.overlay.set_text(self.status_line())
         self.overlay.draw(viewport)
+        if self.show_help:
+            self.help_overlay.set_text(help_text())
+            self.help_overlay.draw(viewport, top=self.overlay.size[1] + 16)
 
     def release(self) -> None:
         """Stop the background thread and free the GPU resources (the window stays)."""
         self._executor.shutdown(wait=True, cancel_futures=True)
         self.overlay.release()
+        self.help_overlay.release()
         self.scene.release()
 
 
