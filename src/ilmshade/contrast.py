@@ -169,10 +169,21 @@ def stretch(ilm, low: float, high: float) -> np.ndarray:
     return np.clip(darkening, np.float32(0.0), np.float32(1.0), out=darkening)
 
 
-def describe_contrast(contrast_range: tuple[float, float] | None, asked="none") -> str:
-    """A phrase for result lines: ``contrast auto 0.0123..0.201`` or ``no contrast stretch``."""
-    if contrast_range is None:
-        return "no contrast stretch" if asked == "none" else "contrast auto (no data)"
-    low, high = contrast_range
-    how = "auto " if asked == "auto" else ""
-    return f"contrast {how}{low:.3g}..{high:.3g}"
+def describe_contrast(contrast_range, asked="none", strength: float | None = None) -> str:
+    """A phrase for result lines: ``contrast auto 0.0123..0.201, strength 0.85`` or ``no contrast stretch``.
+
+    ``contrast_range``: the stretch's two numbers, or None (or ``"none"``) for
+    no stretch; ``asked``: the contrast as given; ``strength``, if given, is
+    added.
+
+    Examples
+    --------
+    >>> describe_contrast((0.0123, 0.201), "auto", 0.85), describe_contrast("none")
+    ('contrast auto 0.0123..0.201, strength 0.85', 'no contrast stretch')
+    """
+    if contrast_range is None or isinstance(contrast_range, str):
+        text = "no contrast stretch" if asked == "none" else "contrast auto (no data)"
+    else:
+        low, high = contrast_range
+        text = f"contrast {'auto ' if asked == 'auto' else ''}{low:.3g}..{high:.3g}"
+    return text if strength is None else f"{text}, strength {strength:g}"

@@ -117,21 +117,19 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     refuse_lazy(z, "intensity_level_map")
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
-    if params.ground:  # a reach in ground units: each row's cell size says how many levels
+    # The plan first (it validates every parameter, cheaply for any L), cut to the grid's shape; a
+    # reach in ground units is validated now and laid out below, from each row's cell size.
+    plan = None if params.ground else params.plan(shape=np.shape(z.z if isinstance(z, Heightmap) else z))
+    if plan is None:
         params.validate()
-        check_backend(backend)
-        if skip not in ("auto", True, False):
-            raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
-        heights, dy, dx = as_grid(z, cellsize, z_factor)
+    check_backend(backend)
+    if skip not in ("auto", True, False):
+        raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
+    heights, dy, dx = as_grid(z, cellsize, z_factor)
+    if plan is None:
         bands = [(a, b, p.plan(shape=heights.shape)) for a, b, p in params.row_bands(dy, dx)]
         return run_bands(heights, bands, dy, dx, RULE_MODES[params.rule], backend=backend, skip=skip,
                          progress=progress)
-    # The plan first (it validates every parameter, cheaply for any L), cut to the grid's shape.
-    plan = params.plan(shape=np.shape(z.z if isinstance(z, Heightmap) else z))
-    check_backend(backend)
-    heights, dy, dx = as_grid(z, cellsize, z_factor)
-    if skip not in ("auto", True, False):
-        raise ValueError(f"skip must be 'auto', True or False; got {skip!r}")
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
                     progress=progress)
 

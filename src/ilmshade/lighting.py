@@ -36,6 +36,7 @@ __all__ = [
     "combine",
     "shade",
     "shade_color",
+    "colored",
 ]
 
 
@@ -390,12 +391,21 @@ def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorR
                             step=step, sampling=sampling)
     intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, contrast=contrast,
                       ilm=ilm, backend=backend, params=params, mode=mode, algorithm=algorithm, edges=edges)
-    # NaN cells: the intensity is NaN there, so all three channels are NaN.
-    # The ramp, a block of rows at a time: evaluated whole, its float64 temporaries took
-    # about 200 bytes per cell (3.3 GB for 4000 × 4000). Percentages refer to the heights'
-    # min..max over the whole grid, as the ramp finds them for the whole.
+    # Percentages refer to the heights' min..max over the whole grid, as the ramp finds them
+    # for the whole.
     finite = np.fmax.reduce(heights, axis=None)
     height_range = None if np.isnan(finite) else (float(np.fmin.reduce(heights, axis=None)), float(finite))
+    return colored(heights, intensity, ramp, height_range)
+
+
+def colored(heights: np.ndarray, intensity: np.ndarray, ramp: ColorRamp,
+            height_range: tuple[float, float] | None) -> np.ndarray:
+    """``ramp``'s colour of every height times ``intensity``: RGB float32, (rows, cols, 3).
+
+    NaN cells have a NaN intensity, so all three channels are NaN. The ramp
+    runs a block of rows at a time: evaluated whole, its float64 temporaries
+    took about 200 bytes per cell (3.3 GB for 4000 × 4000).
+    """
     out = np.empty(heights.shape + (3,), dtype=np.float32)
     band = max(1, COLOR_BLOCK_CELLS // max(1, heights.shape[1]))
     for start in range(0, heights.shape[0], band):

@@ -99,7 +99,7 @@ def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overw
         lam = lambert(hm, azimuth, altitude)
         stretch = resolve_contrast(contrast, ilm)
         shaded = combine(lam, ilm, strength, stretch or "none")
-        darkening = f"{describe_contrast(stretch, contrast)}, strength {strength:g}"
+        darkening = describe_contrast(stretch, contrast, strength)
         figures.figure_lambert_vs_ilm(hm, lam, shaded, planned[name, 1], light=f"{light}; {darkening}",
                                       overwrite=overwrite)
         figures.figure_heightmap_vs_ilm(hm, ilm, planned[name, 3], params="D = 8, L = 5, uniform",

@@ -63,7 +63,7 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
     """
     import numpy as np
 
-    from ..contrast import describe_contrast, resolve_contrast, stretch
+    from ..contrast import resolve_contrast, stretch
     from ..ilm import intensity_level_map
     from ..io import holds_float32, write_raster
 
@@ -94,7 +94,7 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
             contrast=contrast)
         source = plan[0]
         say(quiet, f"wrote {output}: {what} of {rows}×{cols} cells, "
-                   f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product, contrast)}, "
+                   f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product.contrast, contrast)}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
@@ -105,15 +105,14 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options, driver=driver,
                  overviews=overviews, world_file=True)
-    shown = "" if contrast == "none" else f"; {describe_contrast(stretched, contrast)}"
+    shown = _stretch(stretched, contrast)
     say(quiet, f"wrote {output}{encoding}: {what} of {hm.shape[0]}×{hm.shape[1]} cells, "
                f"{describe_ilm(ilm_params, hm.dy, hm.dx)}{shown}, "
                f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")
 
 
-def _stretch(product, asked) -> str:
+def _stretch(stretched, asked) -> str:
+    """``; contrast auto 0.0123..0.201`` when a stretch was asked for, else nothing."""
     from ..contrast import describe_contrast
 
-    if asked == "none":
-        return ""
-    return f"; {describe_contrast(None if product.contrast == 'none' else product.contrast, asked)}"
+    return "" if asked == "none" else f"; {describe_contrast(stretched, asked)}"

@@ -252,9 +252,7 @@ def describe_ilm(asked, dy, dx) -> str:
     resolved = bands[0][2]
     text = resolved.describe()
     if asked.ground:
-        import numpy as np
-
-        from ..rays import resolve_levels
+        from ..rays import representative_cell, resolve_levels
 
         how = "auto" if str(asked.levels).strip().lower() == "auto" else str(asked.levels).replace(" ", "")
         first = _levels_text(resolved.levels)
@@ -262,7 +260,7 @@ def describe_ilm(asked, dy, dx) -> str:
         levels = shown[0] if len(shown) == 1 else f"{shown[0]}..{shown[-1]}"
         middle = bands[len(bands) // 2][2]  # the rows in the middle, as info reports
         scales = resolve_levels(middle.levels)
-        cell = float(np.median((np.asarray(dy) + np.asarray(dx)) / 2.0))
+        cell = representative_cell(dy, dx)
         ground = ",".join(f"{level * cell:.3g}" for level in scales)
         text = text.replace(f"L={first}", f"L={levels} ({how}: {ground} m)", 1)
     return text

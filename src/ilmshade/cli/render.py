@@ -135,7 +135,7 @@ def lit_text(hm, ilm_params, shading, contrast) -> str:
     if not shading.ilm:
         return "Lambert"
     return (f"Lambert × ILM ({describe_ilm(ilm_params, hm.dy, hm.dx)}; "
-            f"{describe_contrast(shading.contrast, contrast)}, strength {shading.strength:g})")
+            f"{describe_contrast(shading.contrast, contrast, shading.strength)})")
 
 
 def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):

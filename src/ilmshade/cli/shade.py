@@ -80,7 +80,7 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
     """
     from .. import lighting
     from ..color import resolve_color
-    from ..contrast import default_strength, resolve_contrast
+    from ..contrast import default_strength, describe_contrast, resolve_contrast
     from ..ilm import intensity_level_map
     from ..io import write_raster
 
@@ -107,7 +107,7 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
         source = plan[0]
         say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells "
                    f"({describe_ilm(ilm_params, source.dy, source.dx)}; "
-                   f"{_darkening(summary.product.contrast, contrast, strength)}; "
+                   f"{describe_contrast(summary.product.contrast, contrast, strength)}; "
                    f"{_light(shading, azimuth, altitude)}; {summary.how})")
         return
     with progress_bar("ILM", quiet) as progress:
@@ -125,7 +125,7 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
                  overwrite=overwrite, creation_options=creation_options, driver=driver, alpha=alpha,
                  overviews=overviews, world_file=True)
     say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells "
-               f"({describe_ilm(ilm_params, hm.dy, hm.dx)}; {_darkening(stretch, contrast, strength)}; "
+               f"({describe_ilm(ilm_params, hm.dy, hm.dx)}; {describe_contrast(stretch, contrast, strength)}; "
                f"{_light(shading, azimuth, altitude)})")
 
 
@@ -134,11 +134,3 @@ def _light(shading: dict, azimuth: float, altitude: float) -> str:
     if shading == {"mode": "single", "algorithm": "horn", "edges": "compute"}:
         return f"light {azimuth:g}°/{altitude:g}°"
     return describe_light(shading, azimuth, altitude)
-
-
-def _darkening(stretch, asked, strength: float) -> str:
-    """``contrast auto 0.0123..0.201, strength 0.85`` for the result line."""
-    from ..contrast import describe_contrast
-
-    stretch = None if stretch == "none" else stretch
-    return f"{describe_contrast(stretch, asked)}, strength {strength:g}"

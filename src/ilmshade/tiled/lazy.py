@@ -25,7 +25,7 @@ import numpy as np
 from ..arrays import is_dask, is_dataarray
 from ..contrast import HISTOGRAM_BINS, check_contrast, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA
-from ..lighting import combine
+from ..lighting import colored, combine
 from ..params import IlmParams  # noqa: F401  (the examples' namespace)
 from ..terrain import (
     cellsize_from_transform,
@@ -205,7 +205,7 @@ class _LazyGrid:
             return darkening_histogram(np.asarray(ilm))
         import dask
 
-        per_block = ilm.map_blocks(_block_histogram, dtype=np.int64, drop_axis=[0, 1], new_axis=[0],
+        per_block = ilm.map_blocks(darkening_histogram, dtype=np.int64, drop_axis=[0, 1], new_axis=[0],
                                    chunks=((HISTOGRAM_BINS,) * (ilm.numblocks[0] * ilm.numblocks[1]),))
         counts = dask.compute(per_block)[0]
         return counts.reshape(-1, HISTOGRAM_BINS).sum(axis=0)
@@ -388,24 +388,13 @@ def shade_with_ilm(z, ilm, cellsize, product: WindowProduct):
         height_range = grid.height_range()
         if lazily:
             heights = _dask_array().asarray(heights).rechunk(result.chunks)
-            result = _dask_array().map_blocks(_colored, heights, result, ramp=ramp, height_range=height_range,
+            result = _dask_array().map_blocks(colored, heights, result, ramp=ramp, height_range=height_range,
                                               dtype=np.float32, new_axis=[2],
                                               chunks=result.chunks + ((3,),),
                                               meta=np.empty((0, 0, 0), dtype=np.float32))
         else:
-            result = _colored(np.asarray(heights), result, ramp, height_range)
+            result = colored(np.asarray(heights), result, ramp, height_range)
     return grid.wrap(result, product)
-
-
-def _colored(heights, intensity, ramp, height_range):
-    """The ramp's colour of ``heights`` times ``intensity``, as :func:`ilmshade.lighting.shade_color`."""
-    out = np.empty(heights.shape + (3,), dtype=np.float32)
-    np.multiply(ramp(heights, height_range)[..., :3], intensity[..., None], out=out)
-    return out
-
-
-def _block_histogram(block):
-    return darkening_histogram(block)
 
 
 def _block_reduce(block, ufunc):
