@@ -13,6 +13,13 @@ settings.register_profile("ci", deadline=None, max_examples=150, derandomize=Tru
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("ci" if os.environ.get("CI") == "true" else "default")
 
+# The library's own calls in this process take the compiled kernels, as they did before the numpy
+# twins existed, whatever the size; tests/test_twins.py holds the twins to them, bit for bit, and
+# the commands the tests start as processes choose as users' runs do ("auto").
+from ilmshade.kernels import choice  # noqa: E402
+
+choice.set_policy("compiled")
+
 
 def require(available: bool, reason: str) -> None:
     """Skip a test whose optional system tool is missing — but fail under CI, which installs it."""

@@ -410,7 +410,10 @@ def compiled():
     return {f"{m.__name__}.{n}": len(f.signatures) for m in (ilm_numba, horn_numba, bytes_numba)
             for n, f in vars(m).items() if hasattr(f, "signatures")}
 
-lighting.shade(warm_up_cells(), 315, 45)
+from ilmshade.kernels.choice import using
+
+with using(scale=1000.0):  # as the warm-up of a raster a thousand times larger
+    lighting.shade(warm_up_cells(), 315, 45)
 before = compiled()
 hm = mountains_and_valleys(120, seed=1)
 lighting.shade(hm.z.astype(np.float32), 315, 45, cellsize=(hm.dy, hm.dx))
@@ -456,13 +459,18 @@ def test_progress_is_written_as_lines_in_a_log_after_five_seconds():
 
 
 def test_the_first_run_says_it_is_compiling_once(tmp_path):
-    """With an empty kernel cache a run says why it is slow, once; the next run says nothing."""
+    """With an empty kernel cache a run large enough for the compiled kernels says why it is slow, once.
+
+    The next run says nothing. (1500² cells: more than the numpy twin of Lambert takes.)
+    """
     import os
 
     from ilmshade.io import write_raster
+    from ilmshade.kernels.choice import LAMBERT_CELLS
 
     dem = tmp_path / "dem.tif"
-    write_raster(dem, mountains_and_valleys(64, seed=2), kind="height")
+    write_raster(dem, mountains_and_valleys(1500, seed=2), kind="height")
+    assert 1500 * 1500 > LAMBERT_CELLS
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     command = [sys.executable, "-m", "ilmshade", "hillshade", str(dem), str(tmp_path / "out.tif"), "--overwrite"]
     first = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
@@ -472,3 +480,32 @@ def test_the_first_run_says_it_is_compiling_once(tmp_path):
     note = "Note: compiling the kernels for this machine, first run only…"
     assert first.stderr.count(note) == 1, first.stderr
     assert note not in second.stderr and quiet.stderr == ""
+
+
+def test_a_small_first_run_compiles_nothing(tmp_path):
+    """A small job with an empty kernel cache runs the numpy twins: numba is never imported, no note.
+
+    ``ilmshade shade`` and ``hillshade`` of 200×200 cells in a fresh interpreter; the outputs equal
+    those of the compiled kernels in this process (whose policy is "compiled"), byte for byte.
+    """
+    import os
+
+    from ilmshade.io import read_heightmap, write_raster
+
+    dem = tmp_path / "dem.tif"
+    write_raster(dem, mountains_and_valleys(200, seed=3), kind="height")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    for command in ("shade", "hillshade"):
+        out = tmp_path / f"{command}.tif"
+        code = (f"import sys\nfrom ilmshade.cli import main\n"
+                f"try:\n    main({[command, str(dem), str(out)]!r})\nexcept SystemExit as e:\n    assert not e.code\n"
+                "print(sorted(m for m in sys.modules if m == 'numba' or m.startswith('ilmshade.kernels.')))")
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+        loaded = eval(run.stdout.strip().splitlines()[-1])
+        assert "numba" not in loaded and not any(m.endswith("_numba") for m in loaded), loaded
+        assert "ilmshade.kernels.twins" in loaded
+        assert "Note:" not in run.stderr
+        twin = read_heightmap(out).z
+        result = CliRunner().invoke(main, [command, str(dem), str(tmp_path / f"compiled-{command}.tif"), "-q"])
+        assert result.exit_code == 0, result.output
+        assert np.array_equal(twin, read_heightmap(tmp_path / f"compiled-{command}.tif").z, equal_nan=True)

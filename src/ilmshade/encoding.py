@@ -12,7 +12,8 @@ import numpy as np
 BYTE_NODATA = 0
 
 #: Arrays of at least this many values are converted by the parallel numba
-#: kernel (the same rounding), smaller ones by numpy.
+#: kernel where it is loaded or the array is large (:mod:`ilmshade.kernels.choice`),
+#: others by numpy (the same rounding).
 LARGE = 1 << 16
 
 
@@ -36,7 +37,9 @@ def intensity_to_byte(intensity) -> np.ndarray:
     values = np.asarray(intensity)
     if values.dtype not in (np.float32, np.float64):
         values = values.astype(np.float64)
-    if values.size >= LARGE:
+    from .kernels.choice import BYTE_VALUES, compiled_pays
+
+    if values.size >= LARGE and compiled_pays(values.size, BYTE_VALUES, "bytes_numba"):
         from .kernels.bytes_numba import intensity_bytes
         from .kernels.jit import threads_for
 
@@ -45,9 +48,9 @@ def intensity_to_byte(intensity) -> np.ndarray:
         with threads_for(flat.size * 4):
             intensity_bytes(flat, out)
         return out.reshape(values.shape)
-    out = np.rint(1.0 + 254.0 * np.clip(values.astype(np.float64), 0.0, 1.0))
-    out[np.isnan(values)] = BYTE_NODATA
-    return out.astype(np.uint8)
+    from .kernels.twins import intensity_bytes as twin
+
+    return twin(values)
 
 
 def byte_to_intensity(byte) -> np.ndarray:

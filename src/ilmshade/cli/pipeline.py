@@ -168,7 +168,7 @@ _said_compiling = False
 
 
 @contextlib.contextmanager
-def warming_up(work, quiet: bool = False):
+def warming_up(work, quiet: bool = False, scale: float = 1.0):
     """Run ``work`` — the command's kernels on a few cells — in a background thread meanwhile.
 
     The first call of any compiled kernel in a process costs about half a
@@ -177,6 +177,10 @@ def warming_up(work, quiet: bool = False):
     GDAL with the GIL released, so the two overlap; the thread is joined when
     the block ends, before the real computation starts. Errors in ``work``
     are ignored: the real call reports them.
+
+    ``work`` chooses its kernels as if it were ``scale`` times larger
+    (:func:`ilmshade.kernels.choice.using`): as the real raster will, so a
+    job small enough for the numpy twins loads and compiles nothing.
 
     Where the block ends with the warm-up still running after
     :data:`COMPILING_AFTER_S`, the kernels are being compiled (an empty
@@ -187,9 +191,12 @@ def warming_up(work, quiet: bool = False):
 
     global _said_compiling
 
+    from ..kernels.choice import using
+
     def quietly():
         try:
-            work()
+            with using(scale=scale):
+                work()
         except Exception:  # noqa: BLE001 - the real call raises it where it can be reported
             pass
 
@@ -322,7 +329,10 @@ def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats
 
 def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
                    height_range, cellsize, scale, quiet: bool):
-    """Decide how IN is processed: ``None`` (read whole, in memory) or ``(source, chunks)`` to stream.
+    """Decide how IN is processed: ``(None, shape)`` (read whole, in memory) or ``((source, chunks), shape)``.
+
+    ``shape`` is IN's (rows, cols), or None where it is known only once read
+    (the formats read whole: ``.npy``, images).
 
     ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL raster
     too large to hold comfortably in memory (more than half the available
@@ -340,12 +350,12 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
                    cellsize=tuple(cellsize) if cellsize else None, scale=scale)
     if not explicit:
         if input_path.suffix.lower() in WHOLE_FILE_SUFFIXES or not input_path.is_file():
-            return None  # read whole; the in-memory reader reports any problem
+            return None, None  # read whole; the in-memory reader reports any problem
         source = open_raster(input_path, **terrain, warn=False)  # warned once, below or by the reader
         rows, cols = source.shape
         mode, need, available = processing_mode(rows, cols)
         if mode == "memory":
-            return None
+            return None, source.shape
         if mode == "refuse":
             raise too_large_to_stream_unasked(rows, cols, need, available, what=str(input_path))
         why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
@@ -356,13 +366,14 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
             click.echo(f"Note: {why}: streaming it tile by tile (--chunks N to choose the tile side)",
                        err=True)
         source.warn()  # RGB to luminance, heights converted between units
-        return source, None  # the tile side: as large as fits, up to DEFAULT_CHUNKS (see stream)
+        return (source, None), source.shape  # the tile side: as large as fits, up to DEFAULT_CHUNKS (stream)
     flags = " / ".join(name for name, given in (("--chunks", chunks is not None), ("--cog", cog),
                                                 ("--scheduler", scheduler is not None)) if given)
     if output_path.suffix.lower() not in (".tif", ".tiff"):
         raise OutputError(f"{flags} stream{'s' * (' / ' not in flags)} into a GeoTIFF; "
                           f"{output_path} must end in .tif or .tiff")
-    return open_raster(input_path, **terrain), chunks
+    source = open_raster(input_path, **terrain)
+    return (source, chunks), source.shape
 
 
 
@@ -373,14 +384,21 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
     ``plan`` is :func:`streaming_plan`'s: ``None`` to read IN whole (then
     ``hm`` is its Heightmap), else the tiles to stream (``hm`` is None).
     Meanwhile ``warm_up(cells)`` — the command's kernels on
-    :func:`warm_up_cells` — runs in the background (:func:`warming_up`).
+    :func:`warm_up_cells` — runs in the background (:func:`warming_up`),
+    choosing its kernels as IN's size will (IN's header gives it; the
+    formats read whole are read first).
     """
-    with warming_up(lambda: warm_up(warm_up_cells()), quiet=quiet):
-        plan = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
-                              band=band, height_range=height_range, cellsize=cellsize, scale=scale,
-                              quiet=quiet)
-        hm = None if plan is not None else read_input(input_path, band=band, height_range=height_range,
-                                                       cellsize=cellsize, scale=scale)
+    plan, shape = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
+                                 band=band, height_range=height_range, cellsize=cellsize, scale=scale,
+                                 quiet=quiet)
+    hm = None
+    if plan is None and shape is None:
+        hm = read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+        shape = hm.shape
+    cells = warm_up_cells()
+    with warming_up(lambda: warm_up(cells), quiet=quiet, scale=shape[0] * shape[1] / cells.size):
+        if plan is None and hm is None:
+            hm = read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     return plan, hm
 
 

@@ -1,7 +1,8 @@
 """The ray kernels' driver: a plan of rays and validated heights in, the kernel's product out.
 
 Everything between a :class:`RayPlan` and the numba kernels of
-:mod:`ilmshade.kernels.ilm_numba` (or the numpy reference): which kernel runs
+:mod:`ilmshade.kernels.ilm_numba` (their numpy twins where the work is small,
+:mod:`.choice`; or the numpy reference): which kernel runs
 (the paired one for opposite grid directions, or one direction at a time),
 in bands of how many rows, whether cells nothing can occlude are skipped, and
 how many threads. Plain arrays and numbers in and out; the plans are laid out
@@ -18,9 +19,10 @@ import numpy as np
 from . import Mode
 
 __all__ = ["RayPlan", "BACKENDS", "check_backend", "run_plan", "kernel_call", "kernel_work",
-           "grid_pairs", "unoccluded_bound"]
+           "grid_pairs", "unoccluded_bound", "runs_compiled"]
 
-#: Backends of the ray kernels: the parallel numba kernels, or the plain numpy reference.
+#: Backends of the ray kernels: the parallel numba kernels (or, for small work, their numpy twins,
+#: the same numbers bit for bit: :mod:`.choice`), or the plain numpy reference.
 BACKENDS = ("numba", "numpy")
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
@@ -105,9 +107,16 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend:
         from .reference import rays_reference
 
         return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
+    rows = heights.shape[0]
+    if not runs_compiled(heights, plan, mode):
+        from .twins import rays
+
+        out = rays(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
+        if progress is not None:
+            progress(rows, rows)
+        return out
     from .jit import threads_for
 
-    rows = heights.shape[0]
     with threads_for(kernel_work(heights, plan)):
         run, out = kernel_call(heights, plan, dy, dx, mode, skip)
         block = rows if progress is None else PROGRESS_BLOCK_ROWS
@@ -132,14 +141,18 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
     rows = heights.shape[0]
     out = np.empty(heights.shape, dtype=np.float32)
     for start, stop, plan in bands:
-        if backend == "numpy":
+        if backend == "numpy" or not runs_compiled(heights[start:stop], plan, mode):
             from .reference import rays_reference
+            from .twins import rays
 
             # Rows beyond the reach are never read: the band with its reach above and below.
             top, bottom = max(0, start - plan.reach), min(rows, stop + plan.reach)
-            part = rays_reference(heights[top:bottom], plan.row_off, plan.col_off, plan.weights, dy[top:bottom],
-                                  dx[top:bottom], Mode(mode))
+            part = (rays_reference if backend == "numpy" else rays)(
+                np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off, plan.weights,
+                dy[top:bottom], dx[top:bottom], Mode(mode))
             out[start:stop] = part[start - top:stop - top]
+            if progress is not None and backend != "numpy":
+                progress(stop, rows)
             continue
         from .jit import threads_for
 
@@ -158,6 +171,14 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
 def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
     """Inner-loop steps of the kernel: cells × directions × samples."""
     return heights.size * plan.directions * plan.samples
+
+
+def runs_compiled(heights: np.ndarray, plan: RayPlan, mode: Mode) -> bool:
+    """Whether the compiled kernel computes this, or its numpy twin (the same numbers; :mod:`.choice`)."""
+    from .choice import RAY_STEPS, compiled_pays
+    from .twins import TWIN_MODES
+
+    return Mode(mode) not in TWIN_MODES or compiled_pays(kernel_work(heights, plan), RAY_STEPS, "ilm_numba")
 
 
 def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=False, paired="auto"):

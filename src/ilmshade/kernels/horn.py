@@ -64,6 +64,8 @@ import math
 
 import numpy as np
 
+from .windows import window_cells  # noqa: F401  (re-exported: part of the reference)
+
 
 def light_vector(azimuth: float, altitude: float) -> tuple[float, float, float]:
     """Unit vector towards the light, (east, north, up) components.
@@ -122,63 +124,6 @@ def horn_gradient(z: np.ndarray, dy: np.ndarray, dx: np.ndarray):
     (0.5, 0.0)
     """
     return gradient(z, dy, dx, "horn", "nearest")
-
-
-def window_cells(z: np.ndarray, edges: str = "compute") -> list[np.ndarray]:
-    """The nine window cells ``a … i`` of every cell (see the module docstring), as nine grids.
-
-    Parameters
-    ----------
-    z : ndarray, 2-D
-        Heights; NaN is nodata.
-    edges : {"compute", "nodata", "nearest"}
-        Window cells beyond the grid: extrapolated as ``gdaldem -compute_edges``
-        ("compute", and "nodata", which blanks later), or the nearest cell.
-
-    Returns
-    -------
-    list of 9 float64 ndarrays, each of ``z``'s shape
-        ``[a, b, c, d, e, f, g, h, i]``; NaN cells of a valid centre hold the centre's height.
-
-    Examples
-    --------
-    The left column of the middle row of a plane rising 1 per column: the
-    missing cell west of column 0 is extrapolated, 2·0 − 1 = −1.
-
-    >>> z = np.tile(np.arange(4.0), (3, 1))
-    >>> float(window_cells(z)[3][1, 0]), float(window_cells(z, "nearest")[3][1, 0])
-    (-1.0, 0.0)
-    """
-    z = np.asarray(z, dtype=np.float64)
-    rows, cols = z.shape
-    padded = np.pad(z, 1, mode="edge")
-    cells = [padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols].copy()
-             for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
-    if edges != "nearest":
-        with np.errstate(invalid="ignore"):
-            if rows >= 2:
-                # First and last rows: the missing row, 2·u − v, at the (nearest) window columns.
-                north = np.pad(2.0 * z[0] - z[1], 1, mode="edge")
-                south = np.pad(2.0 * z[-1] - z[-2], 1, mode="edge")
-                for dc in (-1, 0, 1):
-                    cells[1 + dc][0] = north[1 + dc:1 + dc + cols]
-                    cells[7 + dc][-1] = south[1 + dc:1 + dc + cols]
-                middle = slice(1, rows - 1)
-            else:
-                middle = slice(0, 1)
-            if cols >= 2:
-                # The other rows: the missing column, 2·u − v, at the window's rows.
-                west = np.pad(2.0 * z[:, 0] - z[:, 1], 1, mode="edge")
-                east = np.pad(2.0 * z[:, -1] - z[:, -2], 1, mode="edge")
-                for dr in (-1, 0, 1):
-                    rows_of = slice(middle.start + 1 + dr, middle.stop + 1 + dr)
-                    cells[3 * (dr + 1)][middle, 0] = west[rows_of]
-                    cells[3 * (dr + 1) + 2][middle, -1] = east[rows_of]
-    for cell in cells:
-        missing = np.isnan(cell)
-        if missing.any():
-            np.copyto(cell, z, where=missing)
-    return cells
 
 
 def incomplete_windows(z: np.ndarray) -> np.ndarray:
@@ -370,7 +315,8 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
         0 = nodata), computed in the same pass.
     mode : {"single", "multidirectional", "combined", "igor"}
         The light mode (module docstring); "single" with Horn is the default
-        numba pass :func:`~.horn_numba.lambert_rows`, the others :func:`~.horn_numba.shade_rows`.
+        numba pass :func:`~.horn_numba.lambert_rows` (or its numpy twin where the grid is small,
+        :mod:`.choice`), the others :func:`~.horn_numba.shade_rows`.
     algorithm : {"horn", "zevenbergen-thorne"}
         The gradient's window.
     edges : {"compute", "nodata"}
@@ -390,14 +336,29 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     >>> lambert_kernel(np.zeros((3, 3)), np.ones(3), np.ones(3), 315.0, 90.0, np.uint8, edges="nodata").tolist()
     [[0, 0, 0], [0, 255, 0], [0, 0, 0]]
     """
-    from .jit import threads_for
+    from .choice import LAMBERT_CELLS, compiled_pays
 
-    out = np.empty(z.shape, dtype=dtype)
-    as_bytes = out.dtype == np.uint8
+    as_bytes = np.dtype(dtype) == np.uint8
     z = np.ascontiguousarray(z)
     dy = np.ascontiguousarray(dy, dtype=np.float64)
     dx = np.ascontiguousarray(dx, dtype=np.float64)
     lx, ly, lz = light_vector(azimuth, altitude)
+    if mode == "single" and algorithm == "horn" and not compiled_pays(z.size, LAMBERT_CELLS, "horn_numba"):
+        from .twins import lambert
+
+        out = lambert(z, dy, dx, lx, ly, lz, as_bytes)  # the same numbers, nothing to load
+    else:
+        out = _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm)
+    if edges == "nodata":
+        out[incomplete_windows(z)] = 0 if as_bytes else np.nan
+    return out
+
+
+def _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm):
+    """:func:`lambert_kernel` by the numba kernels."""
+    from .jit import threads_for
+
+    out = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
     kernels = _numba()
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
         if mode == "single" and algorithm == "horn":
@@ -406,8 +367,6 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
             cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
             kernels.shade_rows(z, dy, dx, MODE_CODES[mode], ALGORITHM_CODES[algorithm], lx, ly, lz,
                                cos_alt, igor_reference_angle(azimuth), out, as_bytes)
-    if edges == "nodata":
-        out[incomplete_windows(z)] = 0 if as_bytes else np.nan
     return out
 
 
