@@ -123,7 +123,9 @@ def lambert_rows(z, dy, dx, lx, ly, lz, out, as_bytes):
     ``as_bytes`` a uint8 ``out`` as gdaldem writes it (1 + 254·I rounded, 0 = nodata)."""
     rows = z.shape[0]
     for r in prange(rows):
-        _lambert_row(z, r, 1.0 / (8.0 * dx[r]), 1.0 / (8.0 * dy[r]), lx, ly, lz, out[r], as_bytes)
+        # One type for the row index: the parallel loop's own (unsigned) index would compile
+        # _lambert_row and _edge_window a second time (1.5 s of a first run).
+        _lambert_row(z, np.int64(r), 1.0 / (8.0 * dx[r]), 1.0 / (8.0 * dy[r]), lx, ly, lz, out[r], as_bytes)
 
 
 #: gdaldem's cos(225°), the diagonal lights' share of cos(altitude) in multidirectional shading.
@@ -199,7 +201,8 @@ def shade_rows(z, dy, dx, mode, algorithm, lx, ly, lz, cos_alt, igor_angle, out,
     (:func:`_value`), float32 (NaN where z is NaN) or, with ``as_bytes``, gdaldem's bytes."""
     rows, cols = z.shape
     k = 8.0 if algorithm == 0 else 2.0
-    for r in prange(rows):
+    for i in prange(rows):
+        r = np.int64(i)  # one type for the row index (see lambert_rows)
         invx = 1.0 / (k * dx[r])
         invy = 1.0 / (k * dy[r])
         line = out[r]

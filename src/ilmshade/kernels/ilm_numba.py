@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import prange
 
-from . import HORIZON_TOLERANCE, jit
+from . import HORIZON_TOLERANCE, Mode, jit
 
 #: Skipped runs shorter than this many cells are computed anyway: short gaps
 #: would cost more in broken vector loops than they save.
@@ -125,7 +125,6 @@ def _ilm_row(heights, first, second, ndir, line):
         line[c] = np.nan if math.isnan(heights[c]) else value
 
 
-@jit.parallel
 def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, row_stop, band,
              bound):
     """The ILM (or a horizon product) of rows ``row_start:row_stop`` into ``out``.
@@ -146,8 +145,9 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
     dy, dx : 1-D float64, one per row
         Cell size of every row.
     mode : int
-        ``int(Mode)`` (:class:`ilmshade.kernels.Mode`; a plain int in the
-        compiled code, so ``mode <= 1`` are the ILM modes): 0 ILM by the height
+        ``int(Mode)`` (:class:`ilmshade.kernels.Mode`; ``mode <= 1`` are the
+        ILM modes; each mode runs a kernel of its own, :data:`RAY_ROWS`,
+        compiled without the other modes' branches): 0 ILM by the height
         rule; 1 ILM by the angle rule; 2 sky-view factor; 3 positive openness,
         degrees; 4 both from one walk of the rays (see
         :func:`ilmshade.kernels.reference.rays_reference`, which this equals).
@@ -167,159 +167,188 @@ def ray_rows(z, pad, row_off, col_off, weights, dy, dx, mode, out, row_start, ro
         cells not lower than it get ILM = 1 without computing. Empty: compute
         every cell. Only for the ILM modes.
     """
-    rows, cols = z.shape
-    W = cols + 2 * pad
-    ndir, nsamp = row_off.shape
-    ftype = z.dtype.type
-    zero = ftype(0.0)
-    one = ftype(1.0)
-    tolerance = ftype(HORIZON_TOLERANCE)
-    nband = (row_stop - row_start + band - 1) // band
-    for b in prange(nband):
-        b0 = row_start + b * band
-        b1 = min(row_stop, b0 + band)
-        flat = _band_buffer(z, pad, b0, b1)
-        size = (b1 - b0) * W
-        total = np.zeros(size, dtype=z.dtype)
-        # The ILM sums the first half of the directions here, the second in ``later``: the
-        # order in which :func:`paired_rows` sums them, so the two agree bit for bit.
-        # Mode 4 sums openness's angles there, beside the sky-view factor's terms in ``total``.
-        later = np.zeros(size if mode <= 1 or mode == 4 else 0, dtype=z.dtype)
-        highest = np.empty(size, dtype=z.dtype)
-        sample = np.empty(size, dtype=z.dtype)
-        starts = np.empty(size + 1, dtype=np.int64)
-        stops = np.empty(size + 1, dtype=np.int64)
-        r0 = b0
-        while r0 < b1:
-            # A run of rows with one cell size: its samples are at one distance.
-            r1 = r0 + 1
-            while r1 < b1 and dy[r1] == dy[r0] and dx[r1] == dx[r0]:
-                r1 += 1
-            home = (r0 - b0 + pad) * W  # buffer index of the run's first cell (its row's padding)
-            slot = (r0 - b0) * W  # the run's place in the band's scratch rows
-            z0 = flat[home:home + (r1 - r0) * W]
-            nseg = _segments(z0, W, pad, cols, bound, r0, r1 - r0, starts, stops)
-            for d in range(ndir):
-                # The highest earlier sample: its height (mode 0) or its tan γ.
-                highest[slot:slot + (r1 - r0) * W] = -np.inf
-                for i in range(nsamp):
-                    ro = row_off[d, i]
-                    co = col_off[d, i]
-                    ir = int(math.floor(ro))
-                    ic = int(math.floor(co))
-                    tr = ro - ir
-                    tc = co - ic
-                    # The rows whose sample is inside the grid; outside it a sample
-                    # contributes nothing and is no earlier level. Columns outside
-                    # read the NaN padding, which does neither.
-                    ra = max(r0, -ir)
-                    rb = min(r1, rows - ir - (1 if tr > 0 else 0))
-                    if rb <= ra:
-                        continue
-                    lo = (ra - r0) * W
-                    hi = (rb - r0) * W
-                    w = ftype(weights[i])
-                    dist = math.hypot(ro * dy[r0], co * dx[r0])
-                    dist2 = ftype(dist * dist)
-                    fdist = ftype(dist)
-                    shift = ir * W + ic
-                    for s in range(nseg):
-                        j0 = max(starts[s], lo)
-                        j1 = min(stops[s], hi)
-                        if j1 <= j0:
+    RAY_ROWS[mode](z, pad, row_off, col_off, weights, dy, dx, out, row_start, row_stop, band, bound)
+
+
+def _ray_rows_for(mode: int):
+    """The compiled :func:`ray_rows` of one ``mode``: its other modes' branches pruned at compile time.
+
+    ``mode`` is a constant of the closure, so numba drops the branches of the
+    other modes before LLVM sees them: the angle rule's kernel compiles in
+    about half the time of one kernel for every mode (4.4 against 9.1 s here).
+    Each has a name of its own, so each has its own entry in the disk cache.
+    """
+
+    def kernel(z, pad, row_off, col_off, weights, dy, dx, out, row_start, row_stop, band, bound):
+        rows, cols = z.shape
+        W = cols + 2 * pad
+        ndir, nsamp = row_off.shape
+        ftype = z.dtype.type
+        zero = ftype(0.0)
+        one = ftype(1.0)
+        tolerance = ftype(HORIZON_TOLERANCE)
+        nband = (row_stop - row_start + band - 1) // band
+        for b in prange(nband):
+            b0 = row_start + b * band
+            b1 = min(row_stop, b0 + band)
+            flat = _band_buffer(z, pad, b0, b1)
+            size = (b1 - b0) * W
+            total = np.zeros(size, dtype=z.dtype)
+            # The ILM sums the first half of the directions here, the second in ``later``: the
+            # order in which :func:`paired_rows` sums them, so the two agree bit for bit.
+            # Mode 4 sums openness's angles there, beside the sky-view factor's terms in ``total``.
+            later = np.zeros(size if mode <= 1 or mode == 4 else 0, dtype=z.dtype)
+            highest = np.empty(size, dtype=z.dtype)
+            sample = np.empty(size, dtype=z.dtype)
+            starts = np.empty(size + 1, dtype=np.int64)
+            stops = np.empty(size + 1, dtype=np.int64)
+            r0 = b0
+            while r0 < b1:
+                # A run of rows with one cell size: its samples are at one distance.
+                r1 = r0 + 1
+                while r1 < b1 and dy[r1] == dy[r0] and dx[r1] == dx[r0]:
+                    r1 += 1
+                home = (r0 - b0 + pad) * W  # buffer index of the run's first cell (its row's padding)
+                slot = (r0 - b0) * W  # the run's place in the band's scratch rows
+                z0 = flat[home:home + (r1 - r0) * W]
+                nseg = _segments(z0, W, pad, cols, bound, r0, r1 - r0, starts, stops)
+                for d in range(ndir):
+                    # The highest earlier sample: its height (mode 0) or its tan γ.
+                    highest[slot:slot + (r1 - r0) * W] = -np.inf
+                    for i in range(nsamp):
+                        ro = row_off[d, i]
+                        co = col_off[d, i]
+                        ir = int(math.floor(ro))
+                        ic = int(math.floor(co))
+                        tr = ro - ir
+                        tc = co - ic
+                        # The rows whose sample is inside the grid; outside it a sample
+                        # contributes nothing and is no earlier level. Columns outside
+                        # read the NaN padding, which does neither.
+                        ra = max(r0, -ir)
+                        rb = min(r1, rows - ir - (1 if tr > 0 else 0))
+                        if rb <= ra:
                             continue
-                        n = j1 - j0
-                        if tr > 0 or tc > 0:
-                            _bilinear(flat, home + j0 + shift, W, tr, tc, n, sample)
-                            zi_row = sample[:n]
-                        else:
-                            # Slices, so the loop index is provably in range: no wraparound branch.
-                            zi_row = flat[home + j0 + shift:home + j1 + shift]
-                        z0_row = z0[j0:j1]
-                        top_row = highest[slot + j0:slot + j1]
-                        if mode <= 1 and d >= ndir // 2:
-                            sum_row = later[slot + j0:slot + j1]
-                        else:
-                            sum_row = total[slot + j0:slot + j1]
-                        # NaN (nodata, padding) fails every comparison: it neither counts nor
-                        # blocks. A level with no weight is only an earlier level for condition
-                        # (b); the horizon products only need the highest elevation angle.
-                        if mode == 0 and w == zero:
-                            for j in range(n):
-                                zi = zi_row[j]
-                                top = top_row[j]
-                                top_row[j] = zi if zi > top else top
-                        elif mode >= 2 or w == zero:
-                            for j in range(n):
-                                tangent = (zi_row[j] - z0_row[j]) / fdist
-                                top = top_row[j]
-                                top_row[j] = tangent if tangent > top else top
-                        elif mode == 0:
-                            for j in range(n):
-                                zi = zi_row[j]
-                                h0 = z0_row[j]
-                                top = top_row[j]
-                                dh = zi - h0
-                                contribution = w * dh / np.sqrt(dh * dh + dist2)
-                                # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level.
-                                visible = (zi >= h0) & (zi >= top)
-                                sum_row[j] += contribution if visible else zero
-                                top_row[j] = zi if zi > top else top
-                        else:
-                            for j in range(n):
-                                zi = zi_row[j]
-                                h0 = z0_row[j]
-                                top = top_row[j]
-                                dh = zi - h0
-                                tangent = dh / fdist
-                                contribution = w * dh / np.sqrt(dh * dh + dist2)
-                                # ... or (b) zi below the horizon of the earlier levels (a level
-                                # within the tolerance is on it: rounding must not cut up a slope).
-                                visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
-                                sum_row[j] += contribution if visible else zero
-                                top_row[j] = tangent if tangent > top else top
-                # Over slices from 0, so the index needs no wraparound check and the loop vectorises.
-                tops = highest[slot:slot + (r1 - r0) * W]
-                acc = total[slot:slot + (r1 - r0) * W]
-                if mode == 2:
-                    for j in range(tops.shape[0]):
-                        rise = tops[j] if tops[j] > zero else zero
-                        acc[j] += one - rise / np.sqrt(one + rise * rise)
-                elif mode == 3:
-                    for j in range(tops.shape[0]):
-                        if tops[j] > -np.inf:
-                            acc[j] += math.atan(tops[j])
-                elif mode == 4:
-                    angles = later[slot:slot + (r1 - r0) * W]
-                    for j in range(tops.shape[0]):
-                        rise = tops[j] if tops[j] > zero else zero
-                        acc[j] += one - rise / np.sqrt(one + rise * rise)
-                    for j in range(tops.shape[0]):
-                        if tops[j] > -np.inf:
-                            angles[j] += math.atan(tops[j])
-            r0 = r1
-        for r in range(b0, b1):
-            heights = z[r]
-            sums = total[(r - b0) * W + pad:(r - b0) * W + pad + cols]
-            line = out[r]
-            # One loop per mode, selects only: these vectorise too.
-            if mode <= 1:
-                rest = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
-                _ilm_row(heights, sums, rest, ndir, line)
-            elif mode == 2 or mode == 4:
-                for c in range(cols):
-                    value = sums[c] / ndir
-                    line[c] = np.nan if math.isnan(heights[c]) else value
-                if mode == 4:
-                    angles = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
-                    line = out[rows + r]
+                        lo = (ra - r0) * W
+                        hi = (rb - r0) * W
+                        w = ftype(weights[i])
+                        dist = math.hypot(ro * dy[r0], co * dx[r0])
+                        dist2 = ftype(dist * dist)
+                        fdist = ftype(dist)
+                        shift = ir * W + ic
+                        for s in range(nseg):
+                            j0 = max(starts[s], lo)
+                            j1 = min(stops[s], hi)
+                            if j1 <= j0:
+                                continue
+                            n = j1 - j0
+                            if tr > 0 or tc > 0:
+                                _bilinear(flat, home + j0 + shift, W, tr, tc, n, sample)
+                                zi_row = sample[:n]
+                            else:
+                                # Slices, so the loop index is provably in range: no wraparound branch.
+                                zi_row = flat[home + j0 + shift:home + j1 + shift]
+                            z0_row = z0[j0:j1]
+                            top_row = highest[slot + j0:slot + j1]
+                            if mode <= 1 and d >= ndir // 2:
+                                sum_row = later[slot + j0:slot + j1]
+                            else:
+                                sum_row = total[slot + j0:slot + j1]
+                            # NaN (nodata, padding) fails every comparison: it neither counts nor
+                            # blocks. A level with no weight is only an earlier level for condition
+                            # (b); the horizon products only need the highest elevation angle.
+                            if mode == 0 and w == zero:
+                                for j in range(n):
+                                    zi = zi_row[j]
+                                    top = top_row[j]
+                                    top_row[j] = zi if zi > top else top
+                            elif mode >= 2 or w == zero:
+                                for j in range(n):
+                                    tangent = (zi_row[j] - z0_row[j]) / fdist
+                                    top = top_row[j]
+                                    top_row[j] = tangent if tangent > top else top
+                            elif mode == 0:
+                                for j in range(n):
+                                    zi = zi_row[j]
+                                    h0 = z0_row[j]
+                                    top = top_row[j]
+                                    dh = zi - h0
+                                    contribution = w * dh / np.sqrt(dh * dh + dist2)
+                                    # v(i) = 1 unless (a) z0 > zi or (b) zi below an earlier level.
+                                    visible = (zi >= h0) & (zi >= top)
+                                    sum_row[j] += contribution if visible else zero
+                                    top_row[j] = zi if zi > top else top
+                            else:
+                                for j in range(n):
+                                    zi = zi_row[j]
+                                    h0 = z0_row[j]
+                                    top = top_row[j]
+                                    dh = zi - h0
+                                    tangent = dh / fdist
+                                    contribution = w * dh / np.sqrt(dh * dh + dist2)
+                                    # ... or (b) zi below the horizon of the earlier levels (a level
+                                    # within the tolerance is on it: rounding must not cut up a slope).
+                                    visible = (zi >= h0) & (tangent >= top - tolerance * abs(top))
+                                    sum_row[j] += contribution if visible else zero
+                                    top_row[j] = tangent if tangent > top else top
+                    # Over slices from 0, so the index needs no wraparound check and the loop vectorises.
+                    tops = highest[slot:slot + (r1 - r0) * W]
+                    acc = total[slot:slot + (r1 - r0) * W]
+                    if mode == 2:
+                        for j in range(tops.shape[0]):
+                            rise = tops[j] if tops[j] > zero else zero
+                            acc[j] += one - rise / np.sqrt(one + rise * rise)
+                    elif mode == 3:
+                        for j in range(tops.shape[0]):
+                            if tops[j] > -np.inf:
+                                acc[j] += math.atan(tops[j])
+                    elif mode == 4:
+                        angles = later[slot:slot + (r1 - r0) * W]
+                        for j in range(tops.shape[0]):
+                            rise = tops[j] if tops[j] > zero else zero
+                            acc[j] += one - rise / np.sqrt(one + rise * rise)
+                        for j in range(tops.shape[0]):
+                            if tops[j] > -np.inf:
+                                angles[j] += math.atan(tops[j])
+                r0 = r1
+            for r in range(b0, b1):
+                heights = z[r]
+                sums = total[(r - b0) * W + pad:(r - b0) * W + pad + cols]
+                line = out[r]
+                # One loop per mode, selects only: these vectorise too.
+                if mode <= 1:
+                    rest = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
+                    _ilm_row(heights, sums, rest, ndir, line)
+                elif mode == 2 or mode == 4:
                     for c in range(cols):
-                        value = math.degrees(math.pi / 2 - angles[c] / ndir)
+                        value = sums[c] / ndir
                         line[c] = np.nan if math.isnan(heights[c]) else value
-            else:
-                for c in range(cols):
-                    value = math.degrees(math.pi / 2 - sums[c] / ndir)
-                    line[c] = np.nan if math.isnan(heights[c]) else value
+                    if mode == 4:
+                        angles = later[(r - b0) * W + pad:(r - b0) * W + pad + cols]
+                        line = out[rows + r]
+                        for c in range(cols):
+                            value = math.degrees(math.pi / 2 - angles[c] / ndir)
+                            line[c] = np.nan if math.isnan(heights[c]) else value
+                else:
+                    for c in range(cols):
+                        value = math.degrees(math.pi / 2 - sums[c] / ndir)
+                        line[c] = np.nan if math.isnan(heights[c]) else value
+
+    kernel.__name__ = kernel.__qualname__ = f"ray_rows_{Mode(mode).name.lower()}"
+    return jit.parallel(kernel)
+
+
+# One compiled kernel per mode (each compiles on its first call, as every kernel here does).
+ray_rows_height = _ray_rows_for(Mode.HEIGHT)
+ray_rows_angle = _ray_rows_for(Mode.ANGLE)
+ray_rows_sky_view = _ray_rows_for(Mode.SKY_VIEW)
+ray_rows_openness = _ray_rows_for(Mode.OPENNESS)
+ray_rows_horizons = _ray_rows_for(Mode.HORIZONS)
+
+#: :func:`ray_rows`'s kernel of each mode, by ``int(Mode)``.
+RAY_ROWS = {int(Mode.HEIGHT): ray_rows_height, int(Mode.ANGLE): ray_rows_angle,
+            int(Mode.SKY_VIEW): ray_rows_sky_view, int(Mode.OPENNESS): ray_rows_openness,
+            int(Mode.HORIZONS): ray_rows_horizons}
 
 
 @jit.parallel
@@ -443,15 +472,20 @@ def _band_buffer(z, pad, b0, b1):
     first = b0 - pad
     count = b1 - b0 + 2 * pad + 1
     buf = np.empty(count * W, dtype=z.dtype)
+    # Plain loops: slice assignment compiles to numpy's broadcasting machinery, ten times the compile time.
     for i in range(count):
         line = buf[i * W:(i + 1) * W]
         r = first + i
         if 0 <= r < rows:
-            line[:pad] = np.nan
-            line[pad:pad + cols] = z[r]
-            line[pad + cols:] = np.nan
+            heights = z[r]
+            for j in range(pad):
+                line[j] = np.nan
+                line[pad + cols + j] = np.nan
+            for c in range(cols):
+                line[pad + c] = heights[c]
         else:
-            line[:] = np.nan
+            for j in range(W):
+                line[j] = np.nan
     return buf
 
 
