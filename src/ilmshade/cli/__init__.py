@@ -13,17 +13,12 @@ from . import process  # noqa: F401  (first: its environment defaults must prece
 import click
 
 from .. import __version__
-from .bench import bench
-from .compare import compare
-from .demo import demo
-from .hillshade import hillshade
-from .horizon import openness, svf
-from .ilm import ilm
-from .info import info
-from .orbit import orbit
-from .render import render
-from .shade import shade
-from .view import view
+
+#: The commands, and the module of each (``cli/<module>.py`` defines the command of that name). A
+#: module is imported when its command runs, or for ``--help``: a run pays for its own command only.
+COMMANDS = {"shade": "shade", "ilm": "ilm", "hillshade": "hillshade", "svf": "horizon", "openness": "horizon",
+            "info": "info", "demo": "demo", "compare": "compare", "render": "render", "orbit": "orbit",
+            "view": "view", "bench": "bench"}
 
 #: Exit status of a command-line usage error (unknown option, bad value); other errors exit 1.
 USAGE_EXIT_STATUS = 2
@@ -127,6 +122,26 @@ class _Commands(click.Group):
     ilmshade offers instead where it has an equivalent (:data:`GDALDEM_EQUIVALENTS`).
     """
 
+    def list_commands(self, ctx):
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx, name):
+        if name not in COMMANDS:
+            return None
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{COMMANDS[name]}"), name)
+
+    @property
+    def commands(self):
+        """Every command, by name (all imported: for tools that walk the group)."""
+        return {name: self.get_command(None, name) for name in COMMANDS}
+
+    @commands.setter
+    def commands(self, value):
+        if value:
+            raise TypeError("the ilmshade commands are listed in COMMANDS")
+
     def resolve_command(self, ctx, args):
         name, command, rest = super().resolve_command(ctx, args)
         if command is not None and not ctx.resilient_parsing:
@@ -170,7 +185,3 @@ def main():
       ilmshade ilm dem.tif ilm.tif -D 8 -L 10     # the ILM alone, stored with the terrain
       ilmshade demo                               # the paper's figures, no input needed
     """
-
-
-for command in (shade, ilm, hillshade, svf, openness, info, demo, compare, render, orbit, view, bench):
-    main.add_command(command)
