@@ -29,7 +29,7 @@ LAYERS = [
     ("files", ["ilmshade.io"]),
     ("tiles", ["ilmshade.tiled"]),
     ("dispatch", ["ilmshade.api"]),
-    ("uses", ["ilmshade.render3d", "ilmshade.figures", "ilmshade.compare", "ilmshade.bench"]),
+    ("uses", ["ilmshade.render3d", "ilmshade.export", "ilmshade.figures", "ilmshade.compare", "ilmshade.bench"]),
     ("command line", ["ilmshade.cli", "ilmshade.__main__"]),
 ]
 

@@ -162,13 +162,19 @@ def venv(built):
 
 
 def test_wheel_contents_and_clean_build(built):
-    """Shaders and py.typed in the wheel, nothing from tests, and setuptools printed no warning."""
+    """Shaders, the page's scripts and py.typed in the wheel, nothing from tests, no setuptools warning."""
     _, wheel, log = built
     names = zipfile.ZipFile(wheel).namelist()
     shaders = sorted(p.name for p in (ROOT / "src/ilmshade/render3d/shaders").glob("*.glsl"))
     assert shaders
     assert sorted(n.rsplit("/", 1)[1] for n in names if n.startswith("ilmshade/render3d/shaders/")) == shaders
     assert "ilmshade/py.typed" in names
+    # The exported web page's viewer script and the vendored three.js with its LICENSE.
+    page_files = sorted(p.relative_to(ROOT / "src").as_posix()
+                        for folder in ("assets", "vendor") for p in (ROOT / "src/ilmshade/export" / folder).rglob("*")
+                        if p.is_file())
+    assert "ilmshade/export/vendor/three/LICENSE" in page_files and "ilmshade/export/assets/viewer.js" in page_files
+    assert set(page_files) <= set(names), sorted(set(page_files) - set(names))
     modules = sorted(p.relative_to(ROOT / "src").as_posix() for p in (ROOT / "src/ilmshade").rglob("*.py"))
     assert sorted(n for n in names if n.endswith(".py")) == modules
     assert {n.split("/", 1)[0] for n in names} == {"ilmshade", f"ilmshade-{ilmshade.__version__}.dist-info"}
@@ -207,3 +213,18 @@ def test_installed_version_and_imports_without_extras(venv, tmp_path):
     assert installed_version == ilmshade.__version__
     assert Path(location).is_relative_to(venv) and not Path(location).is_relative_to(ROOT / "src")
     assert lines[1] == "[]"
+
+
+def test_installed_wheel_exports_a_glb_and_a_page(venv, tmp_path):
+    """The installed command, without moderngl, exports a GLB and a page holding the vendored three.js."""
+    import numpy as np
+
+    from ilmshade.datasets import crater
+
+    dem = tmp_path / "crater.npy"
+    np.save(dem, crater(32, radius=6).z)
+    for name in ("crater.glb", "crater.html"):
+        _run([venv / "bin" / "ilmshade", "export", dem, tmp_path / name, "-q"], cwd=tmp_path)
+    assert (tmp_path / "crater.glb").read_bytes()[:4] == b"glTF"
+    page = (tmp_path / "crater.html").read_text()
+    assert '<script type="importmap">' in page and "Copyright © 2010-2024 three.js authors" in page

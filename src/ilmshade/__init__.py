@@ -37,6 +37,7 @@ _EXPORTS = {
     "IlmParams": "ilmshade.params",
     "read_heightmap": "ilmshade.io",
     "write_raster": "ilmshade.io",
+    "export_gltf": "ilmshade.export",
     "IlmshadeError": "ilmshade.errors",
     "RasterReadError": "ilmshade.errors",
     "RasterTooLargeError": "ilmshade.errors",

@@ -79,6 +79,45 @@ def mountains_and_valleys(size: int | tuple[int, int] = 200, seed: int = DEFAULT
                                 source=f"procedural mountains and valleys {rows}×{cols}, seed {seed}")
 
 
+def crater(size: int = 96, *, radius: float = 14.0, depth: float = 60.0, rim: float = 8.0,
+           cellsize: float = 10.0) -> Heightmap:
+    """A bowl-shaped pit in a flat plain, with a low rim: the case Lambert shading gets wrong.
+
+    The level bottom of the bowl gets the Lambert intensity of the flat plain
+    around it under any light; only the ILM tells the pit is deep (the web
+    page's test scene, ``tests/test_export_page.py``). Heights: ``−depth · (1 − (r/radius)²)`` inside, plus a rim of
+    ``rim`` metres around ``r = radius``; 0 on the plain.
+
+    Parameters
+    ----------
+    size : int
+        Grid side, cells; the pit is at the centre.
+    radius : float
+        Radius of the bowl, cells.
+    depth, rim : float
+        Metres below and above the plain.
+    cellsize : float
+        Cell size in metres.
+
+    Returns
+    -------
+    Heightmap
+
+    Examples
+    --------
+    >>> hm = crater(32, radius=6)
+    >>> hm.shape, float(hm.z[16, 16]) == float(hm.z.min()), float(hm.z[0, 0])
+    ((32, 32), True, 0.0)
+    """
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float64)
+    centre = (size - 1) / 2.0
+    r = np.hypot(yy - centre, xx - centre) / radius
+    z = np.where(r < 1.0, -depth * (1.0 - r * r), 0.0) + rim * np.exp(-(((r - 1.0) * radius / 2.0) ** 2))
+    z[r > 1.0 + 6.0 / radius] = 0.0  # the plain around the rim is flat
+    return Heightmap.from_array(z.astype(np.float32), cellsize=cellsize,
+                                source=f"crater {size}×{size}, {depth:g} m deep")
+
+
 def jacksboro_dem() -> Heightmap:
     """The USGS 3-arc-second DEM of the Jacksboro fault that matplotlib ships.
 

@@ -18,7 +18,7 @@ from .. import __version__
 #: module is imported when its command runs, or for ``--help``: a run pays for its own command only.
 COMMANDS = {"shade": "shade", "ilm": "ilm", "hillshade": "hillshade", "svf": "horizon", "openness": "horizon",
             "info": "info", "demo": "demo", "compare": "compare", "render": "render", "orbit": "orbit",
-            "view": "view", "bench": "bench"}
+            "view": "view", "export": "export", "bench": "bench"}
 
 #: Exit status of a command-line usage error (unknown option, bad value); other errors exit 1.
 USAGE_EXIT_STATUS = 2

@@ -1,0 +1,899 @@
+"""The terrain as a glTF 2.0 asset: the renderer's mesh, its normals, the ILM, and the shading baked.
+
+One mesh, one node, one scene; written as ``.glb`` (binary, one file),
+``.gltf`` (JSON, its binary buffer beside it as ``NAME.bin``) or, through
+:mod:`.page`, a self-contained ``.html`` page. The terrain primitive holds
+
+- ``POSITION``: the vertices of :func:`ilmshade.render3d.mesh.terrain_mesh` —
+  the same cell sizes (per row for geographic rasters), z_factor and nodata
+  holes as ``ilmshade render`` — in glTF's axes: +X east, +Y up, −Z north
+  (a right-handed turn of the mesh's x east, y north, z up), ground units;
+- ``NORMAL``: Horn's vertex normals (the 2-D shading's);
+- ``_ILM``: the Intensity Level Map per vertex (float), so an engine can relight
+  the terrain with ``max(0, N·L) × max(0, 1 − s·(1 − ILM))``;
+- ``COLOR_0``: the shading baked — ``ilmshade.shade_color`` (Lambert × ILM ×
+  colour ramp), the same numbers as ``ilmshade shade``, decoded from sRGB
+  to the linear values glTF defines, so a viewer shows shade's picture;
+  or with ``texture``: ``TEXCOORD_0`` and a PNG texture of shade's bytes
+  (one texel a grid point, sRGB as glTF defines it), which keeps every grid
+  point's shading where the mesh is decimated.
+
+Its material is unlit (``KHR_materials_unlit``, optional: a viewer without it
+falls back to a rough, non-metallic material). Triangles are the renderer's
+(two a grid square, none touching nodata); indices are 16-bit when every
+vertex number fits, 32-bit otherwise, so there is no 65,536-vertex limit.
+Vertices no triangle uses (nodata) are left out.
+
+Large terrains are decimated with the renderer's level of detail
+(:mod:`ilmshade.render3d.lod`): the terrain cut into tiles, each drawn at the
+coarsest level whose geometric error is within one tolerance — the smallest
+that keeps the asset within ``max_vertices`` — with the renderer's crack-free
+edges between tiles of different levels. A solid base (``base``) adds walls
+and a floor (:mod:`ilmshade.render3d.base`) as a second primitive.
+
+``asset.extras`` holds the georeference (CRS, the CRS coordinates of the
+origin, the transform, cell sizes) and how the asset was made, so it can be
+placed again (see ``docs/export.md``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+import numpy as np
+
+from ..render3d.base import BASE_AMBIENT, BASE_GRAY
+from ..render3d.lod import LOD_POINTS
+
+__all__ = ["export_gltf", "terrain_asset", "write_asset", "TerrainAsset", "Primitive", "FORMATS",
+           "FULL_RESOLUTION_POINTS", "PAGE_POINTS", "DEFAULT_MAX_VERTICES", "check_export_path",
+           "check_export_size", "check_base_depth", "default_max_vertices", "decimate", "gltf_document",
+           "glb_bytes", "read_glb",
+           "srgb_to_linear", "linear_to_srgb", "GLTF_AXES"]
+
+#: What ``export`` writes, by OUT's extension.
+FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML"}
+
+#: Most grid points exported at full resolution (as the renderer's full mesh: 4096 × 4096);
+#: beyond, the terrain must be decimated (``lod``, ``max_vertices``).
+FULL_RESOLUTION_POINTS = LOD_POINTS
+
+#: Most vertices in a web page's terrain (a browser holds the page's text in memory three times).
+PAGE_POINTS = 1 << 21
+
+#: Vertices kept by ``lod=True`` when ``max_vertices`` is not given.
+DEFAULT_MAX_VERTICES = 1_000_000
+
+#: Longest side of the shading texture; a larger grid is resampled to fit (WebGL's common limit).
+MAX_TEXTURE_SIDE = 8192
+
+
+#: How the asset's axes relate to the terrain's (written into ``asset.extras``).
+GLTF_AXES = "+X east, +Y up, -Z north (glTF's right-handed Y-up); ground units; heights times z_factor"
+
+_FLOAT, _UINT16, _UINT32 = 5126, 5123, 5125
+_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+_GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = 0x46546C67, 0x4E4F534A, 0x004E4942
+
+
+# --------------------------------------------------------------------------------------------
+# Colour spaces and axes
+# --------------------------------------------------------------------------------------------
+
+def srgb_to_linear(values) -> np.ndarray:
+    """The sRGB transfer function undone: display values in [0, 1] → linear light (float32).
+
+    Examples
+    --------
+    >>> [round(float(v), 4) for v in srgb_to_linear([0.0, 0.5, 1.0])]
+    [0.0, 0.214, 1.0]
+    """
+    v = np.clip(np.asarray(values, dtype=np.float32), 0.0, 1.0)
+    out = v + np.float32(0.055)
+    out /= np.float32(1.055)
+    np.power(out, np.float32(2.4), out=out)
+    low = v <= 0.04045
+    out[low] = v[low] / np.float32(12.92)
+    return out
+
+
+def linear_to_srgb(values) -> np.ndarray:
+    """Linear light in [0, 1] → sRGB display values (float64); the inverse of :func:`srgb_to_linear`.
+
+    Examples
+    --------
+    >>> [round(float(v), 4) for v in linear_to_srgb(srgb_to_linear([0.02, 0.5, 0.9]))]
+    [0.02, 0.5, 0.9]
+    """
+    v = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0)
+    return np.where(v <= 0.0031308, v * 12.92, 1.055 * v ** (1.0 / 2.4) - 0.055)
+
+
+def _to_gltf(xyz: np.ndarray) -> np.ndarray:
+    """(east, north, up) → glTF's (east, up, south), float32."""
+    xyz = np.asarray(xyz)
+    out = np.empty(xyz.shape, dtype=np.float32)
+    out[:, 0] = xyz[:, 0]
+    out[:, 1] = xyz[:, 2]
+    out[:, 2] = -xyz[:, 1]
+    out += 0.0  # no negative zeros
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The asset in memory
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class Primitive:
+    """One glTF primitive's arrays, in glTF's axes.
+
+    Attributes
+    ----------
+    name : str
+    positions, normals : ndarray of float32, shape (n, 3)
+    ilm : ndarray of float32, shape (n,)
+    indices : ndarray of uint32, shape (m, 3)
+    colors : ndarray of float32, shape (n, 3), optional
+        Linear RGB (``COLOR_0``).
+    uvs : ndarray of float32, shape (n, 2), optional
+        ``TEXCOORD_0`` into the shading texture.
+    """
+
+    name: str
+    positions: np.ndarray
+    normals: np.ndarray
+    ilm: np.ndarray
+    indices: np.ndarray
+    colors: np.ndarray | None = None
+    uvs: np.ndarray | None = None
+
+    @property
+    def vertex_count(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.indices.shape[0])
+
+
+@dataclass
+class TerrainAsset:
+    """What is written: the terrain (and base) primitives, the texture, the extras.
+
+    Attributes
+    ----------
+    terrain : Primitive
+    base : Primitive or None
+    texture : bytes or None
+        The PNG of the shading, when baked as a texture.
+    grid_index : ndarray of int64
+        For each terrain vertex, its grid point ``r · cols + c``.
+    extras : dict
+        ``asset.extras``: georeference and how the asset was made.
+    page : dict
+        What the web page needs besides the asset (the ramp, the shading, the camera's bounds).
+    """
+
+    terrain: Primitive
+    base: Primitive | None
+    texture: bytes | None
+    grid_index: np.ndarray
+    extras: dict
+    page: dict = field(default_factory=dict)
+
+    @property
+    def primitives(self) -> list[Primitive]:
+        return [self.terrain] + ([self.base] if self.base is not None else [])
+
+    @property
+    def vertex_count(self) -> int:
+        return sum(p.vertex_count for p in self.primitives)
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(p.triangle_count for p in self.primitives)
+
+
+# --------------------------------------------------------------------------------------------
+# Checks before any work
+# --------------------------------------------------------------------------------------------
+
+def check_export_path(path, overwrite: bool = False) -> str:
+    """Check OUT before any work and return its format (a value of :data:`FORMATS`).
+
+    A ``.gltf`` also writes ``NAME.bin`` beside it, which must not exist either
+    without ``overwrite``.
+
+    Raises
+    ------
+    OutputError
+        An extension that cannot be written, a missing or unwritable folder,
+        or an existing OUT (or its ``.bin``) without ``overwrite``.
+    """
+    from ..errors import OutputError
+    from ..io import check_output_path
+
+    out = check_output_path(Path(os.fspath(path)), overwrite=overwrite, formats=FORMATS)
+    kind = FORMATS[out.suffix.lower()]
+    if kind == "glTF":
+        companion = out.with_name(out.stem + ".bin")
+        if not overwrite and os.path.lexists(companion):
+            raise OutputError(f"{companion} exists (the buffer of {out.name}); pass --overwrite to replace it")
+    return kind
+
+
+def check_export_size(shape, kind: str, decimated: bool, max_vertices: int | None = None, *,
+                      how: str = "lod=True or max_vertices=N") -> None:
+    """Refuse a terrain too large to export at full resolution, or a vertex budget too large.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+    kind : str
+        A value of :data:`FORMATS`: a page holds at most :data:`PAGE_POINTS`.
+    decimated : bool
+        Level of detail asked for.
+    max_vertices : int, optional
+        The budget asked for.
+    how : str
+        How the caller asks for decimation, for the message (``--lod`` on the command line).
+
+    Raises
+    ------
+    RasterTooLargeError
+
+    Examples
+    --------
+    >>> check_export_size((5000, 5000), "GLB", decimated=False)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ilmshade.errors.RasterTooLargeError: 5000 × 5000 = 25,000,000 points, more than the 16,777,216 ... lod=True ...
+    """
+    from ..errors import RasterTooLargeError
+
+    rows, cols = (int(v) for v in shape)
+    most = PAGE_POINTS if kind == "HTML" else FULL_RESOLUTION_POINTS
+    if max_vertices is not None and max_vertices > most:
+        raise RasterTooLargeError(f"max_vertices {max_vertices:,} is more than the {most:,} vertices a "
+                                  f"{kind} export holds; give at most {most:,}")
+    if not decimated and rows * cols > most:
+        raise RasterTooLargeError(f"{rows} × {cols} = {rows * cols:,} points, more than the {most:,} exported "
+                                  f"at full resolution to {kind}; decimate it with {how}")
+
+
+def check_base_depth(value) -> float | None:
+    """The base's depth below the lowest point: None (the default) or a positive number of ground units."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"base depth must be a positive number of ground units; got {value!r}")
+    return float(value)
+
+
+def default_max_vertices(kind: str) -> int:
+    """The budget of ``lod=True`` (``--lod``) without ``max_vertices``.
+
+    :data:`DEFAULT_MAX_VERTICES`, or the format's limit where that is lower.
+    """
+    return min(DEFAULT_MAX_VERTICES, PAGE_POINTS if kind == "HTML" else FULL_RESOLUTION_POINTS)
+
+
+def _check_max_vertices(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 3:
+        raise ValueError(f"max_vertices must be a whole number of at least 3; got {value!r}")
+    return int(value)
+
+
+# --------------------------------------------------------------------------------------------
+# Level of detail
+# --------------------------------------------------------------------------------------------
+
+def decimate(mesh, max_vertices: int, tile_size: int | None = None):
+    """The mesh's triangles at the levels of detail that keep at most ``max_vertices`` vertices.
+
+    The renderer's tiles (:func:`ilmshade.render3d.lod.lod_terrain`): each takes
+    the coarsest level whose geometric error is within a tolerance ε, the
+    smallest ε of the tiles' errors for which the vertices used are at most
+    ``max_vertices``; neighbours of different levels meet without cracks
+    (:func:`~ilmshade.render3d.lod.level_indices` with the
+    :func:`~ilmshade.render3d.lod.variant_keys`). Triangles touching nodata
+    are left out, as in the full mesh.
+
+    Parameters
+    ----------
+    mesh : TerrainMesh
+        The full-resolution vertices (its triangles are not used).
+    max_vertices : int
+    tile_size : int, optional
+        Points per tile side (``2^k + 1``); default the renderer's.
+
+    Returns
+    -------
+    indices : ndarray of int64, shape (m, 3)
+        Grid point numbers ``r · cols + c``, counter-clockwise seen from above.
+    tolerance : float
+        ε, in ground units (heights times z_factor).
+    levels : ndarray of int64
+        Each tile's level (−1: no data).
+
+    Raises
+    ------
+    ValueError
+        ``max_vertices`` is fewer than the coarsest levels keep.
+
+    Examples
+    --------
+    >>> from ilmshade.render3d.mesh import terrain_mesh
+    >>> z = np.add.outer(np.arange(257.0), np.arange(257.0)) % 7
+    >>> tris, tol, levels = decimate(terrain_mesh(z, triangles=False), 20000)
+    >>> len(np.unique(tris)) <= 20000, levels.tolist()
+    (True, [1, 1, 1, 1])
+    """
+    from ..render3d.lod import lod_terrain
+
+    max_vertices = _check_max_vertices(max_vertices)
+    rows, cols = mesh.shape
+    if rows < 2 or cols < 2:
+        return np.empty((0, 3), dtype=np.int64), 0.0, np.zeros(0, dtype=np.int64)
+    lod = lod_terrain(mesh, tile_size)
+    valid = mesh.valid.reshape(rows, cols)
+    t = lod.tile_size
+    errors, empty = lod.errors, lod.empty
+
+    def levels_within(tolerance: float) -> np.ndarray:
+        return np.where(empty, -1, (errors <= tolerance).sum(axis=1) - 1).astype(np.int64)
+
+    def most_vertices(levels: np.ndarray) -> int:
+        """The valid grid points the levels' vertices cover: at least the vertices used."""
+        mask = np.zeros((rows, cols), dtype=bool)
+        for tile, level in zip(lod.tiles, levels):
+            if level >= 0:
+                step = 2 ** int(level)
+                r = np.minimum(tile.row + np.arange(0, t, step), rows - 1)
+                c = np.minimum(tile.col + np.arange(0, t, step), cols - 1)
+                mask[np.ix_(r, c)] = True
+        return int(np.count_nonzero(mask & valid))
+
+    candidates = np.unique(errors[~empty]) if (~empty).any() else np.zeros(1)
+    coarsest = most_vertices(levels_within(float(candidates[-1])))
+    if coarsest > max_vertices:
+        raise ValueError(f"max_vertices {max_vertices:,} is fewer than the coarsest level of detail keeps "
+                         f"({coarsest:,} vertices); give at least {coarsest:,}")
+    low, high = 0, len(candidates) - 1  # candidates[high] fits
+    while low < high:
+        middle = (low + high) // 2
+        if most_vertices(levels_within(float(candidates[middle]))) <= max_vertices:
+            high = middle
+        else:
+            low = middle + 1
+    tolerance = float(candidates[high])
+    levels = levels_within(tolerance)
+    return _tile_triangles(lod, levels, valid.reshape(-1)), tolerance, levels
+
+
+def _tile_triangles(lod, levels: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Every drawn tile's triangles at its level, as grid point numbers; none touching nodata."""
+    from ..render3d.lod import level_indices, variant_keys
+
+    rows, cols = lod.shape
+    t = lod.tile_size
+    local_r, local_c = np.divmod(np.arange(t * t, dtype=np.int64), t)
+    lists: dict = {}
+    parts = []
+    for tile, key in zip(lod.tiles, variant_keys(lod, levels)):
+        if key is None:
+            continue
+        if key not in lists:
+            lists[key] = level_indices(t, key[0], sides=key[1:]).astype(np.int64)
+        # A tile beyond the grid repeats its last row / column (lod._tile_block): the same points.
+        grid = np.minimum(tile.row + local_r, rows - 1) * cols + np.minimum(tile.col + local_c, cols - 1)
+        tris = grid[lists[key]]
+        keep = ((tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+                & valid[tris].all(axis=1))
+        parts.append(tris[keep])
+    return np.concatenate(parts) if parts else np.empty((0, 3), dtype=np.int64)
+
+
+# --------------------------------------------------------------------------------------------
+# Building the asset
+# --------------------------------------------------------------------------------------------
+
+def _compact(tris: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices the triangles use (grid numbers, in order) and the triangles renumbered."""
+    used = np.zeros(n, dtype=bool)
+    used[tris.reshape(-1)] = True
+    if used.all():
+        return np.arange(n, dtype=np.int64), np.ascontiguousarray(tris, dtype=np.uint32)
+    number = np.cumsum(used, dtype=np.int64) - 1
+    return np.flatnonzero(used), np.ascontiguousarray(number[tris], dtype=np.uint32)
+
+
+def _png(rgb: np.ndarray) -> bytes:
+    """shade's bytes of an RGB float grid (1 + 254·I, 0 = nodata) as a PNG, at most MAX_TEXTURE_SIDE a side."""
+    import io
+
+    from PIL import Image
+
+    from ..encoding import intensity_to_byte
+
+    image = Image.fromarray(np.ascontiguousarray(intensity_to_byte(rgb)), mode="RGB")
+    if max(image.size) > MAX_TEXTURE_SIDE:
+        scale = MAX_TEXTURE_SIDE / max(image.size)
+        image = image.resize((max(1, round(image.size[0] * scale)), max(1, round(image.size[1] * scale))),
+                             Image.Resampling.BOX)
+    out = io.BytesIO()
+    image.save(out, format="PNG", compress_level=1)
+    return out.getvalue()
+
+
+def _georeference(hm, mesh_shape, dy: np.ndarray, dx: np.ndarray, z_factor: float) -> dict:
+    """Where the asset's origin is and how large its cells are, for ``asset.extras``."""
+    from ..terrain import Heightmap
+
+    rows, cols = mesh_shape
+    middle = rows // 2
+    geo: dict[str, Any] = {"axes": GLTF_AXES, "crs": None, "epsg": None, "origin": None, "transform": None,
+                           "cell_size": [float(dy[middle]), float(dx[middle])], "shape": [rows, cols],
+                           "z_factor": float(z_factor)}
+    geo["origin_is"] = "the grid's centre: column (cols - 1) / 2, midway between the first and last rows"
+    if not bool(np.all(dx == dx[0])) or not bool(np.all(dy == dy[0])):
+        geo["cell_size_north_row"] = [float(dy[0]), float(dx[0])]
+        geo["cell_size_south_row"] = [float(dy[-1]), float(dx[-1])]
+    if isinstance(hm, Heightmap):
+        if hm.crs is not None:
+            geo["crs"] = hm.crs.to_wkt()
+            epsg = hm.crs.to_epsg()
+            geo["epsg"] = int(epsg) if epsg is not None else None
+            geo["geographic"] = bool(hm.crs.is_geographic)
+        if hm.transform is not None:
+            t = hm.transform
+            geo["transform"] = [t.c, t.a, t.b, t.f, t.d, t.e]  # GDAL's order, north-up
+            col, row = (cols - 1) / 2.0 + 0.5, (rows - 1) / 2.0 + 0.5  # the centre point, pixel corners at 0
+            geo["origin"] = [float(t.c + t.a * col + t.b * row), float(t.f + t.d * col + t.e * row), 0.0]
+        geo["cell_size_from"] = hm.cellsize_source
+    return geo
+
+
+def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, azimuth: float = 315.0,
+                  altitude: float = 45.0, strength: float = 1.0, contrast: tuple[float, float] | None = None,
+                  color="gray", texture: bool = False, max_vertices: int | None = None,
+                  base: bool = False, base_depth: float | None = None, tile_size: int | None = None,
+                  describe: dict | None = None) -> TerrainAsset:
+    """The arrays of the asset of a heightmap and its ILM (nothing is written).
+
+    Parameters
+    ----------
+    hm : Heightmap or ndarray
+    ilm : ndarray
+        Its ILM, computed with the same ``z_factor``.
+    z_factor, cellsize
+        As for :func:`ilmshade.render3d.mesh.terrain_mesh`.
+    azimuth, altitude, strength
+        The light and how much the ILM darkens (:func:`ilmshade.shade`).
+    contrast : (low, high), optional
+        The darkening's stretch, resolved (:func:`ilmshade.contrast.resolve_contrast`).
+    color : str, path or ColorRamp
+    texture : bool
+        Bake the shading as a PNG texture instead of vertex colours.
+    max_vertices : int, optional
+        Decimate with level of detail to at most this many terrain vertices.
+    base : bool
+        Add walls and a floor.
+    base_depth : float, optional
+        How far below the lowest point the floor is, ground units (heights × z_factor);
+        default :func:`ilmshade.render3d.base.default_floor`'s.
+    tile_size : int, optional
+        The level-of-detail tiles' side (``2^k + 1``).
+    describe : dict, optional
+        More to record in ``asset.extras["ilmshade"]`` (the ILM's parameters, the source).
+
+    Returns
+    -------
+    TerrainAsset
+    """
+    from ..color import resolve_color
+    from ..kernels.horn import light_vector
+    from ..lighting import shade_color
+    from ..render3d.base import base_geometry, default_floor, grid_outline
+    from ..render3d.mesh import terrain_mesh
+    from ..terrain import as_grid
+
+    ramp = resolve_color(color)
+    _, dy, dx = as_grid(hm, cellsize, z_factor)
+    decimated = max_vertices is not None
+    mesh = terrain_mesh(hm, ilm, z_factor, cellsize=cellsize, triangles=not decimated)
+    rows, cols = mesh.shape
+    tolerance = None
+    if decimated:
+        tris, tolerance, _ = decimate(mesh, int(max_vertices), tile_size)  # type: ignore[arg-type]
+    else:
+        tris = mesh.indices
+    grid_index, indices = _compact(tris, rows * cols)
+    if not len(indices):
+        raise ValueError("the terrain has no triangle to export: it needs at least 2 × 2 points with data")
+
+    rgb = shade_color(hm, ramp, azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
+                      contrast="none" if contrast is None else contrast)
+    positions = mesh.positions[grid_index]
+    terrain = Primitive(name="terrain", positions=_to_gltf(positions), normals=_to_gltf(mesh.normals[grid_index]),
+                        ilm=np.ascontiguousarray(mesh.ilm[grid_index], dtype=np.float32), indices=indices)
+    png = None
+    if texture:
+        png = _png(rgb)
+        r, c = np.divmod(grid_index, cols)
+        terrain.uvs = np.ascontiguousarray(np.stack([(c + 0.5) / cols, (r + 0.5) / rows], axis=1),
+                                           dtype=np.float32)
+    else:
+        terrain.colors = srgb_to_linear(rgb.reshape(-1, 3)[grid_index])
+
+    low, high = float(positions[:, 2].min()), float(positions[:, 2].max())
+    base_part = None
+    floor = None
+    if base:
+        extent = float(np.ptp(positions[:, :2], axis=0).max())
+        depth = check_base_depth(base_depth)
+        floor = default_floor(low, high, extent) if depth is None else low - depth
+        solid = base_geometry(positions, indices, mesh.positions[grid_outline(mesh.shape)], floor=floor)
+        light = np.asarray(light_vector(azimuth, altitude), dtype=np.float64)
+        lambert = np.maximum(solid.normals.astype(np.float64) @ light, 0.0)
+        lit = BASE_GRAY * (BASE_AMBIENT + (1.0 - BASE_AMBIENT) * lambert)
+        base_part = Primitive(name="base", positions=_to_gltf(solid.positions), normals=_to_gltf(solid.normals),
+                              ilm=np.ones(solid.vertex_count, dtype=np.float32), indices=solid.indices,
+                              colors=np.repeat(srgb_to_linear(lit)[:, None], 3, axis=1))
+
+    heights = mesh.height_range
+    made: dict[str, Any] = {
+        "shape": [rows, cols], "z_factor": float(z_factor), "height_range": list(heights),
+        "vertices": int(len(grid_index)), "triangles": int(len(indices)),
+        "level_of_detail": None if tolerance is None else {"max_vertices": int(max_vertices),  # type: ignore[arg-type]
+                                                            "tolerance": tolerance},
+        "shading": {"equation": "max(0, N.L) * max(0, 1 - strength * d) * ramp(height), d = 1 - ILM "
+                                "(or clamp((1 - ILM - low) / (high - low), 0, 1) with a contrast stretch)",
+                    "light_azimuth": float(azimuth), "light_altitude": float(altitude),
+                    "strength": float(strength), "contrast": None if contrast is None else list(contrast),
+                    "color": str(color) if isinstance(color, (str, os.PathLike)) else "ramp",
+                    "baked_as": "texture (sRGB)" if texture else "COLOR_0 (linear)"},
+        "attributes": {"_ILM": "the Intensity Level Map per vertex, 0..1 (1 = nothing higher within reach)"},
+        "base": None if floor is None else {"floor": floor},
+    }
+    made.update(describe or {})
+    extras = {"georeference": _georeference(hm, (rows, cols), dy, dx, z_factor), "ilmshade": made}
+    page = {"height_range": heights, "ramp": ramp, "color": color, "light": (float(azimuth), float(altitude)),
+            "strength": float(strength), "contrast": contrast, "bounds": mesh.bounds,
+            "framing": mesh.framing_points()}
+    return TerrainAsset(terrain=terrain, base=base_part, texture=png, grid_index=grid_index, extras=extras,
+                        page=page)
+
+
+# --------------------------------------------------------------------------------------------
+# glTF JSON and the binary buffer
+# --------------------------------------------------------------------------------------------
+
+class _Buffer:
+    """The one binary buffer: bufferViews and accessors appended, each aligned to 4 bytes."""
+
+    def __init__(self) -> None:
+        self.chunks: list = []
+        self.length = 0
+        self.views: list[dict] = []
+        self.accessors: list[dict] = []
+
+    def view(self, data, target: int | None = None) -> int:
+        raw = memoryview(data).cast("B")
+        view = {"buffer": 0, "byteOffset": self.length, "byteLength": raw.nbytes}
+        if target is not None:
+            view["target"] = target
+        self.chunks.append(raw)
+        self.length += raw.nbytes
+        pad = -self.length % 4
+        if pad:
+            self.chunks.append(b"\0" * pad)
+            self.length += pad
+        self.views.append(view)
+        return len(self.views) - 1
+
+    def accessor(self, array: np.ndarray, kind: str, *, target: int, bounds: bool = False) -> int:
+        array = np.ascontiguousarray(array)
+        component = {np.dtype(np.float32): _FLOAT, np.dtype(np.uint16): _UINT16,
+                     np.dtype(np.uint32): _UINT32}[array.dtype]
+        accessor: dict[str, Any] = {"bufferView": self.view(array, target), "componentType": component,
+                                    "count": int(array.shape[0]), "type": kind}
+        if bounds:
+            flat = array.reshape(array.shape[0], -1)
+            accessor["min"] = [float(v) for v in flat.min(axis=0)]
+            accessor["max"] = [float(v) for v in flat.max(axis=0)]
+        self.accessors.append(accessor)
+        return len(self.accessors) - 1
+
+
+def gltf_document(asset: TerrainAsset, *, buffer_uri: str | None = None) -> tuple[dict, list, int]:
+    """The glTF JSON of an asset, the binary buffer's pieces and its length.
+
+    ``buffer_uri``: the ``.bin`` a ``.gltf`` refers to (none in a GLB).
+    """
+    from .. import __version__
+
+    buf = _Buffer()
+    materials: list[dict] = []
+    primitives = []
+    for part in asset.primitives:
+        attributes = {
+            "POSITION": buf.accessor(part.positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
+            "NORMAL": buf.accessor(part.normals, "VEC3", target=_ARRAY_BUFFER),
+            "_ILM": buf.accessor(part.ilm, "SCALAR", target=_ARRAY_BUFFER, bounds=True),
+        }
+        if part.colors is not None:
+            attributes["COLOR_0"] = buf.accessor(np.asarray(part.colors, dtype=np.float32), "VEC3",
+                                                 target=_ARRAY_BUFFER)
+        if part.uvs is not None:
+            attributes["TEXCOORD_0"] = buf.accessor(part.uvs, "VEC2", target=_ARRAY_BUFFER)
+        # 16-bit indices where every vertex number fits (65,535 itself is not allowed), else 32-bit.
+        width = np.uint16 if part.vertex_count <= 65535 else np.uint32
+        indices = buf.accessor(part.indices.reshape(-1).astype(width, copy=False), "SCALAR",
+                               target=_ELEMENT_ARRAY_BUFFER)
+        material: dict[str, Any] = {"name": part.name, "doubleSided": False,
+                                    "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+                                                             "metallicFactor": 0.0, "roughnessFactor": 1.0},
+                                    "extensions": {"KHR_materials_unlit": {}}}
+        if part.uvs is not None:
+            material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0, "texCoord": 0}
+        materials.append(material)
+        primitives.append({"attributes": attributes, "indices": indices, "mode": 4,
+                           "material": len(materials) - 1})
+    doc: dict[str, Any] = {
+        "asset": {"version": "2.0", "generator": f"ilmshade {__version__}", "extras": asset.extras},
+        "extensionsUsed": ["KHR_materials_unlit"],
+        "scene": 0,
+        "scenes": [{"name": "terrain", "nodes": [0]}],
+        "nodes": [{"name": "terrain", "mesh": 0}],
+        "meshes": [{"name": "terrain", "primitives": primitives}],
+        "materials": materials,
+    }
+    if asset.texture is not None:
+        doc["images"] = [{"name": "shading", "mimeType": "image/png", "bufferView": buf.view(asset.texture)}]
+        doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
+        doc["textures"] = [{"source": 0, "sampler": 0}]
+    doc["accessors"] = buf.accessors
+    doc["bufferViews"] = buf.views
+    doc["buffers"] = [{"byteLength": buf.length}]
+    if buffer_uri is not None:
+        doc["buffers"][0]["uri"] = buffer_uri
+    return doc, buf.chunks, buf.length
+
+
+def _json_bytes(doc: dict) -> bytes:
+    return json.dumps(doc, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode("utf-8")
+
+
+def _write_glb(fh, doc: dict, chunks: list, length: int) -> None:
+    text = _json_bytes(doc)
+    text += b" " * (-len(text) % 4)
+    total = 12 + 8 + len(text) + 8 + length
+    if total >= 1 << 32:
+        raise ValueError(f"the asset would be {total:,} bytes, more than a GLB holds (4 GiB); "
+                         "decimate it further (a smaller max_vertices)")
+    fh.write(struct.pack("<III", _GLB_MAGIC, 2, total))
+    fh.write(struct.pack("<II", len(text), _JSON_CHUNK))
+    fh.write(text)
+    fh.write(struct.pack("<II", length, _BIN_CHUNK))
+    for chunk in chunks:
+        fh.write(chunk)
+
+
+def glb_bytes(asset: TerrainAsset) -> bytes:
+    """The asset as one GLB, in memory."""
+    import io
+
+    doc, chunks, length = gltf_document(asset)
+    out = io.BytesIO()
+    _write_glb(out, doc, chunks, length)
+    return out.getvalue()
+
+
+def read_glb(data: bytes) -> tuple[dict, bytes]:
+    """The JSON and binary chunks of a GLB (for checks and tests).
+
+    Raises
+    ------
+    ValueError
+        Not a complete GLB 2.0.
+    """
+    if len(data) < 20:
+        raise ValueError("not a GLB: shorter than its header")
+    magic, version, total = struct.unpack_from("<III", data, 0)
+    if magic != _GLB_MAGIC or version != 2 or total != len(data):
+        raise ValueError(f"not a complete GLB 2.0 (magic {magic:#x}, version {version}, "
+                         f"length {total:,} of {len(data):,} bytes)")
+    json_length, kind = struct.unpack_from("<II", data, 12)
+    if kind != _JSON_CHUNK:
+        raise ValueError("a GLB's first chunk must be its JSON")
+    doc = json.loads(data[20:20 + json_length])
+    binary = b""
+    offset = 20 + json_length
+    if offset + 8 <= len(data):
+        bin_length, kind = struct.unpack_from("<II", data, offset)
+        if kind != _BIN_CHUNK or offset + 8 + bin_length > len(data):
+            raise ValueError("a GLB's second chunk must be its binary buffer, whole")
+        binary = data[offset + 8:offset + 8 + bin_length]
+    return doc, binary
+
+
+def _verify_glb(path: Path) -> None:
+    from ..errors import OutputError
+
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        head = fh.read(20)
+        try:
+            magic, version, total = struct.unpack_from("<III", head, 0)
+            json_length, _ = struct.unpack_from("<II", head, 12)
+            json.loads(fh.read(json_length))
+        except (struct.error, ValueError) as err:
+            raise OutputError(f"{path}: the GLB written is not readable ({err})") from None
+    if magic != _GLB_MAGIC or total != size:
+        raise OutputError(f"{path}: the GLB written is incomplete ({size:,} of {total:,} bytes)")
+
+
+# --------------------------------------------------------------------------------------------
+# The public function
+# --------------------------------------------------------------------------------------------
+
+def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=None,
+                azimuth: float = 315.0, altitude: float = 45.0, strength: float = 1.0,
+                contrast="none", color="gray", params=None, texture: bool = False, lod: bool = False,
+                max_vertices: int | None = None, base: bool = False, base_depth: float | None = None,
+                overwrite: bool = False, title: str | None = None) -> Path:
+    """Write a heightmap as a glTF 2.0 asset (``.glb``, ``.gltf``) or a self-contained web page (``.html``).
+
+    The mesh is the renderer's (``ilmshade render``): the same cell sizes,
+    z_factor and nodata holes; with Horn's normals, the ILM as the vertex
+    attribute ``_ILM`` and the shading — Lambert × ILM × colour, the numbers of
+    :func:`ilmshade.shade_color` — baked as vertex colours or, with
+    ``texture``, a PNG texture. ``asset.extras`` holds the georeference.
+    A ``.html`` embeds the GLB in a page that opens offline in a browser and
+    relights it with the renderer's equation (:mod:`ilmshade.export.page`).
+
+    Parameters
+    ----------
+    heightmap : Heightmap or ndarray
+        The terrain (a plain array has cells of ``cellsize``, default 1).
+    path : str or os.PathLike
+        ``.glb``, ``.gltf`` (with ``NAME.bin`` beside it) or ``.html``.
+    ilm : ndarray, optional
+        A precomputed ILM (same shape, same ``z_factor``); default computed with ``params``.
+    z_factor : float
+        Vertical exaggeration of the mesh, the light and the ILM.
+    cellsize : optional
+        Overrides the Heightmap's cell size.
+    azimuth, altitude : float
+        The light baked, degrees (as :func:`ilmshade.shade`).
+    strength : float
+        How much the ILM darkens (1: the paper's Lambert × ILM).
+    contrast : "none", "auto" or (low, high)
+        The darkening's stretch (:mod:`ilmshade.contrast`).
+    color : str, path or ColorRamp
+        ``"gray"``, ``"hypsometric"``, a gdaldem color-relief file or a ramp.
+    params : IlmParams, optional
+        The ILM's parameters (default the paper's: D = 8, L = 5).
+    texture : bool
+        Bake the shading as a texture (``TEXCOORD_0``) instead of ``COLOR_0``.
+    lod : bool
+        Decimate with the renderer's level of detail to at most ``max_vertices``
+        (default :data:`DEFAULT_MAX_VERTICES`) vertices.
+    max_vertices : int, optional
+        Decimate to at most this many terrain vertices (implies ``lod``).
+    base : bool
+        Add a solid base: walls down from the edges to a floor, and the floor.
+    base_depth : float, optional
+        The floor's depth below the lowest point, ground units (heights × z_factor).
+    overwrite : bool
+        Replace an existing file.
+    title : str, optional
+        The web page's title (default: the heightmap's source).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    OutputError
+        An extension that cannot be written, an existing file without ``overwrite``.
+    RasterTooLargeError
+        More than :data:`FULL_RESOLUTION_POINTS` points (:data:`PAGE_POINTS` for a
+        page) without ``lod`` or ``max_vertices``.
+    ValueError
+        Bad parameters.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from ilmshade.datasets import crater
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     out = export_gltf(crater(32, radius=6), pathlib.Path(folder) / "crater.glb")
+    ...     doc, _ = read_glb(out.read_bytes())
+    >>> doc["meshes"][0]["primitives"][0]["attributes"]["_ILM"], doc["accessors"][0]["count"]
+    (2, 1024)
+    """
+    from ..arrays import refuse_lazy
+    from ..contrast import check_contrast, resolve_contrast
+    from ..params import resolve_params
+    from ..terrain import Heightmap, as_grid
+    from ..validation import check_altitude, check_azimuth, check_strength, check_z_factor
+
+    refuse_lazy(heightmap, "export_gltf")
+    path = Path(os.fspath(path))
+    kind = check_export_path(path, overwrite)
+    azimuth, altitude = check_azimuth(azimuth), check_altitude(altitude)
+    strength = check_strength(strength)
+    contrast = check_contrast(contrast)
+    z_factor = check_z_factor(z_factor)
+    params = resolve_params(params)
+    if max_vertices is not None:
+        max_vertices = _check_max_vertices(max_vertices)
+    elif lod:
+        max_vertices = default_max_vertices(kind)
+    base_depth = check_base_depth(base_depth)
+    heights, _, _ = as_grid(heightmap, cellsize, z_factor)
+    check_export_size(heights.shape, kind, max_vertices is not None, max_vertices)
+    if ilm is None:
+        from ..ilm import intensity_level_map
+
+        params.validate()
+        ilm = intensity_level_map(heightmap, cellsize=cellsize, z_factor=z_factor, params=params)
+    else:
+        ilm = np.asarray(ilm, dtype=np.float32)
+        if ilm.shape != heights.shape:
+            raise ValueError(f"ilm must have the heightmap's shape {heights.shape}; got {ilm.shape}")
+    stretch = resolve_contrast(contrast, ilm)
+    asset = terrain_asset(heightmap, ilm, z_factor=z_factor, cellsize=cellsize, azimuth=azimuth,
+                          altitude=altitude, strength=strength, contrast=stretch, color=color, texture=texture,
+                          max_vertices=max_vertices, base=base, base_depth=base_depth,
+                          describe={"ilm": params.describe(),
+                                    "source": heightmap.source if isinstance(heightmap, Heightmap) else None})
+    name = title or (heightmap.source if isinstance(heightmap, Heightmap) and heightmap.source else path.stem)
+    return write_asset(asset, path, overwrite=overwrite, title=str(name))
+
+
+def write_asset(asset: TerrainAsset, path, *, overwrite: bool = False, title: str | None = None) -> Path:
+    """Write an asset atomically as OUT's extension says: ``.glb``, ``.gltf`` (+ ``NAME.bin``) or ``.html``.
+
+    Nothing is left behind on failure, and an existing file is replaced only
+    with ``overwrite``, once the new one is complete.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from ..io.atomic import atomic_output
+
+    path = Path(os.fspath(path))
+    kind = check_export_path(path, overwrite)
+    if kind == "GLB":
+        doc, chunks, length = gltf_document(asset)
+        with atomic_output(path, overwrite=overwrite, verify=_verify_glb) as tmp, open(tmp, "wb") as fh:
+            _write_glb(fh, doc, chunks, length)
+    elif kind == "glTF":
+        doc, chunks, length = gltf_document(asset, buffer_uri=quote(path.stem + ".bin"))
+        with atomic_output(path, overwrite=overwrite) as tmp:
+            with open(tmp.with_suffix(".bin"), "wb") as fh:  # published beside OUT as NAME.bin
+                for chunk in chunks:
+                    fh.write(chunk)
+            tmp.write_text(json.dumps(doc, indent=1, allow_nan=False), encoding="utf-8")
+    else:
+        from .page import terrain_page
+
+        html = terrain_page(asset, glb_bytes(asset), title=title or path.stem)
+        with atomic_output(path, overwrite=overwrite) as tmp:
+            tmp.write_text(html, encoding="utf-8")
+    return path
