@@ -41,7 +41,10 @@ CASES = [
     ("output-not-writable", ["shade", "{d}/dem.tif", "/proc/ilmshade-new.tif"], None, "cli"),
     ("output-under-a-file", ["shade", "{d}/dem.tif", "{d}/notes.txt/new.tif"], None, "cli"),
     ("output-is-input", ["shade", "{d}/dem.tif", "{d}/dem.tif", "--overwrite"], None, "cli"),
-    ("output-format", ["shade", "{d}/dem.tif", "{d}/new.jpg"], None, "cli"),
+    ("output-format", ["shade", "{d}/dem.tif", "{d}/new.obj"], None, "cli"),
+    ("output-format-vrt", ["hillshade", "{d}/dem.tif", "{d}/new.vrt"], None, "cli"),
+    ("png-float32", ["shade", "{d}/dem.tif", "{d}/new.png", "--output-type", "float32"], None, "cli"),
+    ("jpg-float32", ["hillshade", "{d}/dem.tif", "{d}/new.jpg", "--output-type", "float32"], None, "cli"),
     ("output-is-folder", ["shade", "{d}/dem.tif", "{d}/sub"], None, "cli"),
     ("info-missing", ["info", "{d}/nope.tif"], None, "cli"),
     # click usage errors: one line too

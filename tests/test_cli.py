@@ -307,7 +307,7 @@ def test_output_may_not_replace_input(dem):
 
 
 def test_unsupported_output_format(dem, tmp_path):
-    out = tmp_path / "o.jpg"
+    out = tmp_path / "o.obj"
     assert_failed_cleanly(run("shade", dem, out), out, match=".tif")
 
 

@@ -69,10 +69,10 @@ def test_parent_is_a_file_or_path_is_a_folder(tmp_path, intensity):
 
 
 @pytest.mark.parametrize("name, message", [
-    ("out.jpg", r"out\.jpg: cannot write '\.jpg' files; the output must end in \.tif or \.tiff "
-                r"\(GeoTIFF\), \.png or \.npy"),
+    ("out.obj", r"out\.obj: cannot write '\.obj' files; the output must end in \.tif or \.tiff "
+                r"\(GeoTIFF\), \.png, \.npy or the extension of a GDAL driver"),
     ("out", r"out: has no file extension; the output must end in"),
-    ("out.asc", r"cannot write '\.asc' files"),
+    ("out.docx", r"cannot write '\.docx' files"),
 ])
 def test_unsupported_extension(tmp_path, intensity, name, message):
     with pytest.raises(OutputError, match=message):

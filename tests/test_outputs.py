@@ -80,6 +80,37 @@ def test_round_trip_per_driver_matches_the_geotiff(tmp_path, driver, suffix, tol
     assert temp_files(tmp_path) == []
 
 
+@pytest.mark.parametrize("suffix, driver", [(".jpg", "JPEG"), (".jpeg", "JPEG"), (".img", "HFA")])
+def test_the_driver_is_guessed_from_the_extension_as_gdaldem_does(tmp_path, dem, suffix, driver):
+    """Without -of, OUT's extension names the GDAL driver: the same file as with -of."""
+    run("hillshade", dem, tmp_path / f"guessed{suffix}", "-q")
+    run("hillshade", dem, tmp_path / f"named{suffix}", "-of", driver, "-q")
+    guessed, named = _read(tmp_path / f"guessed{suffix}"), _read(tmp_path / f"named{suffix}")
+    assert guessed[3] == named[3] == driver
+    np.testing.assert_array_equal(guessed[0], named[0])
+    assert guessed[1] == named[1] == TRANSFORM
+    if suffix == ".jpg":  # with its world file, as with -of JPEG
+        assert (tmp_path / "guessed.jgw").read_text() == (tmp_path / "named.jgw").read_text()
+
+
+def test_a_float32_png_is_refused_before_any_work(tmp_path, dem, monkeypatch):
+    """PNG holds bytes: --output-type float32 is refused before the ILM is computed, nothing written."""
+    from click.testing import CliRunner
+
+    import ilmshade.ilm
+    from ilmshade.cli import main
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the ILM was computed before OUT was checked")
+
+    monkeypatch.setattr(ilmshade.ilm, "intensity_level_map", no_work)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "f.png"), "--output-type", "float32"])
+    assert result.exit_code == 1
+    assert "PNG output is 8-bit; use --output-type byte" in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
 def test_float32_through_hfa_and_envi_equals_the_geotiff(tmp_path, dem):
     run("ilm", dem, tmp_path / "ref.tif", "-q")
     for driver, name in (("HFA", "ilm.img"), ("ENVI", "ilm.bil")):

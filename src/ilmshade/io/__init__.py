@@ -68,7 +68,8 @@ KINDS = ("intensity", "rgb", "height")
 #: GeoTIFF sample types for intensity and RGB output.
 OUTPUT_TYPES = ("byte", "float32")
 
-_OUTPUT_LIST = ".tif or .tiff (GeoTIFF), .png or .npy, or name a GDAL driver with -of"
+_OUTPUT_LIST = (".tif or .tiff (GeoTIFF), .png, .npy or the extension of a GDAL driver that writes files "
+                "(.jpg, .img, ...), or name a GDAL driver with -of")
 
 
 # --------------------------------------------------------------------------- reading
@@ -268,7 +269,8 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     Parameters
     ----------
     path : str or os.PathLike
-        Output file: ``.tif``/``.tiff`` (GeoTIFF), ``.png`` or ``.npy``.
+        Output file: ``.tif``/``.tiff`` (GeoTIFF), ``.png``, ``.npy``, or the
+        extension of a GDAL driver that writes files (:func:`output_format`).
     overwrite : bool
         Allow replacing an existing file.
     formats : dict, optional
@@ -294,21 +296,21 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     >>> with tempfile.TemporaryDirectory() as d:
     ...     check_output_path(os.path.join(d, "shaded.tif")).name
     'shaded.tif'
-    >>> check_output_path("shaded.jpg")  # doctest: +ELLIPSIS
+    >>> check_output_path("shaded.obj")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ilmshade.errors.OutputError: shaded.jpg: cannot write '.jpg' files; the output must end in .tif or .tiff ...
+    ilmshade.errors.OutputError: shaded.obj: cannot write '.obj' files; the output must end in .tif or .tiff ...
     """
     out = Path(os.fspath(path))
     suffix = out.suffix.lower()
     accepted = _OUTPUT_LIST
     if formats is not None:
         accepted = " or ".join(f"{s} ({name})" for s, name in formats.items())
-    if driver is not None:
-        output_format(out, driver)
-    elif suffix not in (OUTPUT_FORMATS if formats is None else formats):
+    if driver is None and (not suffix or (formats is not None and suffix not in formats)):
         what = f"cannot write '{suffix}' files" if suffix else "has no file extension"
         raise OutputError(f"{out}: {what}; the output must end in {accepted}")
+    if formats is None or driver is not None:
+        output_format(out, driver)  # ilmshade's writers, or a GDAL driver named or guessed from the extension
     if out.is_dir():
         raise OutputError(f"{out} is a folder; give the name of the file to write")
     folder = out.parent
@@ -326,20 +328,34 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
 def output_format(path, driver: str | None = None) -> str:
     """What :func:`write_raster` writes at ``path``: ``"GeoTIFF"``, ``"PNG"``, ``"NumPy"`` or a GDAL driver's name.
 
-    Without ``driver``, from the extension (:data:`OUTPUT_FORMATS`); ``-of
-    GTiff`` and ``-of PNG`` are ilmshade's own GeoTIFF and PNG writers.
+    Without ``driver``, from the extension: ilmshade's own writers
+    (:data:`OUTPUT_FORMATS`), else the GDAL driver that extension belongs to,
+    as gdaldem guesses it (``.jpg`` → JPEG, ``.img`` → HFA); ``-of GTiff`` and
+    ``-of PNG`` are ilmshade's own GeoTIFF and PNG writers.
 
     Examples
     --------
     >>> output_format("a.tif"), output_format("a.img", "hfa"), output_format("a.x", "png")
     ('GeoTIFF', 'HFA', 'PNG')
+    >>> output_format("a.jpg"), output_format("a.img")
+    ('JPEG', 'HFA')
     """
+    from .formats import resolve_driver
+
     if driver is None:
         suffix = Path(os.fspath(path)).suffix.lower()
-        if suffix not in OUTPUT_FORMATS:
+        if suffix in OUTPUT_FORMATS:
+            return OUTPUT_FORMATS[suffix]
+        from rasterio.drivers import driver_from_extension
+
+        try:
+            driver = driver_from_extension(os.fspath(path)) if suffix else None
+            if driver is not None:
+                resolve_driver(driver)  # a driver that makes a file of its own
+        except (ValueError, KeyError, OutputError):
+            driver = None
+        if driver is None:
             raise OutputError(f"{path}: cannot write '{suffix}' files; the output must end in {_OUTPUT_LIST}")
-        return OUTPUT_FORMATS[suffix]
-    from .formats import resolve_driver
 
     name = resolve_driver(driver)
     return {"GTiff": "GeoTIFF"}.get(name, name)
@@ -365,6 +381,9 @@ def check_output_format(path, driver: str | None = None, *, dtype: str = "uint8"
     tried as :func:`ilmshade.io.geotiff.check_creation_options` does.
     """
     fmt = output_format(path, driver)
+    if fmt == "PNG" and dtype == "float32":
+        raise OutputError(f"{path}: PNG output is 8-bit; use --output-type byte, or write a .tif or .npy "
+                          "for float32 values")
     if fmt == "GeoTIFF":
         if creation_options:
             from .geotiff import check_creation_options
