@@ -218,7 +218,7 @@ def peers_gdaldem(side: int = 8000, repeats: int = 5) -> Table:
         commands = {
             "gdaldem hillshade -compute_edges": [gdaldem, "hillshade", "-q", "-compute_edges", str(src), str(out)],
             "ilmshade hillshade": _ilmshade() + ["hillshade", "-q", "--overwrite", str(src), str(out)],
-            "ilmshade shade (D = 8, L = 5)": _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(out)],
+            "ilmshade shade (its defaults)": _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(out)],
         }
         times: dict[str, list[float]] = {name: [] for name in commands}
         for args in commands.values():  # warm-up: page cache, JIT cache
@@ -398,7 +398,7 @@ def startup(repeats: int = 5) -> Table:
         env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "jit-cache"))
         cold = _run(args, env)  # empty JIT cache: compiles
         warm = statistics.median(_run(args, env) for _ in range(repeats))
-    table.rows.append(["`ilmshade shade` 400×400, empty JIT cache (cold)", f"{cold:.2f}", "—"])
+    table.rows.append(["`ilmshade shade` 400×400, empty JIT cache (cold)", f"{cold:.2f}", "≤ 4"])
     table.rows.append(["`ilmshade shade` 400×400, second and later runs (warm)", f"{warm:.2f}", "< 1.5"])
     return table
 
@@ -417,9 +417,14 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
                  lambda: skipping(repeats=3, side=200)]
     else:
         steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, skipping, memory, startup]
+    from .kernels.choice import using
+
     curves: list | None = None
     for step in steps:
-        table = step()
+        # The kernels' tables time the compiled kernels at every size (small ones would otherwise
+        # run their numpy twins); the start-up table times the commands as users run them.
+        with using("auto" if step is startup else "compiled"):
+            table = step()
         if isinstance(table, tuple):  # scaling: the table and its two curves
             table, *curves = table
         text = table.markdown()
