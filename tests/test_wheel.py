@@ -169,6 +169,8 @@ def test_wheel_contents_and_clean_build(built):
     assert shaders
     assert sorted(n.rsplit("/", 1)[1] for n in names if n.startswith("ilmshade/render3d/shaders/")) == shaders
     assert "ilmshade/py.typed" in names
+    licence = f"ilmshade-{ilmshade.__version__}.dist-info/licenses/LICENSE"
+    assert licence in names and zipfile.ZipFile(wheel).read(licence) == (ROOT / "LICENSE").read_bytes()
     # The exported web page's viewer script and the vendored three.js with its LICENSE.
     page_files = sorted(p.relative_to(ROOT / "src").as_posix()
                         for folder in ("assets", "vendor") for p in (ROOT / "src/ilmshade/export" / folder).rglob("*")
