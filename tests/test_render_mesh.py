@@ -320,12 +320,20 @@ def test_tiles_share_their_edges_and_keep_the_border():
     lod = lod_terrain(mesh, tile_size=17)
     assert lod.grid == (5, 3) and len(lod.tiles) == 15 and lod.levels == 5
     p = mesh.positions.reshape(70, 45, 3)
+    dx, dy = p[0, 1, 0] - p[0, 0, 0], p[1, 0, 1] - p[0, 0, 1]
     for tile in lod.tiles:
         block = tile.positions.reshape(17, 17, 3)
-        rows = np.minimum(np.arange(tile.row, tile.row + 17), 69)
-        cols = np.minimum(np.arange(tile.col, tile.col + 17), 44)
-        # The last tiles repeat the grid's last row / column: the terrain keeps its border.
-        np.testing.assert_array_equal(block, p[rows][:, cols])
+        valid = tile.valid.reshape(17, 17)
+        n_r, n_c = tile.inside
+        assert (n_r, n_c) == (min(17, 70 - tile.row), min(17, 45 - tile.col))
+        # Within the grid, the mesh's own points (its border kept where the tile ends on it).
+        np.testing.assert_array_equal(block[:n_r, :n_c], p[tile.row:tile.row + n_r, tile.col:tile.col + n_c])
+        assert valid[:n_r, :n_c].all() and not valid[n_r:].any() and not valid[:, n_c:].any()
+        # Beyond it, the grid's spacing carried on (heights repeat the edge's): one affine map.
+        np.testing.assert_allclose(np.diff(block[..., 0], axis=1), dx, rtol=1e-5)
+        np.testing.assert_allclose(np.diff(block[..., 1], axis=0), dy, rtol=1e-5)
+        np.testing.assert_array_equal(block[n_r:, :n_c, 2], np.broadcast_to(block[n_r - 1, :n_c, 2],
+                                                                             (17 - n_r, n_c)))
         assert tile.errors[0] == 0 and np.all(np.diff(tile.errors) >= 0)
     np.testing.assert_allclose(lod.bounds, mesh.bounds)
     assert lod.triangle_count == 2 * 69 * 44 and lod.vertex_count == 70 * 45

@@ -235,9 +235,70 @@ def test_tiled_path_keeps_holes_and_updates_the_ilm(ctx):
                                               tile_size=9), fields=("ilm",))
         deep = r.render(cam, Shading(light_altitude=90))
     full = render(ctx, terrain_mesh(holed), cam, Shading(light_altitude=90), size=(64, 64))
-    assert np.array_equal(is_sky(plain), is_sky(full))  # the same hole, nothing else missing
-    assert is_sky(plain).sum() > 30
+    # The same hole, nothing else missing. The full mesh leaves out every triangle that touches
+    # a nodata point; the tiles cut the hole where the shading texture's coverage falls below
+    # one half, halfway between the points with and without data: within the full mesh's hole,
+    # and more than its nodata cells' share of it (3×4 of the 5×6 squares).
+    open_sky = is_sky(render(ctx, terrain_mesh(hm), cam, Shading(light_altitude=90), size=(64, 64)))
+    assert np.array_equal(is_sky(plain) & open_sky, open_sky)  # the terrain's own edges alike
+    assert np.array_equal(is_sky(plain) & ~open_sky, is_sky(plain) & is_sky(full) & ~open_sky)
+    tiled_hole, full_hole = is_sky(plain) & ~open_sky, is_sky(full) & ~open_sky
+    assert 12 / 30 * full_hole.sum() < tiled_hole.sum() < full_hole.sum()
+    rows, cols = np.nonzero(tiled_hole)  # one hole: a compact box
+    assert tiled_hole[rows.min():rows.max() + 1, cols.min():cols.max() + 1].mean() > 0.8
     assert deep[32, 32].mean() < plain[32, 32].mean() - 40  # the pit, from the new ILM texture
+
+
+def test_coarse_tiles_keep_holes_and_the_grid_edge_without_dark_seams(ctx):
+    """Tiles drawn at their coarsest level over nodata cells and past the grid's edge.
+
+    A flat plane of 150×150 points (tiles of 33: the last row and column of tiles run past the
+    grid) with scattered single nodata cells, lit from overhead: every pixel drawn is fully lit
+    (no dark seam from nodata or the points beyond the edge), the terrain's outline is the full
+    mesh's, and the holes are cut out where the nodata cells are.
+    """
+    z = np.zeros((150, 150))
+    rng = np.random.default_rng(3)
+    cells = rng.integers(5, 145, size=(12, 2))
+    z[cells[:, 0], cells[:, 1]] = np.nan
+    hm = Heightmap.from_array(z, cellsize=1.0)
+    tiled = terrain_geometry(hm, None, lod=True, tile_size=33)
+    assert tiled.tiles[-1].inside == (150 - 4 * 32, 150 - 4 * 32)
+    cam = top_down(tiled, (300, 300))
+    with OffscreenRenderer(tiled, (300, 300), ctx=ctx, samples=0, lod_tolerance=1e6) as r:
+        coarse = r.render(cam, Shading(light_altitude=90))
+        assert r.scene.stats.triangles == 2 * len(tiled.tiles)  # every tile at its coarsest level
+    full = render(ctx, terrain_mesh(hm), cam, Shading(light_altitude=90), size=(300, 300))
+    outline = render(ctx, terrain_mesh(Heightmap.from_array(np.zeros((150, 150)), cellsize=1.0)), cam,
+                     Shading(light_altitude=90), size=(300, 300))
+    ground = ~is_sky(coarse)
+    assert np.all(coarse[ground] >= 254)  # nothing dark anywhere
+    assert np.array_equal(is_sky(coarse) & is_sky(outline), is_sky(outline))  # not past the edge
+    assert (~is_sky(outline) & is_sky(coarse) & ~is_sky(full)).sum() == 0  # holes only where the mesh's are
+    holes = is_sky(coarse) & ~is_sky(outline)
+    assert 12 <= holes.sum() <= 12 * 4 * 4  # each nodata cell leaves a hole of about its own size
+
+
+def test_lod_auto_is_close_to_full_detail_on_a_2000_square_terrain(ctx):
+    """The default (tiles chosen from the screen) against every grid point, 400×300 pixels.
+
+    Measured: a mean difference of 2.2 levels, 95% of pixels within 10 (the full mesh, 8 million
+    triangles for 120,000 pixels, speckles where the tiles' filtered shading does not).
+    """
+    from ilmshade.render3d.lod import LodTerrain
+
+    hm = mountains_and_valleys(2000, seed=5)
+    ilm = intensity_level_map(hm, 8, 10)
+    auto = terrain_geometry(hm, ilm, viewport=(400, 300))
+    assert isinstance(auto, LodTerrain)
+    full = terrain_geometry(hm, ilm, lod=False)
+    with OffscreenRenderer(auto, (400, 300), ctx=ctx, samples=4) as r:
+        cam = r.default_camera()
+        tiled = r.render(cam, Shading()).astype(int)
+        assert r.scene.stats.triangles < 400 * 300
+    detailed = render(ctx, full, cam, Shading(), size=(400, 300), samples=4).astype(int)
+    diff = np.abs(tiled - detailed)
+    assert diff.mean() < 4 and np.percentile(diff, 95) <= 16
 
 
 def test_render_offscreen_in_one_call_with_its_own_context():

@@ -124,7 +124,7 @@ def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
     from ..render3d.offscreen import OffscreenRenderer
     from ..render3d.scene import Shading
 
-    with OffscreenRenderer(terrain_geometry(hm, ilm), FIGURE_4_SIZE) as renderer:
+    with OffscreenRenderer(terrain_geometry(hm, ilm, viewport=FIGURE_4_SIZE), FIGURE_4_SIZE) as renderer:
         camera = renderer.default_camera()
         plain = renderer.render(camera, Shading(azimuth, altitude, ilm=False))
         deep = renderer.render(camera, Shading(azimuth, altitude, ilm=True, strength=strength, contrast=stretch))

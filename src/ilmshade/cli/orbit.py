@@ -122,7 +122,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)
         shading = lit_by(shading, ilm, contrast, strength)
-        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             start = renderer.default_camera(azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None

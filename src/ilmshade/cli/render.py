@@ -62,7 +62,9 @@ picture_options = _compose(
     click.option("--samples", type=click.IntRange(0, 16), default=4, show_default=True,
                  help="Multisample anti-aliasing samples (0 = off)."),
     click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
-                 help="Tiles with level of detail: beyond 4096×4096 points (auto), always, or never."),
+                 help="Tiles with level of detail, each drawn as coarse as the picture allows: where the "
+                      "full mesh would have more triangles than the picture has pixels (auto), always, "
+                      "or never (off: every grid point)."),
 )
 
 LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
@@ -215,7 +217,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)
         shading = lit_by(shading, ilm, contrast, strength)
-        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)

@@ -64,7 +64,9 @@ Examples:
 @click.option("--size", nargs=2, type=click.IntRange(64, 8192), default=(1280, 800), show_default=True,
               metavar="W H", help="Window size in pixels.")
 @click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
-              help="Tiles with level of detail: beyond 4096×4096 points (auto), always, or never.")
+              help="Tiles with level of detail, each drawn as coarse as the window allows: where the "
+                   "full mesh would have more triangles than the window has pixels (auto), always, "
+                   "or never (off: every grid point).")
 @click.option("--window", "window", default="pyglet", show_default=True,
               type=click.Choice(["pyglet", "glfw", "sdl2", "pygame2", "pyqt5", "pyside2", "tk", "headless"]),
               help="Window library of moderngl-window (headless: offscreen, for scripts).")
@@ -96,7 +98,7 @@ def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
-    geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod])
+    geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
     try:
         viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
                             lod=LOD_CHOICE[lod], frames=frames)

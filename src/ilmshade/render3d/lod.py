@@ -37,9 +37,18 @@ from .mesh import TerrainMesh, mesh_bounds
 
 __all__ = ["LOD_POINTS", "DEFAULT_TOLERANCE", "LodTerrain", "LodTile", "lod_terrain",
            "level_indices", "geometric_errors", "select_levels", "visible_tiles",
-           "variant_keys", "auto_tile_size", "terrain_geometry"]
+           "variant_keys", "auto_tile_size", "auto_tiles", "terrain_geometry"]
 
-#: Terrains with more grid points than this are drawn in tiles with level of detail.
+#: The picture size ``lod="auto"`` assumes when it is not told the real one (the commands' default).
+DEFAULT_VIEWPORT = (800, 600)
+
+#: ``lod="auto"`` draws tiles with level of detail where the full mesh would have more than this
+#: many triangles per pixel of the picture: beyond it, triangles smaller than a pixel cost frame
+#: time and speckle the shading (1000² points in 800×600: 4 triangles a pixel, 0.5 s a frame on
+#: llvmpipe against 0.02 s in tiles).
+TRIANGLES_PER_PIXEL = 1.0
+
+#: Kept for the size beyond which even a full-screen 8K picture takes tiles (the old rule).
 LOD_POINTS = 4096 * 4096
 
 #: Default screen-space error tolerated per tile, pixels.
@@ -134,15 +143,17 @@ def level_indices(tile: int, level: int, sides=None) -> np.ndarray:
     return np.ascontiguousarray(tris, dtype=np.uint32)
 
 
-def _level_error(z: np.ndarray, step: int) -> float:
+def _level_error(z: np.ndarray, step: int, corners: np.ndarray | None = None) -> float:
     """Largest |height − level surface| of one tile at the level with this step (NaNs ignored).
 
     The level's triangles are the grid's, ``step`` times larger: in each coarse square,
     ``(a, c, b)`` where ``u + v ≤ 1`` and ``(b, c, d)`` elsewhere (see :func:`level_indices`).
+    ``corners``: the heights the level's vertices are drawn at, where they differ from
+    ``z`` (nodata filled, points beyond the grid); default ``z``.
     """
     t = z.shape[0]
     n = (t - 1) // step
-    coarse = z[::step, ::step]
+    coarse = (z if corners is None else corners)[::step, ::step]
     body = z[:-1, :-1].reshape(n, step, n, step)
     frac = np.arange(step, dtype=z.dtype) / step
     u = frac[None, None, None, :]
@@ -163,7 +174,7 @@ def _level_error(z: np.ndarray, step: int) -> float:
     return float(finite.max()) if finite.size else 0.0
 
 
-def geometric_errors(z: np.ndarray, levels: int) -> np.ndarray:
+def geometric_errors(z: np.ndarray, levels: int, corners: np.ndarray | None = None) -> np.ndarray:
     """Largest vertical error of each level of one tile's heights (NaNs ignored).
 
     Parameters
@@ -172,6 +183,9 @@ def geometric_errors(z: np.ndarray, levels: int) -> np.ndarray:
         The tile's heights (times ``z_factor``); NaN where there is no data.
     levels : int
         How many levels (``k + 1``).
+    corners : ndarray, shape (T, T), optional
+        The heights the vertices are drawn at (nodata filled, points beyond the
+        grid), which the levels' surfaces pass through; default ``z``.
 
     Returns
     -------
@@ -191,7 +205,7 @@ def geometric_errors(z: np.ndarray, levels: int) -> np.ndarray:
     if z.dtype not in (np.float32, np.float64):
         z = z.astype(np.float64)
     for level in range(1, levels):
-        out[level] = max(out[level - 1], _level_error(z, 2 ** level))
+        out[level] = max(out[level - 1], _level_error(z, 2 ** level, corners))
     return out
 
 
@@ -211,6 +225,9 @@ class LodTile:
         Box of the valid vertices.
     errors : ndarray of float64, shape (levels,)
         Geometric error of each level, ground units.
+    inside : (rows, cols)
+        Points of the tile within the grid (T, T but for the last row and column
+        of tiles, whose other points lie beyond the grid's edge).
     """
 
     row: int
@@ -224,6 +241,7 @@ class LodTile:
     valid: np.ndarray
     bounds: np.ndarray
     errors: np.ndarray
+    inside: tuple[int, int] = (0, 0)
 
     @property
     def empty(self) -> bool:
@@ -297,14 +315,81 @@ class LodTerrain:
         return int(2 * max(rows - 1, 0) * max(cols - 1, 0))
 
 
-def _tile_block(grid: np.ndarray, row: int, col: int, t: int) -> np.ndarray:
-    """``grid[row:row+t, col:col+t]``, repeating the last row / column where it overflows."""
+def _tile_block(grid: np.ndarray, row: int, col: int, t: int, fill=None) -> np.ndarray:
+    """``grid[row:row+t, col:col+t]``; where it overflows, the last row / column repeated, or ``fill``."""
     block = grid[row:row + t, col:col + t]
     short_r, short_c = t - block.shape[0], t - block.shape[1]
     if not short_r and not short_c:
         return block
     pad = [(0, short_r), (0, short_c)] + [(0, 0)] * (grid.ndim - 2)
+    if fill is not None:
+        return np.pad(block, pad, mode="constant", constant_values=fill)
     return np.pad(block, pad, mode="edge")
+
+
+def _tile_positions(pos: np.ndarray, row: int, col: int, t: int) -> np.ndarray:
+    """:func:`_tile_block` of the vertex positions, the points beyond the grid carried on its spacing.
+
+    Beyond the last row or column the grid goes on in x and y as its last two
+    rows / columns do (heights repeat the edge's): the tile's level surfaces and
+    shading texture then stay one affine map, and its points beyond the grid
+    (no data) are cut away by the texture's coverage in the shader.
+    """
+    rows, cols = pos.shape[:2]
+    block = np.array(_tile_block(pos, row, col, t))
+    inside_r, inside_c = min(t, rows - row), min(t, cols - col)
+    if inside_r < t and inside_r >= 2:
+        step = block[inside_r - 1, :, :2] - block[inside_r - 2, :, :2]
+        ahead = np.arange(1, t - inside_r + 1)[:, None, None]
+        block[inside_r:, :, :2] = block[inside_r - 1, :, :2] + ahead * step
+    if inside_c < t and inside_c >= 2:
+        step = block[:, inside_c - 1, :2] - block[:, inside_c - 2, :2]
+        ahead = np.arange(1, t - inside_c + 1)[None, :, None]
+        block[:, inside_c:, :2] = block[:, inside_c - 1, None, :2] + ahead * step[:, None, :]
+    return block
+
+
+#: Passes of neighbour averaging that fill nodata heights for the levels' vertices.
+FILL_PASSES = 32
+
+
+def filled_heights(z: np.ndarray) -> np.ndarray:
+    """``z`` with each NaN replaced by the mean of its valid neighbours, growing inwards; the rest: the lowest.
+
+    What a tile's vertices in a nodata hole are drawn at: near the rim's heights,
+    so a coarse level's triangle across a small hole keeps the ground's shape
+    (the shader cuts the hole itself away). Holes wider than :data:`FILL_PASSES`
+    cells take the lowest height in their middle.
+
+    Examples
+    --------
+    >>> z = np.array([[1.0, 2, 3], [4, np.nan, 6], [7, 8, 9]])
+    >>> float(filled_heights(z)[1, 1])
+    5.0
+    """
+    out = np.array(z, dtype=np.float64)
+    missing = np.isnan(out)
+    if not missing.any() or missing.all():
+        return np.where(missing, 0.0, out)
+    rows, cols = out.shape
+    for _ in range(FILL_PASSES):
+        if not missing.any():
+            break
+        padded = np.pad(out, 1, constant_values=np.nan)
+        total = np.zeros_like(out)
+        count = np.zeros_like(out)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr or dc:
+                    part = padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+                    have = ~np.isnan(part)
+                    total += np.where(have, part, 0.0)
+                    count += have
+        grow = missing & (count > 0)
+        out[grow] = total[grow] / count[grow]
+        missing &= ~grow
+    out[missing] = np.nanmin(out)
+    return out
 
 
 def lod_terrain(mesh: TerrainMesh, tile_size: int | None = None) -> LodTerrain:
@@ -335,19 +420,24 @@ def lod_terrain(mesh: TerrainMesh, tile_size: int | None = None) -> LodTerrain:
     n_r = max(1, math.ceil((rows - 1) / (t - 1)))
     n_c = max(1, math.ceil((cols - 1) / (t - 1)))
 
-    pos = mesh.positions.reshape(rows, cols, 3)
+    pos = mesh.positions.reshape(rows, cols, 3).copy()
     nrm = mesh.normals.reshape(rows, cols, 3)
     ilm = mesh.ilm.reshape(rows, cols)
     hgt = mesh.heights.reshape(rows, cols)
     valid = mesh.valid.reshape(rows, cols)
     z = np.where(valid, pos[..., 2], np.nan)
+    # Vertices without data are drawn at heights filled in from their neighbours, so that a
+    # coarse level's triangle across a hole keeps the ground's shape; the hole is cut away
+    # per pixel by the shading texture's coverage (TerrainScene), not by dropping triangles.
+    corners = filled_heights(z)
+    pos[..., 2] = corners
 
     tiles = []
     for i in range(n_r):
         for j in range(n_c):
             r0, c0 = i * (t - 1), j * (t - 1)
-            p = np.ascontiguousarray(_tile_block(pos, r0, c0, t).reshape(-1, 3), dtype=np.float32)
-            v = _tile_block(valid, r0, c0, t).reshape(-1)
+            p = np.ascontiguousarray(_tile_positions(pos, r0, c0, t).reshape(-1, 3), dtype=np.float32)
+            v = _tile_block(valid, r0, c0, t, fill=False).reshape(-1)  # no data beyond the grid
             tiles.append(LodTile(
                 row=r0, col=c0, i=i, j=j, positions=p,
                 normals=np.ascontiguousarray(_tile_block(nrm, r0, c0, t).reshape(-1, 3), dtype=np.float32),
@@ -355,7 +445,9 @@ def lod_terrain(mesh: TerrainMesh, tile_size: int | None = None) -> LodTerrain:
                 heights=np.ascontiguousarray(_tile_block(hgt, r0, c0, t).reshape(-1), dtype=np.float32),
                 valid=v.astype(np.float32),
                 bounds=mesh_bounds(p, v),
-                errors=geometric_errors(_tile_block(z, r0, c0, t), levels),
+                errors=geometric_errors(_tile_block(z, r0, c0, t, fill=np.nan), levels,
+                                        _tile_block(corners, r0, c0, t)),
+                inside=(min(t, rows - r0), min(t, cols - c0)),
             ))
     return LodTerrain(shape=(rows, cols), tile_size=t, tiles=tiles, grid=(n_r, n_c),
                       height_range=mesh.height_range, z_factor=mesh.z_factor)
@@ -475,9 +567,23 @@ def variant_keys(lod: LodTerrain, levels: np.ndarray) -> list:
     return keys
 
 
+def auto_tiles(shape, viewport=None) -> bool:
+    """Whether ``lod="auto"`` draws a terrain of ``shape`` points in tiles: more triangles than pixels.
+
+    Examples
+    --------
+    >>> auto_tiles((400, 400)), auto_tiles((1000, 1000)), auto_tiles((1000, 1000), (2000, 1500))
+    (False, True, False)
+    """
+    width, height = DEFAULT_VIEWPORT if viewport is None else viewport
+    rows, cols = shape
+    triangles = 2 * max(rows - 1, 0) * max(cols - 1, 0)
+    return triangles > TRIANGLES_PER_PIXEL * width * height or rows * cols > LOD_POINTS
+
+
 def terrain_geometry(hm, ilm=None, z_factor: float = 1.0, *, lod="auto", tile_size=None,
-                     cellsize=None):
-    """What to draw for a heightmap: the full mesh, or tiles with LOD beyond :data:`LOD_POINTS`.
+                     cellsize=None, viewport=None):
+    """What to draw for a heightmap: the full mesh, or tiles with level of detail.
 
     Parameters
     ----------
@@ -486,12 +592,17 @@ def terrain_geometry(hm, ilm=None, z_factor: float = 1.0, *, lod="auto", tile_si
         Its ILM (computed with the same ``z_factor``); default all ones.
     z_factor : float
     lod : {"auto", True, False}
-        Tiles with level of detail: beyond :data:`LOD_POINTS` points ("auto"),
-        always, or never.
+        Tiles with level of detail where the full mesh would have more
+        triangles than the picture has pixels ("auto", :func:`auto_tiles`),
+        always, or never. Each frame, each tile is drawn at the coarsest level
+        whose error spans at most the tolerance in pixels (:func:`select_levels`),
+        shaded from its full-resolution normals and ILM.
     tile_size : int, optional
         Points per tile side (``2^k + 1``); default :func:`auto_tile_size`.
     cellsize : optional
         Overrides the Heightmap's cell size.
+    viewport : (width, height), optional
+        The picture's size, for ``"auto"``; default :data:`DEFAULT_VIEWPORT`.
 
     Returns
     -------
@@ -509,6 +620,6 @@ def terrain_geometry(hm, ilm=None, z_factor: float = 1.0, *, lod="auto", tile_si
     if lod not in ("auto", True, False):
         raise ValueError(f"lod must be 'auto', True or False; got {lod!r}")
     shape = hm.shape if hasattr(hm, "shape") else np.shape(hm)
-    tiled = lod is True or (lod == "auto" and shape[0] * shape[1] > LOD_POINTS)
+    tiled = lod is True or (lod == "auto" and auto_tiles(shape[:2], viewport))
     mesh = terrain_mesh(hm, ilm, z_factor, cellsize=cellsize, triangles=not tiled)
     return lod_terrain(mesh, tile_size) if tiled else mesh

@@ -173,10 +173,18 @@ class _Part:
     """
 
     def __init__(self, ctx, program, arrays, texture_points: int | None = None,
-                 anisotropy: float = 1.0):
+                 anisotropy: float = 1.0, inside: tuple[int, int] | None = None):
         self.ctx = ctx
         self.program = program
         self.texture = None
+        # A tile's texture coordinates of its last point within the grid (east, south): beyond
+        # them the tile's points carry the grid on past its edge, and are not drawn.
+        # Tiles within the grid cut nothing (2: beyond any coordinate), so that rounding cannot open a
+        # seam where they meet; a slack of a thousandth of a texel keeps the last points' own pixels.
+        self.extent = (2.0, 2.0)
+        if texture_points and inside is not None:
+            self.extent = tuple(2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
+                                for n in (inside[1], inside[0]))
         if texture_points:  # a tile: normals and ILM also as a mipmapped texture
             self.texture = ctx.texture((texture_points, texture_points), 4, dtype="f2")
             self.texture.repeat_x = False
@@ -206,9 +214,14 @@ class _Part:
         self.vaos = {}
 
     def _write_texture(self, arrays) -> None:
+        # Weighted by coverage (1 with data, 0 without), so the mipmaps average the valid
+        # points only and the shader can cut nodata away: (nx·v, ny·v, ILM·v, v). The
+        # normal's z, always up for a height field, is rebuilt from its x and y.
+        coverage = np.asarray(arrays["valid"], dtype=np.float32)
         texels = np.empty((len(arrays["ilm"]), 4), dtype=np.float16)
-        texels[:, :3] = arrays["normals"]
-        texels[:, 3] = arrays["ilm"]
+        texels[:, :2] = np.nan_to_num(arrays["normals"][:, :2]) * coverage[:, None]
+        texels[:, 2] = np.nan_to_num(arrays["ilm"], nan=1.0) * coverage
+        texels[:, 3] = coverage
         assert self.texture is not None  # called for tiles only, which have one
         self.texture.write(texels.tobytes())
         self.texture.build_mipmaps()
@@ -216,7 +229,7 @@ class _Part:
     def write(self, arrays, fields) -> None:
         for field in fields:
             self.buffers[field].write(np.ascontiguousarray(arrays[field], dtype=np.float32).tobytes())
-        if self.texture is not None and {"normals", "ilm"} & set(fields):
+        if self.texture is not None and {"normals", "ilm", "valid"} & set(fields):
             self._write_texture(arrays)
 
     def release(self) -> None:
@@ -318,7 +331,7 @@ class TerrainScene:
                     self._parts = [_Part(self.ctx, self.program, _arrays(geometry))]
             else:
                 self._parts = [_Part(self.ctx, self.program, _arrays(t), geometry.tile_size,
-                                     self.anisotropy) for t in geometry.tiles]
+                                     self.anisotropy, t.inside) for t in geometry.tiles]
         self.set_color(self._color)
 
     # --- drawing ---------------------------------------------------------------------------
@@ -376,6 +389,7 @@ class TerrainScene:
                 buffer, count = self._index_list(key)
                 assert part.texture is not None  # tiles have one
                 part.texture.use(1)
+                prog["tile_extent"].value = part.extent
                 part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
                 stats.triangles += count // 3
                 stats.tiles += 1

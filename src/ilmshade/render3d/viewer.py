@@ -126,14 +126,15 @@ def _levels_text(levels) -> str:
     return str(levels) if isinstance(levels, (int, str)) else ",".join(map(str, levels))
 
 
-def _build(hm, settings: ViewerSettings, lod, tile_size):
+def _build(hm, settings: ViewerSettings, lod, tile_size, viewport=None):
     """The geometry for these settings: ILM then mesh (runs in the background thread)."""
     from ..ilm import intensity_level_map
     from .lod import terrain_geometry
 
     ilm = intensity_level_map(hm, z_factor=settings.z_factor, params=settings.ilm_params)
     stretch = resolve_contrast(settings.contrast, ilm)  # "auto": from this ILM, the full-resolution one
-    return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size), stretch
+    return terrain_geometry(hm, ilm, settings.z_factor, lod=lod, tile_size=tile_size,
+                            viewport=viewport), stretch
 
 
 class TextOverlay:
@@ -241,7 +242,7 @@ class TerrainViewer:
         self.lod = lod
         self.tile_size = tile_size
         if geometry is None:
-            geometry, stretch = _build(hm, settings, lod, tile_size)
+            geometry, stretch = _build(hm, settings, lod, tile_size, tuple(wnd.buffer_size))
             settings = replace(settings, stretch=stretch)
             self.settings = settings
         self._built_key = settings.terrain_key
@@ -415,7 +416,7 @@ class TerrainViewer:
         if settings.terrain_key in (self._built_key, self._failed_key):
             return
         self._job_key = settings.terrain_key
-        self._job = self._executor.submit(_build, self.hm, settings, self.lod, self.tile_size)
+        self._job = self._executor.submit(_build, self.hm, settings, self.lod, self.tile_size, self.viewport)
 
     def poll(self) -> bool:
         """Upload a finished background result (call once a frame); True if one was uploaded."""

@@ -11,7 +11,11 @@
 //
 // The full mesh takes N and the ILM from its vertices. The tiled level-of-detail path takes them
 // from each tile's mipmapped texture instead (shade_from_texture), so a tile drawn with few
-// triangles far away is still shaded from every grid point, filtered to the pixel.
+// triangles far away is still shaded from every grid point, filtered to the pixel. The texture
+// holds (nx, ny, ILM) times the coverage v (1 with data, 0 without) and v itself: filtering
+// averages the points with data only, and where less than half of a pixel's points have data
+// (nodata holes) the pixel is not drawn; nor is what lies beyond the grid's edge in the last
+// row and column of tiles (tile_extent).
 
 #if defined VERTEX_SHADER
 
@@ -53,7 +57,8 @@ uniform vec2 ilm_stretch;
 uniform vec2 height_range;     // true heights at the two ends of the colour ramp
 uniform sampler2D ramp;        // RAMP_SIZE x 1 colours, low to high
 uniform bool shade_from_texture;
-uniform sampler2D shading;     // tiled path: xyz = normal, w = ILM, row 0 = the tile's north row
+uniform sampler2D shading;     // tiled path: (nx·v, ny·v, ILM·v, v), row 0 = the tile's north row
+uniform vec2 tile_extent;      // tiled path: texture coordinates of the tile's last points in the grid
 
 in vec3 v_normal;
 in float v_ilm;
@@ -64,17 +69,21 @@ in vec2 v_uv;
 out vec4 f_color;
 
 void main() {
-    // A triangle touching a nodata vertex (tiled level-of-detail path only; the full
-    // mesh leaves such triangles out) is not drawn.
-    if (v_valid < 0.999) {
-        discard;
-    }
     vec3 n = v_normal;
     float ilm = v_ilm;
     if (shade_from_texture) {
+        if (v_uv.x > tile_extent.x || v_uv.y > tile_extent.y) {
+            discard;  // beyond the grid's east or south edge
+        }
         vec4 texel = texture(shading, v_uv);
-        n = texel.xyz;
-        ilm = texel.w;
+        if (texel.w < 0.5) {
+            discard;  // mostly nodata here
+        }
+        vec2 across = texel.xy / texel.w;
+        n = vec3(across, sqrt(max(0.0, 1.0 - dot(across, across))));
+        ilm = texel.z / texel.w;
+    } else if (v_valid < 0.999) {
+        discard;  // (the full mesh leaves out the triangles that touch nodata)
     }
     n = normalize(n);
     float lambert = max(dot(n, light), 0.0);
