@@ -32,7 +32,8 @@ def first_runs(runs: int) -> Table:
             times = []
             for k in range(count):
                 env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / f"cache-{side}-{k}"))
-                times.append(_run(_ilmshade() + ["shade", "-q", "--overwrite", str(src), str(Path(tmp) / "o.tif")], env))
+                args = _ilmshade() + ["shade", "-q", "--overwrite", str(src), str(Path(tmp) / "o.tif")]
+                times.append(_run(args, env))
             table.rows.append([f"{side}×{side}", kernels, str(count), f"{statistics.median(times):.2f}",
                                f"{min(times):.2f}–{max(times):.2f}", target])
     return table

@@ -71,9 +71,9 @@ def _import_map(files: dict[str, str]) -> dict:
 
 def page_config(asset, title: str) -> dict:
     """What the viewer script is told: the light, the ILM's strength and stretch, the ramp, the camera."""
+    from ..render3d.base import BASE_AMBIENT, BASE_GRAY
     from ..render3d.camera import OrbitCamera
     from ..render3d.scene import BACKGROUND, RAMP_SIZE, ramp_colors
-    from ..render3d.base import BASE_AMBIENT, BASE_GRAY
 
     page = asset.page
     low, high = page["height_range"]
