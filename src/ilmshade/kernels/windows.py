@@ -27,6 +27,7 @@ def window_cells(z: np.ndarray, edges: str = "compute") -> list[np.ndarray]:
     -------
     list of 9 float64 ndarrays, each of ``z``'s shape
         ``[a, b, c, d, e, f, g, h, i]``; NaN cells of a valid centre hold the centre's height.
+        With ``"nearest"`` they may be views of one array: read them, do not write.
 
     Examples
     --------
@@ -40,8 +41,14 @@ def window_cells(z: np.ndarray, edges: str = "compute") -> list[np.ndarray]:
     z = np.asarray(z, dtype=np.float64)
     rows, cols = z.shape
     padded = np.pad(z, 1, mode="edge")
-    cells = [padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols].copy()
-             for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+    views = [padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols] for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+    if edges == "nearest":
+        # Nothing is written into the windows: views of one padded copy (the mesh's normals of a
+        # 4000² terrain: 1.2 GB of copies otherwise), a filled copy only where nodata is.
+        if not np.isnan(padded).any():
+            return views
+        return [np.where(np.isnan(cell), z, cell) for cell in views]
+    cells = [view.copy() for view in views]
     if edges != "nearest":
         with np.errstate(invalid="ignore"):
             if rows >= 2:
