@@ -75,14 +75,16 @@ def test_render_writes_a_png_of_the_size_asked(dem, tmp_path):
 
 def test_render_without_ilm_and_with_a_ramp(dem, tmp_path):
     require("egl")
+    from ilmshade.render3d.scene import BACKGROUND
+
     plain, deep = tmp_path / "plain.png", tmp_path / "deep.png"
-    common = ("--size", 48, 36, "--cellsize", 30, 30, "--light-altitude", 90, "--samples", 0)
+    sky = "#" + "".join(f"{round(255 * c):02x}" for c in BACKGROUND)
+    common = ("--size", 48, 36, "--cellsize", 30, 30, "--light-altitude", 90, "--samples", 0,
+              "--base", "none", "--background", sky)
     assert run("render", dem, plain, "--no-ilm", *common, "-q").exit_code == 0
     assert run("render", dem, deep, *common, "-q", "--color", "hypsometric").exit_code == 0
     a, b = np.asarray(Image.open(plain)), np.asarray(Image.open(deep))
     assert a.shape == b.shape == (36, 48, 3)
-    from ilmshade.render3d.scene import BACKGROUND
-
     ground = np.any(np.abs(a.astype(int) - [round(255 * c) for c in BACKGROUND]) > 1, axis=-1)
     assert ground.mean() > 0.3
     assert np.ptp(a[ground].astype(int), axis=-1).max() <= 1  # gray

@@ -37,11 +37,19 @@ output_argument = click.argument("output", metavar="OUT", type=click.Path(path_t
 
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 
-terrain_options = _compose(
-    click.option("-b", "--band", type=click.IntRange(min=1), default=None,
-                 help="Band holding the heights (1-based); needed for multi-band rasters."),
-    click.option("-z", "--zfactor", "z_factor", type=float, default=1.0, show_default=True,
-                 help="Vertical exaggeration: heights are multiplied by it first."),
+
+def terrain_options_for(z_default: float | None = 1.0,
+                        z_help: str = "Vertical exaggeration: heights are multiplied by it first."):
+    """The terrain options, with ``-z``'s default (None: the command chooses one)."""
+    return _compose(
+        click.option("-b", "--band", type=click.IntRange(min=1), default=None,
+                     help="Band holding the heights (1-based); needed for multi-band rasters."),
+        click.option("-z", "--zfactor", "z_factor", type=float, default=z_default,
+                     show_default=z_default is not None, help=z_help),
+        *_TERRAIN_REST)
+
+
+_TERRAIN_REST = (
     click.option("-s", "--scale", type=float, default=None,
                  help="Ratio of vertical to horizontal units, as gdaldem's -s "
                       "(111120 for metres over degrees); replaces the per-row geographic conversion."),
@@ -50,6 +58,8 @@ terrain_options = _compose(
     click.option("--height-range", nargs=2, type=float, default=None, metavar="MIN MAX",
                  help="Heights of gray 0 and gray max for PNG heightmaps (default 0..gray max)."),
 )
+
+terrain_options = terrain_options_for(1.0)
 
 light_options = _compose(
     click.option("-az", "--azimuth", type=float, default=315.0, show_default=True,

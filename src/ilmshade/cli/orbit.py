@@ -4,18 +4,23 @@ from __future__ import annotations
 
 import click
 
-from .options import ilm_options, input_argument, output_argument, quiet_option, terrain_options
+from .options import ilm_options, input_argument, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
     LOD_CHOICE,
+    add_base,
     camera_options,
     check_camera,
     check_media_output,
     lit_by,
     lit_text,
+    look_options,
+    look_text,
     picture_options,
+    resolve_exaggeration,
     shading_options,
     terrain_ilm,
+    terrain_options,
     view_caption,
 )
 
@@ -84,12 +89,13 @@ def _mp4_writer(path, fps: float):
 @ilm_options
 @terrain_options
 @picture_options
+@look_options
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
           strength, contrast, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
-          height_range, size, samples, lod, overwrite, quiet):
+          height_range, size, samples, lod, shadows, ambient, base, background, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
     The light stays fixed to the terrain while the camera turns clockwise
@@ -114,16 +120,19 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     if kind == "MP4":
         _require_ffmpeg()
     check_ilm_parameters(ilm_params)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)
         shading = lit_by(shading, ilm, contrast, strength)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
-        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
+        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
+                               background=background) as renderer:
+            add_base(renderer, hm, z_factor, base)
             start = renderer.default_camera(azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None
             with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \
@@ -149,4 +158,4 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         ctx.release()
     lit = lit_text(hm, ilm_params, shading, contrast)
     say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
-               f"{view_caption(start, shading, lit)}")
+               f"{view_caption(start, shading, lit)}; {z_text}{look_text(shading, base)}")

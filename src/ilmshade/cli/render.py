@@ -19,7 +19,7 @@ from .options import (
     output_argument,
     quiet_option,
     strength_option,
-    terrain_options,
+    terrain_options_for,
 )
 from .pipeline import (
     check_ilm_parameters,
@@ -68,6 +68,62 @@ picture_options = _compose(
 )
 
 LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
+
+#: The terrain options of the 3-D commands: -z chosen from the terrain when not given.
+terrain_options = terrain_options_for(
+    None, "Vertical exaggeration: heights are multiplied by it first. Default: chosen from the relief "
+          "and the extent, so the relief spans about 15% of the longest side (1 to 10; printed).")
+
+
+def _check_color(ctx, param, value):
+    from ..render3d.look import parse_background, parse_color
+
+    if value is None:
+        return None
+    try:
+        if param.name == "background":
+            return parse_background(value)
+        return None if value.strip().lower() == "none" else parse_color(value)
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param=param) from None
+
+
+#: The finished look of stills and animations (render, orbit).
+look_options = _compose(
+    click.option("--shadows/--no-shadows", default=True, show_default=True,
+                 help="Cast shadows from the light (a shadow map)."),
+    click.option("--ambient", type=click.FloatRange(0.0, 1.0), default=0.25, show_default=True,
+                 help="Share of the light that reaches every point, darkened by the ILM as the direct "
+                      "light is: shadowed slopes keep ambient × ILM instead of going black (0: the "
+                      "paper's Lambert × ILM)."),
+    click.option("--base", "base", default="soil", show_default=True, metavar="soil|none|COLOR",
+                 callback=_check_color,
+                 help="A solid base: walls from the terrain's edge down to a floor below its lowest "
+                      "point, in this colour (a name or #rrggbb); none: the bare surface."),
+    click.option("--background", "background", default="sky", show_default=True,
+                 metavar="sky|COLOR|TOP,BOTTOM", callback=_check_color,
+                 help="Behind the terrain: the default sky gradient, one colour, or a vertical "
+                      "gradient from TOP to BOTTOM."),
+)
+
+
+def resolve_exaggeration(hm, z_factor):
+    """``(z_factor, text)``: the given one, or :func:`ilmshade.render3d.look.default_exaggeration`'s."""
+    if z_factor is not None:
+        return z_factor, f"z {z_factor:g}"
+    from ..render3d.look import default_exaggeration
+
+    z, why = default_exaggeration(hm)
+    return z, f"z {z:g} (auto: {why})"
+
+
+def add_base(renderer, hm, z_factor, color) -> None:
+    """Put the solid base under the renderer's terrain, in ``color`` (None: no base)."""
+    if color is None:
+        return
+    from ..render3d.look import terrain_base
+
+    renderer.scene.set_base(terrain_base(hm, z_factor), color)
 
 
 def check_media_output(input_path: Path, output_path: Path, suffixes: dict, overwrite: bool) -> str:
@@ -150,6 +206,23 @@ def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
         return intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
 
 
+def ground_units(hm) -> str:
+    """The name of the mesh's ground units for a scale bar: ft for a CRS in feet, else m."""
+    crs = getattr(hm, "crs", None)
+    try:
+        units = str(crs.linear_units).lower() if crs is not None and crs.is_projected else "m"
+    except (AttributeError, ValueError):
+        units = "m"
+    return "ft" if "foot" in units or "feet" in units else "m"
+
+
+def look_text(shading, base) -> str:
+    """``; shadows, ambient 0.25, base`` for the result line."""
+    parts = [part for part, on in (("shadows", shading.shadows), (f"ambient {shading.ambient:g}", shading.ambient),
+                                   ("base", base is not None)) if on]
+    return "; " + ", ".join(parts) if parts else ""
+
+
 def view_caption(camera, shading, ilm_text: str) -> str:
     """One line saying how a view was made."""
     return (f"camera {camera.azimuth:g}°/{camera.elevation:g}° at {camera.distance:,.0f}, "
@@ -177,25 +250,33 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @ilm_options
 @terrain_options
 @picture_options
+@look_options
+@click.option("--scalebar", is_flag=True, help="A scale bar (bottom left), true at the terrain's centre.")
+@click.option("--compass", is_flag=True, help="A north arrow (top right).")
+@click.option("--title", default=None, metavar="TEXT", help="A title (top left).")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
            contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
-           height_range, size, samples, lod, overwrite, quiet):
+           height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
+           overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
     The heightmap becomes a triangle mesh (two triangles per grid square)
     with the ILM as a per-vertex attribute; the light is Lambert per pixel
-    times the ILM, so valleys and pits read as deep. Rendering is headless
-    (EGL; Mesa's llvmpipe on machines without a GPU). By default the camera
-    looks from the south, 40° up, from just far enough to see the whole
-    terrain; north is at the top.
+    times the ILM, so valleys and pits read as deep, with cast shadows and an
+    ambient term darkened by the ILM, on a solid base before a sky. Rendering
+    is headless (EGL; Mesa's llvmpipe on machines without a GPU). By default
+    the camera looks from the south, 40° up, from just far enough to see the
+    whole terrain; north is at the top; the vertical exaggeration is chosen
+    from the relief.
 
     \b
     Examples:
       ilmshade render dem.tif view.png
       ilmshade render dem.tif view.png -z 3 --elevation 30 --light-altitude 60 --color hypsometric
+      ilmshade render dem.tif map.png --scalebar --compass --title "Upper valley"
       ilmshade render dem.tif fig4.png --compare      # without and with ILM, side by side
     """
     from ..render3d.figure import figure_render_compare
@@ -207,33 +288,42 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
         raise click.UsageError("--compare shows the view both without and with the ILM; leave out --no-ilm")
     check_media_output(input, output, {".png": "PNG"}, overwrite)
     check_ilm_parameters(ilm_params)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm)
+    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     from ..color import resolve_color
 
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)
         shading = lit_by(shading, ilm, contrast, strength)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
-        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx) as renderer:
+        with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
+                               background=background) as renderer:
+            add_base(renderer, hm, z_factor, base)
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)
             if compare:
-                plain = renderer.render(camera, Shading(light_azimuth, light_altitude, ilm=False))
+                plain = renderer.render(camera, replace(shading, ilm=False))
                 deep = renderer.render(camera, shading)
                 caption = view_caption(camera, shading, f"{ilm_text}, {ilm_params.weights}")
                 figure_render_compare(plain, deep, output, title=hm.source or str(input),
                                       caption=caption, overwrite=overwrite)
                 what = "figure 4 (without and with ILM)"
             else:
-                write_png(output, renderer.render(camera, shading), overwrite)
+                picture = renderer.render(camera, shading)
+                if scalebar or compass or title:
+                    from ..render3d.furniture import add_furniture
+
+                    picture = add_furniture(picture, camera, renderer.scene.bounds, scalebar=scalebar,
+                                            compass=compass, title=title, units=ground_units(hm))
+                write_png(output, picture, overwrite)
                 what = f"{size[0]}×{size[1]} view"
             drawn = renderer.scene.stats.triangles
     finally:
         ctx.release()
     lit = "Lambert" if no_ilm else ilm_text
     say(quiet, f"wrote {output}: {what} of {hm.shape[0]}×{hm.shape[1]} points ({drawn:,} triangles), "
-               f"{view_caption(camera, shading, lit)}")
+               f"{view_caption(camera, shading, lit)}; {z_text}{look_text(shading, base)}")

@@ -6,9 +6,9 @@ from dataclasses import replace
 
 import click
 
-from .options import contrast_option, ilm_options, input_argument, quiet_option, strength_option, terrain_options
+from .options import contrast_option, ilm_options, input_argument, quiet_option, strength_option
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
-from .render import LOD_CHOICE, terrain_ilm
+from .render import LOD_CHOICE, resolve_exaggeration, terrain_ilm, terrain_options
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds
 # it equal to ilmshade.render3d.viewer.KEYS.
@@ -92,10 +92,11 @@ def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm
                    err=True)
     from ..contrast import default_strength, resolve_contrast
 
+    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
                               strength=default_strength(contrast) if strength is None else strength,
                               z_factor=z_factor, color=color, ilm_params=ilm_params, contrast=contrast)
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)

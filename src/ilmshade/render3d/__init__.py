@@ -2,7 +2,10 @@
 
 - :mod:`.mesh` — the heightmap as a triangle mesh with the ILM per vertex (numpy only).
 - :mod:`.camera` — the orbit camera, maths only.
-- :mod:`.lod` — tiles and geometrical mipmapping for terrains beyond 4k × 4k points.
+- :mod:`.lod` — tiles and geometrical mipmapping, the level of detail chosen from the picture.
+- :mod:`.base` — a solid base under the terrain (walls and a floor), numpy only.
+- :mod:`.look` — the finished look's defaults: exaggeration from the relief, the base, colours.
+- :mod:`.furniture` — scale bar, north arrow and title drawn on a finished picture (Pillow).
 - :mod:`.scene` — the terrain's GPU resources in a moderngl context, and drawing them.
 - :mod:`.offscreen` — the one headless render path (EGL) of the CLI, the tests and the benchmark.
 - :mod:`.viewer` — the interactive desktop viewer (moderngl-window).

@@ -28,7 +28,7 @@ import numpy as np
 BASE_GRAY = 0.6
 BASE_AMBIENT = 0.4
 
-__all__ = ["BaseGeometry", "base_geometry", "open_edges", "grid_outline", "default_floor"]
+__all__ = ["BaseGeometry", "base_geometry", "outline_base", "open_edges", "grid_outline", "default_floor"]
 
 
 @dataclass
@@ -176,8 +176,70 @@ def base_geometry(positions: np.ndarray, indices: np.ndarray, outline: np.ndarra
         if floor >= lowest:
             raise ValueError(f"the base's floor ({floor:g}) must be below the lowest point ({lowest:g})")
 
+    return _walls_and_floor(pos, open_edges(tris), outline, floor, bool(len(tris)))
+
+
+#: Wall segments of :func:`outline_base` at most: longer rings are walled in runs of points.
+MOST_WALLS = 1024
+
+
+def outline_base(positions: np.ndarray, shape: tuple[int, int], *, floor: float,
+                 most_walls: int | None = MOST_WALLS) -> BaseGeometry:
+    """Walls under a grid's outer ring only, down to ``floor``, and the floor: the renderer's base.
+
+    Unlike :func:`base_geometry` it needs no triangles (the renderer's tiles
+    have none of their own) and leaves nodata holes without walls: a block
+    diagram's sides. ``positions``: the grid's points, row by row (a
+    :class:`~ilmshade.render3d.mesh.TerrainMesh`'s), with the heights of any
+    nodata points on the ring filled in by the caller. A ring of more than
+    ``most_walls`` points is walled in runs of points (each wall spans a run,
+    its top at the run's highest point, so no gap opens under the terrain's
+    edge): thousands of one-cell walls cost a software renderer more than the
+    terrain itself. None: a wall under every ring edge.
+
+    Examples
+    --------
+    >>> p = np.array([[0, 1, 5], [1, 1, 5], [0, 0, 5], [1, 0, 5]], dtype=np.float32)
+    >>> base = outline_base(p, (2, 2), floor=0.0)
+    >>> base.vertex_count, base.triangle_count  # four walls of two triangles, a floor of four
+    (21, 12)
+    """
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    ring = grid_outline(shape)
+    floor = float(floor)
+    if not np.isfinite(floor):
+        raise ValueError(f"the base's floor must be a finite height; got {floor!r}")
+    if len(ring) and floor >= float(pos[ring, 2].min()):
+        raise ValueError(f"the base's floor ({floor:g}) must be below the lowest point "
+                         f"({float(pos[ring, 2].min()):g})")
+    if most_walls is not None and len(ring) > most_walls:
+        # Runs of `step` ring points: the wall from each run's first point to the next run's, its
+        # top at the highest point in between (the corners always start a run: walls stay straight).
+        step = -(-len(ring) // int(most_walls))
+        rows, cols = shape
+        corner_at = np.nonzero(np.isin(ring, [(rows - 1) * cols, rows * cols - 1, cols - 1, 0]))[0]
+        starts = np.unique(np.concatenate([np.arange(0, len(ring), step), corner_at]))
+        ends = np.append(starts[1:], len(ring))
+        tops = np.array([pos[ring[np.arange(a, b + 1) % len(ring)], 2].max() for a, b in zip(starts, ends)])
+        pos = pos.copy()
+        kept = ring[starts]
+        pos[kept, 2] = np.maximum(pos[kept, 2], np.maximum(tops, np.roll(tops, 1)))
+        ring_walls = kept
+    else:
+        ring_walls = ring
+    # The ring runs counter-clockwise seen from above: the surface is on the left of a → b.
+    edges = (np.stack([ring_walls, np.roll(ring_walls, -1)], axis=1) if len(ring_walls)
+             else np.empty((0, 2), dtype=np.int64))
+    # The floor under the four corners only: four triangles, where a fan from every ring point
+    # would rasterise thousands of slivers over the whole footprint each frame.
+    rows, cols = shape
+    corners = np.array([(rows - 1) * cols, rows * cols - 1, cols - 1, 0]) if len(ring) else ring
+    return _walls_and_floor(pos, edges, corners, floor, bool(len(ring)))
+
+
+def _walls_and_floor(pos: np.ndarray, edges: np.ndarray, outline, floor: float, any_surface: bool) -> BaseGeometry:
+    """Walls under ``edges`` (a → b, the surface on the left) and a floor under ``outline``."""
     # Walls: a → b along the surface's edge, the surface on the left; the quad a, b, b', a' faces right.
-    edges = open_edges(tris)
     a, b = pos[edges[:, 0]], pos[edges[:, 1]]
     k = len(edges)
     along = b[:, :2] - a[:, :2]
@@ -199,7 +261,7 @@ def base_geometry(positions: np.ndarray, indices: np.ndarray, outline: np.ndarra
     if ring.ndim == 1:
         ring = pos[ring.astype(np.int64)] if ring.size else np.empty((0, 3))
     ring = np.asarray(ring, dtype=np.float64).reshape(-1, 3)
-    if len(ring) >= 3 and len(tris):
+    if len(ring) >= 3 and any_surface:
         centre = ring.mean(axis=0)
         floor_positions = np.vstack([ring, centre[None]])
         floor_positions[:, 2] = floor

@@ -37,7 +37,7 @@ from .mesh import TerrainMesh, mesh_bounds
 
 __all__ = ["LOD_POINTS", "DEFAULT_TOLERANCE", "LodTerrain", "LodTile", "lod_terrain",
            "level_indices", "geometric_errors", "select_levels", "visible_tiles",
-           "variant_keys", "auto_tile_size", "auto_tiles", "terrain_geometry"]
+           "variant_keys", "shadow_levels", "auto_tile_size", "auto_tiles", "terrain_geometry"]
 
 #: The picture size ``lod="auto"`` assumes when it is not told the real one (the commands' default).
 DEFAULT_VIEWPORT = (800, 600)
@@ -51,8 +51,10 @@ TRIANGLES_PER_PIXEL = 1.0
 #: Kept for the size beyond which even a full-screen 8K picture takes tiles (the old rule).
 LOD_POINTS = 4096 * 4096
 
-#: Default screen-space error tolerated per tile, pixels.
-DEFAULT_TOLERANCE = 2.0
+#: Default screen-space error tolerated per tile, pixels. The shading comes from every grid
+#: point whatever the level, so the error shows only in the outline: 3 pixels draws the 1 m lidar
+#: tile at z = 2 in 800×600 with 20,000 triangles (2 pixels: 68,000, twice the frame time).
+DEFAULT_TOLERANCE = 3.0
 
 #: The four sides of a tile, in the order of a variant key.
 SIDES = ("north", "south", "west", "east")
@@ -536,6 +538,22 @@ def select_levels(lod: LodTerrain, camera, viewport: tuple[int, int],
     level = (pixels <= tolerance).sum(axis=1) - 1  # level 0 always qualifies (error 0)
     show = visible_tiles(boxes, camera.view_projection(width / height)) & ~empty
     return np.where(show, level, -1).astype(np.int64)
+
+
+def shadow_levels(lod: LodTerrain, texels_per_unit: float, tolerance: float = 1.0) -> np.ndarray:
+    """The level of each tile in an orthographic view (the shadow map): error within ``tolerance`` texels.
+
+    Every tile with data is drawn (a tile off screen still casts shadows into it); −1 for empty ones.
+
+    Examples
+    --------
+    >>> from ilmshade.render3d.mesh import terrain_mesh
+    >>> lod = lod_terrain(terrain_mesh(np.zeros((65, 65)), triangles=False), tile_size=33)
+    >>> shadow_levels(lod, 1.0).tolist()  # flat: the coarsest level everywhere
+    [5, 5, 5, 5]
+    """
+    levels = (lod.errors * float(texels_per_unit) <= tolerance).sum(axis=1) - 1
+    return np.where(lod.empty, -1, levels).astype(np.int64)
 
 
 def variant_keys(lod: LodTerrain, levels: np.ndarray) -> list:

@@ -105,8 +105,10 @@ class OffscreenRenderer:
     samples : int
         Multisample anti-aliasing samples (0 = none); capped at what the
         driver offers.
-    background : (r, g, b)
-        Colour behind the terrain, 0..1.
+    background : (r, g, b), or ((r, g, b), (r, g, b))
+        Colour behind the terrain, 0..1; or a vertical gradient from the first
+        colour at the top to the second at the bottom (drawn first, over the
+        whole picture).
     ctx : moderngl.Context, optional
         A context to draw in; by default a new EGL context, released with
         the renderer.
@@ -125,7 +127,14 @@ class OffscreenRenderer:
         if width < 1 or height < 1 or width > 16384 or height > 16384:
             raise ValueError(f"picture size must be 1..16384 pixels each way; got {width}×{height}")
         self.size = (width, height)
-        self.background = tuple(float(v) for v in background)
+        colors = np.asarray(background, dtype=np.float64)
+        if colors.shape not in ((3,), (2, 3)) or not np.all(np.isfinite(colors)):
+            raise ValueError(f"background must be an RGB colour or two (top, bottom); got {background!r}")
+        self.gradient = None
+        if colors.shape == (2, 3) and not np.array_equal(colors[0], colors[1]):
+            self.gradient = (tuple(float(v) for v in colors[0]), tuple(float(v) for v in colors[1]))
+        self.background = tuple(float(v) for v in colors.reshape(-1, 3)[0])
+        self._sky: tuple | None = None  # the gradient's program and vertex array, made with the context below
         self._own_ctx = ctx is None
         self.ctx = create_context() if ctx is None else ctx
         try:
@@ -166,8 +175,20 @@ class OffscreenRenderer:
 
     def draw(self, camera: OrbitCamera, shading: Shading = Shading()) -> None:
         """Draw one frame into the framebuffer (no read-back)."""
+        assert self.scene is not None, "the renderer was released"
+        self.scene.prepare_shadows(shading)  # its own pass, before the frame's framebuffer is bound
         self.fbo.use()
         self.fbo.clear(*self.background, 1.0, depth=1.0)
+        if self.gradient is not None:
+            if self._sky is None:
+                from .scene import load_program
+
+                program = load_program(self.ctx, "background")
+                self._sky = (program, self.ctx.vertex_array(program, []))
+            program, vao = self._sky
+            program["top"].value, program["bottom"].value = self.gradient
+            self.ctx.disable(self.ctx.DEPTH_TEST)
+            vao.render(self.ctx.TRIANGLES, vertices=3)
         assert self.scene is not None, "the renderer was released"
         self.scene.draw(camera, self.size, shading)
 
@@ -177,8 +198,8 @@ class OffscreenRenderer:
         if self._resolve is not None:
             self.ctx.copy_framebuffer(self._resolve, self.fbo)
             source = self._resolve
-        data = source.read(components=3, alignment=1)
         width, height = self.size
+        data = source.read(components=3, alignment=1)
         return np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)[::-1].copy()
 
     def render(self, camera: OrbitCamera | None = None, shading: Shading = Shading()) -> np.ndarray:
@@ -203,6 +224,11 @@ class OffscreenRenderer:
     # --- lifetime --------------------------------------------------------------------------
 
     def _release_targets(self) -> None:
+        sky = getattr(self, "_sky", None)
+        if sky is not None:
+            for obj in reversed(sky):
+                obj.release()
+            self._sky = None
         for name in ("fbo", "_color_rb", "_depth_rb", "_resolve", "_resolve_rb"):
             obj = getattr(self, name, None)
             if obj is not None:

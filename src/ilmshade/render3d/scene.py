@@ -22,7 +22,7 @@ import numpy as np
 
 from ..contrast import check_contrast
 from ..validation import check_strength
-from .lod import DEFAULT_TOLERANCE, LodTerrain, level_indices, select_levels, variant_keys
+from .lod import DEFAULT_TOLERANCE, LodTerrain, level_indices, select_levels, shadow_levels, variant_keys
 from .mesh import TerrainMesh
 
 __all__ = ["Shading", "TerrainScene", "DrawStats", "load_program", "shader_source",
@@ -39,6 +39,13 @@ SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 
 #: Entries of the colour-ramp texture.
 RAMP_SIZE = 1024
+
+#: Texels of the shadow map a side (2048: a 1000 × 1000-point terrain gets about two texels a
+#: cell; the depth pass costs about 10 ms on llvmpipe, once per light and geometry).
+SHADOW_MAP_SIZE = 2048
+
+#: Screen-space error of the tiled path's levels in the shadow pass, shadow-map texels.
+SHADOW_TOLERANCE = 1.0
 
 #: Vertex attributes: shader name, mesh field, components.
 ATTRIBUTES = (("in_position", "positions", 3), ("in_normal", "normals", 3), ("in_ilm", "ilm", 1),
@@ -103,6 +110,15 @@ class Shading:
         The darkening stretched between these two numbers first, as in 2-D
         (:func:`ilmshade.contrast.stretch`; resolve ``"auto"`` with
         :func:`ilmshade.contrast.resolve_contrast` on the full-resolution ILM).
+    shadows : bool
+        Cast shadows (a shadow map from the light): where the light is
+        blocked, the direct term is 0.
+    ambient : float
+        0..1: the share of the light that reaches every point, whatever its
+        slope or shadow: ``I = level × (ambient + (1 − ambient) × lit × max(0, N·L))``
+        with ``level = max(0, 1 − s·d)``; in shadow ``ambient × level``. The
+        ILM is the terrain's diffuse sky term, so the ambient light is
+        darkened by it as the direct light is. Default 0: the paper's Lambert × ILM.
 
     Examples
     --------
@@ -115,6 +131,8 @@ class Shading:
     ilm: bool = True
     strength: float = 1.0
     contrast: tuple[float, float] | None = None
+    shadows: bool = False
+    ambient: float = 0.0
 
     def __post_init__(self):
         _number("light azimuth", self.light_azimuth)
@@ -122,6 +140,10 @@ class Shading:
         if not 0.0 <= altitude <= 90.0:
             raise ValueError(f"light altitude must be in [0, 90] degrees (90 = overhead); got {altitude:g}")
         check_strength(self.strength)
+        ambient = _number("ambient", self.ambient)
+        if not 0.0 <= ambient <= 1.0:
+            raise ValueError(f"ambient must be in [0, 1] (the share of light that reaches every point); "
+                             f"got {ambient:g}")
         if self.contrast is not None:
             stretch = check_contrast(tuple(self.contrast))
             if not isinstance(stretch, tuple):
@@ -183,8 +205,9 @@ class _Part:
         # seam where they meet; a slack of a thousandth of a texel keeps the last points' own pixels.
         self.extent = (2.0, 2.0)
         if texture_points and inside is not None:
-            self.extent = tuple(2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
-                                for n in (inside[1], inside[0]))
+            east, south = (2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
+                           for n in (inside[1], inside[0]))
+            self.extent = (east, south)
         if texture_points:  # a tile: normals and ILM also as a mipmapped texture
             self.texture = ctx.texture((texture_points, texture_points), 4, dtype="f2")
             self.texture.repeat_x = False
@@ -192,6 +215,7 @@ class _Part:
             self.texture.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
             self.texture.anisotropy = anisotropy
             self._write_texture(arrays)
+        self.arrays_z = np.asarray(arrays["positions"], dtype=np.float32).reshape(-1, 3)[:, 2].copy()
         self.buffers = {}
         self.content = []
         for attr, field, comps in ATTRIBUTES:
@@ -205,6 +229,16 @@ class _Part:
         if vao is None:
             vao = self.ctx.vertex_array(self.program, self.content, index_buffer=index_buffer,
                                         index_element_size=4)
+            self.vaos[key] = vao
+        return vao
+
+    def depth_vao(self, program, key, index_buffer):
+        """The vertex array of the shadow pass (positions only)."""
+        key = ("depth", key)
+        vao = self.vaos.get(key)
+        if vao is None:
+            vao = self.ctx.vertex_array(program, [(self.buffers["positions"], "3f", "in_position")],
+                                        index_buffer=index_buffer, index_element_size=4)
             self.vaos[key] = vao
         return vao
 
@@ -282,6 +316,12 @@ class TerrainScene:
         self._index_buffers: dict = {}  # index list key -> (buffer, number of indices)
         self._color = color
         self.stats = DrawStats()
+        self._version = 0  # counts geometry and base changes: the shadow map is made again after one
+        self._base: tuple | None = None  # (part, index buffer, count, colour) of the solid base, if any
+        self._shadow: tuple | None = None  # (program, depth texture, framebuffer), made on first use
+        self._shadow_key: tuple | None = None
+        self._light_view_projection = np.eye(4)
+        self._shadow_offset = 0.0
         self.set_geometry(geometry)
 
     # --- what is drawn ---------------------------------------------------------------------
@@ -298,12 +338,35 @@ class TerrainScene:
         assert self.geometry is not None  # set in __init__
         self.ramp.write(ramp_colors(color, self.geometry.height_range).tobytes())
 
+    def set_base(self, base, color=(0.55, 0.45, 0.35)) -> None:
+        """Draw a solid base under the terrain (:func:`ilmshade.render3d.base.outline_base`), or none.
+
+        ``color``: RGB 0..1, lit by the same light (and ambient, and shadows) as the terrain.
+        """
+        self._release_base()
+        if base is not None and base.triangle_count:
+            n = base.vertex_count
+            arrays = {"positions": base.positions, "normals": base.normals, "ilm": np.ones(n),
+                      "heights": np.zeros(n), "valid": np.ones(n)}
+            data = np.ascontiguousarray(base.indices, dtype=np.uint32)
+            self._base = (_Part(self.ctx, self.program, arrays), self.ctx.buffer(data.tobytes()), data.size,
+                          tuple(float(v) for v in color))
+        self._version += 1
+
+    def _release_base(self) -> None:
+        if self._base is not None:
+            part, buffer, _, _ = self._base
+            part.release()
+            buffer.release()
+            self._base = None
+
     def set_geometry(self, geometry, fields=None) -> None:
         """Upload a new mesh or tiled terrain; with ``fields`` (e.g. ``("ilm",)``) rewrite only those.
 
         Buffers are reused when the new geometry has the same layout, so a
         new ILM or z_factor costs one buffer write per attribute.
         """
+        self._version += 1
         if not isinstance(geometry, (TerrainMesh, LodTerrain)):
             raise TypeError(f"geometry must be a TerrainMesh or LodTerrain; got {type(geometry).__name__}")
         old = self.geometry
@@ -334,6 +397,92 @@ class TerrainScene:
                                      self.anisotropy, t.inside) for t in geometry.tiles]
         self.set_color(self._color)
 
+    # --- shadows ---------------------------------------------------------------------------
+
+    def _light_frame(self, light) -> tuple[np.ndarray, float]:
+        """The light's orthographic view-projection around the terrain (and base), and a texel's size."""
+        from .camera import look_at
+
+        box = np.array(self.bounds, dtype=np.float64)
+        if self._base is not None:
+            box[0, 2] = min(box[0, 2], float(np.min(self._base[0].arrays_z)))
+        corners = np.array([[box[i, 0], box[j, 1], box[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        towards = np.asarray(light, dtype=np.float64)
+        forward = -towards
+        reference = np.array([0.0, 0.0, 1.0]) if abs(towards[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+        right = np.cross(forward, reference)
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        radius = max(float(np.linalg.norm(box[1] - box[0])) / 2.0, 1e-6)
+        view = look_at(corners.mean(axis=0) + towards * 2.0 * radius, right, up, forward)
+        seen = (view @ np.c_[corners, np.ones(8)].T).T[:, :3]
+        x0, y0 = seen[:, 0].min(), seen[:, 1].min()
+        x1, y1 = seen[:, 0].max(), seen[:, 1].max()
+        near, far = -seen[:, 2].max() - 0.01 * radius, -seen[:, 2].min() + 0.01 * radius
+        width, height = max(x1 - x0, 1e-6), max(y1 - y0, 1e-6)
+        ortho = np.zeros((4, 4))
+        ortho[0, 0], ortho[0, 3] = 2.0 / width, -(x1 + x0) / width
+        ortho[1, 1], ortho[1, 3] = 2.0 / height, -(y1 + y0) / height
+        ortho[2, 2], ortho[2, 3] = -2.0 / (far - near), -(far + near) / (far - near)
+        ortho[3, 3] = 1.0
+        return ortho @ view, max(width, height) / SHADOW_MAP_SIZE
+
+    def prepare_shadows(self, shading: Shading) -> None:
+        """Draw the shadow map for ``shading``'s light if shadows are on and it is not drawn yet.
+
+        Call before binding the frame's framebuffer: it binds its own. The map
+        depends on the light and the geometry only, so the frames of an orbit
+        share one.
+        """
+        if not shading.shadows:
+            return
+        light = tuple(float(v) for v in shading.light)
+        key = (light, self._version)
+        if key == self._shadow_key:
+            return
+        ctx = self.ctx
+        if self._shadow is None:
+            program = load_program(ctx, "shadow")
+            depth = ctx.depth_texture((SHADOW_MAP_SIZE, SHADOW_MAP_SIZE))
+            depth.compare_func = "<="
+            depth.filter = (ctx.LINEAR, ctx.LINEAR)
+            depth.repeat_x = depth.repeat_y = False
+            self._shadow = (program, depth, ctx.framebuffer(depth_attachment=depth))
+        program, depth, fbo = self._shadow
+        matrix, texel = self._light_frame(light)
+        self._light_view_projection = matrix
+        self._shadow_offset = 1.5 * texel
+        fbo.use()
+        fbo.clear(depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE)
+        ctx.polygon_offset = (1.0, 2.0)
+        program["light_view_projection"].write(np.ascontiguousarray(matrix.T, dtype=np.float32).tobytes())
+        program["tiled"].value = False
+        try:
+            if isinstance(self.geometry, TerrainMesh):
+                for part in self._parts:
+                    buffer, count = self._index_buffers["full"]
+                    part.depth_vao(program, "full", buffer).render(ctx.TRIANGLES, vertices=count)
+            elif isinstance(self.geometry, LodTerrain):
+                lod = self.geometry
+                levels = shadow_levels(lod, 1.0 / texel, SHADOW_TOLERANCE)
+                program["tiled"].value = True
+                program["tile_points"].value = int(lod.tile_size)
+                for part, variant in zip(self._parts, variant_keys(lod, levels)):
+                    if variant is None:
+                        continue
+                    buffer, count = self._index_list(variant)
+                    program["tile_extent"].value = part.extent
+                    part.depth_vao(program, variant, buffer).render(ctx.TRIANGLES, vertices=count)
+            if self._base is not None:
+                part, buffer, count, _ = self._base
+                program["tiled"].value = False
+                part.depth_vao(program, "base", buffer).render(ctx.TRIANGLES, vertices=count)
+        finally:
+            ctx.polygon_offset = (0.0, 0.0)
+        self._shadow_key = key
+
     # --- drawing ---------------------------------------------------------------------------
 
     def draw(self, camera, viewport: tuple[int, int], shading: Shading) -> DrawStats:
@@ -363,6 +512,19 @@ class TerrainScene:
         prog["height_range"].value = tuple(float(v) for v in self.geometry.height_range)
         prog["ramp"].value = 0
         self.ramp.use(0)
+        prog["ambient"].value = float(shading.ambient)
+        prog["solid"].value = False
+        shadows = bool(shading.shadows) and self._shadow is not None and self._shadow_key is not None \
+            and self._shadow_key[0] == tuple(float(v) for v in shading.light)
+        prog["shadows"].value = shadows
+        if shadows:
+            assert self._shadow is not None
+            self._shadow[1].use(2)
+            prog["shadow_map"].value = 2
+            prog["light_view_projection"].write(
+                np.ascontiguousarray(self._light_view_projection.T, dtype=np.float32).tobytes())
+            prog["shadow_offset"].value = float(self._shadow_offset)
+            prog["surface_error"].value = 0.0
         tiled = isinstance(self.geometry, LodTerrain)
         prog["shade_from_texture"].value = tiled
         if isinstance(self.geometry, LodTerrain):
@@ -383,17 +545,29 @@ class TerrainScene:
             keys = variant_keys(lod, levels)
             if len(self._index_buffers) > MAX_INDEX_LISTS:
                 self._forget_index_lists()
-            for part, key in zip(self._parts, keys):
+            for index, (part, key) in enumerate(zip(self._parts, keys)):
                 if key is None:
                     continue
                 buffer, count = self._index_list(key)
                 assert part.texture is not None  # tiles have one
                 part.texture.use(1)
                 prog["tile_extent"].value = part.extent
+                if shadows:  # this level's surface lies up to its error below the shadow map's
+                    prog["surface_error"].value = float(lod.errors[index, key[0]])
                 part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
                 stats.triangles += count // 3
                 stats.tiles += 1
                 stats.calls += 1
+        if self._base is not None:
+            part, buffer, count, color = self._base
+            if shadows:
+                prog["surface_error"].value = 0.0
+            prog["shade_from_texture"].value = False
+            prog["solid"].value = True
+            prog["solid_color"].value = color
+            part.vao("base", buffer).render(ctx.TRIANGLES, vertices=count)
+            stats.triangles += count // 3
+            stats.calls += 1
         self.stats = stats
         return stats
 
@@ -422,5 +596,10 @@ class TerrainScene:
     def release(self) -> None:
         """Free the GPU resources (the context stays the caller's)."""
         self._release_parts()
+        self._release_base()
+        if self._shadow is not None:
+            for obj in reversed(self._shadow):
+                obj.release()
+            self._shadow = None
         self.ramp.release()
         self.program.release()

@@ -4,10 +4,15 @@
 // VERTEX_SHADER and FRAGMENT_SHADER parts.
 //
 //   d = 1 - ILM, or stretched: clamp((1 - ILM - low) / (high - low), 0, 1) (ilmshade.contrast)
-//   I = max(0, N . L) * max(0, 1 - ilm_strength * d) ; colour = ramp(height) * I
+//   level = max(0, 1 - ilm_strength * d)
+//   I = level * (ambient + (1 - ambient) * lit * max(0, N . L)) ; colour = ramp(height) * I
 //
-// ilm_strength = 0 switches the ILM off (the factor is exactly 1); 1 without a stretch is the
-// paper's Lambert x ILM. The stretch's two numbers are the 2-D path's (ilmshade.contrast.stretch).
+// lit is 1, or 0 where the shadow map says the light is blocked (shadows on). The ILM is the
+// terrain's diffuse sky term, so a slope in shadow keeps ambient * level rather than going
+// black. ilm_strength = 0 switches the ILM off (level is exactly 1); ambient = 0, no shadows
+// and strength 1 without a stretch is the paper's Lambert x ILM. The stretch's two numbers are
+// the 2-D path's (ilmshade.contrast.stretch). The base (solid) is drawn with the same light,
+// a plain colour, no ILM and an ambient of at least 0.45.
 //
 // The full mesh takes N and the ILM from its vertices. The tiled level-of-detail path takes them
 // from each tile's mipmapped texture instead (shade_from_texture), so a tile drawn with few
@@ -34,9 +39,11 @@ out float v_ilm;
 out float v_height;
 out float v_valid;
 out vec2 v_uv;
+out vec3 v_world;
 
 void main() {
     gl_Position = view_projection * vec4(in_position, 1.0);
+    v_world = in_position;
     v_normal = in_normal;
     v_ilm = in_ilm;
     v_height = in_height;
@@ -59,14 +66,37 @@ uniform sampler2D ramp;        // RAMP_SIZE x 1 colours, low to high
 uniform bool shade_from_texture;
 uniform sampler2D shading;     // tiled path: (nx·v, ny·v, ILM·v, v), row 0 = the tile's north row
 uniform vec2 tile_extent;      // tiled path: texture coordinates of the tile's last points in the grid
+uniform float ambient;         // share of the light that reaches every point, 0..1
+uniform bool shadows;
+uniform sampler2DShadow shadow_map;
+uniform mat4 light_view_projection;
+uniform float shadow_offset;   // ground units along the normal before the lookup (no self-shadowing)
+uniform float surface_error;   // tiled path: how far this tile's level may lie below the full surface
+uniform bool solid;            // the base: solid_color, no ramp, no ILM
+uniform vec3 solid_color;
 
 in vec3 v_normal;
 in float v_ilm;
 in float v_height;
 in float v_valid;
 in vec2 v_uv;
+in vec3 v_world;
 
 out vec4 f_color;
+
+float light_reaches(vec3 n) {
+    if (!shadows) {
+        return 1.0;
+    }
+    // Off the surface along its normal (a texel and a half), and towards the light by as much as
+    // a coarse level may lie below the surface the shadow map holds: no surface shadows itself.
+    vec4 seen = light_view_projection * vec4(v_world + n * shadow_offset + light * surface_error, 1.0);
+    vec3 p = seen.xyz / seen.w * 0.5 + 0.5;
+    if (any(lessThan(p, vec3(0.0))) || any(greaterThan(p, vec3(1.0)))) {
+        return 1.0;  // outside the map: nothing there to cast a shadow
+    }
+    return texture(shadow_map, p);  // 2x2 comparisons filtered (linear): soft by a texel
+}
 
 void main() {
     vec3 n = v_normal;
@@ -87,6 +117,14 @@ void main() {
     }
     n = normalize(n);
     float lambert = max(dot(n, light), 0.0);
+    float lit = lambert > 0.0 ? light_reaches(n) : 1.0;
+    float direct = ambient + (1.0 - ambient) * lit * lambert;
+    if (solid) {
+        // The base's walls face every way; a floor of light keeps those facing away from it a colour.
+        float base_ambient = max(ambient, 0.45);
+        f_color = vec4(solid_color * (base_ambient + (1.0 - base_ambient) * lit * lambert), 1.0);
+        return;
+    }
     float darkening = 1.0 - ilm;
     if (ilm_stretched) {
         darkening = clamp((darkening - ilm_stretch.x) / (ilm_stretch.y - ilm_stretch.x), 0.0, 1.0);
@@ -97,7 +135,7 @@ void main() {
     // Texel centres: t = 0 samples the first colour, t = 1 the last.
     float size = float(textureSize(ramp, 0).x);
     vec3 color = texture(ramp, vec2((t * (size - 1.0) + 0.5) / size, 0.5)).rgb;
-    f_color = vec4(color * lambert * level, 1.0);
+    f_color = vec4(color * direct * level, 1.0);
 }
 
 #endif
