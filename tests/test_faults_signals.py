@@ -209,3 +209,26 @@ def test_a_sigterm_whose_exception_was_swallowed_still_publishes_nothing(tmp_pat
     assert result.exit_code == 143, result.output
     assert result.stderr.strip() == "Terminated: no output was written."
     assert snapshot(tmp_path) == before and not temp_files(tmp_path)
+
+
+def test_an_exception_wrapping_sigterm_still_ends_as_terminated(monkeypatch, capsys):
+    """A SIGTERM that lands during class creation surfaces as __set_name__'s RuntimeError; one
+    that lands in an import's lock callback is "ignored" by Python: either way the run ends as
+    terminated, exit 143, with its one line and no traceback."""
+    import sys as _sys
+    from types import SimpleNamespace
+
+    from ilmshade.cli import pipeline
+
+    @pipeline.reports_errors
+    def wrapped(quiet=False):
+        monkeypatch.setattr(pipeline, "_terminating", True)
+        _sys.unraisablehook(SimpleNamespace(exc_type=pipeline.Terminated, exc_value=pipeline.Terminated(),
+                                            exc_traceback=None, err_msg="Exception ignored in", object=None))
+        raise RuntimeError("Error calling __set_name__ on 'cached_property' instance")
+
+    with pytest.raises(SystemExit) as stop:
+        wrapped()
+    assert stop.value.code == 143
+    err = capsys.readouterr().err
+    assert err.strip() == "Terminated: no output was written.", err

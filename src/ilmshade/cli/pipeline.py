@@ -53,10 +53,20 @@ def interruptible_by_sigterm():
         yield
         return
     previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    unraisable = sys.unraisablehook
+
+    def quietly(info):
+        # Where the signal lands in a callback (an import's module lock, a finaliser) Python
+        # prints the exception as "ignored": it is not, the run stops (_terminating is set).
+        if not isinstance(info.exc_value, Terminated):
+            unraisable(info)
+
+    sys.unraisablehook = quietly
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        sys.unraisablehook = unraisable
 
 
 def _published() -> list:
@@ -93,18 +103,23 @@ def reports_errors(fn):
                 if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
                     raise Terminated
                 return result
-            except click.ClickException:
+            except (KeyboardInterrupt, Exception) as exc:
+                # After a SIGTERM any exception is its: Python wraps the signal's exception where
+                # it lands in some places (during class creation it becomes the RuntimeError of
+                # __set_name__, as when a module is first imported mid-run).
+                if isinstance(exc, KeyboardInterrupt) or _terminating:
+                    terminated = isinstance(exc, Terminated) or _terminating
+                    written = _published()[already:]
+                    done = (f"after writing {', '.join(map(str, written))}" if written
+                            else "no output was written")
+                    click.echo(f"{'Terminated' if terminated else 'Interrupted'}: {done}.", err=True)
+                    sys.exit(143 if terminated else 130)
+                if isinstance(exc, click.ClickException):
+                    raise
+                if isinstance(exc, (ValueError, TypeError, OSError, MemoryError)):
+                    message = " ".join(str(exc).split()) or type(exc).__name__
+                    raise click.ClickException(message) from exc
                 raise
-            except KeyboardInterrupt as exc:
-                terminated = isinstance(exc, Terminated) or _terminating
-                written = _published()[already:]
-                done = (f"after writing {', '.join(map(str, written))}" if written
-                        else "no output was written")
-                click.echo(f"{'Terminated' if terminated else 'Interrupted'}: {done}.", err=True)
-                sys.exit(143 if terminated else 130)
-            except (ValueError, TypeError, OSError, MemoryError) as exc:
-                message = " ".join(str(exc).split()) or type(exc).__name__
-                raise click.ClickException(message) from exc
 
     return wrapper
 
