@@ -514,8 +514,9 @@ class TerrainScene:
         self.ramp.use(0)
         prog["ambient"].value = float(shading.ambient)
         prog["solid"].value = False
-        shadows = bool(shading.shadows) and self._shadow is not None and self._shadow_key is not None \
-            and self._shadow_key[0] == tuple(float(v) for v in shading.light)
+        # Shadows need this light's map of this geometry (prepare_shadows, before the frame's framebuffer).
+        shadows = bool(shading.shadows) and self._shadow is not None \
+            and self._shadow_key == (tuple(float(v) for v in shading.light), self._version)
         prog["shadows"].value = shadows
         if shadows:
             assert self._shadow is not None
