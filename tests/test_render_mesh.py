@@ -220,8 +220,8 @@ def test_framing_fits_every_point_and_centres_the_view():
     for aspect, az, el in [(4 / 3, 180, 40), (0.5, 30, 10), (2.0, 300, 89)]:
         cam = OrbitCamera.framing(mesh.bounds, aspect, azimuth=az, elevation=el, points=points)
         ndc = cam.project(mesh.positions, aspect)
-        assert np.abs(ndc[:, :2]).max() <= 0.92 + 1e-6
-        assert np.abs(ndc[:, :2]).max() >= 0.9  # as close as it can
+        assert np.abs(ndc[:, :2]).max() <= 0.96 + 1e-6  # the default margin: 4% of the half-width
+        assert np.abs(ndc[:, :2]).max() >= 0.94  # as close as it can
         assert np.all(np.abs(ndc[:, 2]) < 1)  # inside the clip planes
         x_mid = (ndc[:, 0].max() + ndc[:, 0].min()) / 2
         y_mid = (ndc[:, 1].max() + ndc[:, 1].min()) / 2

@@ -164,7 +164,7 @@ class OrbitCamera:
 
     @classmethod
     def framing(cls, bounds, aspect: float = 4 / 3, *, azimuth: float = 180.0,
-                elevation: float = 40.0, fov_y: float = 35.0, margin: float = 0.92,
+                elevation: float = 40.0, fov_y: float = 35.0, margin: float = 0.96,
                 distance: float | None = None, points=None) -> OrbitCamera:
         """A camera that sees all of a scene, as close as it can, centred in the picture.
 
@@ -177,7 +177,8 @@ class OrbitCamera:
         azimuth, elevation, fov_y : float
             As for :class:`OrbitCamera`.
         margin : float
-            Fraction of the half-width and half-height the scene may fill.
+            Fraction of the half-width and half-height the scene may fill (0.96:
+            a 2 % border each side).
         distance : float, optional
             Use this distance instead of the fitted one (the target is still centred).
         points : array_like, shape (n, 3), optional
@@ -194,7 +195,7 @@ class OrbitCamera:
         --------
         >>> cam = OrbitCamera.framing([[-50, -50, 0], [50, 50, 10]], aspect=1.0, elevation=90)
         >>> [round(v, 3) + 0.0 for v in cam.target], round(cam.distance, 1)
-        ([0.0, 0.0, 5.0], 177.4)
+        ([0.0, 0.0, 5.0], 170.2)
         """
         box = np.asarray(bounds, dtype=np.float64)
         if box.shape != (2, 3) or not np.all(np.isfinite(box)):

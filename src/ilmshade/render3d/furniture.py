@@ -30,7 +30,7 @@ Examples
 >>> picture = np.full((300, 400, 3), 128, np.uint8)
 >>> bar = scale_bar(picture, camera, bounds)
 >>> bar.text, bar.length, bar.pixels
-('1 km', 1000.0, 89)
+('1 km', 1000.0, 92)
 >>> north_arrow(picture, camera, bounds).direction   # straight up the picture
 (0.0, -1.0)
 >>> out = add_furniture(picture, camera, bounds, scalebar=True, compass=True, title="Test")

@@ -256,6 +256,10 @@ class TerrainViewer:
         self.camera = camera or OrbitCamera.framing(geometry.bounds, width / height,
                                                     points=geometry.framing_points())
         self._first = (settings, self.camera)  # what R goes back to
+        # The camera the z_factor changes move from, and the z_factor it belongs to: each new
+        # camera is worked out from it, so going back to its z_factor gives it back exactly.
+        self._anchor = (self.camera, settings.z_factor)
+        self._followed = self.camera  # the camera _follow_terrain last set (moved since: a new anchor)
         self.overlay = TextOverlay(self.ctx)
         self.help_overlay = TextOverlay(self.ctx)
         self.show_help = False
@@ -373,6 +377,8 @@ class TerrainViewer:
         self.scene.set_color(settings.color)
         self.camera = camera
         self._camera_z = settings.z_factor
+        self._anchor = (camera, settings.z_factor)
+        self._followed = camera
         self.show_help = False  # the first picture has no key list
         self.error = None
         self._start_job()  # the first z_factor and ILM parameters, if the terrain shown has others
@@ -398,12 +404,16 @@ class TerrainViewer:
             new = self._framings[z_factor] = self._framing(geometry)
         if z_factor == self._camera_z:
             return
-        old = self._framings[self._camera_z]
-        cam = self.camera
-        target = np.asarray(cam.target) + (np.asarray(new.target) - np.asarray(old.target))
-        self.camera = replace(cam, target=tuple(float(v) for v in target),
-                              distance=cam.distance * new.distance / old.distance,
-                              scene_radius=cam.scene_radius * new.scene_radius / old.scene_radius)
+        if self.camera is not self._followed:  # moved by the user since: it is the new anchor
+            self._anchor = (self.camera, self._camera_z)
+        cam, anchor_z = self._anchor
+        if z_factor != anchor_z:
+            old = self._framings[anchor_z]
+            target = np.asarray(cam.target) + (np.asarray(new.target) - np.asarray(old.target))
+            cam = replace(cam, target=tuple(float(v) for v in target),
+                          distance=cam.distance * new.distance / old.distance,
+                          scene_radius=cam.scene_radius * new.scene_radius / old.scene_radius)
+        self.camera = self._followed = cam
         self._camera_z = z_factor
 
     # --- background ILM ----------------------------------------------------------------------
@@ -426,6 +436,11 @@ class TerrainViewer:
         self._job = None
         key = self._job_key
         assert key is not None  # set with the job
+        if key != self.settings.terrain_key and self.settings.terrain_key == self._built_key:
+            # Asked for and taken back while it ran (R, or Z then X): what is shown is what is
+            # asked for, camera included; uploading it would move the camera there and back.
+            self._start_job()
+            return False
         try:
             geometry, stretch = job.result()
         except Exception as exc:  # a bad setting: keep the old terrain, say why on screen
