@@ -158,19 +158,15 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     import numpy as np
 
     from ..render3d.camera import OrbitCamera, check_distance
+    from ..render3d.look import terrain_extent
     from ..terrain import check_magnitudes
 
     OrbitCamera(azimuth=azimuth, elevation=elevation, distance=1.0, fov_y=fov)
     check_magnitudes(hm.z, z_factor)
     if distance is None:
         return
-    rows, cols = hm.shape
-    with np.errstate(invalid="ignore"):
-        low, high = float(np.fmin.reduce(hm.z, axis=None)), float(np.fmax.reduce(hm.z, axis=None))
-    relief = (high - low) * z_factor if np.isfinite(high - low) else 0.0
-    width = (cols - 1) * float(np.max(hm.dx))
-    depth = float(np.sum((hm.dy[:-1] + hm.dy[1:]) / 2.0))
-    check_distance(distance, max(float(np.linalg.norm([width, depth, relief])) / 2.0, 1e-6))
+    relief, width, depth = terrain_extent(hm)
+    check_distance(distance, max(float(np.linalg.norm([width, depth, relief * z_factor])) / 2.0, 1e-6))
 
 
 def lit_by(shading, ilm, contrast, strength):

@@ -17,7 +17,7 @@ import numpy as np
 
 from .base import BaseGeometry, default_floor, grid_outline, outline_base
 
-__all__ = ["RELIEF_SHARE", "EXAGGERATIONS", "default_exaggeration", "terrain_base", "parse_color",
+__all__ = ["RELIEF_SHARE", "EXAGGERATIONS", "terrain_extent", "default_exaggeration", "terrain_base", "parse_color",
            "parse_background", "SOIL", "SKY"]
 
 #: The share of the terrain's longest side its relief should span on screen: 70 m of relief over
@@ -34,8 +34,18 @@ SOIL = (0.58, 0.47, 0.36)
 SKY = ((0.60, 0.70, 0.82), (0.93, 0.95, 0.97))
 
 
-def _extent(hm) -> tuple[float, float, float]:
-    """(relief, east-west width, north-south depth) in ground units, before exaggeration."""
+def terrain_extent(hm) -> tuple[float, float, float]:
+    """(relief, east-west width, north-south depth) in ground units, before exaggeration.
+
+    The box around the mesh's cells (:mod:`.mesh`): the widest row's width, the
+    rows' spacing summed; a terrain without data has no relief.
+
+    Examples
+    --------
+    >>> from ilmshade.terrain import Heightmap
+    >>> terrain_extent(Heightmap.from_array(np.array([[0.0, 1.0], [np.nan, 4.0]]), cellsize=10.0))
+    (4.0, 10.0, 10.0)
+    """
     from ..terrain import as_grid
 
     z, dy, dx = as_grid(hm, None, 1.0)
@@ -63,7 +73,7 @@ def default_exaggeration(hm) -> tuple[float, str]:
     >>> default_exaggeration(Heightmap.from_array(np.zeros((5, 5)), cellsize=1.0))[0]
     1.0
     """
-    relief, width, depth = _extent(hm)
+    relief, width, depth = terrain_extent(hm)
     longest = max(width, depth)
     why = f"relief {relief:,.4g} m over {longest:,.0f} m"
     if relief <= 0 or longest <= 0:
@@ -106,9 +116,8 @@ def terrain_base(hm, z_factor: float = 1.0, *, cellsize=None, depth: float | Non
             line = np.interp(at, at[~missing], line[~missing], period=len(line))
         z.reshape(-1)[ring] = line
     positions = grid_positions(z, dy, dx)
-    with np.errstate(invalid="ignore"):
-        low, high = float(np.nanmin(z)) if np.isfinite(z).any() else 0.0, \
-            float(np.nanmax(z)) if np.isfinite(z).any() else 0.0
+    finite = z[np.isfinite(z)]
+    low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
     width = max(float(np.ptp(positions[:, 0])), float(np.ptp(positions[:, 1])))
     floor = default_floor(low, high, width) if depth is None else low - float(depth)
     return outline_base(positions, (rows, cols), floor=floor)
@@ -149,7 +158,7 @@ def parse_background(text: str) -> tuple[tuple[float, float, float], tuple[float
     """
     if text.strip().lower() == "sky":
         return SKY
-    parts = [p for p in text.split(",")]
+    parts = text.split(",")
     if len(parts) == 1:
         color = parse_color(parts[0])
         return color, color

@@ -215,7 +215,6 @@ class _Part:
             self.texture.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
             self.texture.anisotropy = anisotropy
             self._write_texture(arrays)
-        self.arrays_z = np.asarray(arrays["positions"], dtype=np.float32).reshape(-1, 3)[:, 2].copy()
         self.buffers = {}
         self.content = []
         for attr, field, comps in ATTRIBUTES:
@@ -317,7 +316,7 @@ class TerrainScene:
         self._color = color
         self.stats = DrawStats()
         self._version = 0  # counts geometry and base changes: the shadow map is made again after one
-        self._base: tuple | None = None  # (part, index buffer, count, colour) of the solid base, if any
+        self._base: tuple | None = None  # (part, index buffer, count, colour, floor) of the base, if any
         self._shadow: tuple | None = None  # (program, depth texture, framebuffer), made on first use
         self._shadow_key: tuple | None = None
         self._light_view_projection = np.eye(4)
@@ -350,12 +349,12 @@ class TerrainScene:
                       "heights": np.zeros(n), "valid": np.ones(n)}
             data = np.ascontiguousarray(base.indices, dtype=np.uint32)
             self._base = (_Part(self.ctx, self.program, arrays), self.ctx.buffer(data.tobytes()), data.size,
-                          tuple(float(v) for v in color))
+                          tuple(float(v) for v in color), float(base.floor))
         self._version += 1
 
     def _release_base(self) -> None:
         if self._base is not None:
-            part, buffer, _, _ = self._base
+            part, buffer = self._base[:2]
             part.release()
             buffer.release()
             self._base = None
@@ -405,7 +404,7 @@ class TerrainScene:
 
         box = np.array(self.bounds, dtype=np.float64)
         if self._base is not None:
-            box[0, 2] = min(box[0, 2], float(np.min(self._base[0].arrays_z)))
+            box[0, 2] = min(box[0, 2], self._base[4])  # down to the base's floor
         corners = np.array([[box[i, 0], box[j, 1], box[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
         towards = np.asarray(light, dtype=np.float64)
         forward = -towards
@@ -476,7 +475,7 @@ class TerrainScene:
                     program["tile_extent"].value = part.extent
                     part.depth_vao(program, variant, buffer).render(ctx.TRIANGLES, vertices=count)
             if self._base is not None:
-                part, buffer, count, _ = self._base
+                part, buffer, count = self._base[:3]
                 program["tiled"].value = False
                 part.depth_vao(program, "base", buffer).render(ctx.TRIANGLES, vertices=count)
         finally:
@@ -560,7 +559,7 @@ class TerrainScene:
                 stats.tiles += 1
                 stats.calls += 1
         if self._base is not None:
-            part, buffer, count, color = self._base
+            part, buffer, count, color = self._base[:4]
             if shadows:
                 prog["surface_error"].value = 0.0
             prog["shade_from_texture"].value = False
