@@ -32,6 +32,7 @@ from ilmshade.export import gltf
 from ilmshade.export.gltf import linear_to_srgb, read_glb, srgb_to_linear
 from ilmshade.render3d.base import open_edges
 from ilmshade.render3d.mesh import terrain_mesh
+from test_render_cli import assert_failed_cleanly
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE_TOOLS = ROOT / "tools" / "node"
@@ -41,19 +42,6 @@ NODE_TOOLS = ROOT / "tools" / "node"
 
 def run(*args):
     return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def assert_failed_cleanly(result, *unwritten, match=None):
-    assert result.exit_code != 0, result.output
-    lines = [line for line in result.output.splitlines() if line.strip()]
-    assert lines and lines[-1].startswith("Error:"), result.output
-    assert sum(line.startswith("Error:") for line in lines) == 1
-    assert "Traceback" not in result.output
-    if match:
-        assert match in lines[-1], lines[-1]
-    for path in unwritten:
-        assert not path.exists()
-        assert not list(path.parent.glob(f".{path.stem}.*"))  # no temporary left
 
 
 def validate(path: Path) -> dict:
