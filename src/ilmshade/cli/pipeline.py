@@ -406,14 +406,15 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
     plan, shape = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
                                  band=band, height_range=height_range, cellsize=cellsize, scale=scale,
                                  quiet=quiet)
-    hm = None
-    if plan is None and shape is None:
-        hm = read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
-        shape = hm.shape
+    def read():
+        return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+
+    hm = read() if plan is None and shape is None else None  # its shape is known only once read
+    shape = hm.shape if hm is not None else shape
     cells = warm_up_cells()
     with warming_up(lambda: warm_up(cells), quiet=quiet, scale=shape[0] * shape[1] / cells.size):
         if plan is None and hm is None:
-            hm = read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+            hm = read()
     return plan, hm
 
 
