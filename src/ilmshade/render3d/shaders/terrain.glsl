@@ -90,7 +90,10 @@ float light_reaches(vec3 n) {
     }
     // Off the surface along its normal (a texel and a half), and towards the light by as much as
     // a coarse level may lie below the surface the shadow map holds: no surface shadows itself.
-    vec4 seen = light_view_projection * vec4(v_world + n * shadow_offset + light * surface_error, 1.0);
+    // A texel of the map spans more ground the lower the light over the surface: the offset grows
+    // as 1 / (N . L), up to four times.
+    float grazing = clamp(1.0 / max(dot(n, light), 0.25), 1.0, 4.0);
+    vec4 seen = light_view_projection * vec4(v_world + n * shadow_offset * grazing + light * surface_error, 1.0);
     vec3 p = seen.xyz / seen.w * 0.5 + 0.5;
     if (any(lessThan(p, vec3(0.0))) || any(greaterThan(p, vec3(1.0)))) {
         return 1.0;  // outside the map: nothing there to cast a shadow
