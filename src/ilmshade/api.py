@@ -31,6 +31,7 @@ import numpy as np  # noqa: F401  (the namespace of the examples the functions c
 from . import horizon, ilm, lighting
 from .arrays import is_lazy
 from .color import resolve_color
+from .looks import look_arguments
 from .params import ILM_PARAMETERS, IlmParams, resolve_params
 from .tiled import lazy
 from .tiled.product import WindowProduct
@@ -94,6 +95,7 @@ def _lazy_light(kind):
 
 
 def _lazy_shade(z, **arguments):
+    arguments = look_arguments(arguments.pop("look"), arguments, lighting._SHADE_DEFAULTS)
     color = arguments.get("color")
     ramp = None if color is None else resolve_color(color)
     if arguments["ilm"] is not None:

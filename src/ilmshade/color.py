@@ -36,6 +36,11 @@ __all__ = [
     "NAMED_COLORS",
     "HYPSOMETRIC_STOPS",
     "COLOR_NAMES",
+    "land_ramp",
+    "bathymetric_ramp",
+    "check_color_range",
+    "LAND_STOPS",
+    "SEA_STOPS",
 ]
 
 
@@ -332,6 +337,94 @@ def hypsometric_ramp() -> ColorRamp:
     return ColorRamp(HYPSOMETRIC_STOPS, name="hypsometric")
 
 
+#: The land ramp of ``hypsometric``, in metres above sea level: the same tints as
+#: :data:`HYPSOMETRIC_STOPS`, at heights a cartographer expects (snow only above 4000 m).
+LAND_STOPS = (
+    (0.0, (62, 112, 64)),
+    (150.0, (94, 142, 74)),
+    (400.0, (140, 172, 96)),
+    (800.0, (196, 196, 128)),
+    (1300.0, (222, 206, 154)),
+    (1900.0, (200, 164, 112)),
+    (2600.0, (164, 122, 82)),
+    (3300.0, (150, 130, 118)),
+    (4000.0, (214, 208, 204)),
+    (5000.0, (255, 255, 255)),
+)
+
+#: The sea of ``bathymetric``, in metres (negative below sea level): deep blue to the shallow shelf.
+SEA_STOPS = (
+    (-8000.0, (8, 29, 88)),
+    (-4000.0, (27, 58, 140)),
+    (-1500.0, (54, 100, 180)),
+    (-200.0, (110, 160, 220)),
+    (-1e-3, (172, 212, 240)),
+)
+
+#: The named ramps of ``--color`` (besides a color-relief file).
+COLOR_NAMES = ("gray", "hypsometric", "bathymetric", "relative")
+
+
+def land_ramp() -> ColorRamp:
+    """``hypsometric``: green lowlands to white summits, by height in metres (below 0: the lowland green).
+
+    Examples
+    --------
+    >>> land_ramp().to_bytes([[0.0, 5000.0]])[0, :, :3].tolist()
+    [[62, 112, 64], [255, 255, 255]]
+    """
+    return ColorRamp(LAND_STOPS, name="hypsometric")
+
+
+def bathymetric_ramp() -> ColorRamp:
+    """``bathymetric``: blues below sea level (0), then the land ramp above it.
+
+    Examples
+    --------
+    >>> ramp = bathymetric_ramp()
+    >>> ramp.to_bytes([[-8000.0, -200.0, 0.0]])[0, :, :3].tolist()
+    [[8, 29, 88], [110, 160, 220], [62, 112, 64]]
+    """
+    return ColorRamp(SEA_STOPS + LAND_STOPS, name="bathymetric")
+
+
+def _stretched(ramp: ColorRamp, color_range: tuple[float, float]) -> ColorRamp:
+    """A named ramp's stops in metres moved onto ``MIN..MAX`` (``--color-range``).
+
+    Sea level stays at 0 where the range spans it: the sea's stops go onto
+    MIN..0 and the land's onto 0..MAX; otherwise the whole ramp is stretched
+    linearly over the range.
+    """
+    values, colors = ramp.resolve((0.0, 100.0))
+    values = np.asarray(values, dtype=np.float64)
+    low, high = color_range
+    sea, land = values < 0, values >= 0
+    out = np.empty_like(values)
+    if sea.any() and low < 0.0 < high:
+        out[sea] = values[sea] / -values[sea].min() * -low
+        out[land] = values[land] / values[land].max() * high
+    else:
+        out = low + (values - values.min()) / (values.max() - values.min()) * (high - low)
+    stops = [(float(v), tuple(int(c) for c in rgba)) for v, rgba in zip(out, colors)]
+    return ColorRamp(stops, nodata=ramp.nodata, name=ramp.name)
+
+
+def check_color_range(color_range) -> tuple[float, float]:
+    """``(MIN, MAX)`` as finite floats with MIN < MAX; an error naming ``color_range`` otherwise.
+
+    Examples
+    --------
+    >>> check_color_range((5, 1))
+    Traceback (most recent call last):
+    ...
+    ValueError: color range MIN MAX must have MIN < MAX; got 5 1
+    """
+    low, high = (real_number("color range", v) for v in color_range)
+    if not low < high:
+        raise ValueError(f"color range MIN MAX must have MIN < MAX; got {low:g} {high:g}")
+    return low, high
+
+
 _SEPARATORS = re.compile(r"[ \t,:]+")
 _LINE_FORMAT = "expected 'elevation R G B [A]' or 'elevation colour-name [A]'"
 
@@ -453,18 +546,26 @@ def read_color_relief(path: str | os.PathLike[str]) -> ColorRamp:
 
 
 #: The names :func:`resolve_color` accepts besides paths.
-COLOR_NAMES = ("gray", "hypsometric")
 
 
-def resolve_color(color: str | os.PathLike[str] | ColorRamp) -> ColorRamp:
+def resolve_color(color: str | os.PathLike[str] | ColorRamp,
+                  color_range: tuple[float, float] | None = None) -> ColorRamp:
     """Turn what ``--color`` accepts into a :class:`ColorRamp`.
 
     Parameters
     ----------
     color : str, os.PathLike or ColorRamp
         ``"gray"`` (or ``"grey"``): :func:`gray_ramp`; ``"hypsometric"``:
-        :func:`hypsometric_ramp`; a path to a GDAL color-relief text file
+        :func:`land_ramp` (by height in metres); ``"bathymetric"``:
+        :func:`bathymetric_ramp` (blues below sea level 0); ``"relative"``:
+        :func:`hypsometric_ramp`, the same tints stretched over each raster's own
+        height range; a path to a GDAL color-relief text file
         (:func:`read_color_relief`); or a ColorRamp, returned as it is.
+    color_range : (MIN, MAX), optional
+        The heights a named ramp spans instead of its own metres (sea level
+        kept at 0 where MIN < 0 < MAX), so tiles of a mosaic match; for a ramp
+        with percentage stops (``relative``, a file), the range its percentages
+        refer to.
 
     Returns
     -------
@@ -484,6 +585,14 @@ def resolve_color(color: str | os.PathLike[str] | ColorRamp) -> ColorRamp:
     >>> resolve_color("GRAY") == gray_ramp()
     True
     """
+    if color_range is not None:
+        color_range = check_color_range(color_range)
+        ramp = resolve_color(color)
+        if ramp.uses_percent:
+            values, colors = ramp.resolve(color_range)
+            return ColorRamp([(float(v), tuple(int(c) for c in rgba)) for v, rgba in zip(values, colors)],
+                             nodata=ramp.nodata, name=ramp.name)
+        return _stretched(ramp, color_range)
     if isinstance(color, ColorRamp):
         return color
     if isinstance(color, str):
@@ -491,10 +600,14 @@ def resolve_color(color: str | os.PathLike[str] | ColorRamp) -> ColorRamp:
         if key in ("gray", "grey"):
             return gray_ramp()
         if key == "hypsometric":
+            return land_ramp()
+        if key == "bathymetric":
+            return bathymetric_ramp()
+        if key == "relative":
             return hypsometric_ramp()
         if not os.path.exists(color):
             raise IlmshadeError(
-                f"color must be 'gray', 'hypsometric' or the path of a GDAL color-relief file; "
+                f"color must be one of {', '.join(COLOR_NAMES)} or the path of a GDAL color-relief file; "
                 f"no file named {color!r}"
             )
         return read_color_relief(color)

@@ -152,3 +152,45 @@ def jacksboro_dem() -> Heightmap:
                               source="USGS Jacksboro fault DEM (matplotlib sample data)")
     hm.cellsize_source = how
     return hm
+
+
+def topobathy_dem() -> Heightmap:
+    """The topography and bathymetry grid matplotlib ships: the coast of British Columbia, sea floor included.
+
+    91 × 120 cells of 2 arc-minutes (about 3.7 km × 2.4 km), float32 metres
+    from −1437 (sea floor) to 2205, geographic (EPSG:4326), north-up; cells
+    below 0 are sea.
+
+    Returns
+    -------
+    Heightmap
+
+    Examples
+    --------
+    >>> hm = topobathy_dem()
+    >>> hm.shape, hm.crs.to_epsg(), bool(np.nanmin(hm.z) < 0 < np.nanmax(hm.z))
+    ((91, 120), 4326, True)
+    """
+    from affine import Affine
+    from matplotlib import cbook
+    from rasterio.crs import CRS
+
+    from .terrain import cellsize_from_transform
+
+    data: NpzFile = cbook.get_sample_data("topobathy.npz")  # type: ignore[assignment]
+    z = np.asarray(data["topo"], dtype=np.float32)
+    latitude = np.asarray(data["latitude"], dtype=np.float64)
+    longitude = np.asarray(data["longitude"], dtype=np.float64)
+    if latitude[1] > latitude[0]:  # rows from the south: north-up as every Heightmap
+        z, latitude = z[::-1], latitude[::-1]
+    step_x = float(longitude[1] - longitude[0])
+    step_y = float(latitude[0] - latitude[1])
+    west = float(longitude[0]) - step_x / 2.0
+    west = west - 360.0 if west > 180.0 else west
+    transform = Affine(step_x, 0.0, west, 0.0, -step_y, float(latitude[0]) + step_y / 2.0)
+    crs = CRS.from_epsg(4326)
+    dy, dx, how = cellsize_from_transform(transform, crs, z.shape[0])
+    hm = Heightmap.from_array(np.ascontiguousarray(z), (dy, dx), transform=transform, crs=crs,
+                              source="topography and bathymetry (matplotlib sample data)")
+    hm.cellsize_source = how
+    return hm

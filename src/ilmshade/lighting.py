@@ -22,7 +22,8 @@ import numpy as np
 
 from .arrays import refuse_lazy
 from .color import ColorRamp, resolve_color
-from .contrast import check_contrast, resolve_contrast, stretch
+from .contrast import auto_range, check_contrast, resolve_contrast, stretch
+from .looks import look_arguments
 from .params import IlmParams, resolve_params
 from .terrain import Heightmap, as_grid, float_heights
 from .validation import check_altitude, check_azimuth, check_shading, check_strength
@@ -37,6 +38,8 @@ __all__ = [
     "shade",
     "shade_color",
     "colored",
+    "scaled_level",
+    "check_scale_weights",
 ]
 
 
@@ -239,6 +242,109 @@ def _combine_into(light: np.ndarray, level: np.ndarray, strength: float,
     return light
 
 
+def _combine_lit(light: np.ndarray, level: np.ndarray, strength: float,
+                 stretched: tuple[float, float] | None, ambient: float, lit_darkening: float) -> np.ndarray:
+    """``I = (a + (1 − a)·I_L) × max(0, 1 − s·d·I_L^γ)`` in float32; the paper's combination when a = γ = 0.
+
+    ``d`` as in :func:`_combine_into`. With ``γ > 0`` a cell is darkened by the
+    light it has: a slope facing away from the sun keeps its tone, a lit
+    valley floor darkens fully. ``a`` lifts every cell's light, as the 3-D
+    renderer's ambient term does.
+    """
+    if ambient == 0.0 and lit_darkening == 0.0:
+        return _combine_into(light, level, strength, stretched)
+    darkening = stretch(level, *stretched) if stretched is not None else np.float32(1.0) - level
+    darkening *= np.float32(strength)
+    if lit_darkening != 0.0:
+        darkening *= np.power(light, np.float32(lit_darkening), dtype=np.float32)
+    factor = np.float32(1.0) - darkening
+    np.maximum(factor, np.float32(0.0), out=factor)
+    light *= np.float32(1.0 - ambient)
+    light += np.float32(ambient)
+    light *= factor
+    return light
+
+
+def check_scale_weights(scale_weights, params: IlmParams):
+    """One positive weight per scale of ``params.levels``, summing to 1; None stays None.
+
+    Examples
+    --------
+    >>> check_scale_weights((0.5, 0.5), IlmParams(levels=(5, 20)))
+    (0.5, 0.5)
+    >>> check_scale_weights((1.0,), IlmParams(levels=(5, 20)))
+    Traceback (most recent call last):
+    ...
+    ValueError: scale_weights needs one weight per scale of levels (2: 5, 20); got 1
+    """
+    if scale_weights is None:
+        return None
+    from .rays import resolve_levels
+    from .validation import real_number
+
+    if params.ground:
+        raise ValueError("scale_weights needs levels in cells (e.g. 5,30,100,300), not a ground reach")
+    scales = resolve_levels(params.levels)
+    weights = tuple(real_number("scale_weights", w) for w in scale_weights)
+    if len(weights) != len(scales):
+        raise ValueError(f"scale_weights needs one weight per scale of levels ({len(scales)}: "
+                         f"{', '.join(map(str, scales))}); got {len(weights)}")
+    if any(w <= 0 for w in weights) or abs(sum(weights) - 1.0) > 1e-6:
+        raise ValueError(f"scale_weights must be positive and sum to 1; got {', '.join(f'{w:g}' for w in weights)}")
+    return weights
+
+
+def _scale_ranges(contrast, count: int):
+    """``contrast`` as one stretch per scale: "auto" and "none" stay, a pair is every scale's."""
+    if isinstance(contrast, str):
+        return contrast
+    items = list(contrast)
+    if len(items) == 2 and not isinstance(items[0], (list, tuple)):
+        return [check_contrast(items)] * count
+    if len(items) != count:
+        raise ValueError(f"contrast needs one LOW,HIGH per scale ({count}); got {len(items)}")
+    return [None if item is None else check_contrast(tuple(item)) for item in items]
+
+
+def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, contrast="auto",
+                 backend: str = "numba") -> tuple[np.ndarray, list[tuple[float, float] | None] | None]:
+    """The level map of a look with scale weights, ``1 − Σ_k w_k · d_k``, and each scale's stretch.
+
+    ``d_k`` is the darkening ``1 − ILM_k`` of scale ``k`` alone (the ILM with
+    ``levels = L_k``), stretched over its own range: ``contrast`` ``"auto"``
+    (each scale's percentiles, :func:`ilmshade.contrast.auto_range`), one
+    ``(low, high)`` for every scale, one per scale, or ``"none"``. Heights
+    already carry the z-factor.
+
+    Returns
+    -------
+    (level, ranges)
+        float32 in [0, 1] (NaN where the heights are); the stretch of each
+        scale (None for ``"none"``), to shade another tile the same way.
+    """
+    from .ilm import intensity_level_map
+    from .rays import resolve_levels
+
+    scales = resolve_levels(params.levels)
+    weights = check_scale_weights(scale_weights, params)
+    stretches = _scale_ranges(contrast, len(scales))
+    darkening = np.zeros(heights.shape, dtype=np.float32)
+    ranges: list[tuple[float, float] | None] = []
+    for index, (scale, weight) in enumerate(zip(scales, weights)):
+        level = intensity_level_map(heights, cellsize=(dy, dx), z_factor=1.0, backend=backend,
+                                    params=params.replace(levels=scale))
+        if stretches == "none":
+            part, chosen = np.float32(1.0) - level, None
+        else:
+            chosen = auto_range(level) if stretches == "auto" else stretches[index]
+            part = np.float32(1.0) - level if chosen is None else stretch(level, *chosen)
+        ranges.append(chosen)
+        part *= np.float32(weight)
+        darkening += part
+    darkening = np.float32(1.0) - darkening
+    return darkening, (None if stretches == "none" else ranges)
+
+
 def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
           cellsize: float | tuple[ArrayLike, ArrayLike] | None = None, z_factor: float = 1.0, *,
           directions: int = 8, levels: int | Sequence[int] | str = 5,
@@ -246,7 +352,8 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
           sampling: str = "auto", strength: float = 1.0, contrast: str | Sequence[float] = "none",
           ilm: ArrayLike | None = None, backend: str = "numba",
           params: IlmParams | None = None, mode: str = "single", algorithm: str = "horn",
-          edges: str = "compute") -> np.ndarray:
+          edges: str = "compute", look: str | None = None, scale_weights: Sequence[float] | None = None,
+          ambient: float = 0.0, lit_darkening: float = 0.0) -> np.ndarray:
     """Shaded intensity with depth: Lambert × ILM (SPEC §3, §4).
 
     Parameters
@@ -278,6 +385,19 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
         The ILM parameters as one value, instead of ``directions`` … ``sampling``.
     mode, algorithm, edges
         Lambert's light mode, gradient and edge rule (see :func:`lambert`).
+    look : {"map", "paper", "depth"}, optional
+        A named look (:mod:`ilmshade.looks`): its ILM parameters, contrast,
+        strength, scale weights, ambient and lit darkening, for every one of
+        those keywords left at its default. ``look="map"`` gives the picture
+        ``ilmshade shade`` makes by default; without a look, the paper's.
+    scale_weights : sequence of float, optional
+        One weight per scale of ``levels``: the darkening is
+        ``Σ w_k · stretch(1 − ILM_k)``, every scale's ILM stretched over its
+        own range (:func:`scaled_level`); ``contrast`` applies to each scale.
+    ambient : float
+        ``a`` in ``I = (a + (1 − a)·I_L) × max(0, 1 − s·d·I_L^γ)``, in [0, 1) (default 0).
+    lit_darkening : float
+        ``γ`` ≥ 0 in the same equation (default 0: the paper's ``I_L × (1 − s·d)``).
 
     Returns
     -------
@@ -297,14 +417,29 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
     0.5
     """
     refuse_lazy(z, "shade")
+    if look is not None:
+        arguments = look_arguments(look, dict(
+            directions=directions, levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
+            strength=strength, contrast=contrast, params=params, scale_weights=scale_weights, ambient=ambient,
+            lit_darkening=lit_darkening), _SHADE_DEFAULTS)
+        return shade(z, azimuth, altitude, cellsize, z_factor, ilm=ilm, backend=backend, mode=mode,
+                     algorithm=algorithm, edges=edges, **arguments)
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
     azimuth = check_azimuth(azimuth)
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
-    contrast = check_contrast(contrast)
+    ambient, lit_darkening = check_lit(ambient, lit_darkening)
     shading = check_shading(mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
+    if scale_weights is not None and ilm is None:
+        params.validate()
+        level, _ = scaled_level(heights, dy, dx, params, scale_weights, contrast, backend)
+        from .kernels.horn import lambert_kernel
+
+        light = lambert_kernel(heights, dy, dx, azimuth, altitude, **shading)
+        return _combine_lit(light, level, strength, None, ambient, lit_darkening)
+    contrast = check_contrast(contrast)
     if ilm is not None:
         level = np.asarray(ilm)
         if level.shape != heights.shape:
@@ -328,7 +463,20 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
 
     light = lambert_kernel(heights, dy, dx, azimuth, altitude, **shading)
     level = np.asarray(level, dtype=np.float32)
-    return _combine_into(light, level, strength, resolve_contrast(contrast, level))
+    return _combine_lit(light, level, strength, resolve_contrast(contrast, level), ambient, lit_darkening)
+
+
+def check_lit(ambient, lit_darkening) -> tuple[float, float]:
+    """The combination's ambient ``a`` in [0, 1) and lit-darkening exponent ``γ`` ≥ 0, as floats."""
+    from .validation import real_number
+
+    ambient = real_number("ambient", ambient)
+    lit_darkening = real_number("lit_darkening", lit_darkening)
+    if not 0.0 <= ambient < 1.0:
+        raise ValueError(f"ambient must be in [0, 1) (0 = no ambient light); got {ambient:g}")
+    if lit_darkening < 0.0:
+        raise ValueError(f"lit_darkening must be at least 0 (0 = the paper's combination); got {lit_darkening:g}")
+    return ambient, lit_darkening
 
 
 def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorRamp = "gray",
@@ -339,7 +487,8 @@ def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorR
                 sampling: str = "auto", strength: float = 1.0, contrast: str | Sequence[float] = "none",
                 ilm: ArrayLike | None = None, backend: str = "numba",
                 params: IlmParams | None = None, mode: str = "single", algorithm: str = "horn",
-                edges: str = "compute") -> np.ndarray:
+                edges: str = "compute", look: str | None = None, scale_weights: Sequence[float] | None = None,
+                ambient: float = 0.0, lit_darkening: float = 0.0) -> np.ndarray:
     """A colour per cell, by height, times the shaded intensity (SPEC §4).
 
     The ramp is evaluated at the true heights (before ``z_factor``);
@@ -360,6 +509,8 @@ def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorR
     contrast, ilm
         As for :func:`shade`.
     backend, params, mode, algorithm, edges
+        As for :func:`shade`.
+    look, scale_weights, ambient, lit_darkening
         As for :func:`shade`.
 
     Returns
@@ -385,12 +536,20 @@ def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorR
     ([0.0, 0.0, 0.7071], [0.7071, 0.0, 0.0])
     """
     refuse_lazy(z, "shade_color")
+    if look is not None:
+        arguments = look_arguments(look, dict(
+            directions=directions, levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
+            strength=strength, contrast=contrast, params=params, scale_weights=scale_weights, ambient=ambient,
+            lit_darkening=lit_darkening), _SHADE_DEFAULTS)
+        return shade_color(z, color, azimuth, altitude, cellsize, z_factor, ilm=ilm, backend=backend, mode=mode,
+                           algorithm=algorithm, edges=edges, **arguments)
     ramp = resolve_color(color)
     heights = z.z if isinstance(z, Heightmap) else float_heights(z)
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
                             step=step, sampling=sampling)
     intensity = shade(z, azimuth, altitude, cellsize, z_factor, strength=strength, contrast=contrast,
-                      ilm=ilm, backend=backend, params=params, mode=mode, algorithm=algorithm, edges=edges)
+                      ilm=ilm, backend=backend, params=params, mode=mode, algorithm=algorithm, edges=edges,
+                      scale_weights=scale_weights, ambient=ambient, lit_darkening=lit_darkening)
     # Percentages refer to the heights' min..max over the whole grid, as the ramp finds them
     # for the whole.
     finite = np.fmax.reduce(heights, axis=None)
@@ -416,3 +575,7 @@ def colored(heights: np.ndarray, intensity: np.ndarray, ramp: ColorRamp,
 
 #: Cells coloured at a time by :func:`shade_color` (its temporaries: about 200 bytes a cell).
 COLOR_BLOCK_CELLS = 1 << 16
+
+#: :func:`shade`'s defaults of the keywords a look fills (a keyword still at its default takes the look's).
+_SHADE_DEFAULTS = {name: parameter.default for name, parameter in
+                   __import__("inspect").signature(shade).parameters.items()}

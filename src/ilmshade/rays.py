@@ -230,6 +230,11 @@ REACH_UNITS = {"m": 1.0, "km": 1000.0}
 AUTO_REACH_CELLS = 10
 AUTO_REACH_GROUND = (10.0, 1000.0)
 
+#: ``levels="auto"`` never looks fewer cells out than this (nor more than :data:`AUTO_REACH_MAX_CELLS`),
+#: whatever the ground: on a 2.4 km grid 1 km is less than a cell, and one level leaves single-cell marks.
+AUTO_REACH_MIN_CELLS = 5
+AUTO_REACH_MAX_CELLS = 40
+
 _LOOKS_LIKE_DISTANCE = re.compile(r"[+-]?[0-9.]+(?:e[+-]?[0-9]+)?\s*[a-z]+")
 _DISTANCE = re.compile(r"(\d+(?:\.\d*)?|\.\d+)(?:e([+-]?\d+))?\s*([a-z]+)")
 
@@ -284,14 +289,17 @@ def levels_in_cells(levels, cell: float):
     """``levels`` with a ground reach turned into whole cells of ``cell`` ground units; else unchanged.
 
     A reach becomes ``round(reach / cell)`` levels (at least 1); ``"auto"``
-    becomes :data:`AUTO_REACH_CELLS`, held within :data:`AUTO_REACH_GROUND`.
+    becomes :data:`AUTO_REACH_CELLS`, held within :data:`AUTO_REACH_GROUND` and within
+    :data:`AUTO_REACH_MIN_CELLS`..:data:`AUTO_REACH_MAX_CELLS` cells.
 
     Examples
     --------
     >>> levels_in_cells("30m", 1.0), levels_in_cells("2km", 30.0), levels_in_cells("10m,40m", 2.0)
     (30, 67, (5, 20))
-    >>> levels_in_cells("auto", 1.0), levels_in_cells("auto", 0.25), levels_in_cells("auto", 250.0)
-    (10, 40, 4)
+    >>> levels_in_cells("auto", 1.0), levels_in_cells("auto", 0.1), levels_in_cells("auto", 250.0)
+    (10, 40, 5)
+    >>> levels_in_cells("auto", 2400.0)   # a 2.4 km grid: five cells, not the one 1 km would give
+    5
     >>> levels_in_cells(7, 30.0)
     7
     """
@@ -302,7 +310,8 @@ def levels_in_cells(levels, cell: float):
         raise ValueError(f"a reach in ground units needs a positive cell size; got {cell!r}")
     if reach == "auto":
         low, high = AUTO_REACH_GROUND
-        return max(1, min(max(AUTO_REACH_CELLS, math.ceil(low / cell)), math.floor(high / cell)))
+        cells = min(max(AUTO_REACH_CELLS, math.ceil(low / cell)), math.floor(high / cell))
+        return max(AUTO_REACH_MIN_CELLS, min(AUTO_REACH_MAX_CELLS, cells))
     cells = sorted({max(1, round(value / cell)) for value in reach})
     return cells[0] if len(cells) == 1 else tuple(cells)
 

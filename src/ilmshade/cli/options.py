@@ -243,3 +243,84 @@ def output_type_option(default: str):
     return click.option("--output-type", type=click.Choice(["byte", "float32"]), default=default,
                         show_default=True,
                         help="GeoTIFF data type: Byte 1..255 with 0 = nodata (as gdaldem), or float32 0..1.")
+
+
+def _check_look(ctx, param, value):
+    from ..looks import get_look
+
+    try:
+        return get_look(value)
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param=param) from None
+
+
+_look_option_list = _compose(
+    click.option("--look", "look", default="map", show_default=True, metavar="map|paper|depth",
+                 callback=_check_look,
+                 help="A named look: map (a relief base map in which depth reads at every scale: four "
+                      "scales of the ILM, 5 to 300 cells out, each stretched apart, darkening weighted by "
+                      "the light), paper (the paper's D 8, L 5, height rule, Lambert × ILM), depth (ten "
+                      "cells out, stretched, strong). -D, -L, --weights, --rule, --step, --sampling, "
+                      "--contrast and --strength given explicitly override the look's values."),
+    click.option("--contrast-from", "contrast_from", default=None, metavar="FILE",
+                 help="Take the contrast stretch recorded in FILE (an output of ilmshade shade), so "
+                      "neighbouring tiles shaded apart match at the seam."),
+)
+
+
+def look_option(fn):
+    """``--look`` and ``--contrast-from``: the command gets ``look``, a :class:`~ilmshade.looks.Look`
+    whose values are the look's where an option was not given, and the options' own where it was.
+
+    Must sit below :func:`ilm_options`, :func:`contrast_option` and :data:`strength_option`
+    (their values arrive already collected). An explicit ``-L`` replaces the look's scales, and with
+    them its scale weights.
+    """
+    import dataclasses
+
+    from ..params import ILM_PARAMETERS
+
+    @functools.wraps(fn)
+    def collect(*args, **kwargs):
+        ctx = click.get_current_context()
+
+        def given(name):
+            source = ctx.get_parameter_source(name)
+            return source is not None and source != click.core.ParameterSource.DEFAULT
+
+        look = kwargs.pop("look")
+        contrast_from = kwargs.pop("contrast_from")
+        params = kwargs.pop("ilm_params")
+        chosen = {name: getattr(params, name) for name in ILM_PARAMETERS if given(name)}
+        ilm = look.ilm.replace(**chosen)
+        scale_weights = None if given("levels") else look.scale_weights
+        contrast = kwargs.pop("contrast") if given("contrast") else look.contrast
+        strength = kwargs.pop("strength")
+        if contrast_from is not None:
+            if given("contrast"):
+                raise click.UsageError("--contrast and --contrast-from exclude each other", ctx=ctx)
+            contrast = _recorded_contrast(contrast_from, scale_weights, ctx)
+        kwargs.pop("contrast", None)
+        strength = strength if given("strength") else look.strength
+        kwargs["look"] = dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength,
+                                             scale_weights=scale_weights)
+        return fn(*args, **kwargs)
+
+    return _look_option_list(collect)
+
+
+def _recorded_contrast(path, scale_weights, ctx):
+    """The contrast another output records (``--contrast-from``), or a usage error naming the file."""
+    from ..looks import contrast_from_tags
+
+    try:
+        import rasterio
+
+        with rasterio.open(path) as src:
+            tags = src.tags()
+    except Exception as err:  # rasterio's errors, a missing file: one line either way
+        raise click.BadParameter(f"cannot read {path}: {err}", ctx=ctx, param_hint="--contrast-from") from None
+    try:
+        return contrast_from_tags(tags, str(path), None if scale_weights is None else len(scale_weights))
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param_hint="--contrast-from") from None

@@ -431,7 +431,7 @@ def _check_streamable(output: Path, driver, alpha: bool) -> None:
 
 def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
            cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, driver=None,
-           alpha: bool = False, overviews: bool = False, **light):
+           alpha: bool = False, overviews: bool = False, tags=None, **light):
     """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
 
     ``kind``, ``ilm_params`` (an :class:`~ilmshade.params.IlmParams`) and
@@ -451,5 +451,5 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
     with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
         summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
                                 creation_options=creation_options, cog=cog, overwrite=overwrite,
-                                scheduler=scheduler, progress=progress, overviews=overviews)
+                                scheduler=scheduler, progress=progress, overviews=overviews, tags=tags)
     return source.shape, summary

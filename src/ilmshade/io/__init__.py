@@ -484,10 +484,19 @@ def _world_file(image: Path, driver: str, transform, crs, *, aux: bool) -> None:
         write_crs_aux(image, crs)
 
 
+def _record_tags(path, tags: Mapping[str, str]) -> None:
+    """Add GDAL metadata items to a raster just written (before it is published)."""
+    import rasterio
+
+    with rasterio.open(path, "r+") as dst:
+        dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
+
+
 def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, like: Heightmap | None = None,
                  kind: str = "intensity", output_type: str = "byte", overwrite: bool = False,
                  creation_options: Mapping[str, object] | None = None, driver: str | None = None,
-                 alpha: bool = False, overviews: bool = False, world_file: bool = False) -> Path:
+                 alpha: bool = False, overviews: bool = False, world_file: bool = False,
+                 tags: Mapping[str, str] | None = None) -> Path:
     """Write an intensity, RGB or height raster atomically, by extension or GDAL driver.
 
     Parameters
@@ -536,6 +545,11 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
         written and published with the image (``ilm``, ``shade`` and
         ``hillshade`` ask for them; GDAL's JPEG driver writes its
         ``.aux.xml`` anyway).
+
+    tags : dict, optional
+        GDAL metadata items (default domain) of GeoTIFF and other GDAL outputs,
+        e.g. the shading's parameters (:func:`ilmshade.looks.provenance`); not
+        kept by PNG and ``.npy``.
 
     Returns
     -------
@@ -628,6 +642,8 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
                               driver=gdal, options=options, final_name=name)
                 if world_file:
                     _world_file(tmp, gdal, transform, crs, aux=False)
+            if tags:
+                _record_tags(tmp, tags)
     elif fmt == "PNG":
         from . import png
 

@@ -346,9 +346,10 @@ def apply(z, cellsize, product: WindowProduct):
         height_range = grid.height_range()
         if height_range is not None:
             product = product.with_height_range(*height_range)
-    if product.needs_contrast_range:  # the whole raster's ILM first: one pass over a dask array
-        product = product.with_contrast_range(range_from_histogram(grid.histogram(grid.compute(
-            product.ilm_product.validate()))))
+    if product.needs_contrast_range:  # the whole raster's ILM first (every scale's): one pass over a dask array
+        ranges = [range_from_histogram(grid.histogram(grid.compute(first.validate())))
+                  for first in product.contrast_passes]
+        product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
     return grid.wrap(grid.compute(product), product)
 
 

@@ -105,6 +105,9 @@ class WindowProduct:
     mode: str = "single"
     algorithm: str = "horn"
     edges: str = "compute"
+    scale_weights: tuple | None = None  # a look's weights of every scale's stretched darkening
+    ambient: float = 0.0
+    lit_darkening: float = 0.0
 
     #: What a window can compute: the in-memory function each kind runs.
     KINDS: ClassVar[dict[str, Callable[..., np.ndarray]]] = {
@@ -199,7 +202,10 @@ class WindowProduct:
         check_azimuth(self.azimuth)
         check_altitude(self.altitude)
         check_strength(self.strength)
-        check_contrast(self.contrast)
+        if self.scale_weights is None or isinstance(self.contrast, str):
+            check_contrast(self.contrast)
+        lighting.check_lit(self.ambient, self.lit_darkening)
+        lighting.check_scale_weights(self.scale_weights, self.ilm)
         check_shading(self.mode, self.algorithm, self.edges)
         check_z_factor(self.z_factor)
         check_backend(self.backend)
@@ -219,6 +225,9 @@ class WindowProduct:
         if self.contrast == "auto":  # a window cannot know the whole raster's percentiles
             raise ValueError("contrast 'auto' must be resolved for the whole raster before tiles are "
                              "computed (with_contrast_range)")
+        if self.kind == "ilm" and self.scale_weights is not None:
+            return lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
+                                         self.backend)[0]
         if self.kind == "ilm":
             level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm,
                                                    cellsize=cellsize, z_factor=self.z_factor)
@@ -232,15 +241,16 @@ class WindowProduct:
             return self.KINDS[self.kind](heights, self.azimuth, self.altitude, cellsize=cellsize,
                                          z_factor=self.z_factor, mode=self.mode, algorithm=self.algorithm,
                                          edges=self.edges)
+        look = dict(scale_weights=self.scale_weights, ambient=self.ambient, lit_darkening=self.lit_darkening)
         if self.ramp is None:
             return lighting.shade(heights, self.azimuth, self.altitude, params=self.ilm, strength=self.strength,
                                   contrast=self.contrast, backend=self.backend, cellsize=cellsize,
                                   z_factor=self.z_factor, mode=self.mode,
-                                  algorithm=self.algorithm, edges=self.edges)
+                                  algorithm=self.algorithm, edges=self.edges, **look)
         return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, params=self.ilm,
                                     strength=self.strength, contrast=self.contrast, backend=self.backend,
                                     cellsize=cellsize, z_factor=self.z_factor, mode=self.mode,
-                                    algorithm=self.algorithm, edges=self.edges)
+                                    algorithm=self.algorithm, edges=self.edges, **look)
 
     @property
     def needs_contrast_range(self) -> bool:
@@ -250,10 +260,29 @@ class WindowProduct:
     @property
     def ilm_product(self) -> WindowProduct:
         """The product of the ILM alone, with these ILM parameters (the first pass of ``"auto"``)."""
-        return dataclasses.replace(self, kind="ilm", ramp=None, contrast="none")
+        return dataclasses.replace(self, kind="ilm", ramp=None, contrast="none", scale_weights=None)
+
+    @property
+    def contrast_passes(self) -> list[WindowProduct]:
+        """The ILM products whose darkening histograms resolve ``"auto"``: the ILM's, or one per scale.
+
+        With :attr:`scale_weights` every scale is stretched over its own range,
+        so each scale's ILM is a pass of its own.
+        """
+        if self.scale_weights is None:
+            return [self.ilm_product]
+        from ..rays import resolve_levels
+
+        return [dataclasses.replace(self.ilm_product, ilm=self.ilm.replace(levels=scale))
+                for scale in resolve_levels(self.ilm.levels)]
 
     def with_contrast_range(self, contrast_range) -> WindowProduct:
-        """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch)."""
+        """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch).
+
+        With :attr:`scale_weights`: a list of one range per scale (:attr:`contrast_passes`).
+        """
+        if self.scale_weights is not None:
+            return dataclasses.replace(self, contrast=tuple(None if r is None else tuple(r) for r in contrast_range))
         return dataclasses.replace(self, contrast="none" if contrast_range is None else tuple(contrast_range))
 
     def describe(self) -> tuple[str, str, str]:

@@ -13,6 +13,7 @@ import contextlib
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -246,7 +247,8 @@ def _tile_shape(chunks: int, block) -> tuple[int, int]:
 def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                   chunks: int = DEFAULT_CHUNKS, output_type: str = "byte", creation_options=None,
                   cog: bool = False, overwrite: bool = False, scheduler: str | None = None,
-                  threads: int | None = None, progress=None, overviews: bool = False) -> StreamSummary:
+                  threads: int | None = None, progress=None, overviews: bool = False,
+                  tags: Callable[[WindowProduct], dict] | None = None) -> StreamSummary:
     """Compute ``product`` over a raster tile by tile and write it into a GeoTIFF as tiles finish.
 
     Each tile reads its window with a halo of ``product.halo`` cells, so the
@@ -321,16 +323,20 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             if not math.isnan(low):
                 product = product.with_height_range(low, high)
         if product.needs_contrast_range:
-            # A first pass over every tile's ILM: their histograms add up to the whole raster's,
-            # so the stretch is the one the whole raster in memory gets.
-            counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
+            # A first pass over every tile's ILM (one per scale of a look with scale weights): their
+            # histograms add up to the whole raster's, so the stretch is the one the whole raster in
+            # memory gets.
+            ranges = []
+            for first in product.contrast_passes:
+                counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
 
-            def count(result: _TileResult):
-                assert result.data is not None  # histogram tiles carry their counts
-                counts[:] += result.data
+                def count(result: _TileResult):
+                    assert result.data is not None  # histogram tiles carry their counts
+                    counts[:] += result.data
 
-            run_all(runner, _run_tile, _tasks(source, tiles, product.ilm_product, "histogram"), count)
-            product = product.with_contrast_range(range_from_histogram(counts))
+                run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram"), count)
+                ranges.append(range_from_histogram(counts))
+            product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
         with atomic_output(out, overwrite=overwrite) as tmp:
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
             try:
@@ -339,6 +345,9 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                                               crs=source.crs, rgb=product.bands == 3,
                                               options=user_options if not cog else None, block=block,
                                               final_name=str(out)) as dst:
+                    if tags is not None:  # the parameters, with the contrast as resolved for the whole raster
+                        dst.update_tags(**tags(product))
+
                     def write(result: _TileResult):
                         assert result.data is not None  # tiles of a product carry data
                         geotiff.write_window(dst, *source.to_file(result.data, result.tile.window), final_name=str(out))
