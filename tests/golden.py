@@ -58,7 +58,8 @@ def _cases():
         "shade": lambda h: m.shade(h),
         "shade_half": lambda h: m.shade(h, strength=0.5, levels=9, altitude=90),
         "shade_color_gray": lambda h: m.shade_color(h),
-        "shade_color_hyps": lambda h: m.shade_color(h, "hypsometric", levels=4),
+        # "relative" is the percent-of-range ramp "hypsometric" named before the ramps went into metres.
+        "shade_color_hyps": lambda h: m.shade_color(h, "relative", levels=4),
         "svf": lambda h: m.sky_view_factor(h),
         "openness": lambda h: m.positive_openness(h, 8, 6, sampling="rvt"),
     }

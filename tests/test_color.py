@@ -16,6 +16,7 @@ from ilmshade.color import (
     ColorStop,
     gray_ramp,
     hypsometric_ramp,
+    land_ramp,
     read_color_relief,
     resolve_color,
 )
@@ -255,12 +256,13 @@ def test_hypsometric_ramp_round_trips_through_a_file(tmp_path):
 def test_resolve_color(tmp_path):
     assert resolve_color("gray") == gray_ramp()
     assert resolve_color(" Grey ") == gray_ramp()
-    assert resolve_color("hypsometric") == hypsometric_ramp()
+    assert resolve_color("relative") == hypsometric_ramp()  # the tints over the raster's own range
+    assert resolve_color("hypsometric") == land_ramp()  # the same tints in metres
     ramp = ColorRamp([(0, "red")])
     assert resolve_color(ramp) is ramp
     path = write_text(tmp_path, "0 red\n1 blue\n")
     assert resolve_color(str(path)) == resolve_color(path) == read_color_relief(path)
-    with pytest.raises(IlmshadeError, match="'gray', 'hypsometric'"):
+    with pytest.raises(IlmshadeError, match="gray, hypsometric, bathymetric, relative"):
         resolve_color("viridis")
     with pytest.raises(TypeError, match="color"):
         resolve_color(42)

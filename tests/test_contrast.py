@@ -115,9 +115,10 @@ def test_streamed_auto_equals_in_memory(hills, tmp_path, command):
         np.testing.assert_array_equal(a.read(), b.read())
 
 
-def test_the_commands_default_is_the_stretched_horizon_rule_ten_cells_out(hills, tmp_path):
+def test_the_depth_look_is_the_stretched_horizon_rule_ten_cells_out(hills, tmp_path):
     dem = _write(tmp_path / "dem.tif", hills.z, cell=2.0)
-    result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "s.tif"), "--output-type", "float32"])
+    result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "s.tif"), "--output-type", "float32",
+                                       "--look", "depth"])
     assert result.exit_code == 0, result.output
     # 2 m cells: ten cells would be 20 m, more than the 10 m floor of the auto reach
     assert "L=10 (auto: 20 m), rule angle; contrast auto" in result.output and "strength 0.85" in result.output
@@ -140,9 +141,10 @@ def test_a_reach_in_metres_is_the_levels_it_stands_for(hills, cell, reach, level
     np.testing.assert_array_equal(lazy.compute(), want)
 
 
-def test_the_auto_reach_is_ten_cells_held_within_10_m_and_1_km():
-    assert [levels_in_cells("auto", c) for c in (0.1, 0.5, 1.0, 30.0, 90.0, 250.0, 5000.0)] == \
-        [100, 20, 10, 10, 10, 4, 1]
+def test_the_auto_reach_is_ten_cells_held_within_10_m_and_1_km_and_5_to_40_cells():
+    # 0.1 m: 10 m would be 100 cells, held at 40; 250 m and 2.4 km: 1 km is under 5 cells, held at 5
+    assert [levels_in_cells("auto", c) for c in (0.1, 0.5, 1.0, 30.0, 90.0, 250.0, 2400.0, 5000.0)] == \
+        [40, 20, 10, 10, 10, 5, 5, 5]
 
 
 @pytest.mark.parametrize("bad, match", [("0.9,0.1", "LOW < HIGH"), ("strong", "auto, none or LOW,HIGH"),

@@ -152,7 +152,7 @@ def look_arguments(look: str | Look | None, arguments: dict[str, Any], defaults:
 def _same(value: Any, default: Any) -> bool:
     if isinstance(value, (list, tuple)) or isinstance(default, (list, tuple)):
         try:
-            return tuple(value) == tuple(default)  # type: ignore[arg-type]
+            return tuple(value) == tuple(default)
         except TypeError:
             return False
     try:
@@ -224,10 +224,10 @@ def contrast_from_tags(tags: dict[str, str], where: str, scales: int | None):
     --------
     >>> contrast_from_tags({"ILMSHADE_CONTRAST": "[0.01, 0.2]"}, "a.tif", None)
     (0.01, 0.2)
-    >>> contrast_from_tags({}, "a.tif", None)
+    >>> contrast_from_tags({}, "a.tif", None)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: a.tif records no contrast (ILMSHADE_CONTRAST): shade it with ilmshade shade first, or give --contrast LOW,HIGH
+    ValueError: a.tif records no contrast (ILMSHADE_CONTRAST): shade it with ilmshade shade first, ...
     """
     import json
 

@@ -310,8 +310,8 @@ def levels_in_cells(levels, cell: float):
         raise ValueError(f"a reach in ground units needs a positive cell size; got {cell!r}")
     if reach == "auto":
         low, high = AUTO_REACH_GROUND
-        cells = min(max(AUTO_REACH_CELLS, math.ceil(low / cell)), math.floor(high / cell))
-        return max(AUTO_REACH_MIN_CELLS, min(AUTO_REACH_MAX_CELLS, cells))
+        auto = min(max(AUTO_REACH_CELLS, math.ceil(low / cell)), math.floor(high / cell))
+        return max(AUTO_REACH_MIN_CELLS, min(AUTO_REACH_MAX_CELLS, auto))
     cells = sorted({max(1, round(value / cell)) for value in reach})
     return cells[0] if len(cells) == 1 else tuple(cells)
 

@@ -241,16 +241,17 @@ class WindowProduct:
             return self.KINDS[self.kind](heights, self.azimuth, self.altitude, cellsize=cellsize,
                                          z_factor=self.z_factor, mode=self.mode, algorithm=self.algorithm,
                                          edges=self.edges)
-        look = dict(scale_weights=self.scale_weights, ambient=self.ambient, lit_darkening=self.lit_darkening)
         if self.ramp is None:
             return lighting.shade(heights, self.azimuth, self.altitude, params=self.ilm, strength=self.strength,
                                   contrast=self.contrast, backend=self.backend, cellsize=cellsize,
                                   z_factor=self.z_factor, mode=self.mode,
-                                  algorithm=self.algorithm, edges=self.edges, **look)
+                                  algorithm=self.algorithm, edges=self.edges, scale_weights=self.scale_weights,
+                                  ambient=self.ambient, lit_darkening=self.lit_darkening)
         return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, params=self.ilm,
                                     strength=self.strength, contrast=self.contrast, backend=self.backend,
                                     cellsize=cellsize, z_factor=self.z_factor, mode=self.mode,
-                                    algorithm=self.algorithm, edges=self.edges, **look)
+                                    algorithm=self.algorithm, edges=self.edges, scale_weights=self.scale_weights,
+                                    ambient=self.ambient, lit_darkening=self.lit_darkening)
 
     @property
     def needs_contrast_range(self) -> bool:

@@ -330,7 +330,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             for first in product.contrast_passes:
                 counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
 
-                def count(result: _TileResult):
+                def count(result: _TileResult, counts=counts):
                     assert result.data is not None  # histogram tiles carry their counts
                     counts[:] += result.data
 
