@@ -189,7 +189,7 @@ def test_titles_say_the_parameters():
     titles = [cue.title for cue in comparison_cues(directions=4, levels=3, sectors=16)]
     assert titles == [
         "Lambert alone",
-        "Lambert × ILM (shade's default: auto reach, horizon rule, contrast auto)",
+        "Lambert × ILM (shade's default: the map look)",
         "Lambert × ILM (paper, D=4, L=3)",
         "Lambert × ILM (16 angle sectors, L=3)",
         "Lambert × ILM (horizon rule, D=4, L=3)",

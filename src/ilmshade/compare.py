@@ -257,12 +257,15 @@ class Cue:
     """One panel of the comparison: its key, its title and the depth term Lambert is multiplied by.
 
     ``factor(z, z_factor)`` returns the depth term in [0, 1] for heights
-    ``z`` (a Heightmap or array); ``None`` shows Lambert alone.
+    ``z`` (a Heightmap or array); ``None`` shows Lambert alone. ``picture(z,
+    azimuth, altitude, z_factor)``, where given, is the whole panel instead
+    (a look, whose light and darkening are not one product).
     """
 
     key: str
     title: str
     factor: Callable[..., np.ndarray] | None
+    picture: Callable[..., np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -290,18 +293,12 @@ def _openness_term(directions: int, radius: int):
     return term
 
 
-def _default_term():
-    """The depth term of ``ilmshade shade`` with its defaults: ``1 − 0.85·stretch(ILM)``."""
-    def term(z, z_factor):
-        from .contrast import STRETCHED_STRENGTH, auto_range, stretch
-        from .ilm import intensity_level_map
+def _default_picture(z, azimuth, altitude, z_factor):
+    """The picture ``ilmshade shade`` makes by default: its default look (:data:`ilmshade.looks.DEFAULT_LOOK`)."""
+    from .lighting import shade
+    from .looks import DEFAULT_LOOK
 
-        ilm = intensity_level_map(z, z_factor=z_factor, levels="auto", rule="angle")
-        stretched = auto_range(ilm)
-        if stretched is None:
-            return ilm
-        return np.float32(1.0) - np.float32(STRETCHED_STRENGTH) * stretch(ilm, *stretched)
-    return term
+    return shade(z, azimuth, altitude, z_factor=z_factor, look=DEFAULT_LOOK)
 
 
 def _ilm_term(**params):
@@ -370,8 +367,7 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     shown = ",".join(map(str, scales))
     return [
         Cue("lambert", "Lambert alone", None),
-        Cue("default", "Lambert × ILM (shade's default: auto reach, horizon rule, contrast auto)",
-            _default_term()),
+        Cue("default", "Lambert × ILM (shade's default: the map look)", None, _default_picture),
         Cue("ilm", f"Lambert × ILM (paper, D={D}, L={L})", _ilm_term(directions=D, levels=L)),
         Cue("sectors", f"Lambert × ILM ({sectors} angle sectors, L={L})",
             _ilm_term(directions=sectors, levels=L)),
@@ -414,7 +410,9 @@ def _warm_up(hm, cues, azimuth, altitude, z_factor) -> None:
         patch = np.asarray(hm)[:side, :side]
     lambert(patch, azimuth, altitude, z_factor=z_factor)
     for cue in cues:
-        if cue.factor is not None:
+        if cue.picture is not None:
+            cue.picture(patch, azimuth, altitude, z_factor)
+        elif cue.factor is not None:
             cue.factor(patch, z_factor)
 
 
@@ -471,7 +469,10 @@ def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor
     results = []
     for done, cue in enumerate(cues, 1):
         start = time.perf_counter()
-        image = light if cue.factor is None else combine(light, cue.factor(hm, z_factor))
+        if cue.picture is not None:
+            image = cue.picture(hm, azimuth, altitude, z_factor)
+        else:
+            image = light if cue.factor is None else combine(light, cue.factor(hm, z_factor))
         seconds = light_seconds + time.perf_counter() - start
         image = np.asarray(image, dtype=np.float32)
         try:

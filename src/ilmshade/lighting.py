@@ -5,6 +5,8 @@
 - :func:`shade` — Lambert × ILM of a heightmap in one call.
 - :func:`shade_color` — a colour per cell (flat, or a ramp by height, :mod:`ilmshade.color`)
   times :func:`shade`.
+- :func:`scaled_level` — the darkening of a look with scale weights (:mod:`ilmshade.looks`):
+  every scale's ILM stretched over its own range, weighted.
 
 The maths on plain arrays lives in :mod:`ilmshade.kernels.horn`; this module
 validates and reads cell sizes (:func:`ilmshade.terrain.as_grid`), on numpy
@@ -14,6 +16,7 @@ arrays and Heightmaps. The functions of the same names in :mod:`ilmshade`
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -577,5 +580,4 @@ def colored(heights: np.ndarray, intensity: np.ndarray, ramp: ColorRamp,
 COLOR_BLOCK_CELLS = 1 << 16
 
 #: :func:`shade`'s defaults of the keywords a look fills (a keyword still at its default takes the look's).
-_SHADE_DEFAULTS = {name: parameter.default for name, parameter in
-                   __import__("inspect").signature(shade).parameters.items()}
+_SHADE_DEFAULTS = {name: parameter.default for name, parameter in inspect.signature(shade).parameters.items()}

@@ -31,7 +31,6 @@ Only the standard library is imported here (the command line's ``--help`` stays 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -159,11 +158,6 @@ def _same(value: Any, default: Any) -> bool:
         return bool(value == default)
     except (TypeError, ValueError):  # arrays
         return False
-
-
-def replace_look(look: Look, **changes: Any) -> Look:
-    """A copy of ``look`` with some values changed."""
-    return dataclasses.replace(look, **changes)
 
 
 #: The GDAL metadata (default domain) every shaded output records, so it can be reproduced and matched.
