@@ -110,7 +110,7 @@ def test_hillshade_matches_lambert_as_bytes(dem, tmp_path):
 
 def test_shade_is_lambert_times_ilm(dem, tmp_path):
     out = tmp_path / "shaded.tif"
-    result = run("shade", dem, out, "-L", "6", "--strength", "0.5", "--rule", "height", "--contrast", "none")
+    result = run("shade", dem, out, "--look", "paper", "-L", "6", "--strength", "0.5")
     assert result.exit_code == 0, result.output
     z, _, _ = expected_heightmap(dem)
     want = combine(lambert(z, 315, 45, cellsize=30.0),
@@ -121,13 +121,14 @@ def test_shade_is_lambert_times_ilm(dem, tmp_path):
     assert (got == 0).sum() == 20  # exactly the nodata hole
 
 
-#: The commands' defaults in the library's spelling: depth that shows (docs/cli.md).
-COMMAND_DEFAULTS = dict(levels="auto", rule="angle", contrast="auto", strength=0.85)
+#: The commands' defaults in the library's spelling: the map look (docs/cli.md).
+COMMAND_DEFAULTS = dict(look="map")
 
 
 def test_shade_float32_png_npy_and_colour(dem, tmp_path):
     z, _, _ = expected_heightmap(dem)
-    want = shade(z, cellsize=30.0, **COMMAND_DEFAULTS)
+    # the file's float32 heights, as the command computes with them (float64 moves the ILM by ~1e-6)
+    want = shade(z.astype(np.float32), cellsize=30.0, **COMMAND_DEFAULTS)
     assert run("shade", dem, tmp_path / "f.tif", "--output-type", "float32").exit_code == 0
     with rasterio.open(tmp_path / "f.tif") as src:
         np.testing.assert_allclose(src.read(1), want, atol=1e-6, equal_nan=True)

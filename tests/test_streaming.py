@@ -164,13 +164,15 @@ def test_creation_options_apply_to_streamed_output(geo_dem, tmp_path):
 
 def test_rasters_too_large_for_memory_stream_automatically(geo_dem, tmp_path, monkeypatch):
     memory, auto = tmp_path / "m.tif", tmp_path / "auto.tif"
-    assert run("shade", geo_dem, memory, "-q").exit_code == 0
+    # the depth look: ten cells out, so that 16-cell tiles and their halo fit in the 1 MiB allowed
+    # (the map look's halo of 300 cells would need 4 MiB: refused with one line, as it should be)
+    assert run("shade", geo_dem, memory, "-q", "--look", "depth").exit_code == 0
     monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1M")  # 333 × 271 cells need about 2 MiB
     info = run("info", geo_dem)
     assert info.exit_code == 0, info.output
     assert "processing: streamed in 2048 × 2048 tiles" in info.stdout
     assert "333 rows × 271 columns" in info.stdout and "cells)" in info.stdout
-    result = run("shade", geo_dem, auto)
+    result = run("shade", geo_dem, auto, "--look", "depth")
     assert result.exit_code == 0, result.output
     assert "streaming it tile by tile" in result.stderr
     assert_same_raster(auto, memory)

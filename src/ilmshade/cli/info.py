@@ -11,8 +11,9 @@ from .pipeline import reports_errors
 @click.command("info")
 @input_argument
 @terrain_options
-@click.option("-L", "--levels", default="auto", show_default=True, metavar="auto|L|30m",
-              help="A reach to translate into cells for this file, as `shade -L` takes it.")
+@click.option("-L", "--levels", default=None, metavar="auto|L|30m",
+              help="A reach to translate into cells for this file, as `shade -L` takes it (default: "
+                   "the scales of shade's default look, map).")
 @reports_errors
 def info(input, band, z_factor, scale, cellsize, height_range, levels):
     """Describe IN as ilmshade reads it: size, cell size and how it was derived, CRS, nodata, heights.
@@ -33,7 +34,8 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
     from ..io import read_heightmap
     from ..params import IlmParams
 
-    IlmParams(levels=levels).validate()  # a bad -L before the file is read
+    if levels is not None:
+        IlmParams(levels=levels).validate()  # a bad -L before the file is read
     from ..io.limits import BYTES_PER_CELL, format_bytes, processing_mode
     from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
     from ..tiled import DEFAULT_CHUNKS, raster_statistics
@@ -100,13 +102,20 @@ def _reach(levels, hm) -> str:
     from ..params import IlmParams
     from ..rays import representative_cell, resolve_levels
 
-    asked = IlmParams(levels=levels).validate()
+    if levels is None:
+        from ..looks import DEFAULT_LOOK, LOOKS
+
+        asked = LOOKS[DEFAULT_LOOK].ilm
+        levels = f"of the {DEFAULT_LOOK} look"
+    else:
+        asked = IlmParams(levels=levels).validate()
     resolved = asked.in_cells(hm.dy, hm.dx).validate()
     cell = representative_cell(hm.dy, hm.dx)
     scales = resolve_levels(resolved.levels)
     cells = ",".join(map(str, scales))
     ground = ", ".join(f"{n * cell:.3g} m" for n in scales)
-    return f"-L {levels} → L={cells} cell{'s' * (scales != (1,))} ({ground} along a row or column)"
+    prefix = levels if levels.startswith("of the") else f"-L {levels}"
+    return f"{prefix} → L={cells} cell{'s' * (scales != (1,))} ({ground} along a row or column)"
 
 
 def _cellsize(hm) -> str:
