@@ -437,11 +437,11 @@ def test_one_version_source():
 
 
 def test_progress_is_written_as_lines_in_a_log_after_five_seconds():
-    from ilmshade.cli import pipeline
+    from ilmshade.cli import progress
 
     now = [0.0]
     lines = []
-    update = pipeline._progress_lines("ILM", clock=lambda: now[0])
+    update = progress.progress_lines("ILM", clock=lambda: now[0])
     import click
 
     original = click.echo
@@ -477,7 +477,8 @@ def test_the_first_run_says_it_is_compiling_once(tmp_path):
     second = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
     quiet = subprocess.run([*command, "-q"], capture_output=True, text=True,
                            env=dict(env, NUMBA_CACHE_DIR=str(tmp_path / "cache2")), check=True)
-    note = "Note: compiling the kernels for this machine, first run only…"
+    from ilmshade.cli.pipeline import COMPILING_NOTE as note
+
     assert first.stderr.count(note) == 1, first.stderr
     assert note not in second.stderr and quiet.stderr == ""
 

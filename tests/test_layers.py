@@ -20,7 +20,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "ilmshade"
 
 #: Bottom up. A module belongs to the first layer one of whose prefixes it matches.
 LAYERS = [
-    ("values", ["ilmshade.errors", "ilmshade.validation", "ilmshade.arrays"]),
+    ("values", ["ilmshade.errors", "ilmshade.validation", "ilmshade.arrays", "ilmshade.progress"]),
     ("kernels", ["ilmshade.kernels"]),
     ("terrain and parameters", ["ilmshade.terrain", "ilmshade.encoding", "ilmshade.rays", "ilmshade.params",
                                 "ilmshade.contrast",

@@ -116,7 +116,7 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
     prepare_outdir(input, outdir, outputs, overwrite)
 
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
-    with progress_bar("Depth cues", quiet) as progress:
+    with progress_bar("cues", quiet) as progress:
         results = cues_module.compare_cues(hm, azimuth=azimuth, altitude=altitude,
                                            z_factor=z_factor, directions=directions, levels=levels,
                                            sectors=sectors, scales=scales, reach=reach,

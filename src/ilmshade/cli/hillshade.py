@@ -16,7 +16,7 @@ from .options import (
     streaming_options,
     terrain_options,
 )
-from .pipeline import describe_light, open_input, prepare_output, reports_errors, say, stream
+from .pipeline import describe_light, open_input, prepare_output, reports_errors, say, steps, stream
 
 
 @click.command("hillshade")
@@ -70,7 +70,8 @@ def hillshade(input, output, azimuth, altitude, shading, band, z_factor, scale, 
             z_factor=z_factor, **shading)
         say(quiet, f"wrote {output}: Lambert shading of {rows}×{cols} cells, {light} ({summary.how})")
         return
-    result = lambert_of(hm, azimuth, altitude, z_factor=z_factor, **shading)
+    with steps("shading"):
+        result = lambert_of(hm, azimuth, altitude, z_factor=z_factor, **shading)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options, driver=driver,
                  overviews=overviews, world_file=True)

@@ -21,7 +21,7 @@ from .options import (
     streaming_options,
     terrain_options,
 )
-from .pipeline import open_input, prepare_output, reports_errors, say, stream
+from .pipeline import open_input, prepare_output, reports_errors, say, steps, stream
 
 #: What each command writes: (name on the result line, progress label).
 _NAMES = {"svf": ("sky-view factor", "SVF tiles"), "openness": ("positive openness", "openness tiles")}
@@ -114,12 +114,13 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
     from ..horizon import positive_openness, sky_view_and_openness, sky_view_factor
     from ..io import write_raster
 
-    if mode == "both":
-        svf, opn = sky_view_and_openness(hm, directions, radius, z_factor=z_factor, **options)
-        results = {"svf": svf, "openness": opn}
-    else:
-        function = sky_view_factor if kind == "svf" else positive_openness
-        results = {kind: function(hm, directions, radius, z_factor=z_factor, **options)}
+    with steps("horizons"):
+        if mode == "both":
+            svf, opn = sky_view_and_openness(hm, directions, radius, z_factor=z_factor, **options)
+            results = {"svf": svf, "openness": opn}
+        else:
+            function = sky_view_factor if kind == "svf" else positive_openness
+            results = {kind: function(hm, directions, radius, z_factor=z_factor, **options)}
     for what, path in outputs.items():
         values = results[what]
         written = values

@@ -24,6 +24,7 @@ from .pipeline import (
     progress_bar,
     reports_errors,
     say,
+    steps,
     stream,
 )
 
@@ -97,9 +98,10 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
                    f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product.contrast, contrast)}, "
                    f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
         return
-    with progress_bar("ILM", quiet) as progress:
+    with progress_bar("ilm", quiet) as progress:
         result = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-    stretched = resolve_contrast(contrast, result)
+    with steps("histogram"):
+        stretched = resolve_contrast(contrast, result)
     if stretched is not None:
         result = 1.0 - stretch(result, *stretched)
     write_raster(output, result, like=hm, kind="intensity", output_type=output_type,

@@ -35,7 +35,22 @@ def _parse_creation_options(ctx, param, values):
 input_argument = click.argument("input", metavar="IN", type=click.Path(path_type=Path))
 output_argument = click.argument("output", metavar="OUT", type=click.Path(path_type=Path))
 
-quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+def _keep_progress(ctx, param, value):
+    ctx.meta["ilmshade.progress"] = value  # pipeline.PROGRESS_KEY: read by the run's reporter
+    return value
+
+
+#: ``--progress auto|json|none`` (:mod:`.progress`), kept in click's context for the pipeline.
+progress_option = click.option(
+    "--progress", type=click.Choice(["auto", "json", "none"]), default="auto", show_default=True,
+    expose_value=False, callback=_keep_progress,
+    help="How long phases show progress on stderr: auto (a bar on a terminal, 'Progress:' lines "
+         "otherwise), json (one {\"phase\", \"done\", \"total\"} object a line, for programs "
+         "running the command; not silenced by -q), or none.")
+
+#: ``-q`` and, with it, ``--progress``: every command that can be quiet can show progress.
+quiet_option = _compose(click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors."),
+                        progress_option)
 
 
 def terrain_options_for(z_default: float | None = 1.0,

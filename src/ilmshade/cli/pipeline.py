@@ -10,13 +10,14 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import click
 
 from ..errors import STOP_REQUESTED
+from ..progress import reporter, reporting_to
+from .progress import RunProgress, resolve_mode
 
 
 class Terminated(KeyboardInterrupt):
@@ -93,13 +94,17 @@ def reports_errors(fn):
                 click.echo(f"Warning: {message}", err=True)
 
         already = len(_published())
-        with warnings.catch_warnings():
+        run = run_progress(quiet)
+        with warnings.catch_warnings(), reporting_to(run):
             warnings.simplefilter("ignore")
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = show
             try:
                 with interruptible_by_sigterm():
-                    result = fn(*args, **kwargs)
+                    try:
+                        result = fn(*args, **kwargs)
+                    finally:
+                        run.finish()
                 if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
                     raise Terminated
                 return result
@@ -124,62 +129,49 @@ def reports_errors(fn):
     return wrapper
 
 
-#: Where stderr is not a terminal (a log, a notebook's ``!``), progress is written as lines: the
-#: first once a run has taken this many seconds, then at every tenth done or this often.
-LOG_EVERY_S = 5.0
+#: Where ``--progress`` is kept in click's context (``ctx.meta``); set by :mod:`.options`.
+PROGRESS_KEY = "ilmshade.progress"
+
+
+def run_progress(quiet: bool):
+    """A :class:`.progress.RunProgress` for this run: ``--progress`` (kept by :mod:`.options`) and ``-q``."""
+    ctx = click.get_current_context(silent=True)
+    asked = ctx.meta.get(PROGRESS_KEY, "auto") if ctx is not None else "auto"
+    return RunProgress(resolve_mode(asked, quiet))
 
 
 @contextlib.contextmanager
-def progress_bar(label: str, quiet: bool):
-    """A ``callback(done, total)``: a bar on a terminal, ``Progress:`` lines otherwise; ``None`` when quiet."""
-    if quiet:
-        yield None
-        return
-    if not sys.stderr.isatty():
-        yield _progress_lines(label)
-        return
-    bar = None
-    shown = 0
-    try:
-        def update(done, total):
-            nonlocal bar, shown
-            if bar is None:
-                bar = click.progressbar(length=total, label=label, file=sys.stderr)
-                bar.__enter__()
-            bar.update(done - shown)
-            shown = done
-        yield update
-    finally:
-        if bar is not None:
-            bar.__exit__(None, None, None)
+def progress_bar(name: str, quiet: bool, label: str | None = None):
+    """The ``callback(done, total)`` of phase ``name`` (see :data:`.progress.PHASES`); ``None`` when not shown.
 
-
-def _progress_lines(label: str, clock=time.monotonic):
-    """``callback(done, total)`` writing ``Progress: ILM 40% (160 of 400)`` lines (see :data:`LOG_EVERY_S`).
-
-    Nothing for a run shorter than :data:`LOG_EVERY_S`; then a line at every
-    tenth done, or every :data:`LOG_EVERY_S` seconds, whichever comes first.
+    A bar on a terminal, ``Progress:`` lines otherwise, JSON with ``--progress
+    json``, nothing with ``-q``: shown by the run's reporter
+    (:func:`reports_errors`), or by one of its own where none is in force.
     """
-    started = clock()
-    last = {"at": started, "tenth": -1}
-
-    def update(done: int, total: int) -> None:
-        now = clock()
-        if total <= 0 or now - started < LOG_EVERY_S:
-            return
-        tenth = 10 * done // total
-        if tenth > last["tenth"] or now - last["at"] >= LOG_EVERY_S:
-            click.echo(f"Progress: {label} {100 * done / total:.0f}% ({done:,} of {total:,})", err=True)
-            last.update(at=now, tenth=tenth)
-
-    return update
+    run = reporter()
+    if not isinstance(run, RunProgress):
+        run = run_progress(quiet)
+    try:
+        yield run.phase(name, label)
+    finally:
+        run.finish()
 
 
-#: A warm-up still running this many seconds after it started is compiling (loading the disk
-#: cache takes about half a second): the first run on a machine, or after an upgrade.
-COMPILING_AFTER_S = 1.5
+#: The note of a run that waits for numba to compile its kernels (measured on the 2-core VM of
+#: docs/benchmarks.md, 2026-12-19, an empty cache: shade 17 s, ilm 23 s, svf 9 s of 1000 × 1000 cells).
+COMPILING_NOTE = "Note: compiling the kernels for this machine, first run only (10–30 s)…"
 
 _said_compiling = False
+
+
+def _compiles_started() -> int:
+    """numba's compilations so far in this process (:func:`ilmshade.kernels.jit.compiles_started`).
+
+    Looked up, not imported: importing the kernels' JIT module imports numba,
+    which a job small enough for the numpy twins never loads.
+    """
+    counted = getattr(sys.modules.get("ilmshade.kernels.jit"), "compiles_started", None)
+    return counted() if counted is not None else 0  # (None also while the module is being imported)
 
 
 @contextlib.contextmanager
@@ -197,10 +189,12 @@ def warming_up(work, quiet: bool = False, scale: float = 1.0):
     (:func:`ilmshade.kernels.choice.using`): as the real raster will, so a
     job small enough for the numpy twins loads and compiles nothing.
 
-    Where the block ends with the warm-up still running after
-    :data:`COMPILING_AFTER_S`, the kernels are being compiled (an empty
-    cache): one ``Note:`` line says so, unless ``quiet``, instead of seconds
-    of silence.
+    Where the block ends with the warm-up still running and numba compiling
+    (its cache lacks the kernels: numba's ``numba:compile`` event, counted by
+    :func:`ilmshade.kernels.jit.compiles_started`), one ``Note:`` line,
+    :data:`COMPILING_NOTE`, says so unless ``quiet``, instead of seconds of
+    silence. Kernels loaded from the cache say nothing, however slow the
+    machine.
     """
     import threading
 
@@ -215,16 +209,17 @@ def warming_up(work, quiet: bool = False, scale: float = 1.0):
         except Exception:  # noqa: BLE001 - the real call raises it where it can be reported
             pass
 
+    before = _compiles_started()
     thread = threading.Thread(target=quietly, name="ilmshade-warm-up", daemon=True)
-    started = time.monotonic()
     thread.start()
     try:
         yield
-        if not quiet and not _said_compiling:
-            thread.join(timeout=max(0.0, COMPILING_AFTER_S - (time.monotonic() - started)))
-            if thread.is_alive():
+        while not quiet and not _said_compiling and thread.is_alive():
+            if _compiles_started() > before:
                 _said_compiling = True
-                click.echo("Note: compiling the kernels for this machine, first run only…", err=True)
+                click.echo(COMPILING_NOTE, err=True)
+                break
+            thread.join(timeout=0.05)
     finally:
         thread.join()
 
@@ -243,8 +238,24 @@ def warm_up_cells():
     return np.add.outer(np.arange(128), np.arange(100)).astype(np.float32)
 
 
+@contextlib.contextmanager
+def steps(name: str):
+    """Report the block as phase ``name`` of one step: its start and its end (work with no finer count)."""
+    from ..progress import phase
+
+    tick = phase(name)
+    if tick is not None:
+        tick(0, 1)
+    yield
+    if tick is not None:
+        tick(1, 1)
+
+
 def say(quiet: bool, message: str) -> None:
-    """Print a result line to stdout unless ``--quiet``."""
+    """Print a result line to stdout unless ``--quiet`` (after the last progress bar)."""
+    run = reporter()
+    if isinstance(run, RunProgress):
+        run.finish()
     if not quiet:
         click.echo(message)
 
@@ -407,7 +418,9 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
                                  band=band, height_range=height_range, cellsize=cellsize, scale=scale,
                                  quiet=quiet)
     def read():
-        return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+        with steps("reading"):
+            return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize,
+                              scale=scale)
 
     hm = read() if plan is None and shape is None else None  # its shape is known only once read
     shape = hm.shape if hm is not None else shape
@@ -448,8 +461,11 @@ def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creat
         from ..tiled import fitting_chunks
 
         tile = fitting_chunks(source.shape, product.halo_for(source.shape), scheduler)
-    with progress_bar(label, quiet) as progress, interruptible_by_sigterm():
+    run = reporter()
+    if isinstance(run, RunProgress):
+        run.labels["tiles"] = label  # the passes before it have their own names (stream_raster)
+    with interruptible_by_sigterm():
         summary = stream_raster(source, output, product, chunks=tile, output_type=output_type,
                                 creation_options=creation_options, cog=cog, overwrite=overwrite,
-                                scheduler=scheduler, progress=progress, overviews=overviews)
+                                scheduler=scheduler, overviews=overviews)
     return source.shape, summary

@@ -198,7 +198,7 @@ def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
         return None
     from ..ilm import intensity_level_map
 
-    with progress_bar("ILM", quiet) as progress:
+    with progress_bar("ilm", quiet) as progress:
         return intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
 
 

@@ -29,6 +29,7 @@ from .pipeline import (
     progress_bar,
     reports_errors,
     say,
+    steps,
     stream,
 )
 
@@ -110,17 +111,20 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
                    f"{describe_contrast(summary.product.contrast, contrast, strength)}; "
                    f"{_light(shading, azimuth, altitude)}; {summary.how})")
         return
-    with progress_bar("ILM", quiet) as progress:
+    with progress_bar("ilm", quiet) as progress:
         ilm = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-    stretch = resolve_contrast(contrast, ilm)  # "auto": the two numbers, reported below
-    if ramp is None:
-        result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength,
-                                contrast=stretch or "none", ilm=ilm, **shading)
-        kind = "intensity"
-    else:
-        result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, z_factor=z_factor,
-                                      strength=strength, contrast=stretch or "none", ilm=ilm, **shading)
-        kind = "rgb"
+    with steps("histogram"):
+        stretch = resolve_contrast(contrast, ilm)  # "auto": the two numbers, reported below
+    with steps("shading"):
+        if ramp is None:
+            result = lighting.shade(hm, azimuth, altitude, z_factor=z_factor, strength=strength,
+                                    contrast=stretch or "none", ilm=ilm, **shading)
+            kind = "intensity"
+        else:
+            result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude,
+                                          z_factor=z_factor, strength=strength, contrast=stretch or "none",
+                                          ilm=ilm, **shading)
+            kind = "rgb"
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options, driver=driver, alpha=alpha,
                  overviews=overviews, world_file=True)

@@ -18,6 +18,7 @@ from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import Window
 
 from ..errors import OutputError, RasterReadError
+from ..progress import phase
 from ..terrain import flip_in_place, flip_transform, flip_window, nodata_values, orientation, orientation_note
 from .ascii_grid import check_ascii_grid
 from .content import RasterContent, warn_luminance
@@ -484,11 +485,14 @@ def verify(path, *, final_name=None) -> None:
     """
     name = final_name or str(path)
     printed = _printed_detail()
+    tick = phase("verifying")  # rows read back, of every level
     try:
         with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
             with rasterio.open(path) as src:
-                levels = len(src.overviews(1)) if src.count else 0
+                factors = src.overviews(1) if src.count else []
+                total, done = src.height + sum(-(-src.height // f) for f in factors), 0
+            levels = len(factors)
             for level in range(levels + 1):  # 0: the full resolution, then each overview
                 overview = {"overview_level": level - 1} if level else {}
                 with rasterio.open(path, **overview) as src:
@@ -497,6 +501,11 @@ def verify(path, *, final_name=None) -> None:
                                 // block_rows * block_rows)
                     for row in range(0, src.height, strip):
                         src.read(window=Window(0, row, src.width, min(strip, src.height - row)))
+                        done += min(strip, src.height - row)
+                        if tick is not None:
+                            tick(min(done, total), total)
+            if tick is not None:
+                tick(total, total)
     except _GDAL_ERRORS as err:
         cause = err.__cause__ or err.__context__ or err
         detail = printed or _one_line(cause)
@@ -621,6 +630,9 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
     rows, cols = bands[0].shape
     opts = _gtiff_options(options, dtype, rgb)
     name = final_name or str(path)
+    tick = phase("writing")  # its start and its end (not while libtiff's printing is caught)
+    if tick is not None:
+        tick(0, 1)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
@@ -633,6 +645,8 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, rgb=False, op
                 _write_bands(dst, bands)
     except _GDAL_ERRORS as err:
         raise OutputError(f"{name}: GDAL cannot write it ({_printed_detail() or _one_line(err)})") from None
+    if tick is not None:
+        tick(1, 1)
     if overviews:
         add_overviews(path, final_name=name)
     verify(path, final_name=name)
@@ -662,6 +676,9 @@ def add_overviews(path, *, final_name=None) -> None:
     from rasterio.enums import Resampling
 
     name = final_name or str(path)
+    tick = phase("overviews")  # GDAL builds them in one call: its start and its end
+    if tick is not None:
+        tick(0, 1)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
@@ -670,6 +687,8 @@ def add_overviews(path, *, final_name=None) -> None:
                 if factors:
                     dst.build_overviews(factors, Resampling.average)
                     dst.update_tags(ns="rio_overview", resampling="average")
+        if tick is not None:
+            tick(1, 1)
     except _GDAL_ERRORS as err:
         raise OutputError(f"{name}: GDAL cannot add overviews ({_printed_detail() or _one_line(err)})") from None
 
@@ -802,11 +821,16 @@ def copy_to_cog(source, path, *, options=None, final_name=None) -> None:
     from rasterio.shutil import copy as gdal_copy
 
     name = final_name or str(path)
+    tick = phase("cog")  # one GDAL call: its start and its end
+    if tick is not None:
+        tick(0, 1)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
             with _libtiff_printing(), _refusing_bad_options(name, "Cloud-Optimized GeoTIFF"):
                 gdal_copy(str(source), str(path), driver="COG", **cog_options(options))
+        if tick is not None:
+            tick(1, 1)
     except _GDAL_ERRORS as err:
         detail = _printed_detail() or _one_line(err)
         raise OutputError(f"cannot write {name}: GDAL cannot write the Cloud-Optimized GeoTIFF "

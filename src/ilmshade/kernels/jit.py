@@ -20,11 +20,39 @@ file, not on these options: clear ``__pycache__/*.nbi`` after changing them.
 from __future__ import annotations
 
 import numba
+from numba.core import event as _event
 
 #: Options of every serial kernel (no fast-math: see the module docstring).
 SERIAL = dict(cache=True, nogil=True, error_model="numpy")
 #: Options of every parallel kernel.
 PARALLEL = dict(SERIAL, parallel=True)
+
+
+_compiles = {"started": 0}
+
+
+def compiles_started() -> int:
+    """How many times numba has started compiling a function in this process.
+
+    numba compiles only what its disk cache (``NUMBA_CACHE_DIR``, by default
+    ``__pycache__`` beside the kernels) does not hold for this machine and
+    these sources: loading cached machine code counts nothing. A count that
+    grows is the seconds a first run on a machine (or after an upgrade) takes.
+    """
+    return _compiles["started"]
+
+
+class _Compiles(_event.Listener):
+    """Counts numba's ``numba:compile`` events (fired after a cache miss only, in the compiling thread)."""
+
+    def on_start(self, ev):
+        _compiles["started"] += 1
+
+    def on_end(self, ev):
+        pass
+
+
+_event.register("numba:compile", _Compiles())
 
 
 def serial(fn):

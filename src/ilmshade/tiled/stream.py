@@ -25,6 +25,7 @@ from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff
 from ..io.atomic import atomic_output
 from ..io.source import RasterSource
+from ..progress import phase
 from .product import WindowProduct, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once
 
@@ -279,6 +280,11 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     scheduler, threads
         Where the tiles run (see :func:`open_runner`).
     progress : callable(done_tiles, total_tiles), optional
+        The tiles' pass. Without it, every pass is reported to the reporter
+        in force (:mod:`ilmshade.progress`): ``"statistics"`` (the height
+        range, for a ramp), ``"histogram"`` (the contrast's first pass),
+        ``"tiles"``, then the writer's ``"overviews"``, ``"cog"`` and
+        ``"verifying"``.
     overviews : bool
         Add averaged overviews (``--overviews``; a COG has them anyway).
 
@@ -317,7 +323,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
 
     with runner_for(None, scheduler, threads) as runner:
         if product.needs_height_range:
-            _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner)
+            _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
+                                             progress=phase("statistics"))
             if not math.isnan(low):
                 product = product.with_height_range(low, high)
         if product.needs_contrast_range:
@@ -329,7 +336,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                 assert result.data is not None  # histogram tiles carry their counts
                 counts[:] += result.data
 
-            run_all(runner, _run_tile, _tasks(source, tiles, product.ilm_product, "histogram"), count)
+            run_all(runner, _run_tile, _tasks(source, tiles, product.ilm_product, "histogram"), count,
+                    phase("histogram"))
             product = product.with_contrast_range(range_from_histogram(counts))
         with atomic_output(out, overwrite=overwrite) as tmp:
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
@@ -347,7 +355,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                             totals["low"] = min(totals["low"], result.low)
                             totals["high"] = max(totals["high"], result.high)
 
-                    run_all(runner, _run_tile, _tasks(source, tiles, product, output_type), write, progress)
+                    run_all(runner, _run_tile, _tasks(source, tiles, product, output_type), write,
+                            progress if progress is not None else phase("tiles"))
                 if not totals["valid"]:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
                 if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes
