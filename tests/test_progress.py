@@ -197,3 +197,54 @@ def test_modes():
         resolve_mode("bars", False)
     assert set(PHASES) >= {"reading", "histogram", "ilm", "shading", "writing", "verifying", "overviews"}
     assert progress_lines("x", clock=lambda: 0.0) is not None
+
+
+def test_a_slow_warm_up_that_compiles_nothing_says_nothing(monkeypatch, capsys):
+    """The note is numba compiling, not time: a warm-up that takes seconds loading says nothing."""
+    import time
+
+    from ilmshade.cli import pipeline
+
+    monkeypatch.setattr(pipeline, "_said_compiling", False)
+    with pipeline.warming_up(lambda: time.sleep(1.0)):
+        pass
+    assert capsys.readouterr().err == ""
+
+
+def test_a_warm_up_that_compiles_says_so_once(monkeypatch, capsys):
+    import numba
+
+    from ilmshade.cli import pipeline
+    from ilmshade.kernels import jit
+
+    monkeypatch.setattr(pipeline, "_said_compiling", False)
+    before = jit.compiles_started()
+
+    def compiles():
+        @numba.njit(cache=False)
+        def fresh(x):  # a new function: nothing cached, numba compiles it
+            return x + 1
+
+        fresh(1)
+
+    with pipeline.warming_up(compiles):
+        pass
+    with pipeline.warming_up(compiles):  # a second time in the process: not again
+        pass
+    assert jit.compiles_started() >= before + 2
+    assert capsys.readouterr().err.splitlines() == [pipeline.COMPILING_NOTE]
+
+
+def test_quiet_warm_up_says_nothing(monkeypatch, capsys):
+    import numba
+
+    from ilmshade.cli import pipeline
+
+    monkeypatch.setattr(pipeline, "_said_compiling", False)
+
+    def compiles():
+        numba.njit(cache=False)(lambda x: x * 2)(3)
+
+    with pipeline.warming_up(compiles, quiet=True):
+        pass
+    assert capsys.readouterr().err == ""
