@@ -5,7 +5,8 @@ installs it with :func:`ilmshade.progress.reporting_to`), in the mode of
 ``--progress``:
 
 - ``auto`` (the default): a bar per phase on a terminal once the run has
-  taken :data:`BAR_AFTER_S`; where stderr is not a terminal, ``Progress: Writing 40% (2 of 5)`` lines once the run has taken
+  taken :data:`BAR_AFTER_S`; where stderr is not a terminal,
+  ``Progress: Writing 40% (2 of 5)`` lines once the run has taken
   :data:`LOG_EVERY_S`, at every tenth of a phase done or every
   :data:`LOG_EVERY_S`, and at each phase's end; nothing with ``-q``.
 - ``json``: one JSON object a line on stderr, ``{"phase": "ilm", "done": 40,

@@ -614,10 +614,16 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data = byte_to_intensity(arr) if encoded else arr.astype(np.float32, copy=False)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "float32", math.nan
+        # One way of marking nodata per output (docs/cli.md, Nodata): an alpha band where there is
+        # one, a mask for JPEG (whose lossy values cannot hold a nodata value), else NoData.
+        mask = None
+        if gdal == "JPEG" and dtype == "uint8" and not alpha:
+            valid = _alpha(np.dstack(bands[:3]) if rgb else bands[0])
+            mask, nodata = (valid if not valid.all() else None), None
         with atomic_output(out, overwrite=overwrite) as tmp:
             if gdal is None:
-                geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
-                              rgb=rgb, options=options, final_name=name, alpha=alpha,
+                geotiff.write(tmp, bands, dtype=dtype, nodata=None if alpha else nodata, transform=transform,
+                              crs=crs, rgb=rgb, options=options, final_name=name, alpha=alpha,
                               overviews=overviews)
             else:
                 from . import formats
@@ -625,7 +631,7 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
                 colors = ["red", "green", "blue"] if rgb else ["gray"]
                 formats.write(tmp, bands, dtype=dtype, nodata=None if alpha else nodata,
                               transform=transform, crs=crs, colorinterp=colors + ["alpha"] * alpha,
-                              driver=gdal, options=options, final_name=name)
+                              driver=gdal, options=options, final_name=name, mask=mask)
                 if world_file:
                     _world_file(tmp, gdal, transform, crs, aux=False)
     elif fmt == "PNG":

@@ -133,8 +133,11 @@ def write_crs_aux(image, crs) -> None:
     Path(str(image) + ".aux.xml").write_text(crs_aux_xml(crs), encoding="utf-8")
 
 
-def _memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp):
-    """An in-memory GeoTIFF of ``bands`` (2-D arrays), for CreateCopy: its /vsimem path."""
+def _memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp, mask=None):
+    """An in-memory GeoTIFF of ``bands`` (2-D arrays), for CreateCopy: its /vsimem path.
+
+    ``mask``: a Byte array, 0 where nodata: the dataset's mask, which drivers such as JPEG copy.
+    """
     rows, cols = bands[0].shape
     mem = f"/vsimem/ilmshade-out-{os.getpid()}-{threading.get_ident()}-{next(_COUNTER)}.tif"
     with warnings.catch_warnings():
@@ -145,6 +148,8 @@ def _memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp):
                 dst.write(data, i)
             if colorinterp:
                 dst.colorinterp = [_COLOR[name] for name in colorinterp]
+            if mask is not None:
+                dst.write_mask(mask)
     return mem
 
 
@@ -234,18 +239,19 @@ def check_driver(driver: str, *, dtype: str, count: int, options=None, suffix: s
 
 
 def write(path, bands, *, dtype, nodata, transform=None, crs=None, colorinterp=None, driver,
-          options=None, final_name=None) -> None:
+          options=None, final_name=None, mask=None) -> None:
     """Write 2-D arrays as the bands of a file of GDAL's ``driver`` at ``path``, then read it back.
 
     ``colorinterp``: a name per band (``"gray"``, ``"red"``, ``"green"``,
     ``"blue"``, ``"alpha"``). ``path`` (the temporary file of
     :func:`~ilmshade.io.atomic.atomic_output`) is replaced; the driver's side
     files (ENVI's ``.hdr``, GDAL's ``.aux.xml``) are written beside it and
-    travel with it.
+    travel with it. ``mask`` (Byte, 0 where nodata): the dataset mask GDAL
+    copies into drivers that keep one (JPEG's internal mask).
     """
     name = final_name or str(path)
     mem = _memory_copy(bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
-                       colorinterp=colorinterp)
+                       colorinterp=colorinterp, mask=mask)
     try:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(path)  # some drivers (GPKG, netCDF) will not create over an existing file
