@@ -248,3 +248,26 @@ def test_quiet_warm_up_says_nothing(monkeypatch, capsys):
     with pipeline.warming_up(compiles, quiet=True):
         pass
     assert capsys.readouterr().err == ""
+
+
+def test_a_long_step_shows_its_phase_before_it_ends(monkeypatch, capsys):
+    """A phase counted in one step (a read, the shading) shows at 0% once the run has taken the threshold."""
+    import threading
+
+    from ilmshade.cli import pipeline
+    from ilmshade.progress import reporting_to
+
+    monkeypatch.setenv("ILMSHADE_PROGRESS_AFTER_S", "0.2")
+    shown = threading.Event()
+    run_progress = RunProgress("lines")
+    seen = []
+    with reporting_to(run_progress), pipeline.steps("reading"):
+        # The block waits for the 0% line (at most 60 s, never in a passing run).
+        for _ in range(600):
+            seen = capsys.readouterr().err.splitlines()
+            if seen:
+                shown.set()
+                break
+            threading.Event().wait(0.1)
+    assert shown.is_set() and seen == ["Progress: Reading 0% (0 of 1)"]
+    assert capsys.readouterr().err.splitlines() == ["Progress: Reading 100% (1 of 1)"]

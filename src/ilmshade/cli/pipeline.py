@@ -240,15 +240,34 @@ def warm_up_cells():
 
 @contextlib.contextmanager
 def steps(name: str):
-    """Report the block as phase ``name`` of one step: its start and its end (work with no finer count)."""
+    """Report the block as phase ``name`` of one step: its start and its end (work with no finer count).
+
+    A bar or ``Progress:`` line waits until the run has taken a while
+    (:mod:`.progress`); a block still running then shows its phase at 0%
+    from a timer, so a long read or shading is not silent until it ends.
+    """
+    import threading
+
     from ..progress import phase
 
+    run = reporter()
     tick = phase(name)
-    if tick is not None:
-        tick(0, 1)
-    yield
-    if tick is not None:
-        tick(1, 1)
+    if tick is None:
+        yield
+        return
+    tick(0, 1)
+    wait = run.seconds_until_shown() if isinstance(run, RunProgress) else None
+    timer = threading.Timer(wait + 0.01, tick, (0, 1)) if wait else None
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        yield
+    finally:
+        if timer is not None:
+            timer.cancel()
+            timer.join()
+    tick(1, 1)
 
 
 def say(quiet: bool, message: str) -> None:

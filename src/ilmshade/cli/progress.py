@@ -175,6 +175,13 @@ class RunProgress:
 
         return update
 
+    def seconds_until_shown(self) -> float | None:
+        """How long until bars or lines start showing (0: they do now); None where time plays no part."""
+        if self.mode not in ("bar", "lines"):
+            return None
+        after = lines_after_s(BAR_AFTER_S if self.mode == "bar" else LOG_EVERY_S)
+        return max(0.0, after - (self.clock() - self.started))
+
     def finish(self) -> None:
         """End the phase shown (a bar gets its last line)."""
         if self._bar is not None:
