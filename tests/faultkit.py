@@ -38,8 +38,9 @@ def snapshot(folder: Path) -> dict[str, str]:
     return out
 
 
-#: Lines a run may write to stderr besides its error: progress in a log, and the first run's note.
-INFORMATIONAL = ("Progress: ", "Note: compiling the kernels")
+#: Lines a run may write to stderr besides its error: progress in a log or as JSON (--progress
+#: json), and the first run's note.
+INFORMATIONAL = ("Progress: ", '{"phase": ', "Note: compiling the kernels")
 
 
 def error_lines(stderr: str) -> list[str]:

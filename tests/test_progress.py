@@ -271,3 +271,29 @@ def test_a_long_step_shows_its_phase_before_it_ends(monkeypatch, capsys):
             threading.Event().wait(0.1)
     assert shown.is_set() and seen == ["Progress: Reading 0% (0 of 1)"]
     assert capsys.readouterr().err.splitlines() == ["Progress: Reading 100% (1 of 1)"]
+
+
+@pytest.mark.parametrize("problem", ["missing", "bad-option", "clobber"])
+def test_a_failing_run_with_progress_json_still_says_one_plain_error(dem, tmp_path, problem):
+    from faultkit import assert_clean_failure, snapshot
+
+    out = tmp_path / "out.tif"
+    args = {"missing": ["shade", tmp_path / "nope.tif", out],
+            "bad-option": ["shade", dem, out, "--co", "COMPRESS=NOPE"],
+            "clobber": ["shade", dem, dem.with_name("dem.tif")]}[problem]
+    before = snapshot(tmp_path)
+    result = CliRunner().invoke(main, [str(a) for a in args] + ["--progress", "json"])
+    line = assert_clean_failure(result.exit_code, result.stderr, tmp_path, before)
+    assert not line.startswith("{")
+
+
+def test_render_reports_reading_and_the_ilm(dem, tmp_path):
+    from test_render_cli import require
+
+    require("egl")  # skipped without EGL, failed under CI
+    result = CliRunner().invoke(main, ["render", str(dem), str(tmp_path / "r.png"), "--size", "64", "48",
+                                       "--progress", "json"])
+    assert result.exit_code == 0, result.output
+    phases = json_phases(result.stderr)
+    assert_each_phase_ends(phases)
+    assert {"reading", "ilm"} <= set(phases)

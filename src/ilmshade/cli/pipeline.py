@@ -280,11 +280,12 @@ def say(quiet: bool, message: str) -> None:
 
 
 def read_input(path: Path, *, band, height_range, cellsize, scale):
-    """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`)."""
+    """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`), as phase ``reading``."""
     from ..io import read_heightmap
 
-    return read_heightmap(path, band=band, height_range=height_range,
-                          cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    with steps("reading"):
+        return read_heightmap(path, band=band, height_range=height_range,
+                              cellsize=tuple(cellsize) if cellsize else None, scale=scale)
 
 
 def check_ilm_parameters(ilm_params) -> None:
@@ -437,9 +438,7 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
                                  band=band, height_range=height_range, cellsize=cellsize, scale=scale,
                                  quiet=quiet)
     def read():
-        with steps("reading"):
-            return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize,
-                              scale=scale)
+        return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
 
     hm = read() if plan is None and shape is None else None  # its shape is known only once read
     shape = hm.shape if hm is not None else shape
