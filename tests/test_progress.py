@@ -105,7 +105,9 @@ def test_a_cog_reports_its_copy(dem, tmp_path):
 
 @pytest.mark.parametrize("command, phases", [
     (["hillshade"], ["reading", "shading", "writing", "verifying"]),
-    (["ilm"], ["reading", "ilm", "histogram", "writing", "verifying"]),
+    (["ilm"], ["reading", "ilm", "writing", "verifying"]),
+    (["ilm", "--contrast", "auto"], ["reading", "ilm", "histogram", "writing", "verifying"]),
+    (["shade", "--contrast", "none"], ["reading", "ilm", "shading", "writing", "verifying"]),
     (["svf"], ["reading", "horizons", "writing", "verifying"]),
     (["openness"], ["reading", "horizons", "writing", "verifying"]),
     (["hillshade", "--chunks", 48], ["tiles", "verifying"]),

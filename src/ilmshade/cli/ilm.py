@@ -100,7 +100,7 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
         return
     with progress_bar("ilm", quiet) as progress:
         result = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-    with steps("histogram"):
+    with steps("histogram", contrast == "auto"):  # the percentiles of the ILM's darkening
         stretched = resolve_contrast(contrast, result)
     if stretched is not None:
         result = 1.0 - stretch(result, *stretched)

@@ -239,8 +239,10 @@ def warm_up_cells():
 
 
 @contextlib.contextmanager
-def steps(name: str):
+def steps(name: str, active: bool = True):
     """Report the block as phase ``name`` of one step: its start and its end (work with no finer count).
+
+    ``active`` False: the block is no such phase this time (nothing reported).
 
     A bar or ``Progress:`` line waits until the run has taken a while
     (:mod:`.progress`); a block still running then shows its phase at 0%
@@ -251,7 +253,7 @@ def steps(name: str):
     from ..progress import phase
 
     run = reporter()
-    tick = phase(name)
+    tick = phase(name) if active else None
     if tick is None:
         yield
         return

@@ -113,7 +113,7 @@ def shade(input, output, azimuth, altitude, shading, ilm_params, strength, contr
         return
     with progress_bar("ilm", quiet) as progress:
         ilm = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-    with steps("histogram"):
+    with steps("histogram", contrast == "auto"):  # the percentiles of the ILM's darkening
         stretch = resolve_contrast(contrast, ilm)  # "auto": the two numbers, reported below
     with steps("shading"):
         if ramp is None:
