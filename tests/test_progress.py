@@ -17,6 +17,8 @@ import pytest
 import rasterio
 from affine import Affine
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ilmshade.cli import main
 from ilmshade.cli.progress import PHASES, RunProgress, json_lines, progress_lines, resolve_mode
@@ -299,3 +301,20 @@ def test_render_reports_reading_and_the_ilm(dem, tmp_path):
     phases = json_phases(result.stderr)
     assert_each_phase_ends(phases)
     assert {"reading", "ilm"} <= set(phases)
+
+
+@given(total=st.integers(1, 10_000), data=st.data())
+@settings(max_examples=60, deadline=None)
+def test_json_lines_for_any_counts_reach_the_end_once_in_at_most_102_lines(total, data):
+    import contextlib
+    import io
+
+    dones = sorted(data.draw(st.lists(st.integers(0, total), max_size=300))) + [total]
+    buffer = io.StringIO()
+    with contextlib.redirect_stderr(buffer):
+        update = json_lines("tiles")
+        for done in dones:
+            update(done, total)
+    objs = [json.loads(line) for line in buffer.getvalue().splitlines()]
+    assert_each_phase_ends({"tiles": objs})
+    assert len(objs) <= 102  # each whole percent once, and the end
