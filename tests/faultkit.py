@@ -95,10 +95,15 @@ def cli_command(*args) -> list[str]:
     return [*head, *map(str, args)]
 
 
+#: The environment of every run here: these tests compare stderr line for line, and a run slowed by
+#: a fault (or a busy machine) would otherwise add ``Progress:`` lines after 5 s (docs/cli.md).
+RUN_ENV = {"ILMSHADE_PROGRESS_AFTER_S": "3600"}
+
+
 def run_cli(*args, cwd=None, env=None, fsize: int | None = None, timeout: float = 240,
             stdin=subprocess.DEVNULL) -> subprocess.CompletedProcess:
     """Run ``ilmshade ARGS`` as a process; ``fsize`` caps the size of any file it writes (bytes)."""
-    full_env = dict(os.environ)
+    full_env = {**os.environ, **RUN_ENV}
     if env:
         full_env.update(env)
     return subprocess.run(cli_command(*args), cwd=cwd, env=full_env, capture_output=True, text=True,
@@ -107,7 +112,7 @@ def run_cli(*args, cwd=None, env=None, fsize: int | None = None, timeout: float 
 
 def start_cli(*args, cwd=None, env=None) -> subprocess.Popen:
     """Start ``ilmshade ARGS`` as a process (to signal it), its own process group leader."""
-    full_env = dict(os.environ)
+    full_env = {**os.environ, **RUN_ENV}
     if env:
         full_env.update(env)
     return subprocess.Popen(cli_command(*args), cwd=cwd, env=full_env, stdout=subprocess.PIPE,

@@ -91,6 +91,7 @@ def reports_errors(fn):
 
         def show(message, category, filename, lineno, file=None, line=None):
             if not quiet:
+                run.finish()  # on a line of its own, not after a bar
                 click.echo(f"Warning: {message}", err=True)
 
         already = len(_published())
@@ -217,6 +218,9 @@ def warming_up(work, quiet: bool = False, scale: float = 1.0):
         while not quiet and not _said_compiling and thread.is_alive():
             if _compiles_started() > before:
                 _said_compiling = True
+                run = reporter()
+                if isinstance(run, RunProgress):
+                    run.finish()  # on a line of its own, not after the reading's bar
                 click.echo(COMPILING_NOTE, err=True)
                 break
             thread.join(timeout=0.05)
