@@ -310,14 +310,15 @@ def _scale_ranges(contrast, count: int):
 
 
 def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, contrast="auto",
-                 backend: str = "numba") -> tuple[np.ndarray, list[tuple[float, float] | None] | None]:
+                 backend: str = "numba", progress=None) -> tuple[np.ndarray, list[tuple[float, float] | None] | None]:
     """The level map of a look with scale weights, ``1 − Σ_k w_k · d_k``, and each scale's stretch.
 
     ``d_k`` is the darkening ``1 − ILM_k`` of scale ``k`` alone (the ILM with
     ``levels = L_k``), stretched over its own range: ``contrast`` ``"auto"``
     (each scale's percentiles, :func:`ilmshade.contrast.auto_range`), one
     ``(low, high)`` for every scale, one per scale, or ``"none"``. Heights
-    already carry the z-factor.
+    already carry the z-factor. ``progress(done, total)``, if given, is
+    called after each scale.
 
     Returns
     -------
@@ -344,6 +345,8 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
         ranges.append(chosen)
         part *= np.float32(weight)
         darkening += part
+        if progress is not None:
+            progress(index + 1, len(scales))
     darkening = np.float32(1.0) - darkening
     return darkening, (None if stretches == "none" else ranges)
 

@@ -30,6 +30,7 @@ from .pipeline import (
     progress_bar,
     reports_errors,
     say,
+    steps,
     stream,
 )
 
@@ -136,21 +137,25 @@ def shade(input, output, azimuth, altitude, shading, look, color, color_range, b
         return
     if look.scale_weights is not None:
         heights, dy, dx = as_grid(hm, None, z_factor)
-        level, ranges = lighting.scaled_level(heights, dy, dx, ilm_params, look.scale_weights, look.contrast)
+        with progress_bar("ilm", quiet) as progress:  # one ILM a scale, each stretched apart
+            level, ranges = lighting.scaled_level(heights, dy, dx, ilm_params, look.scale_weights, look.contrast,
+                                                  progress=progress)
         del heights
         stretch = None
     else:
-        with progress_bar("ILM", quiet) as progress:
+        with progress_bar("ilm", quiet) as progress:
             level = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-        ranges = stretch = resolve_contrast(look.contrast, level)  # "auto": the two numbers, reported below
+        with steps("histogram", look.contrast == "auto"):  # the percentiles of the ILM's darkening
+            ranges = stretch = resolve_contrast(look.contrast, level)  # "auto": the two numbers, reported below
     shading_args = dict(z_factor=z_factor, strength=look.strength, contrast=stretch or "none", ilm=level,
                         ambient=look.ambient, lit_darkening=look.lit_darkening, **shading)
-    if ramp is None:
-        result = lighting.shade(hm, azimuth, altitude, **shading_args)
-        kind = "intensity"
-    else:
-        result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, **shading_args)
-        kind = "rgb"
+    with steps("shading"):
+        if ramp is None:
+            result = lighting.shade(hm, azimuth, altitude, **shading_args)
+            kind = "intensity"
+        else:
+            result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, **shading_args)
+            kind = "rgb"
     del level
     write_raster(output, result, like=hm, kind=kind, output_type=output_type,
                  overwrite=overwrite, creation_options=creation_options, driver=driver, alpha=alpha,

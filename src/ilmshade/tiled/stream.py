@@ -26,6 +26,7 @@ from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff
 from ..io.atomic import atomic_output
 from ..io.source import RasterSource
+from ..progress import phase
 from .product import WindowProduct, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once
 
@@ -281,6 +282,11 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     scheduler, threads
         Where the tiles run (see :func:`open_runner`).
     progress : callable(done_tiles, total_tiles), optional
+        The tiles' pass. Without it, every pass is reported to the reporter
+        in force (:mod:`ilmshade.progress`): ``"statistics"`` (the height
+        range, for a ramp), ``"histogram"`` (the contrast's first pass),
+        ``"tiles"``, then the writer's ``"overviews"``, ``"cog"`` and
+        ``"verifying"``.
     overviews : bool
         Add averaged overviews (``--overviews``; a COG has them anyway).
 
@@ -319,7 +325,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
 
     with runner_for(None, scheduler, threads) as runner:
         if product.needs_height_range:
-            _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner)
+            _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
+                                             progress=phase("statistics"))
             if not math.isnan(low):
                 product = product.with_height_range(low, high)
         if product.needs_contrast_range:
@@ -327,14 +334,20 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             # histograms add up to the whole raster's, so the stretch is the one the whole raster in
             # memory gets.
             ranges = []
-            for first in product.contrast_passes:
+            passes = product.contrast_passes
+            tick = phase("histogram")  # one phase over every pass
+            for index, first in enumerate(passes):
                 counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
 
                 def count(result: _TileResult, counts=counts):
                     assert result.data is not None  # histogram tiles carry their counts
                     counts[:] += result.data
 
-                run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram"), count)
+                def report(done: int, total: int, index=index):
+                    if tick is not None:
+                        tick(index * total + done, len(passes) * total)
+
+                run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram"), count, report)
                 ranges.append(range_from_histogram(counts))
             product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
         with atomic_output(out, overwrite=overwrite) as tmp:
@@ -356,7 +369,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                             totals["low"] = min(totals["low"], result.low)
                             totals["high"] = max(totals["high"], result.high)
 
-                    run_all(runner, _run_tile, _tasks(source, tiles, product, output_type), write, progress)
+                    run_all(runner, _run_tile, _tasks(source, tiles, product, output_type), write,
+                            progress if progress is not None else phase("tiles"))
                 if not totals["valid"]:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
                 if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes
