@@ -484,6 +484,54 @@ def _world_file(image: Path, driver: str, transform, crs, *, aux: bool) -> None:
         write_crs_aux(image, crs)
 
 
+def _proj_database_error() -> str | None:
+    """Why PROJ cannot read its database (proj.db), or None where it can (asked once per process)."""
+    global _PROJ_ERROR
+    if _PROJ_ERROR is None:
+        import rasterio
+        from rasterio.crs import CRS
+        from rasterio.errors import CRSError
+
+        try:
+            with rasterio.Env():  # GDAL's messages to logging, not printed
+                CRS.from_epsg(4326)
+            _PROJ_ERROR = ""
+        except CRSError as err:
+            detail = " ".join(str(err).split())
+            _PROJ_ERROR = detail.split("PROJ: ", 1)[-1].split(": ", 1)[-1] if "PROJ: " in detail else detail
+    return _PROJ_ERROR or None
+
+
+_PROJ_ERROR: str | None = None
+
+
+def output_crs(crs, name: str):
+    """``crs``, the input's CRS, to be written to ``name``; a warning where PROJ could not resolve it.
+
+    Where PROJ cannot read its database (``PROJ_DATA`` or ``PROJ_LIB``
+    pointing at another PROJ installation's, as QGIS sets them), GDAL reads a
+    GeoTIFF's EPSG code as a bare local CRS: a name and a unit, no projection.
+    Written as it is, the output would lose its georeference without a word;
+    this says so on stderr (a ``UserWarning``: one ``Warning:`` line).
+    """
+    if crs is None:
+        return crs
+    import rasterio
+
+    with rasterio.Env():  # GDAL's messages to logging, not printed
+        if crs.to_epsg() is not None:
+            return crs
+        error = _proj_database_error()
+        if error is None:
+            return crs
+        what = crs.to_wkt().split("[", 1)[-1].split(",", 1)[0]
+    given = [f"{var}={os.environ[var]}" for var in ("PROJ_DATA", "PROJ_LIB") if var in os.environ]
+    fix = f"unset {' and '.join(given)}" if given else "check the PROJ installation"
+    warnings.warn(f"{name}: CRS {what} written without its definition or EPSG code: PROJ cannot read its "
+                  f"database ({error}); {fix}", UserWarning, stacklevel=2)
+    return crs
+
+
 def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, like: Heightmap | None = None,
                  kind: str = "intensity", output_type: str = "byte", overwrite: bool = False,
                  creation_options: Mapping[str, object] | None = None, driver: str | None = None,
@@ -590,7 +638,7 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
         arr = np.ascontiguousarray(flip_grid(arr, like.flipped))
 
     transform = like.file_transform if like is not None else None
-    crs = like.crs if like is not None else None
+    crs = output_crs(like.crs, name) if like is not None else None
     gdal = _gdal_driver(fmt, creation_options)
     if fmt == "GeoTIFF" or gdal is not None:
         from . import geotiff

@@ -22,7 +22,7 @@ import numpy as np
 from ..contrast import HISTOGRAM_BINS, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
-from ..io import check_output_path, geotiff
+from ..io import check_output_path, geotiff, output_crs
 from ..io.atomic import atomic_output
 from ..io.source import RasterSource
 from .product import WindowProduct, kernel_guard
@@ -336,7 +336,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             try:
                 with geotiff.open_for_windows(target, rows=rows, cols=cols, count=product.bands,
                                               dtype=dtype, nodata=nodata, transform=source.file_transform,
-                                              crs=source.crs, rgb=product.bands == 3,
+                                              crs=output_crs(source.crs, str(out)), rgb=product.bands == 3,
                                               options=user_options if not cog else None, block=block,
                                               final_name=str(out)) as dst:
                     def write(result: _TileResult):
