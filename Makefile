@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench clean qgis-plugin
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,6 +29,11 @@ lint: $(STAMP)
 # (installed with the test dependencies) and gdaldem (gdal-bin).
 bench: $(STAMP)
 	$(VENV)/bin/ilmshade bench --output docs/benchmarks.md --plot docs/images/scaling.png --overwrite
+
+# The QGIS plugin (qgis/ilmshade_qgis) as dist/ilmshade_qgis-VERSION.zip, for "Install from ZIP".
+DIST ?= dist
+qgis-plugin:
+	$(PYTHON) qgis/package.py $(DIST)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
