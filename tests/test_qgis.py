@@ -105,6 +105,27 @@ def test_progress_is_read_from_json_lines_and_from_progress_lines():
         assert runner.parse_progress(other) is None
 
 
+def test_a_run_reports_progress_and_messages_and_cancelling_it_sends_sigterm(tmp_path):
+    command = tmp_path / "ilmshade"
+    command.write_text(textwrap.dedent("""\
+        #!/bin/sh
+        trap 'echo "Terminated: no output was written." >&2; exit 143' TERM
+        echo '{"phase": "reading", "done": 1, "total": 1}' >&2
+        echo 'Note: a note' >&2
+        echo '{"phase": "ilm", "done": 250, "total": 500}' >&2
+        i=0; while [ $i -lt 600 ]; do sleep 0.1; i=$((i + 1)); done
+        echo 'finished without being stopped' >&2
+        """))
+    command.chmod(0o755)
+    seen = []
+    outcome = runner.run_command([str(command)], environ=os.environ, on_progress=seen.append,
+                                 is_cancelled=lambda: len(seen) == 2, grace_s=30)
+    assert seen == [runner.Progress("reading", 1, 1), runner.Progress("ilm", 250, 500)]
+    assert seen[1].percent == 50.0
+    assert outcome.cancelled and outcome.returncode == 143
+    assert outcome.messages == ["Note: a note", "Terminated: no output was written."]
+
+
 def _click_commands():
     from ilmshade.cli import main
 
@@ -345,8 +366,23 @@ def run(name, feedback, **parameters):
 ProcessingConfig.setSettingValue(runner.SETTING, real)
 out = folder / "setting" / "out.tif"
 out.parent.mkdir()
-results, ok = run("ilmshade:hillshade", QgsProcessingFeedback(), INPUT=dem, OUTPUT=str(out))
+
+
+class Recording(QgsProcessingFeedback):
+    def __init__(self):
+        super().__init__()
+        self.texts, self.values = [], []
+        self.progressChanged.connect(self.values.append)
+
+    def setProgressText(self, text):
+        self.texts.append(text)
+        super().setProgressText(text)
+
+
+recording = Recording()
+results, ok = run("ilmshade:shade", recording, INPUT=dem, OUTPUT=str(out))
 report["setting"] = {"ok": ok, "written": out.exists(), "results": {k: str(v) for k, v in results.items()}}
+report["progress"] = {"texts": sorted(set(recording.texts)), "last": recording.values[-1:]}
 
 # Cancelled once the command is writing its (temporary) output.
 cancelled = folder / "cancelled"
@@ -388,6 +424,9 @@ def test_from_pyqgis_the_setting_wins_and_a_cancelled_run_leaves_nothing_behind(
     report = json.loads(lines[-1][len("REPORT "):])
     assert report["listed"] == sorted(f"ilmshade:{name}" for name in specs.COMMANDS)
     assert report["setting"]["ok"] and report["setting"]["written"], report
+    # The command's progress (--progress json), phase by phase, drives QGIS's.
+    assert {"reading", "ilm", "shading", "writing"} <= set(report["progress"]["texts"]), report
+    assert report["progress"]["last"] == [100.0], report
     cancel = report["cancel"]
     assert cancel["seen"]["while_running"], cancel  # the command had started writing when cancelled
     assert cancel["left"] == [], cancel

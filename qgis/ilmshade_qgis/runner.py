@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import queue
 import re
 import shutil
 import signal
@@ -31,6 +32,10 @@ DROPPED_VARIABLES = ("PYTHONHOME", "PYTHONPATH", "GDAL_DATA", "GDAL_DRIVER_PATH"
 
 #: Seconds a stopped command is given to remove its temporary output before it is killed.
 STOP_GRACE_S = 30.0
+
+
+#: Seconds the output is still read after the command has exited.
+READERS_AFTER_EXIT_S = 5.0
 
 
 class CommandError(Exception):
@@ -151,7 +156,7 @@ def run_command(arguments: list[str], *, environ: Mapping[str, str],
     """Run ``arguments`` (the executable first) and wait, reporting its stderr as it comes.
 
     Progress lines go to ``on_progress``; other stderr lines to
-    ``on_message`` (and into the outcome). While it runs ``is_cancelled`` is
+    ``on_message`` (and into the outcome); both are called in this thread. While it runs ``is_cancelled`` is
     asked every ``poll_s`` seconds: once true the command gets SIGTERM, on
     which it removes its temporary output and exits; it is killed if it has
     not within ``grace_s``. Raises :class:`CommandError` if it cannot start.
@@ -164,19 +169,28 @@ def run_command(arguments: list[str], *, environ: Mapping[str, str],
         raise CommandError(missing_message(f"{arguments[0]!r} cannot be run ({err.strerror or err})")) from None
     messages: list[str] = []
     stdout: list[str] = []
+    lines: queue.Queue = queue.Queue()
 
     def read_stderr() -> None:
         for line in process.stderr:  # type: ignore[union-attr]
-            line = line.rstrip("\r\n")
+            lines.put(line.rstrip("\r\n"))
+
+    def read_stdout() -> None:
+        stdout.extend(process.stdout)  # type: ignore[arg-type]
+
+    def report() -> None:
+        # In the caller's thread (QGIS's feedback is the algorithm's, not the readers').
+        while True:
+            try:
+                line = lines.get_nowait()
+            except queue.Empty:
+                return
             progress = parse_progress(line)
             if progress is not None:
                 on_progress(progress)
             elif line:
                 messages.append(line)
                 on_message(line)
-
-    def read_stdout() -> None:
-        stdout.extend(process.stdout)  # type: ignore[arg-type]
 
     readers = [threading.Thread(target=read_stderr, daemon=True), threading.Thread(target=read_stdout, daemon=True)]
     for reader in readers:
@@ -188,12 +202,14 @@ def run_command(arguments: list[str], *, environ: Mapping[str, str],
             break
         except subprocess.TimeoutExpired:
             pass
+        report()
         if not cancelled and is_cancelled():
             cancelled = True
             stop(process, grace_s)
             break
-    for reader in readers:
-        reader.join()
+    for reader in readers:  # a process the command started may hold the pipes open: not waited for
+        reader.join(timeout=READERS_AFTER_EXIT_S)
+    report()
     for pipe in (process.stdout, process.stderr):
         if pipe is not None:
             pipe.close()
@@ -216,8 +232,12 @@ def stop(process: subprocess.Popen, grace_s: float = STOP_GRACE_S) -> None:
 
 
 def progress_arguments() -> list[str]:
-    """The options asking the command for its progress as lines this module reads (:func:`parse_progress`)."""
-    return []
+    """The options asking the command for its progress as lines this module reads (:func:`parse_progress`).
+
+    ``--progress json``: one ``{"phase", "done", "total"}`` object a line on
+    stderr for every long phase, in memory and streamed.
+    """
+    return ["--progress", "json"]
 
 
 def creation_option_arguments(text: str) -> list[str]:
