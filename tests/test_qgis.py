@@ -25,7 +25,7 @@ import pytest
 import rasterio
 
 from conftest import require
-from faultkit import temp_files
+from faultkit import snapshot, temp_files
 
 REPO = Path(__file__).resolve().parent.parent
 PLUGINS = REPO / "qgis"
@@ -311,11 +311,19 @@ def two_bands(tmp_path_factory):
     return path
 
 
-def _assert_failed_with(result, message, folder):
+def _old_output(folder: Path) -> tuple[Path, dict]:
+    """``folder/out.tif`` holding an old output, and the folder's files as they are."""
+    folder.mkdir(exist_ok=True)
+    out = folder / "out.tif"
+    out.write_bytes(b"the old output, which must survive")
+    return out, snapshot(folder)
+
+
+def _assert_failed_with(result, message, folder, before):
     output = result.stdout + result.stderr
     assert result.returncode != 0, output
     assert message in output, output
-    assert not (folder / "out.tif").exists() and not temp_files(folder)
+    assert snapshot(folder) == before and not temp_files(folder)  # the old output as it was
 
 
 @pytest.mark.parametrize("case", ["bad input", "bad option value"])
@@ -326,17 +334,16 @@ def test_a_bad_input_or_option_fails_with_the_commands_message_and_writes_nothin
     direct = _command("shade", source, tmp_path / "direct.tif", *option)
     errors = [line for line in direct.stderr.splitlines() if line.startswith("Error:")]
     assert direct.returncode != 0 and len(errors) == 1
-    folder = tmp_path / "out"
-    folder.mkdir()
-    result = _run(qgis, "shade", INPUT=source, OUTPUT=folder / "out.tif", **parameters)
-    _assert_failed_with(result, errors[0][len("Error: "):], folder)
+    out, before = _old_output(tmp_path / "out")
+    result = _run(qgis, "shade", INPUT=source, OUTPUT=out, **parameters)
+    _assert_failed_with(result, errors[0][len("Error: "):], out.parent, before)
 
 
 def test_a_missing_command_fails_naming_the_setting_and_writes_nothing(qgis, two_bands, tmp_path):
-    result = _qgis_process(qgis, "run", "ilmshade:hillshade", "--", f"INPUT={two_bands}",
-                           f"OUTPUT={tmp_path / 'out.tif'}",
+    out, before = _old_output(tmp_path / "out")
+    result = _qgis_process(qgis, "run", "ilmshade:hillshade", "--", f"INPUT={two_bands}", f"OUTPUT={out}",
                            **{runner.ENVIRONMENT_VARIABLE: str(tmp_path / "nowhere" / "ilmshade")})
-    _assert_failed_with(result, runner.SETTING_PLACE, tmp_path)
+    _assert_failed_with(result, runner.SETTING_PLACE, out.parent, before)
 
 
 _PYQGIS = """
@@ -384,6 +391,14 @@ results, ok = run("ilmshade:shade", recording, INPUT=dem, OUTPUT=str(out))
 report["setting"] = {"ok": ok, "written": out.exists(), "results": {k: str(v) for k, v in results.items()}}
 report["progress"] = {"texts": sorted(set(recording.texts)), "last": recording.values[-1:]}
 
+# Run as the dialog runs it (the output opened once it is written): loaded into the project.
+import processing
+from qgis.core import QgsProject
+loaded = folder / "loaded" / "out.tif"
+loaded.parent.mkdir()
+processing.runAndLoadResults("ilmshade:hillshade", {"INPUT": dem, "OUTPUT": str(loaded)})
+report["loaded"] = [layer.source() for layer in QgsProject.instance().mapLayers().values()]
+
 # Cancelled once the command is writing its (temporary) output.
 cancelled = folder / "cancelled"
 cancelled.mkdir()
@@ -427,7 +442,8 @@ def test_from_pyqgis_the_setting_wins_and_a_cancelled_run_leaves_nothing_behind(
     # The command's progress (--progress json), phase by phase, drives QGIS's.
     assert {"reading", "ilm", "shading", "writing"} <= set(report["progress"]["texts"]), report
     assert report["progress"]["last"] == [100.0], report
+    assert report["loaded"] == [str(tmp_path / "loaded" / "out.tif")], report
     cancel = report["cancel"]
     assert cancel["seen"]["while_running"], cancel  # the command had started writing when cancelled
     assert cancel["left"] == [], cancel
-    assert "OUTPUT" not in cancel["results"], cancel
+    assert not cancel["ok"] and "OUTPUT" not in cancel["results"], cancel  # so nothing is loaded

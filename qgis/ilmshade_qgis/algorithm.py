@@ -146,9 +146,8 @@ class IlmshadeAlgorithm(QgsProcessingAlgorithm):
             raise QgsProcessingException(str(err)) from None
         for line in outcome.stdout.splitlines():
             feedback.pushInfo(line)
-        if outcome.cancelled:
-            feedback.pushInfo("Cancelled: the command was stopped and wrote nothing.")
-            return {}
+        if outcome.cancelled:  # an error, so that Processing loads no output and a model stops
+            raise QgsProcessingException("Cancelled: the command was stopped and wrote nothing")
         if outcome.returncode != 0:
             raise QgsProcessingException(runner.failure_message(executable, outcome))
         return {"OUTPUT": output}
