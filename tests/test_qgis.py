@@ -29,7 +29,8 @@ from faultkit import snapshot, temp_files
 
 REPO = Path(__file__).resolve().parent.parent
 PLUGINS = REPO / "qgis"
-LIDAR = Path("/work/shared/data/lidar_1m_nodata.tif")
+#: The shared 1 m lidar DEM, where the test data sits beside the clone (as tests/test_depth_shows.py).
+LIDAR = REPO.parent / "shared" / "data" / "lidar_1m_nodata.tif"
 QGIS_PROCESS = Path("/usr/bin/qgis_process.bin")
 SYSTEM_PYTHON = Path("/usr/bin/python3")
 #: The command the plugin runs in these tests: this environment's.
@@ -255,10 +256,11 @@ def lidar(tmp_path_factory):
     A quarter of the raster, so that the QGIS tests (two runs per check: QGIS's and the command's)
     take a modest time on a shared machine.
     """
-    require(LIDAR.exists(), f"{LIDAR} (the shared lidar DEM) is not there")
     from rasterio.windows import Window
 
     path = tmp_path_factory.mktemp("lidar") / "lidar_ne.tif"
+    if not LIDAR.exists():  # elsewhere: rough terrain with nodata holes on the same grid and CRS
+        return _stand_in(path)
     window = Window(500, 0, 500, 500)
     with rasterio.open(LIDAR) as src:
         profile = src.profile | {"width": 500, "height": 500, "transform": src.window_transform(window)}
@@ -317,6 +319,20 @@ def _old_output(folder: Path) -> tuple[Path, dict]:
     out = folder / "out.tif"
     out.write_bytes(b"the old output, which must survive")
     return out, snapshot(folder)
+
+
+def _stand_in(path: Path) -> Path:
+    """A 500 × 500 stand-in for the lidar window: rough float32 heights, NaN holes, EPSG:3794, 1 m cells."""
+    from rasterio.transform import from_origin
+
+    rng = np.random.default_rng(22)
+    y, x = np.mgrid[0:500, 0:500]
+    z = (300 + 30 * np.sin(x / 40.0) * np.cos(y / 55.0) + rng.normal(0, 0.3, (500, 500))).astype(np.float32)
+    z[rng.integers(0, 500, 107), rng.integers(0, 500, 107)] = np.nan
+    with rasterio.open(path, "w", driver="GTiff", width=500, height=500, count=1, dtype="float32", nodata=np.nan,
+                       crs="EPSG:3794", transform=from_origin(459000, 101000, 1, 1)) as dst:
+        dst.write(z, 1)
+    return path
 
 
 def _assert_failed_with(result, message, folder, before):
