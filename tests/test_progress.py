@@ -17,6 +17,8 @@ import pytest
 import rasterio
 from affine import Affine
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ilmshade.cli import main
 from ilmshade.cli.progress import PHASES, RunProgress, json_lines, progress_lines, resolve_mode
@@ -105,7 +107,9 @@ def test_a_cog_reports_its_copy(dem, tmp_path):
 
 @pytest.mark.parametrize("command, phases", [
     (["hillshade"], ["reading", "shading", "writing", "verifying"]),
-    (["ilm"], ["reading", "ilm", "histogram", "writing", "verifying"]),
+    (["ilm"], ["reading", "ilm", "writing", "verifying"]),
+    (["ilm", "--contrast", "auto"], ["reading", "ilm", "histogram", "writing", "verifying"]),
+    (["shade", "--contrast", "none"], ["reading", "ilm", "shading", "writing", "verifying"]),
     (["svf"], ["reading", "horizons", "writing", "verifying"]),
     (["openness"], ["reading", "horizons", "writing", "verifying"]),
     (["hillshade", "--chunks", 48], ["tiles", "verifying"]),
@@ -271,3 +275,46 @@ def test_a_long_step_shows_its_phase_before_it_ends(monkeypatch, capsys):
             threading.Event().wait(0.1)
     assert shown.is_set() and seen == ["Progress: Reading 0% (0 of 1)"]
     assert capsys.readouterr().err.splitlines() == ["Progress: Reading 100% (1 of 1)"]
+
+
+@pytest.mark.parametrize("problem", ["missing", "bad-option", "clobber"])
+def test_a_failing_run_with_progress_json_still_says_one_plain_error(dem, tmp_path, problem):
+    from faultkit import assert_clean_failure, snapshot
+
+    out = tmp_path / "out.tif"
+    args = {"missing": ["shade", tmp_path / "nope.tif", out],
+            "bad-option": ["shade", dem, out, "--co", "COMPRESS=NOPE"],
+            "clobber": ["shade", dem, dem.with_name("dem.tif")]}[problem]
+    before = snapshot(tmp_path)
+    result = CliRunner().invoke(main, [str(a) for a in args] + ["--progress", "json"])
+    line = assert_clean_failure(result.exit_code, result.stderr, tmp_path, before)
+    assert not line.startswith("{")
+
+
+def test_render_reports_reading_and_the_ilm(dem, tmp_path):
+    from test_render_cli import require
+
+    require("egl")  # skipped without EGL, failed under CI
+    result = CliRunner().invoke(main, ["render", str(dem), str(tmp_path / "r.png"), "--size", "64", "48",
+                                       "--progress", "json"])
+    assert result.exit_code == 0, result.output
+    phases = json_phases(result.stderr)
+    assert_each_phase_ends(phases)
+    assert {"reading", "ilm"} <= set(phases)
+
+
+@given(total=st.integers(1, 10_000), data=st.data())
+@settings(max_examples=60, deadline=None)
+def test_json_lines_for_any_counts_reach_the_end_once_in_at_most_102_lines(total, data):
+    import contextlib
+    import io
+
+    dones = sorted(data.draw(st.lists(st.integers(0, total), max_size=300))) + [total]
+    buffer = io.StringIO()
+    with contextlib.redirect_stderr(buffer):
+        update = json_lines("tiles")
+        for done in dones:
+            update(done, total)
+    objs = [json.loads(line) for line in buffer.getvalue().splitlines()]
+    assert_each_phase_ends({"tiles": objs})
+    assert len(objs) <= 102  # each whole percent once, and the end
