@@ -50,11 +50,12 @@ from urllib.parse import quote
 import numpy as np
 
 from ..render3d.base import BASE_AMBIENT, BASE_GRAY
+from ..render3d.decimate import check_max_vertices, decimate
 from ..render3d.lod import LOD_POINTS
 
 __all__ = ["export_gltf", "terrain_asset", "write_asset", "TerrainAsset", "Primitive", "FORMATS",
            "FULL_RESOLUTION_POINTS", "PAGE_POINTS", "DEFAULT_MAX_VERTICES", "check_export_path",
-           "check_export_size", "check_base_depth", "default_max_vertices", "decimate", "gltf_document",
+           "check_export_size", "check_base_depth", "default_max_vertices", "gltf_document",
            "glb_bytes", "read_glb",
            "srgb_to_linear", "linear_to_srgb", "GLTF_AXES"]
 
@@ -285,122 +286,6 @@ def default_max_vertices(kind: str) -> int:
     :data:`DEFAULT_MAX_VERTICES`, or the format's limit where that is lower.
     """
     return min(DEFAULT_MAX_VERTICES, PAGE_POINTS if kind == "HTML" else FULL_RESOLUTION_POINTS)
-
-
-def _check_max_vertices(value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 3:
-        raise ValueError(f"max_vertices must be a whole number of at least 3; got {value!r}")
-    return int(value)
-
-
-# --------------------------------------------------------------------------------------------
-# Level of detail
-# --------------------------------------------------------------------------------------------
-
-def decimate(mesh, max_vertices: int, tile_size: int | None = None):
-    """The mesh's triangles at the levels of detail that keep at most ``max_vertices`` vertices.
-
-    The renderer's tiles (:func:`ilmshade.render3d.lod.lod_terrain`): each takes
-    the coarsest level whose geometric error is within a tolerance ε, the
-    smallest ε of the tiles' errors for which the vertices used are at most
-    ``max_vertices``; neighbours of different levels meet without cracks
-    (:func:`~ilmshade.render3d.lod.level_indices` with the
-    :func:`~ilmshade.render3d.lod.variant_keys`). Triangles touching nodata
-    are left out, as in the full mesh.
-
-    Parameters
-    ----------
-    mesh : TerrainMesh
-        The full-resolution vertices (its triangles are not used).
-    max_vertices : int
-    tile_size : int, optional
-        Points per tile side (``2^k + 1``); default the renderer's.
-
-    Returns
-    -------
-    indices : ndarray of int64, shape (m, 3)
-        Grid point numbers ``r · cols + c``, counter-clockwise seen from above.
-    tolerance : float
-        ε, in ground units (heights times z_factor).
-    levels : ndarray of int64
-        Each tile's level (−1: no data).
-
-    Raises
-    ------
-    ValueError
-        ``max_vertices`` is fewer than the coarsest levels keep.
-
-    Examples
-    --------
-    >>> from ilmshade.render3d.mesh import terrain_mesh
-    >>> z = np.add.outer(np.arange(257.0), np.arange(257.0)) % 7
-    >>> tris, tol, levels = decimate(terrain_mesh(z, triangles=False), 20000)
-    >>> len(np.unique(tris)) <= 20000, levels.tolist()
-    (True, [1, 1, 1, 1])
-    """
-    from ..render3d.lod import lod_terrain
-
-    max_vertices = _check_max_vertices(max_vertices)
-    rows, cols = mesh.shape
-    if rows < 2 or cols < 2:
-        return np.empty((0, 3), dtype=np.int64), 0.0, np.zeros(0, dtype=np.int64)
-    lod = lod_terrain(mesh, tile_size)
-    valid = mesh.valid.reshape(rows, cols)
-    t = lod.tile_size
-    errors, empty = lod.errors, lod.empty
-
-    def levels_within(tolerance: float) -> np.ndarray:
-        return np.where(empty, -1, (errors <= tolerance).sum(axis=1) - 1).astype(np.int64)
-
-    def most_vertices(levels: np.ndarray) -> int:
-        """The valid grid points the levels' vertices cover: at least the vertices used."""
-        mask = np.zeros((rows, cols), dtype=bool)
-        for tile, level in zip(lod.tiles, levels):
-            if level >= 0:
-                step = 2 ** int(level)
-                r = np.minimum(tile.row + np.arange(0, t, step), rows - 1)
-                c = np.minimum(tile.col + np.arange(0, t, step), cols - 1)
-                mask[np.ix_(r, c)] = True
-        return int(np.count_nonzero(mask & valid))
-
-    candidates = np.unique(errors[~empty]) if (~empty).any() else np.zeros(1)
-    coarsest = most_vertices(levels_within(float(candidates[-1])))
-    if coarsest > max_vertices:
-        raise ValueError(f"max_vertices {max_vertices:,} is fewer than the coarsest level of detail keeps "
-                         f"({coarsest:,} vertices); give at least {coarsest:,}")
-    low, high = 0, len(candidates) - 1  # candidates[high] fits
-    while low < high:
-        middle = (low + high) // 2
-        if most_vertices(levels_within(float(candidates[middle]))) <= max_vertices:
-            high = middle
-        else:
-            low = middle + 1
-    tolerance = float(candidates[high])
-    levels = levels_within(tolerance)
-    return _tile_triangles(lod, levels, valid.reshape(-1)), tolerance, levels
-
-
-def _tile_triangles(lod, levels: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Every drawn tile's triangles at its level, as grid point numbers; none touching nodata."""
-    from ..render3d.lod import level_indices, variant_keys
-
-    rows, cols = lod.shape
-    t = lod.tile_size
-    local_r, local_c = np.divmod(np.arange(t * t, dtype=np.int64), t)
-    lists: dict = {}
-    parts = []
-    for tile, key in zip(lod.tiles, variant_keys(lod, levels)):
-        if key is None:
-            continue
-        if key not in lists:
-            lists[key] = level_indices(t, key[0], sides=key[1:]).astype(np.int64)
-        # A tile beyond the grid repeats its last row / column (lod._tile_block): the same points.
-        grid = np.minimum(tile.row + local_r, rows - 1) * cols + np.minimum(tile.col + local_c, cols - 1)
-        tris = grid[lists[key]]
-        keep = ((tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
-                & valid[tris].all(axis=1))
-        parts.append(tris[keep])
-    return np.concatenate(parts) if parts else np.empty((0, 3), dtype=np.int64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -840,7 +725,7 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
     z_factor = check_z_factor(z_factor)
     params = resolve_params(params)
     if max_vertices is not None:
-        max_vertices = _check_max_vertices(max_vertices)
+        max_vertices = check_max_vertices(max_vertices)
     elif lod:
         max_vertices = default_max_vertices(kind)
     base_depth = check_base_depth(base_depth)

@@ -3,6 +3,7 @@
 - :mod:`.mesh` — the heightmap as a triangle mesh with the ILM per vertex (numpy only).
 - :mod:`.camera` — the orbit camera, maths only.
 - :mod:`.lod` — tiles and geometrical mipmapping, the level of detail chosen from the picture.
+- :mod:`.decimate` — an exported mesh decimated with those tiles, one level a tile, within a tolerance.
 - :mod:`.base` — a solid base under the terrain (walls and a floor), numpy only.
 - :mod:`.look` — the finished look's defaults: exaggeration from the relief, the base, colours.
 - :mod:`.furniture` — scale bar, north arrow and title drawn on a finished picture (Pillow).
