@@ -72,20 +72,29 @@ def load(path: Path) -> tuple[dict, bytes]:
 
 
 def accessor(doc: dict, binary: bytes, index: int) -> np.ndarray:
+    """An accessor's values as glTF defines them: strided, normalised integers divided out."""
     a = doc["accessors"][index]
     view = doc["bufferViews"][a["bufferView"]]
-    dtype = {5126: np.float32, 5123: np.uint16, 5125: np.uint32}[a["componentType"]]
+    dtype = np.dtype({5126: np.float32, 5122: np.int16, 5123: np.uint16, 5125: np.uint32}[a["componentType"]])
     width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[a["type"]]
     start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
-    data = np.frombuffer(binary, dtype, count=a["count"] * width, offset=start)
-    assert data.nbytes <= view["byteLength"]
-    return data.reshape(a["count"], width) if width > 1 else data
+    stride = view.get("byteStride", width * dtype.itemsize)
+    assert stride % 4 == 0 or view.get("target") == 34963  # vertex attributes aligned to 4 bytes
+    assert (a["count"] - 1) * stride + width * dtype.itemsize <= view["byteLength"]
+    rows = np.frombuffer(binary, np.uint8, count=a["count"] * stride, offset=start).reshape(a["count"], stride)
+    data = np.ascontiguousarray(rows[:, :width * dtype.itemsize]).view(dtype).reshape(a["count"], width)
+    if a.get("normalized"):
+        data = np.maximum(data / float(np.iinfo(dtype).max), -1.0)
+    return data if width > 1 else data[:, 0]
 
 
 def primitive(doc: dict, binary: bytes, number: int = 0) -> dict:
-    """A primitive's arrays; POSITION and NORMAL turned back into the mesh's (east, north, up)."""
+    """A primitive's arrays; POSITION (through the node's transform) and NORMAL in the mesh's (east, north, up)."""
     prim = doc["meshes"][0]["primitives"][number]
     out = {name: accessor(doc, binary, i) for name, i in prim["attributes"].items()}
+    node = doc["nodes"][0]
+    if "scale" in node:
+        out["POSITION"] = out["POSITION"] * np.asarray(node["scale"]) + np.asarray(node["translation"])
     for name in ("POSITION", "NORMAL"):
         p = out[name]
         out[name] = np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1) + 0.0
@@ -112,7 +121,7 @@ def cli_heightmap(path):
 def test_glb_passes_the_validator_and_equals_the_renderer_and_shade(dem, tmp_path):
     """Vertices, normals, triangles = terrain_mesh; _ILM = the ILM; COLOR_0 = shade_color (sRGB decoded)."""
     out = tmp_path / "terrain.glb"
-    result = run("export", dem, out, "--cellsize", 30, 30, "-z", 2, "--color", "hypsometric",
+    result = run("export", dem, out, "--float", "--cellsize", 30, 30, "-z", 2, "--color", "hypsometric",
                  "--light-azimuth", 300, "--light-altitude", 50)
     assert result.exit_code == 0, result.output
     assert f"wrote {out} (GLB" in result.output and "1,920 vertices, 3,666 triangles" in result.output
@@ -148,7 +157,7 @@ def test_glb_passes_the_validator_and_equals_the_renderer_and_shade(dem, tmp_pat
 def test_gray_vertex_colours_are_shade(tmp_path):
     """From Python, the paper's settings: the gray colours are ilmshade.shade's intensities."""
     hm = mountains_and_valleys(32, seed=5)
-    out = ilmshade.export_gltf(hm, tmp_path / "gray.glb", z_factor=1.5, azimuth=90, altitude=30)
+    out = ilmshade.export_gltf(hm, tmp_path / "gray.glb", z_factor=1.5, azimuth=90, altitude=30, quantize=False)
     assert out == tmp_path / "gray.glb"
     doc, binary = load(out)
     colors = linear_to_srgb(primitive(doc, binary)["COLOR_0"])
@@ -166,7 +175,7 @@ def test_srgb_round_trip():
 
 def test_geographic_terrain_keeps_per_row_cells_and_its_georeference(tmp_path):
     hm = jacksboro_dem()
-    out = ilmshade.export_gltf(hm, tmp_path / "jacksboro.gltf")
+    out = ilmshade.export_gltf(hm, tmp_path / "jacksboro.gltf", quantize=False)
     assert (tmp_path / "jacksboro.bin").is_file()
     assert_valid(out)
     doc, binary = load(out)
@@ -194,7 +203,7 @@ def test_nodata_holes_and_projected_georeference(tmp_path):
                        crs=CRS.from_epsg(32633), transform=transform, nodata=-9999.0) as dst:
         dst.write(np.where(np.isnan(z), -9999.0, z).astype(np.float32), 1)
     out = tmp_path / "utm.glb"
-    result = run("export", dem, out, "-q")
+    result = run("export", dem, out, "-q", "-z", 1, "--float")
     assert result.exit_code == 0 and result.output == "", result.output
     assert_valid(out)
     doc, binary = load(out)
@@ -217,7 +226,8 @@ def test_texture_holds_shades_bytes_one_texel_a_grid_point(dem, tmp_path):
     from ilmshade.encoding import intensity_to_byte
 
     out = tmp_path / "textured.glb"
-    result = run("export", dem, out, "--cellsize", 30, 30, "--texture", "--contrast", "none", "--strength", 1)
+    result = run("export", dem, out, "--cellsize", 30, 30, "--texture", "--contrast", "none", "--strength", 1,
+                 "-z", 1, "--float")
     assert result.exit_code == 0, result.output
     assert_valid(out, infos_allowed=("IMAGE_NPOT_DIMENSIONS",))
     doc, binary = load(out)
@@ -259,7 +269,7 @@ def test_32_bit_indices_beyond_65535_vertices(large, tmp_path):
 
 def test_level_of_detail_keeps_mesh_vertices_without_cracks(large, tmp_path):
     out = tmp_path / "decimated.glb"
-    result = run("export", large, out, "--max-vertices", 20000, "-L", 3)
+    result = run("export", large, out, "--max-vertices", 20000, "-L", 3, "-z", 1, "--float")
     assert result.exit_code == 0, result.output
     assert "level of detail within" in result.output
     assert_valid(out)
@@ -309,7 +319,8 @@ def test_base_walls_every_open_edge_down_to_a_floor(dem, tmp_path):
     assert base["material"]["name"] == "base"
     p, n = base["POSITION"], base["NORMAL"]
     floor = float(terrain["POSITION"][:, 2].min()) - 50
-    assert float(p[:, 2].min()) == pytest.approx(floor, abs=1e-3)
+    step = doc["nodes"][0]["scale"][0]  # 16-bit positions, one grid for terrain and base
+    assert float(p[:, 2].min()) == pytest.approx(floor, abs=1e-3 + step)
     walls = np.isclose(n[:, 2], 0.0)
     edges = 2 * (40 - 1) + 2 * (48 - 1)
     assert walls.sum() == 4 * edges
@@ -330,22 +341,41 @@ def test_an_output_it_cannot_write(dem, tmp_path):
     assert_failed_cleanly(run("export", dem, out), out, match="must end in .glb (GLB) or .gltf (glTF) or .html")
 
 
-def test_too_large_without_lod(dem, tmp_path, monkeypatch):
+def test_too_large_at_full_resolution(dem, tmp_path, monkeypatch):
     monkeypatch.setattr(gltf, "FULL_RESOLUTION_POINTS", 1000)
     out = tmp_path / "big.glb"
-    assert_failed_cleanly(run("export", dem, out, "--cellsize", 30, 30), out,
+    assert_failed_cleanly(run("export", dem, out, "--cellsize", 30, 30, "--full-resolution"), out,
                           match="40 × 48 = 1,920 points, more than the 1,000 exported at full resolution to GLB; "
-                                "decimate it with --lod (or --max-vertices N)")
-    result = run("export", dem, out, "--cellsize", 30, 30, "--lod")
+                                "decimate it with --max-size, --tolerance or --max-vertices "
+                                "(leave out --full-resolution)")
+    # By default the size decides, within the format's most vertices.
+    result = run("export", dem, out, "--cellsize", 30, 30)
     assert result.exit_code == 0, result.output
-    assert doc_vertices(out) <= 1000
+    assert doc_vertices(out) <= 1000 and "level of detail within" in result.output
     assert_failed_cleanly(run("export", dem, tmp_path / "b.glb", "--max-vertices", 5000), tmp_path / "b.glb",
                           match="max_vertices 5,000 is more than the 1,000")
     assert_failed_cleanly(run("export", dem, tmp_path / "c.glb", "--max-vertices", 3), tmp_path / "c.glb",
                           match="fewer than the coarsest level of detail keeps")
-    with pytest.raises(ilmshade.RasterTooLargeError, match="decimate it with lod=True"):
-        ilmshade.export_gltf(np.zeros((40, 48)), tmp_path / "d.glb")
+    with pytest.raises(ilmshade.RasterTooLargeError, match=r"leave out full_resolution=True\)"):
+        ilmshade.export_gltf(np.zeros((40, 48)), tmp_path / "d.glb", full_resolution=True)
     assert not (tmp_path / "d.glb").exists()
+
+
+def test_resolution_options_that_contradict_each_other(dem, tmp_path):
+    out = tmp_path / "a.glb"
+    assert_failed_cleanly(run("export", dem, out, "--full-resolution", "--max-vertices", 100), out,
+                          match="--full-resolution keeps every grid point")
+    assert_failed_cleanly(run("export", dem, out, "--tolerance", 1, "--max-vertices", 100), out,
+                          match="give --max-vertices or --tolerance, not both")
+    assert_failed_cleanly(run("export", dem, out, "--max-size", 0.01), out, match="--max-size")
+    assert_failed_cleanly(run("export", dem, out, "--tolerance", -1), out, match="--tolerance")
+    with pytest.raises(ValueError, match="full_resolution=True keeps every grid point"):
+        ilmshade.export_gltf(np.zeros((40, 48)), out, full_resolution=True, tolerance=1.0)
+    with pytest.raises(ValueError, match="tolerance must be a number of ground units"):
+        ilmshade.export_gltf(np.zeros((40, 48)), out, tolerance=float("nan"))
+    with pytest.raises(ValueError, match="max_bytes must be a number of bytes"):
+        ilmshade.export_gltf(np.zeros((40, 48)), out, max_bytes=10)
+    assert not out.exists()
 
 
 def test_an_existing_output_is_kept_without_overwrite(dem, tmp_path):

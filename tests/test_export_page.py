@@ -46,7 +46,7 @@ def page(tmp_path_factory):
     dem = folder / "crater.npy"
     np.save(dem, crater().z)
     out = folder / "crater.html"
-    result = CliRunner().invoke(main, ["export", str(dem), str(out), "--cellsize", "10", "10", "-q"])
+    result = CliRunner().invoke(main, ["export", str(dem), str(out), "--cellsize", "10", "10", "-z", "1", "-q"])
     assert result.exit_code == 0, result.output
     return out
 
@@ -118,6 +118,20 @@ def test_turning_the_ilm_off_brightens_the_pit(browser, page):
     lambert = float(mesh.normals[48 * 96 + 48] @ np.array(light_vector(315, 45)))
     assert window(flat, pit, 1) == pytest.approx(255 * lambert, abs=4)  # Lambert alone
     assert abs(window(flat, plain) - window(deep, plain)) < 1.5  # nothing higher around the plain
+
+
+def test_the_folded_controls_leave_the_terrain_uncovered(browser, page):
+    """The controls start folded to one line: every pixel they change is sky without them."""
+    bare = shot(browser, page, "?panel=off")
+    folded = shot(browser, page)
+    sky = np.array([round(255 * c) for c in BACKGROUND])
+    changed = np.abs(folded - bare).max(axis=-1) > 3
+    assert changed.sum() > 200  # the folded panel is drawn
+    assert (np.abs(bare[changed] - sky).max(axis=-1) <= 3).all()  # over the sky only
+    assert browser.evaluate("document.getElementById('panel').open") is False
+    opened = shot(browser, page, "?panel=open")
+    assert browser.evaluate("document.getElementById('panel').open") is True
+    assert (np.abs(opened - bare).max(axis=-1) > 3).sum() > changed.sum() * 3  # the controls, unfolded
 
 
 def test_the_page_makes_no_network_request(browser, page):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import ilm_options, input_argument, output_argument, quiet_option, terrain_options
+from .options import ilm_options, input_argument, output_argument, quiet_option
 from .pipeline import (
     check_ilm_parameters,
     describe_ilm,
@@ -13,7 +13,7 @@ from .pipeline import (
     reports_errors,
     say,
 )
-from .render import lit_text, shading_options, terrain_ilm
+from .render import lit_text, resolve_exaggeration, shading_options, terrain_ilm, terrain_options
 
 #: OUT's extensions (as :data:`ilmshade.export.gltf.FORMATS`; here so ``--help`` needs no numpy).
 EXPORT_FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML"}
@@ -33,11 +33,19 @@ def _size_text(n: int) -> str:
 @click.option("--texture", is_flag=True,
               help="Bake the shading as a PNG texture (one texel a grid point) instead of vertex colours: "
                    "full detail on a decimated mesh.")
-@click.option("--lod", is_flag=True,
-              help="Decimate with the renderer's level of detail to at most --max-vertices vertices "
-                   "(default 1,000,000): needed beyond 4096×4096 points (2,097,152 for a page).")
+@click.option("--max-size", type=click.FloatRange(min=0.1), default=16.0, show_default=True, metavar="MB",
+              help="The largest file written, MB (10^6 bytes): the full mesh where it fits, else the "
+                   "renderer's level of detail with the smallest error that fits (printed, ground units).")
+@click.option("--tolerance", type=click.FloatRange(min=0.0), default=None, metavar="E",
+              help="Decimate to the coarsest levels within E ground units of the full mesh, whatever the size.")
 @click.option("--max-vertices", type=click.IntRange(min=3), default=None, metavar="N",
-              help="Decimate to at most N terrain vertices (implies --lod).")
+              help="Decimate to at most N terrain vertices, whatever the size.")
+@click.option("--full-resolution", is_flag=True,
+              help="Every grid point a vertex, whatever the size (at most 4096×4096 points, 2,097,152 for a page).")
+@click.option("--float", "floats", is_flag=True,
+              help="32-bit float attributes (40 bytes a vertex) instead of KHR_mesh_quantization's 16-bit "
+                   "(28), for readers without that extension.")
+@click.option("--lod", is_flag=True, hidden=True, help="Decimated to fit --max-size: the default.")
 @click.option("--base", is_flag=True, help="Add a solid base: walls down from the terrain's edges to a floor.")
 @click.option("--base-depth", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="D",
               help="The floor's depth below the lowest point, ground units (heights × z-factor); "
@@ -47,16 +55,19 @@ def _size_text(n: int) -> str:
 @click.option("--overwrite", is_flag=True, help="Replace OUT (and a .gltf's NAME.bin) if it exists.")
 @quiet_option
 @reports_errors
-def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, lod,
-           max_vertices, base, base_depth, ilm_params, band, z_factor, scale, cellsize, height_range,
-           overwrite, quiet):
+def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, max_size,
+           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, ilm_params, band, z_factor,
+           scale, cellsize, height_range, overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin) or OUT.html.
 
     The renderer's mesh (the same cell sizes, z-factor and nodata holes as
-    `ilmshade render`) with its normals, the ILM as the vertex attribute
-    _ILM, and the shading baked — Lambert × ILM × colour, the numbers of
-    `ilmshade shade` — as vertex colours or, with --texture, a PNG texture.
-    The georeference (CRS, origin, cell size) is in the asset's extras.
+    `ilmshade render`, and the same -z chosen from the relief when not
+    given) with its normals, the ILM as the vertex attribute _ILM, and the
+    shading baked — Lambert × ILM × colour, the numbers of `ilmshade shade`
+    — as vertex colours or, with --texture, a PNG texture. At most
+    --max-size MB (16): decimated with the renderer's level of detail where
+    the full mesh does not fit, 16-bit attributes (KHR_mesh_quantization).
+    The georeference (CRS, origin, cell size) and -z are in the asset's extras.
     OUT.html is one self-contained page that opens offline: orbit and zoom
     with the mouse, the ILM on/off and the light's direction, relit with the
     renderer's equation.
@@ -65,31 +76,32 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     Examples:
       ilmshade export dem.tif terrain.glb
       ilmshade export dem.tif terrain.glb --color hypsometric --texture --base
-      ilmshade export big.tif terrain.glb --max-vertices 1000000
+      ilmshade export big.tif terrain.glb --max-size 50
+      ilmshade export dem.tif terrain.glb --full-resolution
       ilmshade export dem.tif terrain.html -z 2
     """
     from pathlib import Path
 
     from ..color import resolve_color
     from ..contrast import default_strength, resolve_contrast
-    from ..export.gltf import (
-        check_export_path,
-        check_export_size,
-        default_max_vertices,
-        terrain_asset,
-        write_asset,
-    )
+    from ..export.gltf import check_export_path, check_export_size, terrain_asset, write_asset
     from ..terrain import check_magnitudes
 
     prepare_output(input, output, overwrite, formats=EXPORT_FORMATS)
     kind = check_export_path(output, overwrite)
+    if full_resolution and (max_vertices is not None or tolerance is not None):
+        raise click.UsageError("--full-resolution keeps every grid point: leave out --max-vertices and --tolerance")
+    if max_vertices is not None and tolerance is not None:
+        raise click.UsageError("give --max-vertices or --tolerance, not both")
+    max_bytes = None if full_resolution or max_vertices is not None or tolerance is not None \
+        else round(max_size * 1e6)
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_magnitudes(hm.z, z_factor)
-    if max_vertices is None and lod:
-        max_vertices = default_max_vertices(kind)
-    check_export_size(hm.shape, kind, max_vertices is not None, max_vertices, how="--lod (or --max-vertices N)")
+    check_export_size(hm.shape, kind, not full_resolution, max_vertices,
+                      how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     strength = default_strength(contrast) if strength is None else strength
     stretch = resolve_contrast(contrast, ilm)
@@ -99,17 +111,21 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     ilm_text = lit_text(hm, ilm_params, shading, contrast)
     asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light_azimuth, altitude=light_altitude,
                           strength=strength, contrast=stretch, color=ramp, texture=texture,
-                          max_vertices=max_vertices, base=base, base_depth=base_depth,
-                          describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source})
+                          max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
+                          max_bytes=max_bytes, quantize=not floats, kind=kind,
+                          describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
+                                    "z_factor_chosen": z_text})
     write_asset(asset, output, overwrite=overwrite, title=hm.source or Path(input).name)
     rows, cols = hm.shape
     terrain = asset.terrain
-    detail = ("full resolution" if max_vertices is None
-              else f"level of detail within {asset.extras['ilmshade']['level_of_detail']['tolerance']:.3g} "
-                   f"ground units")
+    made = asset.extras["ilmshade"]
+    detail = ("full resolution" if made["level_of_detail"] is None
+              else f"level of detail within {made['level_of_detail']['tolerance']:.3g} ground units")
+    if "quantization" in made:
+        detail += f", 16-bit (positions to {made['quantization']['position_step']:.2g})"
     baked = "texture" if texture else "vertex colours"
     solid = f", base {asset.base.triangle_count:,} triangles" if asset.base is not None else ""
     size = _size_text(output.stat().st_size)
     say(quiet, f"wrote {output} ({kind}, {size}): {rows}×{cols} points → {terrain.vertex_count:,} vertices, "
                f"{terrain.triangle_count:,} triangles ({detail}){solid}; {baked}: {ilm_text}, "
-               f"light {light_azimuth:g}°/{light_altitude:g}°")
+               f"light {light_azimuth:g}°/{light_altitude:g}°; {z_text}")

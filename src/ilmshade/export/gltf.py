@@ -52,10 +52,13 @@ import numpy as np
 from ..render3d.base import BASE_AMBIENT, BASE_GRAY
 from ..render3d.decimate import check_max_vertices, decimate
 from ..render3d.lod import LOD_POINTS
+from .quantize import EXTENSION as QUANTIZATION
+from .quantize import Quantized, bytes_per_vertex, position_grid, signed_unit, unsigned_unit
+from .size import DEFAULT_MAX_BYTES, check_max_bytes
 
 __all__ = ["export_gltf", "terrain_asset", "write_asset", "TerrainAsset", "Primitive", "FORMATS",
            "FULL_RESOLUTION_POINTS", "PAGE_POINTS", "DEFAULT_MAX_VERTICES", "check_export_path",
-           "check_export_size", "check_base_depth", "default_max_vertices", "gltf_document",
+           "check_export_size", "check_base_depth", "check_tolerance", "default_max_vertices", "gltf_document",
            "glb_bytes", "read_glb",
            "srgb_to_linear", "linear_to_srgb", "GLTF_AXES"]
 
@@ -79,7 +82,9 @@ MAX_TEXTURE_SIDE = 8192
 #: How the asset's axes relate to the terrain's (written into ``asset.extras``).
 GLTF_AXES = "+X east, +Y up, -Z north (glTF's right-handed Y-up); ground units; heights times z_factor"
 
-_FLOAT, _UINT16, _UINT32 = 5126, 5123, 5125
+_FLOAT, _INT16, _UINT16, _UINT32 = 5126, 5122, 5123, 5125
+_COMPONENTS = {np.dtype(np.float32): _FLOAT, np.dtype(np.int16): _INT16, np.dtype(np.uint16): _UINT16,
+               np.dtype(np.uint32): _UINT32}
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = 0x46546C67, 0x4E4F534A, 0x004E4942
 
@@ -181,6 +186,8 @@ class TerrainAsset:
         ``asset.extras``: georeference and how the asset was made.
     page : dict
         What the web page needs besides the asset (the ramp, the shading, the camera's bounds).
+    quantized : bool
+        Written with 16-bit attributes (``KHR_mesh_quantization``, :mod:`.quantize`).
     """
 
     terrain: Primitive
@@ -189,6 +196,7 @@ class TerrainAsset:
     grid_index: np.ndarray
     extras: dict
     page: dict = field(default_factory=dict)
+    quantized: bool = False
 
     @property
     def primitives(self) -> list[Primitive]:
@@ -232,7 +240,7 @@ def check_export_path(path, overwrite: bool = False) -> str:
 
 
 def check_export_size(shape, kind: str, decimated: bool, max_vertices: int | None = None, *,
-                      how: str = "lod=True or max_vertices=N") -> None:
+                      how: str = "max_bytes, tolerance or max_vertices (leave out full_resolution=True)") -> None:
     """Refuse a terrain too large to export at full resolution, or a vertex budget too large.
 
     Parameters
@@ -245,7 +253,7 @@ def check_export_size(shape, kind: str, decimated: bool, max_vertices: int | Non
     max_vertices : int, optional
         The budget asked for.
     how : str
-        How the caller asks for decimation, for the message (``--lod`` on the command line).
+        How the caller asks for decimation, for the message (``--max-size`` on the command line).
 
     Raises
     ------
@@ -256,7 +264,7 @@ def check_export_size(shape, kind: str, decimated: bool, max_vertices: int | Non
     >>> check_export_size((5000, 5000), "GLB", decimated=False)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ilmshade.errors.RasterTooLargeError: 5000 × 5000 = 25,000,000 points, more than the 16,777,216 ... lod=True ...
+    ilmshade.errors.RasterTooLargeError: 5000 × 5000 = 25,000,000 points, more than the 16,777,216 ...
     """
     from ..errors import RasterTooLargeError
 
@@ -277,6 +285,14 @@ def check_base_depth(value) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or not math.isfinite(value) or value <= 0:
         raise ValueError(f"base depth must be a positive number of ground units; got {value!r}")
+    return float(value)
+
+
+def check_tolerance(value) -> float:
+    """A geometric error in ground units: a number, at least 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or value < 0:
+        raise ValueError(f"tolerance must be a number of ground units, at least 0; got {value!r}")
     return float(value)
 
 
@@ -352,7 +368,8 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
                   altitude: float = 45.0, strength: float = 1.0, contrast: tuple[float, float] | None = None,
                   color="gray", texture: bool = False, max_vertices: int | None = None,
                   base: bool = False, base_depth: float | None = None, tile_size: int | None = None,
-                  describe: dict | None = None) -> TerrainAsset:
+                  describe: dict | None = None, tolerance: float | None = None, max_bytes: int | None = None,
+                  quantize: bool = False, kind: str = "GLB") -> TerrainAsset:
     """The arrays of the asset of a heightmap and its ILM (nothing is written).
 
     Parameters
@@ -380,6 +397,16 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
         The level-of-detail tiles' side (``2^k + 1``).
     describe : dict, optional
         More to record in ``asset.extras["ilmshade"]`` (the ILM's parameters, the source).
+    tolerance : float, optional
+        Decimate to the coarsest levels within this geometric error (ground units).
+    max_bytes : int, optional
+        Keep the file within this many bytes: the full mesh where it fits, else
+        decimated to fit (:mod:`.size`). At most one of ``max_vertices``,
+        ``tolerance`` and ``max_bytes``; none of them: full resolution.
+    quantize : bool
+        16-bit attributes (``KHR_mesh_quantization``, :mod:`.quantize`).
+    kind : str
+        The format (a value of :data:`FORMATS`) ``max_bytes`` is for.
 
     Returns
     -------
@@ -394,26 +421,43 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
 
     ramp = resolve_color(color)
     _, dy, dx = as_grid(hm, cellsize, z_factor)
-    decimated = max_vertices is not None
-    mesh = terrain_mesh(hm, ilm, z_factor, cellsize=cellsize, triangles=not decimated)
+    if sum(v is not None for v in (max_vertices, tolerance, max_bytes)) > 1:
+        raise ValueError("give at most one of max_vertices, tolerance and max_bytes")
+    whole = max_vertices is None and tolerance is None and max_bytes is None
+    mesh = terrain_mesh(hm, ilm, z_factor, cellsize=cellsize, triangles=whole)
     rows, cols = mesh.shape
-    tolerance = None
-    if decimated:
-        tris, tolerance, _ = decimate(mesh, int(max_vertices), tile_size)  # type: ignore[arg-type]
+    rgb = shade_color(hm, ramp, azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
+                      contrast="none" if contrast is None else contrast)
+    png = _png(rgb) if texture else None
+    reached = None
+    if max_vertices is not None:
+        tris, reached, _ = decimate(mesh, int(max_vertices), tile_size)
+    elif tolerance is not None:
+        tris, reached, _ = decimate(mesh, tile_size=tile_size, tolerance=tolerance)
+    elif max_bytes is not None:
+        from .size import fitted_triangles, mesh_budget
+
+        page_bytes = None
+        if kind == "HTML":
+            from .page import page_overhead
+
+            page_bytes = page_overhead()
+        budget = mesh_budget(max_bytes, page_bytes=page_bytes, texture_bytes=len(png or b""))
+        outline = 2 * (rows + cols)
+        walls = outline * (4 * bytes_per_vertex(quantized=quantize, texture=False) + 24) if base else 0
+        most = PAGE_POINTS if kind == "HTML" else FULL_RESOLUTION_POINTS
+        tris, reached, max_vertices = fitted_triangles(mesh, budget, quantized=quantize, texture=texture,
+                                                       extra_bytes=walls, tile_size=tile_size, most_vertices=most)
     else:
         tris = mesh.indices
     grid_index, indices = _compact(tris, rows * cols)
     if not len(indices):
         raise ValueError("the terrain has no triangle to export: it needs at least 2 × 2 points with data")
 
-    rgb = shade_color(hm, ramp, azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
-                      contrast="none" if contrast is None else contrast)
     positions = mesh.positions[grid_index]
     terrain = Primitive(name="terrain", positions=_to_gltf(positions), normals=_to_gltf(mesh.normals[grid_index]),
                         ilm=np.ascontiguousarray(mesh.ilm[grid_index], dtype=np.float32), indices=indices)
-    png = None
     if texture:
-        png = _png(rgb)
         r, c = np.divmod(grid_index, cols)
         terrain.uvs = np.ascontiguousarray(np.stack([(c + 0.5) / cols, (r + 0.5) / rows], axis=1),
                                            dtype=np.float32)
@@ -439,8 +483,11 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
     made: dict[str, Any] = {
         "shape": [rows, cols], "z_factor": float(z_factor), "height_range": list(heights),
         "vertices": int(len(grid_index)), "triangles": int(len(indices)),
-        "level_of_detail": None if tolerance is None else {"max_vertices": int(max_vertices),  # type: ignore[arg-type]
-                                                            "tolerance": tolerance},
+        "level_of_detail": None if reached is None else {
+            "max_vertices": None if max_vertices is None else int(max_vertices), "tolerance": reached,
+            "chosen_for": ("max_bytes" if max_bytes is not None else
+                           "tolerance" if tolerance is not None else "max_vertices"),
+            "max_bytes": max_bytes, "tolerance_asked": tolerance},
         "shading": {"equation": "max(0, N.L) * max(0, 1 - strength * d) * ramp(height), d = 1 - ILM "
                                 "(or clamp((1 - ILM - low) / (high - low), 0, 1) with a contrast stretch)",
                     "light_azimuth": float(azimuth), "light_altitude": float(altitude),
@@ -455,8 +502,14 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
     page = {"height_range": heights, "ramp": ramp, "color": color, "light": (float(azimuth), float(altitude)),
             "strength": float(strength), "contrast": contrast, "bounds": mesh.bounds,
             "framing": mesh.framing_points()}
+    if quantize:
+        everything = np.concatenate([p.positions for p in ([terrain] + ([base_part] if base_part else []))])
+        _, _, step = position_grid(everything)
+        made["quantization"] = {"extension": QUANTIZATION, "position_step": step,
+                                "attributes": "POSITION int16 (node translation and scale); NORMAL int16, "
+                                              "_ILM, COLOR_0 and TEXCOORD_0 uint16, normalized"}
     return TerrainAsset(terrain=terrain, base=base_part, texture=png, grid_index=grid_index, extras=extras,
-                        page=page)
+                        page=page, quantized=quantize)
 
 
 # --------------------------------------------------------------------------------------------
@@ -472,11 +525,13 @@ class _Buffer:
         self.views: list[dict] = []
         self.accessors: list[dict] = []
 
-    def view(self, data, target: int | None = None) -> int:
+    def view(self, data, target: int | None = None, stride: int | None = None) -> int:
         raw = memoryview(data).cast("B")
         view = {"buffer": 0, "byteOffset": self.length, "byteLength": raw.nbytes}
         if target is not None:
             view["target"] = target
+        if stride is not None:
+            view["byteStride"] = stride
         self.chunks.append(raw)
         self.length += raw.nbytes
         pad = -self.length % 4
@@ -486,16 +541,24 @@ class _Buffer:
         self.views.append(view)
         return len(self.views) - 1
 
-    def accessor(self, array: np.ndarray, kind: str, *, target: int, bounds: bool = False) -> int:
-        array = np.ascontiguousarray(array)
-        component = {np.dtype(np.float32): _FLOAT, np.dtype(np.uint16): _UINT16,
-                     np.dtype(np.uint32): _UINT32}[array.dtype]
-        accessor: dict[str, Any] = {"bufferView": self.view(array, target), "componentType": component,
-                                    "count": int(array.shape[0]), "type": kind}
+    def accessor(self, array, kind: str, *, target: int, bounds: bool = False) -> int:
+        """An accessor of a float or index array, or of a :class:`~.quantize.Quantized` attribute."""
+        stride = normalized = None
+        if isinstance(array, Quantized):
+            values, stride, normalized = np.ascontiguousarray(array.values), array.stride, array.normalized
+            flat = values[:, :array.components]
+        else:
+            values = np.ascontiguousarray(array)
+            flat = values.reshape(values.shape[0], -1)
+        component = _COMPONENTS[values.dtype]
+        accessor: dict[str, Any] = {"bufferView": self.view(values, target, stride), "componentType": component,
+                                    "count": int(values.shape[0]), "type": kind}
+        if normalized:
+            accessor["normalized"] = True
         if bounds:
-            flat = array.reshape(array.shape[0], -1)
-            accessor["min"] = [float(v) for v in flat.min(axis=0)]
-            accessor["max"] = [float(v) for v in flat.max(axis=0)]
+            number = float if component == _FLOAT else int
+            accessor["min"] = [number(v) for v in flat.min(axis=0)]
+            accessor["max"] = [number(v) for v in flat.max(axis=0)]
         self.accessors.append(accessor)
         return len(self.accessors) - 1
 
@@ -510,17 +573,34 @@ def gltf_document(asset: TerrainAsset, *, buffer_uri: str | None = None) -> tupl
     buf = _Buffer()
     materials: list[dict] = []
     primitives = []
+    node: dict[str, Any] = {"name": "terrain", "mesh": 0}
+    if asset.quantized:
+        everything = np.concatenate([part.positions for part in asset.primitives])
+        _, translation, scale = position_grid(everything)
+        node.update(translation=translation, scale=[scale] * 3)
     for part in asset.primitives:
-        attributes = {
-            "POSITION": buf.accessor(part.positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
-            "NORMAL": buf.accessor(part.normals, "VEC3", target=_ARRAY_BUFFER),
-            "_ILM": buf.accessor(part.ilm, "SCALAR", target=_ARRAY_BUFFER, bounds=True),
-        }
-        if part.colors is not None:
-            attributes["COLOR_0"] = buf.accessor(np.asarray(part.colors, dtype=np.float32), "VEC3",
-                                                 target=_ARRAY_BUFFER)
-        if part.uvs is not None:
-            attributes["TEXCOORD_0"] = buf.accessor(part.uvs, "VEC2", target=_ARRAY_BUFFER)
+        if asset.quantized:
+            positions, _, _ = position_grid(part.positions, (translation, scale))
+            attributes = {
+                "POSITION": buf.accessor(positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
+                "NORMAL": buf.accessor(signed_unit(part.normals, 3), "VEC3", target=_ARRAY_BUFFER),
+                "_ILM": buf.accessor(unsigned_unit(part.ilm, 1), "SCALAR", target=_ARRAY_BUFFER, bounds=True),
+            }
+            if part.colors is not None:
+                attributes["COLOR_0"] = buf.accessor(unsigned_unit(part.colors, 3), "VEC3", target=_ARRAY_BUFFER)
+            if part.uvs is not None:
+                attributes["TEXCOORD_0"] = buf.accessor(unsigned_unit(part.uvs, 2), "VEC2", target=_ARRAY_BUFFER)
+        else:
+            attributes = {
+                "POSITION": buf.accessor(part.positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
+                "NORMAL": buf.accessor(part.normals, "VEC3", target=_ARRAY_BUFFER),
+                "_ILM": buf.accessor(part.ilm, "SCALAR", target=_ARRAY_BUFFER, bounds=True),
+            }
+            if part.colors is not None:
+                attributes["COLOR_0"] = buf.accessor(np.asarray(part.colors, dtype=np.float32), "VEC3",
+                                                     target=_ARRAY_BUFFER)
+            if part.uvs is not None:
+                attributes["TEXCOORD_0"] = buf.accessor(part.uvs, "VEC2", target=_ARRAY_BUFFER)
         # 16-bit indices where every vertex number fits (65,535 itself is not allowed), else 32-bit.
         width = np.uint16 if part.vertex_count <= 65535 else np.uint32
         indices = buf.accessor(part.indices.reshape(-1).astype(width, copy=False), "SCALAR",
@@ -536,13 +616,15 @@ def gltf_document(asset: TerrainAsset, *, buffer_uri: str | None = None) -> tupl
                            "material": len(materials) - 1})
     doc: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": f"ilmshade {__version__}", "extras": asset.extras},
-        "extensionsUsed": ["KHR_materials_unlit"],
+        "extensionsUsed": ["KHR_materials_unlit"] + ([QUANTIZATION] if asset.quantized else []),
         "scene": 0,
         "scenes": [{"name": "terrain", "nodes": [0]}],
-        "nodes": [{"name": "terrain", "mesh": 0}],
+        "nodes": [node],
         "meshes": [{"name": "terrain", "primitives": primitives}],
         "materials": materials,
     }
+    if asset.quantized:
+        doc["extensionsRequired"] = [QUANTIZATION]
     if asset.texture is not None:
         doc["images"] = [{"name": "shading", "mimeType": "image/png", "bufferView": buf.view(asset.texture)}]
         doc["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]
@@ -636,7 +718,8 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
                 azimuth: float = 315.0, altitude: float = 45.0, strength: float = 1.0,
                 contrast="none", color="gray", params=None, texture: bool = False, lod: bool = False,
                 max_vertices: int | None = None, base: bool = False, base_depth: float | None = None,
-                overwrite: bool = False, title: str | None = None) -> Path:
+                overwrite: bool = False, title: str | None = None, max_bytes: int | None = DEFAULT_MAX_BYTES,
+                tolerance: float | None = None, full_resolution: bool = False, quantize: bool = True) -> Path:
     """Write a heightmap as a glTF 2.0 asset (``.glb``, ``.gltf``) or a self-contained web page (``.html``).
 
     The mesh is the renderer's (``ilmshade render``): the same cell sizes,
@@ -673,9 +756,9 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
         Bake the shading as a texture (``TEXCOORD_0``) instead of ``COLOR_0``.
     lod : bool
         Decimate with the renderer's level of detail to at most ``max_vertices``
-        (default :data:`DEFAULT_MAX_VERTICES`) vertices.
+        (default :data:`DEFAULT_MAX_VERTICES`) vertices instead of ``max_bytes``.
     max_vertices : int, optional
-        Decimate to at most this many terrain vertices (implies ``lod``).
+        Decimate to at most this many terrain vertices (implies ``lod``) instead of ``max_bytes``.
     base : bool
         Add a solid base: walls down from the edges to a floor, and the floor.
     base_depth : float, optional
@@ -684,6 +767,18 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
         Replace an existing file.
     title : str, optional
         The web page's title (default: the heightmap's source).
+    max_bytes : int or None
+        The largest file written (default :data:`~ilmshade.export.size.DEFAULT_MAX_BYTES`,
+        16 MB): the full mesh where it fits, else the renderer's level of detail with
+        the smallest geometric error that fits (:mod:`ilmshade.export.size`).
+    tolerance : float, optional
+        Decimate to the coarsest levels within this geometric error (ground
+        units) instead of ``max_bytes``.
+    full_resolution : bool
+        Every grid point, whatever the size.
+    quantize : bool
+        16-bit attributes (``KHR_mesh_quantization``, :mod:`ilmshade.export.quantize`):
+        28 bytes a vertex instead of 40. False: 32-bit floats, for readers without it.
 
     Returns
     -------
@@ -728,9 +823,18 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
         max_vertices = check_max_vertices(max_vertices)
     elif lod:
         max_vertices = default_max_vertices(kind)
+    if full_resolution and (max_vertices is not None or tolerance is not None):
+        raise ValueError("full_resolution=True keeps every grid point: leave out max_vertices, lod and tolerance")
+    if tolerance is not None:
+        tolerance = check_tolerance(tolerance)
+    if full_resolution or max_vertices is not None or tolerance is not None:
+        max_bytes = None
+    elif max_bytes is not None:
+        max_bytes = check_max_bytes(max_bytes)
     base_depth = check_base_depth(base_depth)
     heights, _, _ = as_grid(heightmap, cellsize, z_factor)
-    check_export_size(heights.shape, kind, max_vertices is not None, max_vertices)
+    check_export_size(heights.shape, kind, max_bytes is not None or max_vertices is not None or tolerance is not None,
+                      max_vertices)
     if ilm is None:
         from ..ilm import intensity_level_map
 
@@ -743,7 +847,8 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
     stretch = resolve_contrast(contrast, ilm)
     asset = terrain_asset(heightmap, ilm, z_factor=z_factor, cellsize=cellsize, azimuth=azimuth,
                           altitude=altitude, strength=strength, contrast=stretch, color=color, texture=texture,
-                          max_vertices=max_vertices, base=base, base_depth=base_depth,
+                          max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
+                          max_bytes=max_bytes, quantize=bool(quantize), kind=kind,
                           describe={"ilm": params.describe(),
                                     "source": heightmap.source if isinstance(heightmap, Heightmap) else None})
     name = title or (heightmap.source if isinstance(heightmap, Heightmap) and heightmap.source else path.stem)

@@ -24,7 +24,7 @@ from importlib import resources
 
 import numpy as np
 
-__all__ = ["terrain_page", "page_config", "vendored_files", "THREE_VERSION", "PAGE_CAMERA"]
+__all__ = ["terrain_page", "page_config", "page_overhead", "vendored_files", "THREE_VERSION", "PAGE_CAMERA"]
 
 #: The three.js release vendored (``vendor/three/VERSION``; ``tools/vendor-three.sh`` refreshes it).
 THREE_VERSION = "0.170.0"
@@ -125,8 +125,11 @@ _TEMPLATE = """<!DOCTYPE html>
 <style>
 html, body {{ margin: 0; height: 100%; overflow: hidden; background: rgb({background}); }}
 canvas {{ display: block; }}
-#panel {{ position: absolute; top: 8px; left: 8px; padding: 8px 10px; background: rgba(255, 255, 255, 0.85);
-  font: 13px/1.5 system-ui, sans-serif; border-radius: 4px; min-width: 220px; }}
+#panel {{ position: absolute; top: 6px; left: 6px; padding: 2px 8px; background: rgba(255, 255, 255, 0.85);
+  font: 13px/1.5 system-ui, sans-serif; border-radius: 4px; max-width: 40%; }}
+#panel[open] {{ padding: 4px 10px 8px; min-width: 220px; max-width: none; }}
+#panel summary {{ cursor: pointer; font-weight: bold; white-space: nowrap; overflow: hidden;
+  text-overflow: ellipsis; }}
 #panel label {{ display: block; }}
 #panel input[type=range] {{ width: 140px; vertical-align: middle; }}
 #panel small {{ color: #444; display: block; margin-top: 4px; }}
@@ -143,8 +146,8 @@ canvas {{ display: block; }}
 </script>
 </head>
 <body>
-<div id="panel">
-<b>{title}</b>
+<details id="panel">
+<summary title="the controls: click, or C">{title}</summary>
 <label><input type="checkbox" id="ilm"> ILM (I)</label>
 <label>light azimuth <input type="range" id="azimuth" min="0" max="360" step="1">
 <span id="azimuth-value"></span></label>
@@ -152,8 +155,9 @@ canvas {{ display: block; }}
 <span id="altitude-value"></span></label>
 <label>colours <select id="colors"><option value="relit">relit (Lambert × ILM)</option>
 <option value="baked">baked</option></select></label>
-<small>drag: orbit · right drag: pan · wheel: zoom · ← → ↑ ↓: light · B: baked · R: reset view</small>
-</div>
+<small>drag: orbit · right drag: pan · wheel: zoom · ← → ↑ ↓: light · B: baked · R: reset view ·
+C: controls</small>
+</details>
 <div id="message" hidden></div>
 <script type="module">
 {viewer}
@@ -161,6 +165,13 @@ canvas {{ display: block; }}
 </body>
 </html>
 """
+
+
+def page_overhead() -> int:
+    """The page's bytes besides its GLB (three.js and the viewer inlined, the template, room for the settings)."""
+    files = vendored_files()
+    return (len(_script_json(_import_map(files))) + len(_package_text("assets", "viewer.js").encode("utf-8"))
+            + len(_TEMPLATE) + len(files["LICENSE"]) + 16384)
 
 
 def _script_json(value) -> str:

@@ -22,8 +22,12 @@ def check_max_vertices(value) -> int:
     return int(value)
 
 
-def decimate(mesh, max_vertices: int, tile_size: int | None = None):
+def decimate(mesh, max_vertices: int | None = None, tile_size: int | None = None, *,
+             tolerance: float | None = None):
     """The mesh's triangles at the levels of detail that keep at most ``max_vertices`` vertices.
+
+    Or, with ``tolerance`` instead, at the coarsest levels whose geometric
+    error is within it.
 
     The renderer's tiles (:func:`ilmshade.render3d.lod.lod_terrain`): each takes
     the coarsest level whose geometric error is within a tolerance ε, the
@@ -37,9 +41,12 @@ def decimate(mesh, max_vertices: int, tile_size: int | None = None):
     ----------
     mesh : TerrainMesh
         The full-resolution vertices (its triangles are not used).
-    max_vertices : int
+    max_vertices : int, optional
     tile_size : int, optional
         Points per tile side (``2^k + 1``); default the renderer's.
+    tolerance : float, optional
+        The largest geometric error, ground units (heights times z_factor),
+        instead of ``max_vertices``.
 
     Returns
     -------
@@ -62,10 +69,15 @@ def decimate(mesh, max_vertices: int, tile_size: int | None = None):
     >>> tris, tol, levels = decimate(terrain_mesh(z, triangles=False), 20000)
     >>> len(np.unique(tris)) <= 20000, levels.tolist()
     (True, [1, 1, 1, 1])
+    >>> decimate(terrain_mesh(z, triangles=False), tolerance=0.0)[2].tolist()  # rough: full resolution
+    [0, 0, 0, 0]
     """
     from .lod import lod_terrain
 
-    max_vertices = check_max_vertices(max_vertices)
+    if (max_vertices is None) == (tolerance is None):
+        raise ValueError("decimate takes either max_vertices or tolerance")
+    if tolerance is not None and not (float(tolerance) >= 0.0 and np.isfinite(tolerance)):
+        raise ValueError(f"tolerance must be a number of ground units, at least 0; got {tolerance!r}")
     rows, cols = mesh.shape
     if rows < 2 or cols < 2:
         return np.empty((0, 3), dtype=np.int64), 0.0, np.zeros(0, dtype=np.int64)
@@ -88,6 +100,11 @@ def decimate(mesh, max_vertices: int, tile_size: int | None = None):
                 mask[np.ix_(r, c)] = True
         return int(np.count_nonzero(mask & valid))
 
+    if tolerance is not None:
+        levels = levels_within(float(tolerance))
+        reached = np.where(empty, 0.0, errors[np.arange(len(levels)), np.maximum(levels, 0)]) if len(levels) else 0
+        return _tile_triangles(lod, levels, valid.reshape(-1)), float(np.max(reached, initial=0.0)), levels
+    max_vertices = check_max_vertices(max_vertices)
     candidates = np.unique(errors[~empty]) if (~empty).any() else np.zeros(1)
     coarsest = most_vertices(levels_within(float(candidates[-1])))
     if coarsest > max_vertices:

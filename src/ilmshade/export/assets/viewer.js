@@ -7,7 +7,8 @@
 //
 // N is the vertex normal (Horn's), ILM the vertex attribute _ILM, L the unit vector towards the
 // light from its azimuth (degrees clockwise from north) and altitude. s = 0 switches the ILM off.
-// URL parameters: ilm=on|off, azimuth=DEG, altitude=DEG, colors=relit|baked, panel=off.
+// URL parameters: ilm=on|off, azimuth=DEG, altitude=DEG, colors=relit|baked, panel=off|open.
+// The controls start folded to one line (the title) above the terrain's corner; C or a click opens them.
 // Nothing is fetched from the network.
 
 import * as THREE from 'three';
@@ -40,6 +41,7 @@ function lightVector(azimuth, altitude) {
 
 const VERTEX = `
 precision highp float;
+uniform mat4 modelMatrix;
 uniform mat4 modelViewMatrix;
 uniform mat4 projectionMatrix;
 in vec3 position;
@@ -53,9 +55,10 @@ out float v_height;
 out vec3 v_color;
 out vec2 v_uv;
 void main() {
+  // A quantised asset's node scales its integer positions uniformly: directions are kept.
   v_normal = normal;
   v_ilm = _ilm;
-  v_height = position.y;
+  v_height = (modelMatrix * vec4(position, 1.0)).y;
   v_color = color;
   v_uv = uv;
   gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
@@ -205,6 +208,7 @@ function placeCamera() {
 // --- the controls ---------------------------------------------------------------------------
 const panel = document.getElementById('panel');
 panel.hidden = query.get('panel') === 'off';
+panel.open = query.get('panel') === 'open';
 const ilmBox = document.getElementById('ilm');
 const azimuthInput = document.getElementById('azimuth');
 const altitudeInput = document.getElementById('altitude');
@@ -240,6 +244,7 @@ window.addEventListener('keydown', (event) => {
   else if (key === 'ArrowDown') state.altitude = Math.max(0, state.altitude - 5);
   else if (key === 'b' || key === 'B') state.colors = state.colors === 'baked' ? 'relit' : 'baked';
   else if (key === 'r' || key === 'R') controls.reset();
+  else if (key === 'c' || key === 'C') panel.open = !panel.open;
   else return;
   event.preventDefault();
   update();
