@@ -1,4 +1,5 @@
-"""``ilmshade export``: the terrain as a glTF asset (.glb, .gltf) or a self-contained web page (.html)."""
+"""``ilmshade export``: the terrain as a glTF asset (.glb, .gltf), a self-contained web page (.html),
+or a game engine's terrain maps (.png: a 16-bit heightmap, the shading and the ILM, a JSON of scale)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,10 @@ from .pipeline import (
 from .render import lit_text, resolve_exaggeration, shading_options, terrain_ilm, terrain_options
 
 #: OUT's extensions (as :data:`ilmshade.export.gltf.FORMATS`; here so ``--help`` needs no numpy).
-EXPORT_FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML"}
+EXPORT_FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML", ".png": "terrain maps"}
+
+#: The options of a mesh, which OUT.png's maps do not take.
+MESH_ONLY = ("texture", "tolerance", "max_vertices", "full_resolution", "floats", "base", "base_depth")
 
 
 def _size_text(n: int) -> str:
@@ -58,7 +62,7 @@ def _size_text(n: int) -> str:
 def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, max_size,
            tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, ilm_params, band, z_factor,
            scale, cellsize, height_range, overwrite, quiet):
-    """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin) or OUT.html.
+    """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
 
     The renderer's mesh (the same cell sizes, z-factor and nodata holes as
     `ilmshade render`, and the same -z chosen from the relief when not
@@ -70,7 +74,10 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     The georeference (CRS, origin, cell size) and -z are in the asset's extras.
     OUT.html is one self-contained page that opens offline: orbit and zoom
     with the mouse, the ILM on/off and the light's direction, relit with the
-    renderer's equation.
+    renderer's equation. OUT.png writes a game engine's terrain maps: the
+    heights as a 16-bit PNG (and OUT.raw), the shading (OUT.shading.png) and
+    the ILM (OUT.ilm.png) as textures, and OUT.json with the extent, the
+    scale and Unity's, Unreal's and Godot's import settings.
 
     \b
     Examples:
@@ -79,6 +86,7 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
       ilmshade export big.tif terrain.glb --max-size 50
       ilmshade export dem.tif terrain.glb --full-resolution
       ilmshade export dem.tif terrain.html -z 2
+      ilmshade export dem.tif terrain.png --color hypsometric
     """
     from pathlib import Path
 
@@ -88,7 +96,19 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     from ..terrain import check_magnitudes
 
     prepare_output(input, output, overwrite, formats=EXPORT_FORMATS)
-    kind = check_export_path(output, overwrite)
+    maps = output.suffix.lower() == ".png"
+    if maps:
+        from ..export.heightmap import check_map_paths
+
+        given = click.get_current_context().params
+        asked = [name for name in MESH_ONLY if given[name] not in (None, False)]
+        if asked:
+            raise click.UsageError(f"--{asked[0].replace('_', '-').replace('floats', 'float')} is for a mesh "
+                                   "(.glb, .gltf, .html); OUT.png writes maps")
+        check_map_paths(output, overwrite)
+        kind = "terrain maps"
+    else:
+        kind = check_export_path(output, overwrite)
     if full_resolution and (max_vertices is not None or tolerance is not None):
         raise click.UsageError("--full-resolution keeps every grid point: leave out --max-vertices and --tolerance")
     if max_vertices is not None and tolerance is not None:
@@ -100,8 +120,9 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_magnitudes(hm.z, z_factor)
-    check_export_size(hm.shape, kind, not full_resolution, max_vertices,
-                      how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")
+    if not maps:
+        check_export_size(hm.shape, kind, not full_resolution, max_vertices,
+                          how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     strength = default_strength(contrast) if strength is None else strength
     stretch = resolve_contrast(contrast, ilm)
@@ -109,6 +130,12 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
 
     shading = Shading(light_azimuth, light_altitude, ilm=True, strength=strength, contrast=stretch)
     ilm_text = lit_text(hm, ilm_params, shading, contrast)
+    if maps:
+        _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet,
+                    describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
+                              "z_factor_chosen": z_text},
+                    text=f"{ilm_text}, light {light_azimuth:g}°/{light_altitude:g}°; {z_text}")
+        return
     asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light_azimuth, altitude=light_altitude,
                           strength=strength, contrast=stretch, color=ramp, texture=texture,
                           max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
@@ -129,3 +156,17 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     say(quiet, f"wrote {output} ({kind}, {size}): {rows}×{cols} points → {terrain.vertex_count:,} vertices, "
                f"{terrain.triangle_count:,} triangles ({detail}){solid}; {baked}: {ilm_text}, "
                f"light {light_azimuth:g}°/{light_altitude:g}°; {z_text}")
+
+
+def _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet, *, describe, text):
+    """OUT.png's maps (:mod:`ilmshade.export.heightmap`), shaded as a mesh's colours are."""
+    from ..export.heightmap import write_terrain_maps
+    from ..lighting import shade_color
+
+    rgb = shade_color(hm, ramp, shading.light_azimuth, shading.light_altitude, None, z_factor, ilm=ilm,
+                      strength=shading.strength, contrast="none" if shading.contrast is None else shading.contrast)
+    doc = write_terrain_maps(hm, ilm, rgb, output, z_factor=z_factor, overwrite=overwrite, describe=describe)
+    height = doc["height"]
+    say(quiet, f"wrote {output} (+ .raw, .shading.png, .ilm.png, .json): {hm.shape[0]}×{hm.shape[1]} points, "
+               f"heights {height['min']:.6g}..{height['max']:.6g} in 16 bits ({doc['scale']['y']:.3g} a level), "
+               f"cells {doc['scale']['x']:.6g} × {doc['scale']['z']:.6g}; shading: {text}")
