@@ -256,7 +256,7 @@ def test_contact_sheet(tmp_path):
     with Image.open(out) as im:
         assert im.format == "PNG" and im.size[0] > 1000
     before = out.read_bytes()
-    with pytest.raises(ValueError, match="--overwrite"):
+    with pytest.raises(ValueError, match="overwrite=True"):
         contact_sheet(results, out, title="again", caption="")
     assert out.read_bytes() == before
     contact_sheet(results[:1], out, title="one", caption="", overwrite=True)

@@ -27,7 +27,7 @@ def names(folder):
 def test_existing_output_is_kept_without_overwrite(tmp_path, intensity, name):
     target = tmp_path / name
     target.write_bytes(b"precious")
-    with pytest.raises(OutputError, match=rf"{name} exists; pass --overwrite to replace it"):
+    with pytest.raises(OutputError, match=rf"{name} exists; pass overwrite=True to replace it"):
         write_raster(target, intensity)
     assert target.read_bytes() == b"precious"
     assert names(tmp_path) == [name]
@@ -164,7 +164,7 @@ def test_side_files_travel_with_the_output(tmp_path):
 
 
 def test_file_appearing_meanwhile_is_not_replaced(tmp_path):
-    with pytest.raises(OutputError, match="exists; pass --overwrite"):
+    with pytest.raises(OutputError, match="exists; pass overwrite=True"):
         with atomic_output(tmp_path / "out.npy") as tmp:
             tmp.write_bytes(b"mine")
             (tmp_path / "out.npy").write_bytes(b"theirs")

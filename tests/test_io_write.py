@@ -125,11 +125,11 @@ def test_default_and_user_creation_options(tmp_path, intensity):
 
 
 def test_bad_creation_options(tmp_path, intensity):
-    with pytest.raises(OutputError, match=r"--co COUNT: not a GeoTIFF creation option"):
+    with pytest.raises(OutputError, match=r"creation_options COUNT: not a GeoTIFF creation option"):
         write_raster(tmp_path / "a.tif", intensity, creation_options={"count": "3"})
     with pytest.raises(OutputError, match=r"PNG driver does not accept the creation options"):
         write_raster(tmp_path / "a.png", intensity, creation_options={"COMPRESS": "LZW"})
-    with pytest.raises(OutputError, match=r"creation options \(--co\) apply to GDAL outputs only"):
+    with pytest.raises(OutputError, match=r"creation_options apply to GDAL outputs only"):
         write_raster(tmp_path / "a.npy", intensity, creation_options={"COMPRESS": "LZW"})
     assert list(tmp_path.iterdir()) == []
 

@@ -29,7 +29,8 @@ LAYERS = [
     ("files", ["ilmshade.io"]),
     ("tiles", ["ilmshade.tiled"]),
     ("dispatch", ["ilmshade.api"]),
-    ("uses", ["ilmshade.render3d", "ilmshade.export", "ilmshade.figures", "ilmshade.compare", "ilmshade.bench"]),
+    ("uses", ["ilmshade.render3d", "ilmshade.export", "ilmshade.figures", "ilmshade.display", "ilmshade.compare",
+              "ilmshade.bench"]),
     ("command line", ["ilmshade.cli", "ilmshade.__main__"]),
 ]
 

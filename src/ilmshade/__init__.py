@@ -38,6 +38,7 @@ _EXPORTS = {
     "read_heightmap": "ilmshade.io",
     "write_raster": "ilmshade.io",
     "export_gltf": "ilmshade.export",
+    "show": "ilmshade.display",
     "IlmshadeError": "ilmshade.errors",
     "RasterReadError": "ilmshade.errors",
     "RasterTooLargeError": "ilmshade.errors",

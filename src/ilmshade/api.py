@@ -25,6 +25,7 @@ import dataclasses
 import functools
 import inspect
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol, cast, overload
 
 import numpy as np  # noqa: F401  (the namespace of the examples the functions carry)
 
@@ -34,6 +35,13 @@ from .color import resolve_color
 from .params import ILM_PARAMETERS, IlmParams, resolve_params
 from .tiled import lazy
 from .tiled.product import WindowProduct
+
+if TYPE_CHECKING:
+    import dask.array
+    import xarray
+    from numpy.typing import ArrayLike
+
+    from .terrain import Heightmap
 
 __all__ = ["intensity_level_map", "lambert", "lambert_bytes", "shade", "shade_color", "sky_view_factor",
            "positive_openness"]
@@ -47,7 +55,22 @@ _LAZY_NOTE = """
 """
 
 
-def _dispatching(in_memory: Callable, lazy_form: Callable) -> Callable:
+class PublicFunction(Protocol):
+    """A public function's type: the type given comes back (numpy for a Heightmap or array_like)."""
+
+    @overload
+    def __call__(self, z: xarray.DataArray, /, *args: Any, **kwargs: Any) -> xarray.DataArray: ...
+
+    @overload
+    def __call__(self, z: dask.array.Array, /, *args: Any, **kwargs: Any) -> dask.array.Array: ...
+
+    @overload
+    def __call__(self, z: Heightmap | np.ndarray | ArrayLike, /, *args: Any, **kwargs: Any) -> np.ndarray: ...
+
+    def __call__(self, z: Any, /, *args: Any, **kwargs: Any) -> Any: ...
+
+
+def _dispatching(in_memory: Callable, lazy_form: Callable) -> PublicFunction:
     """``in_memory`` for numpy and Heightmaps, ``lazy_form(**arguments)`` for dask and DataArrays."""
     signature = inspect.signature(in_memory)
 
@@ -62,7 +85,7 @@ def _dispatching(in_memory: Callable, lazy_form: Callable) -> Callable:
 
     public.__module__ = __name__
     public.__doc__ = (in_memory.__doc__ or "").rstrip() + "\n" + _LAZY_NOTE
-    return public
+    return cast(PublicFunction, public)
 
 
 #: The WindowProduct fields a public function's arguments fill by name (azimuth, strength,

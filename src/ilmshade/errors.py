@@ -7,7 +7,10 @@ that message as one line and exits non-zero.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import threading
+from collections.abc import Iterator
 
 
 class IlmshadeError(ValueError):
@@ -41,3 +44,33 @@ def check_not_stopped() -> None:
     """Raise :class:`StopRequested` if :data:`STOP_REQUESTED` is set."""
     if STOP_REQUESTED.is_set():
         raise StopRequested
+
+
+#: True while a command runs: messages then name its options (``--overwrite``), else Python's
+#: keyword arguments (``overwrite=True``).
+_COMMAND_LINE: contextvars.ContextVar[bool] = contextvars.ContextVar("ilmshade_command_line", default=False)
+
+
+def argument(python: str, option: str) -> str:
+    """How a message names a parameter: ``option`` inside :func:`command_line`, else ``python``.
+
+    Examples
+    --------
+    >>> argument("overwrite=True", "--overwrite")
+    'overwrite=True'
+    >>> with command_line():
+    ...     argument("overwrite=True", "--overwrite")
+    '--overwrite'
+    """
+    return option if _COMMAND_LINE.get() else python
+
+
+@contextlib.contextmanager
+def command_line() -> Iterator[None]:
+    """Inside the block, messages name the command line's options (:func:`argument`)."""
+    token = _COMMAND_LINE.set(True)
+    try:
+        yield
+    finally:
+        _COMMAND_LINE.reset(token)
+

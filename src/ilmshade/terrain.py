@@ -440,6 +440,56 @@ class Heightmap:
             return (math.nan, math.nan)
         return float(np.nanmin(self.z)), float(np.nanmax(self.z))
 
+    def __repr__(self) -> str:
+        """One line: shape, cell size, heights, CRS, nodata share and source (at most 200 characters).
+
+        Examples
+        --------
+        >>> Heightmap.from_array([[0, 1], [np.nan, 3]], cellsize=(10, 20), source="a test")
+        Heightmap(2×2, cell 10 × 20, heights 0..3, no CRS, nodata 25%, source 'a test')
+        """
+        rows, cols = self.shape
+        middle = rows // 2
+        cell = f"{float(self.dy[middle]):.6g} × {float(self.dx[middle]):.6g}"
+        if not (bool(np.all(self.dx == self.dx[0])) and bool(np.all(self.dy == self.dy[0]))):
+            cell += " (middle row)"
+        low, high = self.height_range()
+        heights = "no data" if math.isnan(low) else f"heights {low:.6g}..{high:.6g}"
+        crs = "no CRS"
+        if self.crs is not None:
+            epsg = self.crs.to_epsg()
+            crs = f"EPSG:{epsg}" if epsg is not None else (getattr(self.crs, "name", None) or "a CRS")[:40]
+        missing = float(np.isnan(self.z).mean())
+        share = f"{missing:.0%}" if missing == 0 or missing >= 0.01 else "<1%"
+        text = f"Heightmap({rows}×{cols}, cell {cell}, {heights}, {crs}, nodata {share}"
+        if self.source:
+            room = 200 - len(text) - len(", source '')")
+            source = self.source if len(self.source) <= room else "…" + self.source[-(room - 1):]
+            text += f", source {source!r}"
+        return text[:199] + ")"
+
+    def _repr_png_(self) -> bytes:
+        """A quick look for notebooks: Lambert (light from 315°, 45° up) of the heights, at most 320 px a side."""
+        import io
+
+        from PIL import Image
+
+        from .kernels.horn import lambert_reference
+
+        rows, cols = self.shape
+        step = max(1, math.ceil(max(rows, cols) / 320))
+        z = np.asarray(self.z[::step, ::step], dtype=np.float64)
+        dy, dx = self.dy[::step] * step, self.dx[::step] * step
+        if z.shape[0] < 2 or z.shape[1] < 2:
+            shaded = np.where(np.isnan(z), np.nan, 1.0)
+        else:
+            shaded = lambert_reference(z, dy, dx, 315.0, 45.0)
+        gray = np.where(np.isnan(shaded), 0, np.rint(1 + 254 * np.nan_to_num(shaded))).astype(np.uint8)
+        alpha = np.where(np.isnan(shaded), 0, 255).astype(np.uint8)
+        out = io.BytesIO()
+        Image.fromarray(np.stack([gray, alpha], axis=-1), mode="LA").save(out, format="PNG")
+        return out.getvalue()
+
 
 def as_grid(z: ArrayLike | Heightmap, cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
             z_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

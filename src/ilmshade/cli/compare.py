@@ -129,7 +129,7 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
     table = cues_module.scores_table(results)
     with created_folder(outdir), output_group():  # every file, or none
         for result, path in zip(results, outputs):
-            write_raster(path, result.image, like=hm, kind="intensity", overwrite=overwrite)
+            write_raster(path, result.image, like=hm, kind="intensity", overwrite=overwrite, world_file=False)
         cues_module.contact_sheet(results, sheet, title=f"Depth cues — {hm.source}", caption=caption,
                                   aspect=aspect, overwrite=overwrite)
         with atomic_output(table_path, overwrite=overwrite) as tmp:

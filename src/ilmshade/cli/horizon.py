@@ -126,7 +126,7 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
         if what == "openness" and path.suffix.lower() == ".png":
             written = values / np.float32(180.0)  # 8-bit PNG: 0° black, 180° white
         write_raster(path, written, like=hm, kind="intensity", output_type=_output_type(path),
-                     overwrite=overwrite, creation_options=creation_options)
+                     overwrite=overwrite, creation_options=creation_options, world_file=False)
         say(quiet, f"wrote {path}: {_NAMES[what][0]} of {hm.shape[0]}×{hm.shape[1]} cells, {rays}, "
                    f"range {np.nanmin(values):.3f}..{np.nanmax(values):.3f}")
 

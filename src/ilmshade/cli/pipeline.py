@@ -16,7 +16,7 @@ from pathlib import Path
 
 import click
 
-from ..errors import STOP_REQUESTED
+from ..errors import STOP_REQUESTED, command_line
 
 
 class Terminated(KeyboardInterrupt):
@@ -98,7 +98,7 @@ def reports_errors(fn):
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = show
             try:
-                with interruptible_by_sigterm():
+                with interruptible_by_sigterm(), command_line():
                     result = fn(*args, **kwargs)
                 if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
                     raise Terminated

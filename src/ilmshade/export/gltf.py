@@ -227,7 +227,7 @@ def check_export_path(path, overwrite: bool = False) -> str:
         An extension that cannot be written, a missing or unwritable folder,
         or an existing OUT (or its ``.bin``) without ``overwrite``.
     """
-    from ..errors import OutputError
+    from ..errors import OutputError, argument
     from ..io import check_output_path
 
     out = check_output_path(Path(os.fspath(path)), overwrite=overwrite, formats=FORMATS)
@@ -235,7 +235,8 @@ def check_export_path(path, overwrite: bool = False) -> str:
     if kind == "glTF":
         companion = out.with_name(out.stem + ".bin")
         if not overwrite and os.path.lexists(companion):
-            raise OutputError(f"{companion} exists (the buffer of {out.name}); pass --overwrite to replace it")
+            raise OutputError(f"{companion} exists (the buffer of {out.name}); "
+                              f"pass {argument('overwrite=True', '--overwrite')} to replace it")
     return kind
 
 

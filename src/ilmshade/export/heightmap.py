@@ -56,13 +56,13 @@ def check_map_paths(path, overwrite: bool = False) -> dict[str, Path]:
     ------
     OutputError
     """
-    from ..errors import OutputError
+    from ..errors import OutputError, argument
 
     paths = map_paths(path)
     for what, side in paths.items():
         if what != "heights" and not overwrite and os.path.lexists(side):
             raise OutputError(f"{side} exists (the {what} of {paths['heights'].name}); "
-                              "pass --overwrite to replace it")
+                              f"pass {argument('overwrite=True', '--overwrite')} to replace it")
     return paths
 
 

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..encoding import BYTE_NODATA, byte_to_intensity, intensity_to_byte
-from ..errors import IlmshadeError, OutputError, RasterReadError
+from ..errors import IlmshadeError, OutputError, RasterReadError, argument
 from ..terrain import Heightmap, flip_grid
 from .atomic import atomic_output
 from .content import RasterContent, warn_luminance  # noqa: F401  (re-exported)
@@ -321,7 +321,7 @@ def check_output_path(path: str | os.PathLike[str], overwrite: bool = False,
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OutputError(f"output folder {folder} is not writable")
     if not overwrite and os.path.lexists(out):
-        raise OutputError(f"{out} exists; pass --overwrite to replace it")
+        raise OutputError(f"{out} exists; pass {argument('overwrite=True', '--overwrite')} to replace it")
     return out
 
 
@@ -382,7 +382,8 @@ def check_output_format(path, driver: str | None = None, *, dtype: str = "uint8"
     """
     fmt = output_format(path, driver)
     if fmt == "PNG" and dtype == "float32":
-        raise OutputError(f"{path}: PNG output is 8-bit; use --output-type byte, or write a .tif or .npy "
+        raise OutputError(f"{path}: PNG output is 8-bit; use " + argument("output_type='byte'", "--output-type byte")
+                          + ", or write a .tif or .npy "
                           "for float32 values")
     if fmt == "GeoTIFF":
         if creation_options:
@@ -391,7 +392,8 @@ def check_output_format(path, driver: str | None = None, *, dtype: str = "uint8"
             check_creation_options(dict(creation_options), dtype=dtype)
         return fmt
     if creation_options and fmt == "NumPy":
-        raise OutputError(f"{path}: creation options (--co) apply to GDAL outputs only, not .npy")
+        raise OutputError(f"{path}: {argument('creation_options', 'creation options (--co)')} apply to GDAL "
+                          "outputs only, not .npy")
     gdal = _gdal_driver(fmt, creation_options)
     if gdal is not None:
         from .formats import check_driver
@@ -487,7 +489,7 @@ def _world_file(image: Path, driver: str, transform, crs, *, aux: bool) -> None:
 def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, like: Heightmap | None = None,
                  kind: str = "intensity", output_type: str = "byte", overwrite: bool = False,
                  creation_options: Mapping[str, object] | None = None, driver: str | None = None,
-                 alpha: bool = False, overviews: bool = False, world_file: bool = False) -> Path:
+                 alpha: bool = False, overviews: bool = False, world_file: bool = True) -> Path:
     """Write an intensity, RGB or height raster atomically, by extension or GDAL driver.
 
     Parameters
@@ -533,8 +535,8 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
     world_file : bool
         PNG and JPEG outputs of a georeferenced ``like`` get an ESRI world
         file (``.pgw``, ``.jgw``) and, with a CRS, an ``.aux.xml`` holding it,
-        written and published with the image (``ilm``, ``shade`` and
-        ``hillshade`` ask for them; GDAL's JPEG driver writes its
+        written and published with the image, as the commands write them
+        (default; False: the image alone. GDAL's JPEG driver writes its
         ``.aux.xml`` anyway).
 
     Returns
@@ -575,14 +577,17 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
     if like is not None and like.shape != arr.shape[:2]:
         raise ValueError(f"array of shape {arr.shape[:2]} does not match like's shape {like.shape}")
     if creation_options and fmt == "NumPy":
-        raise OutputError(f"{out}: creation options (--co) apply to GDAL outputs only, not .npy")
+        raise OutputError(f"{out}: {argument('creation_options', 'creation options (--co)')} apply to GDAL "
+                          "outputs only, not .npy")
     if fmt == "PNG" and output_type == "float32" and kind != "height":
-        raise OutputError(f"{out}: PNG output is 8-bit; use --output-type byte, or write a .tif or .npy "
+        raise OutputError(f"{out}: PNG output is 8-bit; use " + argument("output_type='byte'", "--output-type byte")
+                          + ", or write a .tif or .npy "
                           "for float32 values")
     if alpha and (kind == "height" or output_type != "byte" or fmt == "NumPy"):
-        raise OutputError(f"{out}: --alpha applies to Byte intensity or RGB output in a raster format")
+        raise OutputError(f"{out}: {argument('alpha=True', '--alpha')} applies to Byte intensity or RGB output in a "
+                          "raster format")
     if overviews and fmt != "GeoTIFF":
-        raise OutputError(f"{out}: --overviews applies to GeoTIFF output only")
+        raise OutputError(f"{out}: {argument('overviews=True', '--overviews')} applies to GeoTIFF output only")
     name = str(out)
     if like is not None and any(like.flipped):
         # Heights are north-up inside the library; the output goes back onto the input's own

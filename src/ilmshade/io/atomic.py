@@ -34,7 +34,7 @@ import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from ..errors import OutputError, check_not_stopped
+from ..errors import OutputError, argument, check_not_stopped
 
 #: Side files GDAL may write next to a dataset; they travel with it.
 SIDECAR_SUFFIXES = (".aux.xml", ".msk", ".ovr")
@@ -211,7 +211,7 @@ def _remove(path: Path) -> None:
 
 
 def _exists_error(path: Path) -> OutputError:
-    return OutputError(f"{path} exists; pass --overwrite to replace it")
+    return OutputError(f"{path} exists; pass {argument('overwrite=True', '--overwrite')} to replace it")
 
 
 def _publish(tmp: Path, path: Path, overwrite: bool) -> None:

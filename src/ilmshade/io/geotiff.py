@@ -17,7 +17,7 @@ from rasterio.enums import ColorInterp, MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import Window
 
-from ..errors import OutputError, RasterReadError
+from ..errors import OutputError, RasterReadError, argument
 from ..terrain import flip_in_place, flip_transform, flip_window, nodata_values, orientation, orientation_note
 from .ascii_grid import check_ascii_grid
 from .content import RasterContent, warn_luminance
@@ -391,7 +391,8 @@ def creation_options(user=None) -> dict:
         key = str(key).strip().upper()
         if not key or key in _PROFILE_KEYS:
             raise OutputError(
-                f"--co {key}: not a GeoTIFF creation option (give NAME=VALUE, for example --co COMPRESS=LZW)"
+                f"{argument('creation_options', '--co')} {key}: not a GeoTIFF creation option (give NAME=VALUE, "
+                f"for example {argument('COMPRESS=LZW', '--co COMPRESS=LZW')})"
             )
         opts[key] = str(value)
     return opts
@@ -540,7 +541,8 @@ def _refusing_bad_options(name: str, driver: str = "GeoTIFF"):
         logger.removeHandler(handler)
     if handler.messages:
         raise OutputError(f"{name}: GDAL's {driver} driver does not accept the creation options "
-                          f"({'; '.join(dict.fromkeys(handler.messages))}); check --co")
+                          f"({'; '.join(dict.fromkeys(handler.messages))}); "
+                          f"check {argument('creation_options', '--co')}")
 
 
 def check_creation_options(user=None, *, cog: bool = False, dtype: str = "uint8") -> None:
@@ -577,17 +579,19 @@ def check_creation_options(user=None, *, cog: bool = False, dtype: str = "uint8"
                     _write_bands(dst, data)
             from rasterio.shutil import copy as gdal_copy
 
-            with _refusing_bad_options("--co", "Cloud-Optimized GeoTIFF"), rasterio.Env(**GDAL_ENV):
+            with _refusing_bad_options(argument("creation_options", "--co"), "Cloud-Optimized GeoTIFF"), \
+                    rasterio.Env(**GDAL_ENV):
                 gdal_copy(tiles, probe, driver="COG", **cog_options(user))
         else:
             with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
                 warnings.simplefilter("ignore", NotGeoreferencedWarning)
-                with _refusing_bad_options("--co"), rasterio.open(
+                with _refusing_bad_options(argument("creation_options", "--co")), rasterio.open(
                         probe, "w", driver="GTiff", width=16, height=16, count=1, dtype=dtype,
                         **_gtiff_options(user, dtype, False)) as dst:
                     _write_bands(dst, data)
     except _GDAL_ERRORS as err:
-        raise OutputError(f"--co: GDAL cannot create a GeoTIFF with these options ({_one_line(err)})") from None
+        raise OutputError(f"{argument('creation_options', '--co')}: GDAL cannot create a GeoTIFF with these "
+                          f"options ({_one_line(err)})") from None
     finally:
         from rasterio.shutil import delete
 
@@ -702,9 +706,11 @@ def stream_block_shape(options, chunks: int) -> tuple[int, int]:
         try:
             size = int(value)
         except ValueError:
-            raise OutputError(f"--co {key}={value}: must be a whole number of cells (a multiple of 16)") from None
+            raise OutputError(f"{argument('creation_options', '--co')} {key}={value}: must be a whole number of "
+                              "cells (a multiple of 16)") from None
         if size < 16 or size % 16:
-            raise OutputError(f"--co {key}={value}: GeoTIFF tiles must be a multiple of 16 cells")
+            raise OutputError(f"{argument('creation_options', '--co')} {key}={value}: GeoTIFF tiles must be a "
+                              "multiple of 16 cells")
         shape.append(size)
     return shape[0], shape[1]
 

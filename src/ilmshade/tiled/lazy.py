@@ -215,7 +215,8 @@ class _LazyGrid:
 
         A DataArray keeps the input's dimensions, coordinates (the CRS
         included) and attributes (less those that describe the heights'
-        values); three colour bands are a last dimension ``rgb``.
+        values: nodata, scale, units, range, GDAL's ``STATISTICS_*``); three
+        colour bands are a last dimension ``rgb``.
         """
         if self.template is None:
             return result
@@ -224,7 +225,9 @@ class _LazyGrid:
         name, long_name, units = product.describe()
         dropped = ("_FillValue", "missing_value", "nodata", "nodatavals", "scale_factor",
                    "add_offset", "units", "long_name", "valid_range", "valid_min", "valid_max")
-        attrs = {k: v for k, v in self.template.attrs.items() if k not in dropped}
+        # GDAL's band statistics (STATISTICS_MINIMUM, _MEAN, ...; "statistics" of rioxarray) are the heights'.
+        attrs = {k: v for k, v in self.template.attrs.items()
+                 if k not in dropped and not k.upper().startswith("STATISTICS")}
         attrs.update(long_name=long_name, units=units)
         dims, coords = self.template.dims, dict(self.template.coords)
         if product.bands == 3:
