@@ -53,7 +53,7 @@ from ..render3d.base import BASE_AMBIENT, BASE_GRAY
 from ..render3d.decimate import check_max_vertices, decimate
 from ..render3d.lod import LOD_POINTS
 from .quantize import EXTENSION as QUANTIZATION
-from .quantize import Quantized, bytes_per_vertex, position_grid, signed_unit, unsigned_unit
+from .quantize import Quantized, bytes_per_vertex, position_grid, primitive_attributes
 from .size import DEFAULT_MAX_BYTES, check_max_bytes
 
 __all__ = ["export_gltf", "terrain_asset", "write_asset", "TerrainAsset", "Primitive", "FORMATS",
@@ -580,28 +580,9 @@ def gltf_document(asset: TerrainAsset, *, buffer_uri: str | None = None) -> tupl
         _, translation, scale = position_grid(everything)
         node.update(translation=translation, scale=[scale] * 3)
     for part in asset.primitives:
-        if asset.quantized:
-            positions, _, _ = position_grid(part.positions, (translation, scale))
-            attributes = {
-                "POSITION": buf.accessor(positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
-                "NORMAL": buf.accessor(signed_unit(part.normals, 3), "VEC3", target=_ARRAY_BUFFER),
-                "_ILM": buf.accessor(unsigned_unit(part.ilm, 1), "SCALAR", target=_ARRAY_BUFFER, bounds=True),
-            }
-            if part.colors is not None:
-                attributes["COLOR_0"] = buf.accessor(unsigned_unit(part.colors, 3), "VEC3", target=_ARRAY_BUFFER)
-            if part.uvs is not None:
-                attributes["TEXCOORD_0"] = buf.accessor(unsigned_unit(part.uvs, 2), "VEC2", target=_ARRAY_BUFFER)
-        else:
-            attributes = {
-                "POSITION": buf.accessor(part.positions, "VEC3", target=_ARRAY_BUFFER, bounds=True),
-                "NORMAL": buf.accessor(part.normals, "VEC3", target=_ARRAY_BUFFER),
-                "_ILM": buf.accessor(part.ilm, "SCALAR", target=_ARRAY_BUFFER, bounds=True),
-            }
-            if part.colors is not None:
-                attributes["COLOR_0"] = buf.accessor(np.asarray(part.colors, dtype=np.float32), "VEC3",
-                                                     target=_ARRAY_BUFFER)
-            if part.uvs is not None:
-                attributes["TEXCOORD_0"] = buf.accessor(part.uvs, "VEC2", target=_ARRAY_BUFFER)
+        frame = (translation, scale) if asset.quantized else None
+        attributes = {name: buf.accessor(values, kind, target=_ARRAY_BUFFER, bounds=bounds)
+                      for name, values, kind, bounds in primitive_attributes(part, frame)}
         # 16-bit indices where every vertex number fits (65,535 itself is not allowed), else 32-bit.
         width = np.uint16 if part.vertex_count <= 65535 else np.uint32
         indices = buf.accessor(part.indices.reshape(-1).astype(width, copy=False), "SCALAR",

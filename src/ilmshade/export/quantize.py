@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["EXTENSION", "Quantized", "position_grid", "signed_unit", "unsigned_unit", "dequantize",
+           "primitive_attributes",
            "bytes_per_vertex", "triangle_bytes"]
 
 #: The glTF extension that allows integer positions and normals.
@@ -123,6 +124,34 @@ def dequantize(q: Quantized, translation=None, scale: float = 1.0) -> np.ndarray
     if translation is not None:
         c = c * scale + np.asarray(translation, dtype=np.float64)
     return c
+
+
+def primitive_attributes(part, frame=None) -> list[tuple[str, np.ndarray | Quantized, str, bool]]:
+    """A glTF primitive's vertex attributes as written: ``(name, values, accessor type, with bounds)``.
+
+    ``part``: an :class:`ilmshade.export.gltf.Primitive`. ``frame``: the node's
+    ``(translation, scale)`` to quantise under (:func:`position_grid`); None
+    for 32-bit floats.
+    """
+    if frame is None:
+        listed: list[tuple[str, np.ndarray | Quantized, str, bool]] = [
+            ("POSITION", np.asarray(part.positions, dtype=np.float32), "VEC3", True),
+            ("NORMAL", np.asarray(part.normals, dtype=np.float32), "VEC3", False),
+            ("_ILM", np.asarray(part.ilm, dtype=np.float32), "SCALAR", True)]
+        if part.colors is not None:
+            listed.append(("COLOR_0", np.asarray(part.colors, dtype=np.float32), "VEC3", False))
+        if part.uvs is not None:
+            listed.append(("TEXCOORD_0", np.asarray(part.uvs, dtype=np.float32), "VEC2", False))
+        return listed
+    quantized: list[tuple[str, np.ndarray | Quantized, str, bool]] = [
+        ("POSITION", position_grid(part.positions, frame)[0], "VEC3", True),
+        ("NORMAL", signed_unit(part.normals, 3), "VEC3", False),
+        ("_ILM", unsigned_unit(part.ilm, 1), "SCALAR", True)]
+    if part.colors is not None:
+        quantized.append(("COLOR_0", unsigned_unit(part.colors, 3), "VEC3", False))
+    if part.uvs is not None:
+        quantized.append(("TEXCOORD_0", unsigned_unit(part.uvs, 2), "VEC2", False))
+    return quantized
 
 
 def triangle_bytes(vertices: int) -> int:
