@@ -1,21 +1,20 @@
-"""``ilmshade export``: time and size of the GLB for 1000² and 4000² terrains.
+"""``ilmshade export``: sizes and times at 1000² and 4000², and the page's load time in headless Chromium.
 
 For every case it writes, on the procedural terrain
-(:func:`ilmshade.datasets.mountains_and_valleys`, 30 m cells, float32 ``.npy``):
-
-- the command, ``ilmshade export IN OUT.glb -q`` with its defaults (D = 8, ``-L auto``,
-  the angle rule, contrast auto, vertex colours), timed as a whole process — start-up,
-  reading, the ILM, the mesh, the baked colours and the write;
-- the same work from Python, ``ilmshade.export_gltf`` (after one untimed warm-up call,
-  so compiling is not timed);
-
-and reports the median of ``--repeats`` runs of each, the GLB's size, its vertices and
-triangles. The 4000² case is decimated with ``--max-vertices 1000000``.
+(:func:`ilmshade.datasets.mountains_and_valleys`, 30 m cells, float32 ``.npy``),
+``ilmshade export IN OUT -q`` with the command's defaults (D = 8, ``-L auto``, the angle
+rule, contrast auto, vertex colours, at most 16 MB, 16-bit attributes) or the options named,
+timed as a whole process — start-up, reading, the ILM, the mesh, the baked colours, the
+decimation and the write — after one untimed run (the kernels compiled and cached).
+Each page is then opened from the disk in headless Chromium (software WebGL, 800×600,
+``tests/chromium.py``): the load time is the page's ``performance.now()`` when the viewer
+says it is ready (the GLB decoded, the first frame drawn), and the wall-clock time of the
+whole opening beside it.
 
 Run::
 
     .venv/bin/python benchmarks/bench_export.py                    # 1000² and 4000²
-    .venv/bin/python benchmarks/bench_export.py --sides 1000 --repeats 5
+    .venv/bin/python benchmarks/bench_export.py --sides 1000 --repeats 3
 
 Prints a Markdown table (``--json FILE`` writes the numbers too).
 """
@@ -32,72 +31,96 @@ import tempfile
 import time
 from pathlib import Path
 
-#: Sides decimated, and their vertex budget.
-DECIMATED = {4000: 1_000_000}
+ROOT = Path(__file__).resolve().parents[1]
+
+#: (name, OUT's extension, options): the defaults, and the full-resolution float asset they replace.
+CASES = [
+    ("defaults", ".glb", []),
+    ("defaults", ".html", []),
+    ("`--full-resolution --float` (the old default)", ".glb", ["--full-resolution", "--float"]),
+    ("`--full-resolution --float` (the old default)", ".html", ["--full-resolution", "--float"]),
+    ("maps (16-bit PNG, textures, JSON)", ".png", []),
+]
+
+#: Cases left out at a side: more points than a full-resolution export takes (4096², 2²¹ for a page).
+TOO_LARGE = {4000: {"`--full-resolution --float` (the old default)"}}
 
 
-def measure(side: int, repeats: int, folder: Path) -> dict:
-    import numpy as np
-
-    import ilmshade
-    from ilmshade.bench import median_time
-    from ilmshade.datasets import mountains_and_valleys
-    from ilmshade.export.gltf import read_glb
-
-    hm = mountains_and_valleys(side, seed=11)
-    dem = folder / f"dem{side}.npy"
-    np.save(dem, np.ascontiguousarray(hm.z, dtype=np.float32))
-    out = folder / f"terrain{side}.glb"
-    budget = DECIMATED.get(side)
-    extra = ["--max-vertices", str(budget)] if budget else []
+def export_case(dem: Path, out: Path, options: list[str], repeats: int) -> dict:
     command = [str(Path(sys.executable).with_name("ilmshade")), "export", str(dem), str(out), "--cellsize", "30",
-               "30", "--overwrite", "-q", *extra]
+               "30", "--overwrite", *options]
+    first = subprocess.run(command, check=True, capture_output=True, text=True)
     times = []
-    subprocess.run(command, check=True)  # warm: the kernels compiled and cached
     for _ in range(repeats):
         start = time.perf_counter()
-        subprocess.run(command, check=True)
+        subprocess.run(command + ["-q"], check=True)
         times.append(time.perf_counter() - start)
-    size = out.stat().st_size
-    doc, _ = read_glb(out.read_bytes())
-    position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
-    vertices = doc["accessors"][position]["count"]
-    triangles = doc["accessors"][doc["meshes"][0]["primitives"][0]["indices"]]["count"] // 3
+    files = [out] if out.suffix != ".png" else sorted(out.parent.glob(out.stem + ".*"))
+    files = [f for f in files if f.suffix != ".npy"]
+    return {"bytes": sum(f.stat().st_size for f in files), "seconds": statistics.median(times), "runs": times,
+            "said": first.stdout.strip()}
 
-    params = ilmshade.IlmParams(levels="auto", rule="angle")  # the command's defaults
 
-    def python():
-        ilmshade.export_gltf(hm, folder / "python.glb", params=params, contrast="auto", strength=0.85,
-                             max_vertices=budget, overwrite=True)
+def page_load(path: Path, repeats: int) -> tuple[float, float]:
+    """(the page's own load time, the whole opening's wall-clock time), seconds, medians."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from chromium import Browser, find_chromium
 
-    api = median_time(python, repeats=repeats, warmup=1)
-    return {"side": side, "points": side * side, "max_vertices": budget, "vertices": vertices,
-            "triangles": triangles, "bytes": size, "command_s": statistics.median(times), "python_s": api,
-            "command_runs": times}
+    browser_path = find_chromium()
+    if browser_path is None:
+        raise SystemExit("Chromium is not installed (apt-get install chromium)")
+    own, wall = [], []
+    with Browser(browser_path, (800, 600)) as browser:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            browser.open(path.as_uri(), timeout=600)
+            wall.append(time.perf_counter() - start)
+            own.append(browser.evaluate("window.ilmshadeReadyMs") / 1000.0)
+    return statistics.median(own), statistics.median(wall)
+
+
+def measure(side: int, repeats: int, folder: Path) -> list[dict]:
+    import numpy as np
+
+    from ilmshade.datasets import mountains_and_valleys
+
+    dem = folder / f"dem{side}.npy"
+    np.save(dem, np.ascontiguousarray(mountains_and_valleys(side, seed=11).z, dtype=np.float32))
+    rows = []
+    for number, (name, suffix, options) in enumerate(CASES):
+        if name in TOO_LARGE.get(side, ()):
+            continue
+        out = folder / f"case{side}_{number}{suffix}"
+        row = {"side": side, "case": name, "format": suffix, **export_case(dem, out, options, repeats)}
+        if suffix == ".html":
+            row["page_s"], row["page_wall_s"] = page_load(out, repeats)
+        rows.append(row)
+        print(f"{side}² {suffix} {name}: {row['said']}", file=sys.stderr)
+    return rows
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| terrain | options | vertices | triangles | GLB size | `ilmshade export` (s) | `export_gltf` (s) |",
-             "|---|---|---:|---:|---:|---:|---:|"]
+    lines = ["| terrain | OUT | options | size | `ilmshade export` (s) | page ready in Chromium (s) |",
+             "|---|---|---|---:|---:|---:|"]
     for r in rows:
-        options = f"`--max-vertices {r['max_vertices']:,}`" if r["max_vertices"] else "defaults"
-        lines.append(f"| {r['side']}² ({r['points']:,} points) | {options} | {r['vertices']:,} | "
-                     f"{r['triangles']:,} | {r['bytes'] / 1e6:.1f} MB | {r['command_s']:.2f} | {r['python_s']:.2f} |")
+        page = f"{r['page_s']:.1f} (opening {r['page_wall_s']:.1f})" if "page_s" in r else ""
+        lines.append(f"| {r['side']}² | `{r['format']}` | {r['case']} | {r['bytes'] / 1e6:.1f} MB | "
+                     f"{r['seconds']:.1f} | {page} |")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sides", type=int, nargs="+", default=[1000, 4000])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = parser.parse_args(argv)
     from ilmshade.bench import cpu_model
 
     with tempfile.TemporaryDirectory(prefix="ilmshade-bench-export-") as folder:
-        rows = [measure(side, args.repeats, Path(folder)) for side in args.sides]
-    print(f"Median of {args.repeats} runs; {cpu_model()}, {os.cpu_count()} cores; "
-          f"Python {sys.version.split()[0]}.\n")
+        rows = [row for side in args.sides for row in measure(side, args.repeats, Path(folder))]
+    print(f"Median of {args.repeats} run(s); {cpu_model()}, {os.cpu_count()} cores; "
+          f"Python {sys.version.split()[0]}; {time.strftime('%Y-%m-%d', time.gmtime())}.\n")
     print(table(rows))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))

@@ -277,6 +277,7 @@ new GLTFLoader().parse(glb.buffer, '', (gltf) => {
   requestAnimationFrame(() => {
     render();
     document.documentElement.dataset.ready = 'true';
+    window.ilmshadeReadyMs = performance.now(); // the load time, for benchmarks/bench_export.py
     window.ilmshadeReady = true;
   });
 }, fail);
