@@ -56,7 +56,8 @@ def _size_text(n: int) -> str:
                    "default a tenth of the relief, at least 1/50 of the width.")
 @ilm_options
 @terrain_options
-@click.option("--overwrite", is_flag=True, help="Replace OUT (and a .gltf's NAME.bin) if it exists.")
+@click.option("--overwrite", is_flag=True,
+              help="Replace OUT (and a .gltf's NAME.bin, OUT.png's maps) if it exists.")
 @quiet_option
 @reports_errors
 def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, max_size,

@@ -7,6 +7,10 @@
 - :mod:`.page` — the GLB embedded in one HTML file with three.js (``vendor/three``)
   and the viewer (``assets/viewer.js``) inlined: opens offline, relights with
   the renderer's equation.
+- :mod:`.size` — the mesh kept for a file size (16 MB by default): whole, or decimated to fit.
+- :mod:`.quantize` — 16-bit attributes (``KHR_mesh_quantization``) and what a vertex costs.
+- :mod:`.heightmap` — a game engine's maps: a 16-bit PNG heightmap, the shading and the ILM as
+  textures, a JSON of extent, scale and importer settings.
 
 numpy only at import; Pillow when a texture or a page is made. No OpenGL.
 """

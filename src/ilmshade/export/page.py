@@ -12,7 +12,8 @@ attribute and the same colour ramp; the baked colours (or texture) are one
 key away. Mouse: drag to orbit, right-drag to pan, wheel to zoom; the
 controls: ILM on/off, the light's azimuth and altitude, relit or baked colours.
 URL parameters: ``ilm=off``, ``azimuth=DEG``, ``altitude=DEG``, ``colors=baked``,
-``panel=off``.
+``panel=off`` (no controls) or ``panel=open`` (the controls unfolded; they start folded to one
+line, the title, above the terrain's corner).
 """
 
 from __future__ import annotations
