@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from ..errors import STOP_REQUESTED
+from ..errors import STOP_REQUESTED, command_line
 from ..progress import reporter, reporting_to
 from .progress import RunProgress, resolve_mode
 
@@ -101,7 +101,7 @@ def reports_errors(fn):
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = show
             try:
-                with interruptible_by_sigterm():
+                with interruptible_by_sigterm(), command_line():
                     try:
                         result = fn(*args, **kwargs)
                     finally:
