@@ -94,14 +94,49 @@ def cli_command(*args) -> list[str]:
     return [*head, *map(str, args)]
 
 
+#: Run the command line with ``os.listdir``/``os.scandir`` of one folder refused, as a folder of mode
+#: 333 (writable, not listable) refuses them to every user but root, who is not refused by the mode.
+_UNLISTABLE = """
+import os, sys
+blocked = os.path.realpath(os.environ["FAULTKIT_UNLISTABLE"])
+listdir, scandir = os.listdir, os.scandir
+def check(path):
+    if not isinstance(path, int) and os.path.realpath(os.fspath(path)) == blocked:
+        raise PermissionError(13, "Permission denied", os.fspath(path))
+def refusing_listdir(path="."):
+    check(path)
+    return listdir(path)
+def refusing_scandir(path="."):
+    check(path)
+    return scandir(path)
+os.listdir, os.scandir = refusing_listdir, refusing_scandir
+from ilmshade.cli import main
+sys.argv[0] = "ilmshade"
+main(prog_name="ilmshade")
+"""
+
+
 def run_cli(*args, cwd=None, env=None, fsize: int | None = None, timeout: float = 240,
-            stdin=subprocess.DEVNULL) -> subprocess.CompletedProcess:
-    """Run ``ilmshade ARGS`` as a process; ``fsize`` caps the size of any file it writes (bytes)."""
+            stdin=subprocess.DEVNULL, unlistable: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``ilmshade ARGS`` as a process; ``fsize`` caps the size of any file it writes (bytes).
+
+    ``unlistable``: a folder made writable but not listable (mode 333) for the run; where the
+    tests run as root, whom the mode does not stop, the run's own listing of it is refused.
+    """
     full_env = dict(os.environ)
     if env:
         full_env.update(env)
-    return subprocess.run(cli_command(*args), cwd=cwd, env=full_env, capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=_limits(fsize), stdin=stdin)
+    command = cli_command(*args)
+    if unlistable is not None:
+        full_env["FAULTKIT_UNLISTABLE"] = str(unlistable)
+        command = [sys.executable, "-c", _UNLISTABLE, *map(str, args)]
+        os.chmod(unlistable, 0o333)
+    try:
+        return subprocess.run(command, cwd=cwd, env=full_env, capture_output=True, text=True,
+                              timeout=timeout, preexec_fn=_limits(fsize), stdin=stdin)
+    finally:
+        if unlistable is not None:
+            os.chmod(unlistable, 0o755)
 
 
 def start_cli(*args, cwd=None, env=None) -> subprocess.Popen:

@@ -1,4 +1,5 @@
-"""A full disk never publishes a corrupt file (issue 11, class 1) and never leaves a stale sidecar (class 4).
+"""A full disk never publishes a corrupt file (issue 11, class 1; issue 25, cause 1) and never leaves a
+stale sidecar (issue 11, class 4).
 
 Each command runs as a real process with ``RLIMIT_FSIZE`` (tests/faultkit.py):
 a write past the limit fails with ``EFBIG``, as on a full disk. The limit is
@@ -29,6 +30,10 @@ CASES = {
     "gif": (("orbit",), "out.gif", ORBIT),
     "mp4": (("orbit",), "out.mp4", ORBIT),
     "render-png": (("render",), "out.png", ("--size", "64", "48")),
+    # GDAL drivers other than GeoTIFF (issue 25, cause 1): each file read back and compared.
+    "hfa": (("ilm",), "out.img", ()),
+    "netcdf": (("hillshade",), "out.nc", ()),
+    "envi": (("ilm",), "out.envi", ("-of", "ENVI")),
 }
 
 

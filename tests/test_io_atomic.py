@@ -231,6 +231,37 @@ def test_stale_temporaries_of_gone_processes_only_are_removed(tmp_path):
     assert all((tmp_path / name).exists() for name in kept)
 
 
+def test_stale_temporary_folders_of_gone_processes_are_removed_with_their_files(tmp_path):
+    """A set written ``together`` (issue 25) leaves a folder when its process is killed: the sweep removes it."""
+    import subprocess
+
+    child = subprocess.Popen(["true"])
+    child.wait()
+    host = atomic_module._host_tag()
+    stale = tmp_path / f".a.ilmshade-{child.pid}-{host}-abcdefgh.tmp.d"
+    live = tmp_path / f".a.ilmshade-{os.getpid()}-{host}-abcdefgh.tmp.d"
+    for folder in (stale, live):
+        folder.mkdir()
+        (folder / "a.ers").write_text("header")
+        (folder / "a").write_bytes(b"data")
+    removed = atomic_module.remove_stale_temporaries(tmp_path)
+    assert removed == [stale] and not stale.exists() and sorted(p.name for p in live.iterdir()) == ["a", "a.ers"]
+
+
+def test_a_set_written_together_is_published_under_its_own_names(tmp_path):
+    (tmp_path / "out.ers").write_text("old header")
+    with atomic_output(tmp_path / "out.ers", overwrite=True, together=True) as tmp:
+        assert tmp.name == "out.ers" and atomic_module._is_temp_folder(tmp.parent.name)
+        tmp.write_text("header naming out")
+        (tmp.parent / "out").write_bytes(b"data")
+    assert names(tmp_path) == ["out", "out.ers"] and (tmp_path / "out.ers").read_text() == "header naming out"
+    with pytest.raises(OSError, match="disk on fire"):
+        with atomic_output(tmp_path / "out.ers", overwrite=True, together=True) as tmp:
+            (tmp.parent / "out").write_bytes(b"half")
+            raise OSError("disk on fire")
+    assert names(tmp_path) == ["out", "out.ers"] and (tmp_path / "out").read_bytes() == b"data"
+
+
 def test_an_older_files_sidecars_are_removed_with_the_rename(tmp_path):
     out = tmp_path / "out.tif"
     out.write_bytes(b"old")

@@ -885,7 +885,7 @@ def write_asset(asset: TerrainAsset, path, *, overwrite: bool = False, title: st
             _write_glb(fh, doc, chunks, length)
     elif kind == "glTF":
         doc, chunks, length = gltf_document(asset, buffer_uri=quote(path.stem + ".bin"))
-        with atomic_output(path, overwrite=overwrite) as tmp:
+        with atomic_output(path, overwrite=overwrite, together=True) as tmp:
             with open(tmp.with_suffix(".bin"), "wb") as fh:  # published beside OUT as NAME.bin
                 for chunk in chunks:
                     fh.write(chunk)

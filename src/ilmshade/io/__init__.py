@@ -614,7 +614,10 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data = byte_to_intensity(arr) if encoded else arr.astype(np.float32, copy=False)
             bands = [data] if not rgb else [data[:, :, i] for i in range(3)]
             dtype, nodata = "float32", math.nan
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        from .formats import files_read_with
+
+        # A GDAL driver's set of files (header, data, world file) is written in a folder of its own.
+        with atomic_output(out, overwrite=overwrite, together=gdal is not None, reads=files_read_with) as tmp:
             if gdal is None:
                 geotiff.write(tmp, bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
                               rgb=rgb, options=options, final_name=name, alpha=alpha,
@@ -638,7 +641,9 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data = arr if encoded else intensity_to_byte(arr)
             if alpha:
                 data = np.dstack([data, _alpha(data)])
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        from .formats import files_read_with
+
+        with atomic_output(out, overwrite=overwrite, together=world_file, reads=files_read_with) as tmp:
             png.write(tmp, data, height_range=height_range)
             if world_file:
                 _world_file(tmp, "PNG", transform, crs, aux=True)

@@ -13,6 +13,15 @@ it was. A process killed outright (SIGKILL, power loss) cannot clean up: the
 next :func:`atomic_output` into that folder removes temporary files whose
 owning process, on this host, is gone (:func:`remove_stale_temporaries`).
 
+An output that is a set of files (a GDAL driver's header and data file, a
+``.gltf`` and its ``.bin``, an image and its world file) is written with
+``together=True`` into a private temporary folder in the destination folder,
+``.shaded.ilmshade-4242-3f9a1c-k2j4x9qa.tmp.d/``, under its final name: a
+header that names its data file (ERS, PDS4, ILWIS) names the final one, and
+the set is found by listing a folder this process owns, even where the
+destination folder itself cannot be listed. On success every file of the set
+is renamed into place and the folder removed.
+
 Several outputs that belong together (``compare``, ``demo``) are written in an
 :func:`output_group`: each is finished in its temporary file, and all are
 renamed at the end, only if every one succeeded.
@@ -26,6 +35,7 @@ import errno
 import hashlib
 import os
 import re
+import shutil
 import signal
 import socket
 import stat
@@ -70,13 +80,22 @@ def _process_gone(pid: int) -> bool:
     return False
 
 
+#: The suffix of a temporary folder of :func:`atomic_output` (``together=True``).
+TEMP_FOLDER_SUFFIX = ".tmp.d"
+
+
+def _is_temp_folder(name: str) -> bool:
+    return name.endswith(TEMP_FOLDER_SUFFIX) and TEMP_PATTERN.fullmatch(name) is not None
+
+
 def remove_stale_temporaries(folder) -> list[Path]:
     """Remove temporary files in ``folder`` left by ilmshade processes that are gone; returns them.
 
-    Only regular files whose whole name matches :data:`TEMP_PATTERN`, whose
-    host tag is this host's and whose PID is not a running process are
-    removed: never a file of a live process, of another host (a shared
-    folder), or any other file.
+    Only regular files whose whole name matches :data:`TEMP_PATTERN`, and
+    temporary folders (``….tmp.d``, with what is in them), whose host tag is
+    this host's and whose PID is not a running process are removed: never a
+    file of a live process, of another host (a shared folder), or any other
+    file.
     """
     removed: list[Path] = []
     here, me = _host_tag(), os.getpid()
@@ -92,8 +111,13 @@ def remove_stale_temporaries(folder) -> list[Path]:
             continue
         pid = int(match["pid"])
         with contextlib.suppress(OSError):
-            if pid != me and entry.is_file(follow_symlinks=False) and _process_gone(pid):
+            if pid == me or not _process_gone(pid):
+                continue
+            if entry.is_file(follow_symlinks=False):
                 os.unlink(entry.path)
+                removed.append(Path(entry.path))
+            elif entry.is_dir(follow_symlinks=False) and _is_temp_folder(entry.name):
+                shutil.rmtree(entry.path)
                 removed.append(Path(entry.path))
     return removed
 
@@ -130,8 +154,8 @@ def output_group() -> Iterator[None]:
     try:
         with signals_held():
             check_not_stopped()
-            for i, (tmp, path, overwrite) in enumerate(pending):
-                _publish_with_sidecars(tmp, path, overwrite)
+            for i, (tmp, path, overwrite, reads) in enumerate(pending):
+                _publish_with_sidecars(tmp, path, overwrite, reads)
                 pending[i] = None
     except BaseException:
         for item in pending:
@@ -273,13 +297,11 @@ def _companions(tmp: Path) -> list[tuple[Path, str]]:
     return found
 
 
-#: World files of an image suffix: an older output's is removed when the new one comes without.
-WORLD_FILE_SUFFIXES = {".png": (".pgw", ".pngw", ".wld"), ".jpg": (".jgw", ".jpgw", ".wld"),
-                       ".jpeg": (".jgw", ".jpegw", ".wld")}
-
-
 def _discard(tmp: Path) -> None:
     """Remove a temporary output and the side files GDAL (or the writer) wrote beside it."""
+    if _is_temp_folder(tmp.parent.name):  # a set of files in its own folder: all of it
+        shutil.rmtree(tmp.parent, ignore_errors=True)
+        return
     _remove(tmp)
     for side in _sidecars(tmp):
         _remove(side)
@@ -287,30 +309,49 @@ def _discard(tmp: Path) -> None:
         _remove(companion)
 
 
-def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool) -> None:
-    """Rename ``tmp`` onto ``path``; its side files replace, or remove, those of an older ``path``.
+def _set_of(tmp: Path, path: Path) -> list[tuple[Path, Path]]:
+    """(written, final) for every file of the output besides ``tmp`` itself, before any rename."""
+    if _is_temp_folder(tmp.parent.name):
+        return [(tmp.parent / name, path.parent / name) for name in sorted(os.listdir(tmp.parent))
+                if name != tmp.name]
+    written = [(side_tmp, side) for side_tmp, side in zip(_sidecars(tmp), _sidecars(path)) if side_tmp.exists()]
+    return written + [(companion, path.with_name(path.stem + suffix)) for companion, suffix in _companions(tmp)]
+
+
+def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool,
+                           reads: Callable[[Path], list[Path]] | None = None) -> None:
+    """Rename ``tmp`` and the files written with it onto ``path``; remove the older file's side files.
 
     A side file beside ``path`` belongs to whatever file had that name before
-    (GDAL would apply its nodata, scale, statistics or mask to the new data),
-    so after the rename each is replaced by the new file's own or removed.
+    (GDAL would apply its nodata, scale, statistics, mask or georeference to
+    the new data), so after the rename each is replaced by the new file's own
+    or removed: GDAL's side files (:data:`SIDECAR_SUFFIXES`) always, and with
+    ``reads`` (``reads(path)``: the files GDAL reads for ``path``) every other
+    file GDAL would read with the new one (an old world file, ``.tab`` or
+    ``.prj``, in any case).
     """
-    companions = _companions(tmp)  # before the rename, which takes tmp's own name away
+    files = _set_of(tmp, path)  # before the rename, which takes tmp's own name away
+    if not overwrite:
+        for _, final in files:
+            if os.path.lexists(final) and final not in _sidecars(path):
+                raise _exists_error(final)
     _publish(tmp, path, overwrite)
     PUBLISHED.append(path)
-    for side_tmp, side_final in zip(_sidecars(tmp), _sidecars(path)):
-        if side_tmp.exists():
-            os.replace(side_tmp, side_final)
-        else:
-            _remove(side_final)
-    published = set()
-    for companion, suffix in companions:
-        final = path.with_name(path.stem + suffix)
-        os.replace(companion, final)
-        published.add(final)
-    for suffix in WORLD_FILE_SUFFIXES.get(path.suffix.lower(), ()):
-        older = path.with_suffix(suffix)
-        if older not in published:
-            _remove(older)
+    for written, final in files:
+        os.replace(written, final)
+    published = {path, *(final for _, final in files)}
+    for side in _sidecars(path):
+        if side not in published:
+            _remove(side)
+    if _is_temp_folder(tmp.parent.name):
+        with contextlib.suppress(OSError):
+            tmp.parent.rmdir()
+    if reads is not None:
+        for stale in reads(path):
+            stale = Path(stale)
+            if (stale not in published and stale.parent == path.parent
+                    and stale.name.lower().startswith(path.stem.lower() + ".")):
+                _remove(stale)
 
 
 def _disk_error(path: Path, err: OSError) -> OutputError:
@@ -320,7 +361,8 @@ def _disk_error(path: Path, err: OSError) -> OutputError:
 
 @contextlib.contextmanager
 def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
-                  verify: Callable[[Path], None] | None = None) -> Iterator[Path]:
+                  verify: Callable[[Path], None] | None = None, together: bool = False,
+                  reads: Callable[[Path], list[Path]] | None = None) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it onto ``path`` on success.
 
     Parameters
@@ -337,12 +379,22 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
         Called on the finished temporary file before it is renamed; raises
         :class:`~ilmshade.errors.OutputError` if the file is not complete
         (for example a write error the writer only logged).
+    together : bool
+        The output is a set of files: the temporary path is ``path``'s own
+        name in a private temporary folder beside ``path``
+        (``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp.d/NAME``); every file written
+        in that folder is published beside ``path`` under its own name.
+    reads : callable(path), optional
+        The files GDAL reads for the published ``path`` (see
+        :func:`ilmshade.io.formats.files_read_with`): any of them that this
+        output did not write is an older file's side file and is removed.
 
     Yields
     ------
     pathlib.Path
         An empty temporary file in the destination folder, named
-        ``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp.SUFFIX``. Write the output
+        ``.STEM.ilmshade-PID-HOST-XXXXXXXX.tmp.SUFFIX`` (with ``together``,
+        ``path``'s name in a temporary folder). Write the output
         there (replacing it is fine). GDAL side files written beside it
         (``.aux.xml``, ``.msk``, ``.ovr``) and any file named like it with
         another suffix (ENVI's ``.hdr``, a world file ``.pgw``) are moved
@@ -383,11 +435,16 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
     try:
         with signals_held():  # no SIGINT/SIGTERM between creating the file and knowing its name
             try:
-                fd, name = tempfile.mkstemp(prefix=temp_prefix(path), suffix=f".tmp{path.suffix}",
-                                            dir=folder)
+                if together:
+                    tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(path), suffix=TEMP_FOLDER_SUFFIX,
+                                                dir=folder)) / path.name
+                    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                else:
+                    fd, name = tempfile.mkstemp(prefix=temp_prefix(path), suffix=f".tmp{path.suffix}",
+                                                dir=folder)
+                    tmp = Path(name)
             except OSError as err:
                 raise OutputError(f"cannot write in output folder {folder} ({err.strerror})") from None
-            tmp = Path(name)
             os.close(fd)
         try:
             yield tmp
@@ -398,18 +455,19 @@ def atomic_output(path, *, overwrite: bool = False, fsync: bool = True,
         try:
             if verify is not None:
                 verify(tmp)
-            os.chmod(tmp, mode)
-            if fsync:
-                with open(tmp, "rb") as fh:
-                    os.fsync(fh.fileno())
+            for written in [tmp, *(w for w, _ in _set_of(tmp, path))]:
+                os.chmod(written, mode)
+                if fsync:
+                    with open(written, "rb") as fh:
+                        os.fsync(fh.fileno())
         except OSError as err:
             raise _disk_error(path, err) from None
         if group is not None:
-            group.append((tmp, path, overwrite))  # renamed when the group ends
+            group.append((tmp, path, overwrite, reads))  # renamed when the group ends
             return
         with signals_held():
             check_not_stopped()
-            _publish_with_sidecars(tmp, path, overwrite)
+            _publish_with_sidecars(tmp, path, overwrite, reads)
     except BaseException:
         if tmp is not None:
             _discard(tmp)

@@ -3,19 +3,27 @@
 GeoTIFF and PNG have writers of their own (:mod:`.geotiff`, :mod:`.png`);
 every other driver is written by GDAL's CreateCopy from an in-memory GeoTIFF
 (which serves drivers with Create and CreateCopy-only ones such as JPEG
-alike), onto the input's own grid, into the temporary file of
-:func:`~ilmshade.io.atomic.atomic_output`, and read back in full
-(:func:`.geotiff.verify`). :func:`check_driver` tries the driver first on a
+alike), onto the input's own grid, into a private temporary folder of
+:func:`~ilmshade.io.atomic.atomic_output` under the final name (so a header
+that names its data file names the final one), and checked before it is
+published (:func:`check_written`): every cell is read back and compared with
+what was written (a driver that leaves a full disk's missing blocks as zeros
+is caught), its georeference compared with the intended one (a driver that
+cannot hold a mirrored grid is refused), and any error GDAL reported while
+writing fails the write. :func:`check_driver` tries the driver first on a
 16 × 16 raster of the output's type and bands, so an unknown driver, one that
-cannot create, one that cannot hold the data type or the bands, or a creation
-option the driver does not accept is refused before any work.
+cannot create, one that writes a folder, one that cannot hold the data type or
+the bands, or a creation option the driver does not accept is refused before
+any work.
 """
 
 from __future__ import annotations
 
 import contextlib
 import itertools
+import math
 import os
+import re
 import tempfile
 import threading
 import warnings
@@ -23,11 +31,35 @@ from pathlib import Path
 
 import numpy as np
 import rasterio
+from affine import Affine
 from rasterio.enums import ColorInterp
 from rasterio.errors import NotGeoreferencedWarning
+from rasterio.windows import Window
 
 from ..errors import OutputError
-from .geotiff import _GDAL_ERRORS, _one_line, _refusing_bad_options, verify
+from ..terrain import flip_grid, flip_transform
+from .geotiff import (
+    _GDAL_ERRORS,
+    GDAL_ENV,
+    _detail,
+    _drain,
+    _libtiff_printing,
+    _one_line,
+    _refusing_bad_options,
+    verify,
+    written_errors,
+)
+
+#: What GDAL raises for a failure, and rasterio's "Unknown GDAL Error" (a failure GDAL gave no
+#: message for, as some drivers do on a full disk).
+_WRITE_ERRORS = (*_GDAL_ERRORS, SystemError)
+
+#: Drivers whose values do not read back as written (lossy compression): their cells are read
+#: back, not compared.
+LOSSY_DRIVERS = frozenset({"JPEG", "WEBP", "JP2OpenJPEG", "JPEGXL", "JP2KAK", "JP2ECW", "JP2MrSID"})
+
+#: Cells compared at a time by :func:`check_written`.
+_CHECK_CELLS = 1 << 22
 
 #: Drivers that do not make an output file of their own.
 _NOT_FILES = {"MEM": "keeps rasters in memory only", "VRT": "describes other files (write a GTiff)"}
@@ -165,8 +197,8 @@ def _copy(mem, path, driver, options, name) -> None:
                       **{str(k).upper(): str(v) for k, v in (options or {}).items()})
 
 
-def _refusal(name, driver, dtype, err) -> OutputError:
-    detail = _one_line(err)
+def _refusal(name, driver, dtype, err, detail: str = "") -> OutputError:
+    detail = detail or ("" if isinstance(err, SystemError) else _one_line(err))
     lowered = detail.lower()
     if "data type" in lowered:
         hint = "; use --output-type byte" if np.dtype(dtype).kind == "f" else ""
@@ -175,7 +207,35 @@ def _refusal(name, driver, dtype, err) -> OutputError:
         return OutputError(f"{name}: GDAL's {driver} driver cannot create files (it only reads them)")
     if "vector-only" in lowered:
         return OutputError(f"{name}: GDAL's {driver} driver writes vectors, not rasters")
+    if not detail:
+        return OutputError(f"cannot write {name}: GDAL's {driver} driver failed without saying why; is the "
+                           "disk full? Nothing was written")
     return OutputError(f"{name}: GDAL's {driver} driver cannot write it ({detail})")
+
+
+#: Errors GDAL reports while copying what a format has no place for (a band's colour
+#: interpretation, metadata): the cells are written all the same, so these do not fail a write.
+_METADATA_ONLY = re.compile(r"Set(?:ColorInterpretation|Metadata|MetadataItem|Description|Offset|Scale|"
+                            r"UnitType|CategoryNames)\(\) not supported")
+
+
+def _reported(lines: list[str]) -> list[str]:
+    """What GDAL reported, less the errors about metadata the format cannot hold."""
+    return [line for line in lines if not (line.startswith("ERROR") and _METADATA_ONLY.search(line))]
+
+
+def _copy_or_refuse(mem, path, driver, options, name, dtype, *, probe: bool = False) -> list[str]:
+    """:func:`_copy`, a failure refused in one line; returns what GDAL reported meanwhile."""
+    try:
+        with _libtiff_printing():
+            _copy(mem, path, driver, options, name)
+    except _WRITE_ERRORS as err:
+        detail = _detail(_reported(_drain())).replace(str(path), name)
+        if probe and not detail and isinstance(err, SystemError):
+            detail = "it fails without saying why"
+        refusal = _refusal(name, driver, dtype, err, detail)
+        raise OutputError(str(refusal).replace(str(path), name)) from None
+    return _reported(_drain())
 
 
 def _check_read_back(path, name, driver, dtype, count) -> None:
@@ -214,7 +274,6 @@ def check_driver(driver: str, *, dtype: str, count: int, options=None, suffix: s
     ...
     ilmshade.errors.OutputError: OUT: GDAL's JPEG driver cannot hold float32 values (...); use --output-type byte
     """
-    from affine import Affine
     from rasterio.crs import CRS
 
     value = np.dtype(dtype).type(0.5 if np.dtype(dtype).kind == "f" else 7)
@@ -224,24 +283,146 @@ def check_driver(driver: str, *, dtype: str, count: int, options=None, suffix: s
     try:
         with tempfile.TemporaryDirectory(prefix="ilmshade-probe-") as folder:
             probe = Path(folder) / f"probe{suffix}"
-            try:
-                _copy(mem, probe, driver, options, name)
-            except _GDAL_ERRORS as err:
-                raise _refusal(name, driver, dtype, err) from None
+            lines = _copy_or_refuse(mem, probe, driver, options, name, dtype, probe=True)
+            if any(line.startswith("ERROR") for line in lines):
+                raise _refusal(name, driver, dtype, None, _detail(lines).replace(str(probe), name))
+            if probe.is_dir():
+                raise OutputError(f"{name}: GDAL's {driver} driver writes a folder, not a file; "
+                                  "ilmshade writes files (e.g. -of GTiff)")
             _check_read_back(probe, name, driver, dtype, count)
     finally:
         _delete(mem)
 
 
+def _lossy(driver: str, options) -> bool:
+    """Whether ``driver`` with these creation options compresses with loss."""
+    opts = {str(k).upper(): str(v).upper() for k, v in (options or {}).items()}
+    if driver == "WEBP" and opts.get("LOSSLESS") in ("YES", "TRUE", "ON", "1"):
+        return False
+    return driver in LOSSY_DRIVERS or opts.get("COMPRESS") in ("JPEG", "WEBP", "JXL") or "MAX_Z_ERROR" in opts
+
+
+def _affine_text(transform) -> str:
+    return "(" + ", ".join(f"{v:.10g}" for v in tuple(transform)[:6]) + ")"
+
+
+#: How far, in cells, the written grid's corners may lie from the intended ones.
+GEOREFERENCE_TOLERANCE_CELLS = 1e-3
+
+
+def _same_transform(got, want, shape) -> bool:
+    """Whether the grid ``got`` puts every corner of a ``shape`` raster where ``want`` does (to 1/1000 cell)."""
+    rows, cols = shape
+    cell = max(abs(want.a) + abs(want.b), abs(want.d) + abs(want.e))
+    corners = ((0, 0), (cols, 0), (0, rows), (cols, rows))
+    return all(math.hypot(*(np.subtract(got * corner, want * corner))) <= GEOREFERENCE_TOLERANCE_CELLS * cell
+               for corner in corners)
+
+
+def _orientation_written(src, name, driver, transform, crs) -> tuple[bool, bool]:
+    """How the file's grid relates to the intended one: (rows, cols) reversed; refuses another grid.
+
+    A driver may store a south-up grid north-up (netCDF): the same cells on
+    the ground, handed out flipped. Any other difference (a mirrored grid
+    stored shifted, an origin dropped) is a georeference the driver cannot
+    hold.
+    """
+    if crs is not None and src.crs is None:
+        raise OutputError(f"{name}: GDAL's {driver} driver cannot hold this raster's CRS; write a GeoTIFF (.tif)")
+    if transform is None:  # none: GDAL's stand-in, the identity (a driver may store it north-up)
+        transform = Affine.identity()
+    for flipped in ((False, False), (True, False), (False, True), (True, True)):
+        if _same_transform(src.transform, flip_transform(transform, src.shape, flipped), src.shape):
+            return flipped
+    raise OutputError(f"{name}: GDAL's {driver} driver cannot hold this raster's georeference (it "
+                      f"wrote {_affine_text(src.transform)} for {_affine_text(transform)}: a "
+                      "mirrored, south-up or rotated grid?); write a GeoTIFF (.tif), which holds any")
+
+
+#: Relative precision floats must read back with: formats that store numbers as text (an ASCII
+#: grid) keep fewer digits than float32 has; a full disk's missing data is off by far more.
+FLOAT_READ_BACK_RTOL = 1e-6
+
+
+def _same(got: np.ndarray, want: np.ndarray) -> bool:
+    if got.dtype.kind != "f":
+        return bool(np.array_equal(got, want))
+    finite = want[np.isfinite(want)]
+    atol = FLOAT_READ_BACK_RTOL * float(np.abs(finite).max()) if finite.size else 0.0
+    return bool(np.allclose(got, want, rtol=FLOAT_READ_BACK_RTOL, atol=atol, equal_nan=True))
+
+
+def check_written(path, bands, *, transform, crs, driver, options=None, name=None) -> None:
+    """Check the file GDAL's ``driver`` wrote at ``path`` before it is published.
+
+    Bands and type as asked, the georeference the intended one (or the same
+    cells flipped, as netCDF stores a south-up grid), and every cell read
+    back: compared with ``bands`` where the driver is lossless (a full
+    disk's missing blocks, which some drivers read back as zeros without a
+    word, are found), read in full where it compresses with loss
+    (:func:`~ilmshade.io.geotiff.verify`).
+
+    Raises
+    ------
+    OutputError
+        The file is not what was written.
+    """
+    name = name or str(path)
+    dtype = bands[0].dtype
+    _check_read_back(path, name, driver, dtype, len(bands))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NotGeoreferencedWarning)
+        with rasterio.open(path) as src:
+            flipped = _orientation_written(src, name, driver, transform, crs)
+    if _lossy(driver, options):
+        verify(path, final_name=name)
+        return
+    bands = [flip_grid(band, flipped) for band in bands]
+    rows, cols = bands[0].shape
+    strip = max(1, _CHECK_CELLS // max(1, cols))
+    try:
+        with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            with rasterio.open(path) as src:
+                for row in range(0, rows, strip):
+                    window = Window(0, row, cols, min(strip, rows - row))
+                    for index, want in enumerate(bands, start=1):
+                        if not _same(src.read(index, window=window), want[row:row + strip]):
+                            raise OutputError(
+                                f"cannot write {name}: the file GDAL's {driver} driver wrote does not read "
+                                f"back as written (band {index}, rows {row}..{min(row + strip, rows) - 1}); "
+                                "is the disk full? Nothing was written")
+    except _GDAL_ERRORS as err:
+        raise OutputError(f"cannot write {name}: the file GDAL wrote is incomplete ({_one_line(err)}); is "
+                          "the disk full? Nothing was written") from None
+
+
+def files_read_with(path) -> list[Path]:
+    """The files GDAL reads when it opens ``path`` (its side files among them); [] if it cannot open it.
+
+    Given to :func:`~ilmshade.io.atomic.atomic_output` (``reads``), so that an
+    older file's world file, ``.tab`` or ``.prj`` that GDAL would apply to a
+    new output is removed when the output is published.
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            with rasterio.open(path) as src:
+                return [Path(name) for name in src.files]
+    except _GDAL_ERRORS:
+        return []
+
+
 def write(path, bands, *, dtype, nodata, transform=None, crs=None, colorinterp=None, driver,
           options=None, final_name=None) -> None:
-    """Write 2-D arrays as the bands of a file of GDAL's ``driver`` at ``path``, then read it back.
+    """Write 2-D arrays as the bands of a file of GDAL's ``driver`` at ``path``, then check it.
 
     ``colorinterp``: a name per band (``"gray"``, ``"red"``, ``"green"``,
     ``"blue"``, ``"alpha"``). ``path`` (the temporary file of
-    :func:`~ilmshade.io.atomic.atomic_output`) is replaced; the driver's side
-    files (ENVI's ``.hdr``, GDAL's ``.aux.xml``) are written beside it and
-    travel with it.
+    :func:`~ilmshade.io.atomic.atomic_output`, in its own folder) is
+    replaced; the driver's side files (ENVI's ``.hdr``, GDAL's ``.aux.xml``)
+    are written beside it and travel with it. The file is checked with
+    :func:`check_written`, and any error GDAL reported meanwhile fails it.
     """
     name = final_name or str(path)
     mem = _memory_copy(bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
@@ -249,11 +430,9 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, colorinterp=N
     try:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(path)  # some drivers (GPKG, netCDF) will not create over an existing file
-        try:
-            _copy(mem, path, driver, options, name)
-        except _GDAL_ERRORS as err:
-            raise _refusal(name, driver, dtype, err) from None
+        lines = _copy_or_refuse(mem, path, driver, options, name, dtype)
     finally:
         _delete(mem)
-    _check_read_back(path, name, driver, dtype, len(bands))
-    verify(path, final_name=name)
+    check_written(path, [np.asarray(b, dtype=dtype) for b in bands], transform=transform, crs=crs,
+                  driver=driver, options=options, name=name)
+    written_errors(name, lines)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import re
 import sys
 import tempfile
 import threading
@@ -420,19 +421,41 @@ _GDAL_ERRORS = (RasterioError, CPLE_BaseError)
 #: Cells read at a time by :func:`verify` (16 MiB of Byte, 64 MiB of float32): a few tiles' worth.
 _VERIFY_CELLS = 1 << 24
 
-#: What GDAL's libraries printed to file descriptor 2 during writes not yet verified.
+#: What GDAL's libraries printed to file descriptor 2, and the errors GDAL reported, during
+#: writes not yet verified.
 _PRINTED: list[str] = []
+
+
+class _ReportedErrors(logging.Handler):
+    """Collects the errors GDAL reports (through rasterio's handler, in this thread) meanwhile.
+
+    rasterio logs every error GDAL signals in a thread where it handles them;
+    a write that GDAL goes on with after an error (a tile it could not
+    compress) raises nothing, so the log is where the error is seen.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.thread = threading.get_ident()
+
+    def emit(self, record) -> None:
+        text = record.getMessage()
+        if threading.get_ident() == self.thread and text.startswith("GDAL signalled an error"):
+            match = re.search(r"msg=(['\"])(.*)\1\s*$", text)
+            _PRINTED.append(f"ERROR: {match[2] if match else text}")
 
 
 @contextlib.contextmanager
 def _libtiff_printing():
-    """Collect what libtiff prints straight to file descriptor 2 (its write errors) meanwhile.
+    """Collect what GDAL reports meanwhile: errors, and what its libraries print to file descriptor 2.
 
     libtiff reports a failed write ("_tiffWriteProc: File too large.") with
     its own handler, which prints to the process's stderr, not through GDAL or
-    Python. The text is kept for :func:`verify`'s message (or printed after
-    all if the file turns out complete). Main thread only; elsewhere nothing
-    is collected.
+    Python; GDAL's worker threads (``NUM_THREADS``) print their errors there
+    too (``ERROR 1: …``), and errors in this thread reach rasterio's log. The
+    text is kept for :func:`verify`, which fails the write on any error (and
+    shows the rest if the file turns out complete). Main thread only;
+    elsewhere nothing is collected.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -440,6 +463,9 @@ def _libtiff_printing():
     from .atomic import signals_held
 
     saved = sink = None
+    logger = logging.getLogger("rasterio._env")
+    errors = _ReportedErrors()
+    level = logger.level
     try:
         with signals_held():  # Ctrl-C / SIGTERM never leave file descriptor 2 redirected
             with contextlib.suppress(OSError, ValueError, AttributeError):
@@ -447,9 +473,14 @@ def _libtiff_printing():
                 sink = tempfile.TemporaryFile()
                 saved = os.dup(2)
                 os.dup2(sink.fileno(), 2)
+            logger.addHandler(errors)
+            if logger.getEffectiveLevel() > logging.INFO:  # rasterio logs GDAL's errors at INFO
+                logger.setLevel(logging.INFO)
         yield
     finally:
         with signals_held():
+            logger.removeHandler(errors)
+            logger.setLevel(level)
             if saved is not None:
                 os.dup2(saved, 2)
                 os.close(saved)
@@ -462,11 +493,43 @@ def _libtiff_printing():
                 sink.close()
 
 
-def _printed_detail() -> str:
-    """The first line libtiff printed since the last call (and forget them all)."""
+def _drain() -> list[str]:
+    """The lines collected since the last call (and forget them)."""
     lines = [line.strip().rstrip(".") for text in _PRINTED for line in text.splitlines() if line.strip()]
     _PRINTED.clear()
-    return lines[0] if lines else ""
+    return list(dict.fromkeys(lines))
+
+
+def _is_error(line: str) -> bool:
+    return line.startswith("ERROR")
+
+
+def _detail(lines: list[str]) -> str:
+    """The first error of ``lines`` without GDAL's ``ERROR n:`` prefix, else the first line, else ''."""
+    errors = [line for line in lines if _is_error(line)]
+    first = (errors or lines or [""])[0]
+    return re.sub(r"^ERROR(?: \d+)?:\s*", "", first)
+
+
+def _printed_detail() -> str:
+    """The first error GDAL reported (else the first line printed) since the last call; forgets them all."""
+    return _detail(_drain())
+
+
+def written_errors(name: str, lines: list[str] | None = None) -> None:
+    """Raise :class:`OutputError` if GDAL reported an error during the writes since the last check.
+
+    GDAL goes on after many errors (a tile it could not compress is left
+    empty, a band it cannot encode is left out), and the file it closes reads
+    back without one: any error during a write fails it. What was printed
+    without an error is shown, once.
+    """
+    lines = _drain() if lines is None else lines
+    if any(_is_error(line) for line in lines):
+        raise OutputError(f"cannot write {name}: GDAL reported an error while writing it ({_detail(lines)}); "
+                          "nothing was written and any existing file is untouched")
+    if lines:
+        print("\n".join(lines), file=sys.stderr)
 
 
 def verify(path, *, final_name=None) -> None:
@@ -475,7 +538,9 @@ def verify(path, *, final_name=None) -> None:
     GDAL (libtiff) reports many write errors — a full disk, a file too large —
     only to its error handler and goes on: the dataset closes "successfully"
     and the file is truncated. Reading the finished file through GDAL finds
-    any block, directory or overview that did not make it to disk.
+    any block, directory or overview that did not make it to disk; an error
+    GDAL reported during the write fails it even where the file reads back
+    (:func:`written_errors`).
 
     Raises
     ------
@@ -483,7 +548,7 @@ def verify(path, *, final_name=None) -> None:
         The file cannot be opened or a block cannot be read.
     """
     name = final_name or str(path)
-    printed = _printed_detail()
+    lines = _drain()
     try:
         with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
@@ -499,11 +564,10 @@ def verify(path, *, final_name=None) -> None:
                         src.read(window=Window(0, row, src.width, min(strip, src.height - row)))
     except _GDAL_ERRORS as err:
         cause = err.__cause__ or err.__context__ or err
-        detail = printed or _one_line(cause)
+        detail = _detail(lines) or _one_line(cause)
         raise OutputError(f"cannot write {name}: the file GDAL wrote is incomplete ({detail}); is "
                           "the disk full? Nothing was written") from None
-    if printed:  # complete after all: show what libtiff said
-        print(printed, file=sys.stderr)
+    written_errors(name, lines)  # complete, but an error meanwhile fails it; else show what was said
 
 
 class _CreationComplaints(logging.Handler):
@@ -582,12 +646,17 @@ def check_creation_options(user=None, *, cog: bool = False, dtype: str = "uint8"
         else:
             with warnings.catch_warnings(), rasterio.Env(**GDAL_ENV):
                 warnings.simplefilter("ignore", NotGeoreferencedWarning)
-                with _refusing_bad_options("--co"), rasterio.open(
+                with _libtiff_printing(), _refusing_bad_options("--co"), rasterio.open(
                         probe, "w", driver="GTiff", width=16, height=16, count=1, dtype=dtype,
                         **_gtiff_options(user, dtype, False)) as dst:
                     _write_bands(dst, data)
+            lines = _drain()  # a compression that cannot encode these bands only reports an error
+            if any(_is_error(line) for line in lines):
+                raise OutputError(f"--co: GDAL cannot write a GeoTIFF of {dtype} with these options "
+                                  f"({_detail(lines)})")
     except _GDAL_ERRORS as err:
-        raise OutputError(f"--co: GDAL cannot create a GeoTIFF with these options ({_one_line(err)})") from None
+        detail = _printed_detail() or _one_line(err)
+        raise OutputError(f"--co: GDAL cannot create a GeoTIFF with these options ({detail})") from None
     finally:
         from rasterio.shutil import delete
 

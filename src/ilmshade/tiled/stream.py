@@ -24,6 +24,7 @@ from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff
 from ..io.atomic import atomic_output
+from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from .product import WindowProduct, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once
@@ -331,7 +332,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
 
             run_all(runner, _run_tile, _tasks(source, tiles, product.ilm_product, "histogram"), count)
             product = product.with_contrast_range(range_from_histogram(counts))
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        with atomic_output(out, overwrite=overwrite, reads=files_read_with) as tmp:
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
             try:
                 with geotiff.open_for_windows(target, rows=rows, cols=cols, count=product.bands,
