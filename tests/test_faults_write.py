@@ -197,8 +197,59 @@ def test_a_driver_gdal_cannot_write_is_one_line(dem, tmp_path, args, name, words
     assert words in line
 
 
+def test_bench_checks_the_plot_format_before_the_benchmark(tmp_path):
+    before = snapshot(tmp_path)
+    run = run_cli("bench", "--quick", "--plot", tmp_path / "r.md", timeout=60)
+    line = assert_clean_failure(run.returncode, run.stderr, tmp_path, before)
+    assert ".png" in line and "Table" not in run.stdout
+
+
 def test_no_temporary_folder_is_left_by_a_successful_set(dem, tmp_path):
     run = run_cli("export", dem, tmp_path / "t.gltf", "-q")
     assert run.returncode == 0, run.stderr
     assert temp_files(tmp_path) == [] and {p.name for p in tmp_path.iterdir()} == {"t.gltf", "t.bin"}
 
+
+def test_a_result_line_stdout_cannot_take_leaves_a_successful_run(dem, tmp_path):
+    """``> /dev/full`` after publishing: the output is complete, so the run succeeds, with one warning."""
+    import subprocess
+
+    from faultkit import cli_command
+
+    out = tmp_path / "out.tif"
+    with open("/dev/full", "w") as full:
+        run = subprocess.run(cli_command("hillshade", dem, out), stdout=full, stderr=subprocess.PIPE,
+                             text=True, timeout=240)
+    assert run.returncode == 0, run.stderr
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("Warning: the result line could not be written")
+    with rasterio.open(out) as src:
+        assert src.read(1).shape == (64, 64)
+    assert temp_files(tmp_path) == []
+
+
+#: The ``ilmshade`` script's entry point, run with a thread that sends SIGINT once the command has
+#: finished and the interpreter is exiting (it waits for this thread): the moment after publishing.
+LATE_SIGINT = """
+import importlib.metadata, os, signal, sys, threading, time
+entry = next(e for e in importlib.metadata.entry_points(group="console_scripts") if e.name == "ilmshade")
+def late():
+    while threading.main_thread().is_alive():
+        time.sleep(0.001)
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.5)
+threading.Thread(target=late).start()
+sys.argv[0] = "ilmshade"
+entry.load()()
+"""
+
+
+def test_a_signal_after_the_work_is_done_is_no_traceback(dem, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "out.tif"
+    run = subprocess.run([sys.executable, "-c", LATE_SIGINT, "hillshade", str(dem), str(out)],
+                         capture_output=True, text=True, timeout=240)
+    assert run.returncode == 0 and run.stdout.startswith(f"wrote {out}"), run.stderr
+    assert run.stderr == "" and out.exists() and temp_files(tmp_path) == []

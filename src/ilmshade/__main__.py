@@ -1,6 +1,6 @@
 """``python -m ilmshade``: the command line, as the ``ilmshade`` script runs it."""
 
-from ilmshade.cli import main
+from ilmshade.cli import run
 
 if __name__ == "__main__":
-    main(prog_name="ilmshade")
+    run()

@@ -185,3 +185,21 @@ def main():
       ilmshade ilm dem.tif ilm.tif -D 8 -L 10     # the ILM alone, stored with the terrain
       ilmshade demo                               # the paper's figures, no input needed
     """
+
+
+def run() -> None:
+    """The ``ilmshade`` script (and ``python -m ilmshade``): :func:`main`, and an exit no late signal spoils.
+
+    Once a command has done all its work (outputs published, result lines
+    printed), what is left is the interpreter's exit, which may wait for
+    worker threads; a Ctrl-C or SIGTERM arriving then has nothing to stop,
+    and Python would print it as an ignored ``KeyboardInterrupt`` traceback
+    and exit 0. From that moment the process ignores both
+    (``pipeline.IGNORE_LATE_SIGNALS``): the run ends as it finished. Before
+    it a signal interrupts the run as usual (exit 130 or 143, with the line
+    that says what was written).
+    """
+    from . import pipeline
+
+    pipeline.IGNORE_LATE_SIGNALS = True
+    main(prog_name="ilmshade")

@@ -43,6 +43,13 @@ def bench(quick, output, plot, render, overwrite):
     from ..errors import OutputError
     from ..io.atomic import atomic_output
 
+    if plot is not None:  # the plot's format, before minutes of benchmarks rather than after
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        formats = FigureCanvasAgg.get_supported_filetypes()
+        if plot.suffix[1:].lower() not in formats:
+            raise OutputError(f"--plot {plot}: cannot write '{plot.suffix}' plots; name a .png file "
+                              f"(or .{', .'.join(sorted(set(formats) - {'png'}))})")
     for path in (output, plot):
         if path is None:
             continue

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -22,6 +23,23 @@ from ..errors import STOP_REQUESTED
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwinds like Ctrl-C (temporary outputs are removed), exit status 143."""
 
+
+#: Set when a command has done all its work, result lines included.
+FINISHED = threading.Event()
+
+#: Whether SIGINT and SIGTERM are ignored once a command has finished: set by the ``ilmshade``
+#: script (:func:`ilmshade.cli.run`), whose process then only has to exit; never in-process.
+IGNORE_LATE_SIGNALS = False
+
+
+def _finished() -> None:
+    """A command has done all its work: from here on a signal has nothing left to stop."""
+    FINISHED.set()
+    if IGNORE_LATE_SIGNALS and threading.current_thread() is threading.main_thread():
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 #: Set by the first SIGTERM: later ones are ignored so they cannot cut the clean-up short.
 _terminating = False
@@ -102,6 +120,7 @@ def reports_errors(fn):
                     result = fn(*args, **kwargs)
                 if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
                     raise Terminated
+                _finished()
                 return result
             except (KeyboardInterrupt, Exception) as exc:
                 # After a SIGTERM any exception is its: Python wraps the signal's exception where
@@ -243,10 +262,34 @@ def warm_up_cells():
     return np.add.outer(np.arange(128), np.arange(100)).astype(np.float32)
 
 
+#: Set once stdout could not take a result line: nothing more is written to it.
+_stdout_lost = False
+
+
 def say(quiet: bool, message: str) -> None:
-    """Print a result line to stdout unless ``--quiet``."""
-    if not quiet:
+    """Print a result line to stdout unless ``--quiet``.
+
+    A result line reports outputs already published. Where stdout cannot take
+    it (``> /dev/full``, a full disk, a closed pipe) the outputs stay and the
+    run still succeeds (exit 0), as its outputs did: one warning on stderr
+    says the line was lost, and stdout is pointed at ``/dev/null`` so that
+    nothing later (Python's flush at exit) fails on it again.
+    """
+    global _stdout_lost
+    if quiet or _stdout_lost:
+        return
+    try:
         click.echo(message)
+    except OSError as err:
+        _stdout_lost = True
+        import os
+
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, sys.stdout.fileno())
+            os.close(null)
+        warnings.warn(f"the result line could not be written to stdout ({err.strerror or err}); "
+                      "the output is complete", UserWarning, stacklevel=2)
 
 
 def read_input(path: Path, *, band, height_range, cellsize, scale):
