@@ -262,6 +262,20 @@ def test_a_set_written_together_is_published_under_its_own_names(tmp_path):
     assert names(tmp_path) == ["out", "out.ers"] and (tmp_path / "out").read_bytes() == b"data"
 
 
+def test_without_overwrite_a_set_replaces_side_files_only(tmp_path):
+    (tmp_path / "out.pgw").write_text("orphan world file")  # of a deleted out.png: replaced
+    with atomic_output(tmp_path / "out.png", together=True) as tmp:
+        tmp.write_bytes(b"png")
+        (tmp.parent / "out.pgw").write_text("new world file")
+    assert (tmp_path / "out.pgw").read_text() == "new world file"
+    (tmp_path / "out").write_bytes(b"someone's file")  # an ERS data file's name: never replaced
+    with pytest.raises(OutputError, match="out exists"):
+        with atomic_output(tmp_path / "out.ers", together=True) as tmp:
+            tmp.write_text("header")
+            (tmp.parent / "out").write_bytes(b"data")
+    assert names(tmp_path) == ["out", "out.pgw", "out.png"] and (tmp_path / "out").read_bytes() == b"someone's file"
+
+
 def test_an_older_files_sidecars_are_removed_with_the_rename(tmp_path):
     out = tmp_path / "out.tif"
     out.write_bytes(b"old")

@@ -318,6 +318,17 @@ def _set_of(tmp: Path, path: Path) -> list[tuple[Path, Path]]:
     return written + [(companion, path.with_name(path.stem + suffix)) for companion, suffix in _companions(tmp)]
 
 
+def _world_file_names(path: Path) -> set[str]:
+    """The names of the ESRI world files GDAL reads for ``path`` (``.pgw``, ``.pngw``, ``.wld``; any case)."""
+    ext = path.suffix[1:]
+    if not ext:
+        return set()
+    names = set()
+    for suffix in (f"{ext[0]}{ext[-1]}w", f"{ext}w", "wld"):
+        names |= {f"{path.stem}.{suffix.lower()}", f"{path.stem}.{suffix.upper()}"}
+    return names
+
+
 def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool,
                            reads: Callable[[Path], list[Path]] | None = None) -> None:
     """Rename ``tmp`` and the files written with it onto ``path``; remove the older file's side files.
@@ -331,9 +342,10 @@ def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool,
     ``.prj``, in any case).
     """
     files = _set_of(tmp, path)  # before the rename, which takes tmp's own name away
-    if not overwrite:
+    if not overwrite:  # an older OUT's own side files are replaced; any other file only with --overwrite
+        own = {side.name for side in _sidecars(path)} | _world_file_names(path)
         for _, final in files:
-            if os.path.lexists(final) and final not in _sidecars(path):
+            if os.path.lexists(final) and final.name not in own:
                 raise _exists_error(final)
     _publish(tmp, path, overwrite)
     PUBLISHED.append(path)
