@@ -347,6 +347,8 @@ FLOAT_READ_BACK_RTOL = 1e-6
 def _same(got: np.ndarray, want: np.ndarray) -> bool:
     if got.dtype.kind != "f":
         return bool(np.array_equal(got, want))
+    if np.array_equal(got, want, equal_nan=True):  # binary formats: exactly (the cheap test first)
+        return True
     finite = want[np.isfinite(want)]
     atol = FLOAT_READ_BACK_RTOL * float(np.abs(finite).max()) if finite.size else 0.0
     return bool(np.allclose(got, want, rtol=FLOAT_READ_BACK_RTOL, atol=atol, equal_nan=True))
