@@ -299,7 +299,9 @@ def _lossy(driver: str, options) -> bool:
     opts = {str(k).upper(): str(v).upper() for k, v in (options or {}).items()}
     if driver == "WEBP" and opts.get("LOSSLESS") in ("YES", "TRUE", "ON", "1"):
         return False
-    return driver in LOSSY_DRIVERS or opts.get("COMPRESS") in ("JPEG", "WEBP", "JXL") or "MAX_Z_ERROR" in opts
+    return (driver in LOSSY_DRIVERS or opts.get("COMPRESS") in ("JPEG", "WEBP", "JXL")
+            or opts.get("TILE_FORMAT") in ("JPEG", "WEBP", "PNG_JPEG", "AUTO")  # GeoPackage, MBTiles
+            or "MAX_Z_ERROR" in opts or "QUALITY" in opts)
 
 
 def _affine_text(transform) -> str:
