@@ -345,3 +345,12 @@ def test_signals_held_defers_sigterm_whichever_thread_the_kernel_hands_it_to():
         signal.signal(signal.SIGTERM, previous)
         stop.set()
     assert order == ["block ended", "handled"]
+
+
+def test_an_image_written_without_gdal_loses_an_older_world_file_in_any_case(tmp_path):
+    """A rendered frame over an older georeferenced out.png must not inherit its .pgw or .PGW."""
+    for name in ("out.png", "out.pgw", "out.PGW", "out.wld", "other.pgw"):
+        (tmp_path / name).write_text("old")
+    with atomic_output(tmp_path / "out.png", overwrite=True) as tmp:
+        tmp.write_bytes(b"frame")
+    assert names(tmp_path) == ["other.pgw", "out.png"]

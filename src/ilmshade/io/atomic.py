@@ -364,6 +364,14 @@ def _publish_with_sidecars(tmp: Path, path: Path, overwrite: bool,
             if (stale not in published and stale.parent == path.parent
                     and stale.name.lower().startswith(path.stem.lower() + ".")):
                 _remove(stale)
+    elif path.suffix.lower() in _IMAGE_SUFFIXES:  # an image GDAL is not asked about (a rendered frame)
+        for name in _world_file_names(path):
+            if path.with_name(name) not in published:
+                _remove(path.with_name(name))
+
+
+#: Images whose older world files are removed when the new one comes without (no ``reads``).
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 
 
 def _disk_error(path: Path, err: OSError) -> OutputError:
