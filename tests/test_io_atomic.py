@@ -231,6 +231,51 @@ def test_stale_temporaries_of_gone_processes_only_are_removed(tmp_path):
     assert all((tmp_path / name).exists() for name in kept)
 
 
+def test_stale_temporary_folders_of_gone_processes_are_removed_with_their_files(tmp_path):
+    """A set written ``together`` (issue 25) leaves a folder when its process is killed: the sweep removes it."""
+    import subprocess
+
+    child = subprocess.Popen(["true"])
+    child.wait()
+    host = atomic_module._host_tag()
+    stale = tmp_path / f".a.ilmshade-{child.pid}-{host}-abcdefgh.tmp.d"
+    live = tmp_path / f".a.ilmshade-{os.getpid()}-{host}-abcdefgh.tmp.d"
+    for folder in (stale, live):
+        folder.mkdir()
+        (folder / "a.ers").write_text("header")
+        (folder / "a").write_bytes(b"data")
+    removed = atomic_module.remove_stale_temporaries(tmp_path)
+    assert removed == [stale] and not stale.exists() and sorted(p.name for p in live.iterdir()) == ["a", "a.ers"]
+
+
+def test_a_set_written_together_is_published_under_its_own_names(tmp_path):
+    (tmp_path / "out.ers").write_text("old header")
+    with atomic_output(tmp_path / "out.ers", overwrite=True, together=True) as tmp:
+        assert tmp.name == "out.ers" and atomic_module._is_temp_folder(tmp.parent.name)
+        tmp.write_text("header naming out")
+        (tmp.parent / "out").write_bytes(b"data")
+    assert names(tmp_path) == ["out", "out.ers"] and (tmp_path / "out.ers").read_text() == "header naming out"
+    with pytest.raises(OSError, match="disk on fire"):
+        with atomic_output(tmp_path / "out.ers", overwrite=True, together=True) as tmp:
+            (tmp.parent / "out").write_bytes(b"half")
+            raise OSError("disk on fire")
+    assert names(tmp_path) == ["out", "out.ers"] and (tmp_path / "out").read_bytes() == b"data"
+
+
+def test_without_overwrite_a_set_replaces_side_files_only(tmp_path):
+    (tmp_path / "out.pgw").write_text("orphan world file")  # of a deleted out.png: replaced
+    with atomic_output(tmp_path / "out.png", together=True) as tmp:
+        tmp.write_bytes(b"png")
+        (tmp.parent / "out.pgw").write_text("new world file")
+    assert (tmp_path / "out.pgw").read_text() == "new world file"
+    (tmp_path / "out").write_bytes(b"someone's file")  # an ERS data file's name: never replaced
+    with pytest.raises(OutputError, match="out exists"):
+        with atomic_output(tmp_path / "out.ers", together=True) as tmp:
+            tmp.write_text("header")
+            (tmp.parent / "out").write_bytes(b"data")
+    assert names(tmp_path) == ["out", "out.pgw", "out.png"] and (tmp_path / "out").read_bytes() == b"someone's file"
+
+
 def test_an_older_files_sidecars_are_removed_with_the_rename(tmp_path):
     out = tmp_path / "out.tif"
     out.write_bytes(b"old")
@@ -300,3 +345,12 @@ def test_signals_held_defers_sigterm_whichever_thread_the_kernel_hands_it_to():
         signal.signal(signal.SIGTERM, previous)
         stop.set()
     assert order == ["block ended", "handled"]
+
+
+def test_an_image_written_without_gdal_loses_an_older_world_file_in_any_case(tmp_path):
+    """A rendered frame over an older georeferenced out.png must not inherit its .pgw or .PGW."""
+    for name in ("out.png", "out.pgw", "out.PGW", "out.wld", "other.pgw"):
+        (tmp_path / name).write_text("old")
+    with atomic_output(tmp_path / "out.png", overwrite=True) as tmp:
+        tmp.write_bytes(b"frame")
+    assert names(tmp_path) == ["other.pgw", "out.png"]

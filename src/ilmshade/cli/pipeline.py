@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -23,6 +24,23 @@ from .progress import RunProgress, resolve_mode
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwinds like Ctrl-C (temporary outputs are removed), exit status 143."""
 
+
+#: Set when a command has done all its work, result lines included.
+FINISHED = threading.Event()
+
+#: Whether SIGINT and SIGTERM are ignored once a command has finished: set by the ``ilmshade``
+#: script (:func:`ilmshade.cli.run`), whose process then only has to exit; never in-process.
+IGNORE_LATE_SIGNALS = False
+
+
+def _finished() -> None:
+    """A command has done all its work: from here on a signal has nothing left to stop."""
+    FINISHED.set()
+    if IGNORE_LATE_SIGNALS and threading.current_thread() is threading.main_thread():
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 #: Set by the first SIGTERM: later ones are ignored so they cannot cut the clean-up short.
 _terminating = False
@@ -108,6 +126,7 @@ def reports_errors(fn):
                         run.finish()
                 if _terminating:  # SIGTERM's exception was swallowed (see _raise_terminated)
                     raise Terminated
+                _finished()
                 return result
             except (KeyboardInterrupt, Exception) as exc:
                 # After a SIGTERM any exception is its: Python wraps the signal's exception where
@@ -252,8 +271,6 @@ def steps(name: str, active: bool = True):
     (:mod:`.progress`); a block still running then shows its phase at 0%
     from a timer, so a long read or shading is not silent until it ends.
     """
-    import threading
-
     from ..progress import phase
 
     run = reporter()
@@ -276,13 +293,37 @@ def steps(name: str, active: bool = True):
     tick(1, 1)
 
 
+#: Set once stdout could not take a result line: nothing more is written to it.
+_stdout_lost = False
+
+
 def say(quiet: bool, message: str) -> None:
-    """Print a result line to stdout unless ``--quiet`` (after the last progress bar)."""
+    """Print a result line to stdout unless ``--quiet`` (after the last progress bar).
+
+    A result line reports outputs already published. Where stdout cannot take
+    it (``> /dev/full``, a full disk, a closed pipe) the outputs stay and the
+    run still succeeds (exit 0), as its outputs did: one warning on stderr
+    says the line was lost, and stdout is pointed at ``/dev/null`` so that
+    nothing later (Python's flush at exit) fails on it again.
+    """
+    global _stdout_lost
     run = reporter()
     if isinstance(run, RunProgress):
         run.finish()
-    if not quiet:
+    if quiet or _stdout_lost:
+        return
+    try:
         click.echo(message)
+    except OSError as err:
+        _stdout_lost = True
+        import os
+
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, sys.stdout.fileno())
+            os.close(null)
+        warnings.warn(f"the result line could not be written to stdout ({err.strerror or err}); "
+                      "the output is complete", UserWarning, stacklevel=2)
 
 
 def read_input(path: Path, *, band, height_range, cellsize, scale):

@@ -486,14 +486,6 @@ def _world_file(image: Path, driver: str, transform, crs, *, aux: bool) -> None:
         write_crs_aux(image, crs)
 
 
-def _record_tags(path, tags: Mapping[str, str]) -> None:
-    """Add GDAL metadata items to a raster just written (before it is published)."""
-    import rasterio
-
-    with rasterio.open(path, "r+") as dst:
-        dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
-
-
 def _proj_database_error() -> str | None:
     """Why PROJ cannot read its database (proj.db), or None where it can (asked once per process)."""
     global _PROJ_ERROR
@@ -597,9 +589,9 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
         ``.aux.xml`` anyway).
 
     tags : dict, optional
-        GDAL metadata items (default domain) of GeoTIFF and other GDAL outputs,
-        e.g. the shading's parameters (:func:`ilmshade.looks.provenance`); not
-        kept by PNG and ``.npy``.
+        GDAL metadata items (default domain) of a GeoTIFF output, e.g. the
+        shading's parameters (:func:`ilmshade.looks.provenance`); other formats
+        are written without them.
 
     Returns
     -------
@@ -687,11 +679,14 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
         if gdal == "JPEG" and dtype == "uint8" and not alpha:
             valid = _alpha(np.dstack(bands[:3]) if rgb else bands[0])
             mask, nodata = (valid if not valid.all() else None), None
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        from .formats import files_read_with
+
+        # A GDAL driver's set of files (header, data, world file) is written in a folder of its own.
+        with atomic_output(out, overwrite=overwrite, together=gdal is not None, reads=files_read_with) as tmp:
             if gdal is None:
                 geotiff.write(tmp, bands, dtype=dtype, nodata=None if alpha else nodata, transform=transform,
                               crs=crs, rgb=rgb, options=options, final_name=name, alpha=alpha,
-                              overviews=overviews)
+                              overviews=overviews, tags=tags)
             else:
                 from . import formats
 
@@ -701,8 +696,6 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
                               driver=gdal, options=options, final_name=name, mask=mask)
                 if world_file:
                     _world_file(tmp, gdal, transform, crs, aux=False)
-            if tags:
-                _record_tags(tmp, tags)
     elif fmt == "PNG":
         from . import png
 
@@ -713,7 +706,9 @@ def write_raster(path: str | os.PathLike[str], array: ArrayLike | Heightmap, *, 
             data = arr if encoded else intensity_to_byte(arr)
             if alpha:
                 data = np.dstack([data, _alpha(data)])
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        from .formats import files_read_with
+
+        with atomic_output(out, overwrite=overwrite, together=world_file, reads=files_read_with) as tmp:
             png.write(tmp, data, height_range=height_range)
             if world_file:
                 _world_file(tmp, "PNG", transform, crs, aux=True)

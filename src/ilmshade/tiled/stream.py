@@ -25,6 +25,7 @@ from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff, output_crs
 from ..io.atomic import atomic_output
+from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
 from .product import WindowProduct, kernel_guard
@@ -350,7 +351,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                 run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram"), count, report)
                 ranges.append(range_from_histogram(counts))
             product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
-        with atomic_output(out, overwrite=overwrite) as tmp:
+        with atomic_output(out, overwrite=overwrite, reads=files_read_with) as tmp:
             target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
             try:
                 with geotiff.open_for_windows(target, rows=rows, cols=cols, count=product.bands,
