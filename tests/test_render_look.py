@@ -192,3 +192,48 @@ def test_bad_look_options_fail_cleanly(tmp_path):
         result = CliRunner().invoke(main, ["render", str(dem), str(out), option, value])
         assert result.exit_code == 2 and message in result.output, result.output
         assert not out.exists()  # refused before anything is read or drawn
+
+
+def ditched_fields():
+    """Flat fields 513 × 513 cells of 1 m with ditches 3 m deep every 64 cells, and a block 20 m tall.
+
+    Every vertex of the coarse levels (every 64th point and coarser) lies in a ditch, so a tile drawn
+    at a coarse level lies 3 m below the fields: the lidar tile's flat fields between ditches and
+    roads, made plain. The block, its foot at cells 280..290, is a real occluder.
+    """
+    z = np.zeros((513, 513))
+    z[::64, :] = -3.0
+    z[:, ::64] = -3.0
+    z[280:291, 280:291] = 20.0
+    return Heightmap.from_array(z, cellsize=1.0)
+
+
+@pytest.mark.parametrize("altitude", [10.0, 25.0])
+def test_flat_fields_of_coarse_tiles_are_not_in_their_own_shadow(ctx, altitude):
+    """Issue 26: away from real occluders, shadows on leave flat ground as it is, to 2 levels."""
+    from ilmshade.render3d.lod import LodTerrain, terrain_geometry
+
+    hm = ditched_fields()
+    size = (400, 300)
+    geometry = terrain_geometry(hm, None, 1.0, lod=True, viewport=size)
+    assert isinstance(geometry, LodTerrain) and geometry.errors[:, -1].min() >= 3.0
+    low = dict(light_azimuth=315.0, light_altitude=altitude, ilm=False, ambient=0.25)
+    with OffscreenRenderer(geometry, size, ctx=ctx, samples=0) as r:
+        cam = r.default_camera(azimuth=160.0)
+        lit = r.render(cam, Shading(**low)).astype(int)
+        shadowed = r.render(cam, Shading(**low, shadows=True)).astype(int)
+    mesh = terrain_mesh(hm, triangles=False)
+    rows, cols = np.mgrid[0:513, 0:513]
+    from_ditch = np.minimum(np.minimum(rows % 64, 64 - rows % 64), np.minimum(cols % 64, 64 - cols % 64))
+    # The block, what it hides from the camera, and its shadow (113 m long under a sun 10° up).
+    block_and_shadow = (rows >= 200) & (rows < 420) & (cols >= 200) & (cols < 420)
+    field = (from_ditch >= 12) & ~block_and_shadow
+    where = [pixel_of(cam, mesh, r, c, size) for r, c in zip(rows[field][::7], cols[field][::7])]
+    pix = np.array([p for p in where if 0 <= p[0] < size[1] and 0 <= p[1] < size[0]])
+    assert len(pix) > 10_000
+    darker = lit[pix[:, 0], pix[:, 1], 0] - shadowed[pix[:, 0], pix[:, 1], 0]
+    assert darker.max() <= 2, f"{(darker > 2).sum()} of {len(pix)} field pixels darker, by up to {darker.max()}"
+    # The block still casts its shadow on the fields south-east of it: the ambient share only.
+    foot = pixel_of(cam, mesh, 296, 296, size)
+    assert lit[foot][0] > 255 * 0.25 + 20
+    assert abs(shadowed[foot][0] - 255 * 0.25) <= 2

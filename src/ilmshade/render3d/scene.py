@@ -208,6 +208,7 @@ class _Part:
             east, south = (2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
                            for n in (inside[1], inside[0]))
             self.extent = (east, south)
+        self.surface = None
         if texture_points:  # a tile: normals and ILM also as a mipmapped texture
             self.texture = ctx.texture((texture_points, texture_points), 4, dtype="f2")
             self.texture.repeat_x = False
@@ -215,6 +216,13 @@ class _Part:
             self.texture.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
             self.texture.anisotropy = anisotropy
             self._write_texture(arrays)
+            # The full-resolution heights, where a fragment of a coarse level looks itself up in
+            # the shadow map: its own triangle may lie up to the level's error off the surface.
+            self.surface = ctx.texture((texture_points, texture_points), 1, dtype="f4")
+            self.surface.repeat_x = False
+            self.surface.repeat_y = False
+            self.surface.filter = (ctx.LINEAR, ctx.LINEAR)
+            self._write_surface(arrays)
         self.buffers = {}
         self.content = []
         for attr, field, comps in ATTRIBUTES:
@@ -259,11 +267,18 @@ class _Part:
         self.texture.write(texels.tobytes())
         self.texture.build_mipmaps()
 
+    def _write_surface(self, arrays) -> None:
+        assert self.surface is not None  # called for tiles only, which have one
+        heights = np.ascontiguousarray(np.asarray(arrays["positions"])[:, 2], dtype=np.float32)
+        self.surface.write(heights.tobytes())
+
     def write(self, arrays, fields) -> None:
         for field in fields:
             self.buffers[field].write(np.ascontiguousarray(arrays[field], dtype=np.float32).tobytes())
         if self.texture is not None and {"normals", "ilm", "valid"} & set(fields):
             self._write_texture(arrays)
+        if self.surface is not None and "positions" in fields:
+            self._write_surface(arrays)
 
     def release(self) -> None:
         self.forget_vaos()
@@ -271,6 +286,8 @@ class _Part:
             buf.release()
         if self.texture is not None:
             self.texture.release()
+        if self.surface is not None:
+            self.surface.release()
 
 
 def _arrays(obj) -> dict:
@@ -524,7 +541,7 @@ class TerrainScene:
             prog["light_view_projection"].write(
                 np.ascontiguousarray(self._light_view_projection.T, dtype=np.float32).tobytes())
             prog["shadow_offset"].value = float(self._shadow_offset)
-            prog["surface_error"].value = 0.0
+            prog["surface"].value = 3
         tiled = isinstance(self.geometry, LodTerrain)
         prog["shade_from_texture"].value = tiled
         if isinstance(self.geometry, LodTerrain):
@@ -545,23 +562,22 @@ class TerrainScene:
             keys = variant_keys(lod, levels)
             if len(self._index_buffers) > MAX_INDEX_LISTS:
                 self._forget_index_lists()
-            for index, (part, key) in enumerate(zip(self._parts, keys)):
+            for part, key in zip(self._parts, keys):
                 if key is None:
                     continue
                 buffer, count = self._index_list(key)
                 assert part.texture is not None  # tiles have one
                 part.texture.use(1)
                 prog["tile_extent"].value = part.extent
-                if shadows:  # this level's surface lies up to its error below the shadow map's
-                    prog["surface_error"].value = float(lod.errors[index, key[0]])
+                if shadows:  # the full-resolution heights, for the shadow lookup
+                    assert part.surface is not None
+                    part.surface.use(3)
                 part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
                 stats.triangles += count // 3
                 stats.tiles += 1
                 stats.calls += 1
         if self._base is not None:
             part, buffer, count, color = self._base[:4]
-            if shadows:
-                prog["surface_error"].value = 0.0
             prog["shade_from_texture"].value = False
             prog["solid"].value = True
             prog["solid_color"].value = color

@@ -71,7 +71,7 @@ uniform bool shadows;
 uniform sampler2DShadow shadow_map;
 uniform mat4 light_view_projection;
 uniform float shadow_offset;   // ground units along the normal before the lookup (no self-shadowing)
-uniform float surface_error;   // tiled path: how far this tile's level may lie below the full surface
+uniform sampler2D surface;     // tiled path: the full-resolution heights (z_factor applied)
 uniform bool solid;            // the base: solid_color, no ramp, no ILM
 uniform vec3 solid_color;
 
@@ -88,12 +88,18 @@ float light_reaches(vec3 n) {
     if (!shadows) {
         return 1.0;
     }
-    // Off the surface along its normal (a texel and a half), and towards the light by as much as
-    // a coarse level may lie below the surface the shadow map holds: no surface shadows itself.
-    // A texel of the map spans more ground the lower the light over the surface: the offset grows
-    // as 1 / (N . L), up to four times.
+    // The point looked up is on the full-resolution surface: a tile drawn at a coarse level takes
+    // its height from the surface texture, as its triangles may lie up to the level's error below
+    // the surface the shadow map holds (which, under a low sun, would put flat fields in their own
+    // shadow: a dithered patch). Then off the surface along its normal by a texel and a half, so
+    // no surface shadows itself; a texel of the map spans more ground the lower the light over the
+    // surface, so the offset grows as 1 / (N . L), up to four times.
+    vec3 world = v_world;
+    if (shade_from_texture) {
+        world.z = texture(surface, v_uv).r;
+    }
     float grazing = clamp(1.0 / max(dot(n, light), 0.25), 1.0, 4.0);
-    vec4 seen = light_view_projection * vec4(v_world + n * shadow_offset * grazing + light * surface_error, 1.0);
+    vec4 seen = light_view_projection * vec4(world + n * shadow_offset * grazing, 1.0);
     vec3 p = seen.xyz / seen.w * 0.5 + 0.5;
     if (any(lessThan(p, vec3(0.0))) || any(greaterThan(p, vec3(1.0)))) {
         return 1.0;  // outside the map: nothing there to cast a shadow
