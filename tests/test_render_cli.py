@@ -117,6 +117,36 @@ def test_orbit_writes_a_looping_gif(dem, tmp_path):
     assert "GIF of 4 frames" in result.output
 
 
+def gif_frames(path):
+    with Image.open(path) as im:
+        frames = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            frames.append(np.asarray(im.convert("RGB")).astype(int))
+    return frames
+
+
+@pytest.mark.parametrize("shape", [(40, 40), (12, 90)], ids=["square", "long-thin"])
+def test_every_frame_of_an_orbit_holds_the_whole_terrain(tmp_path, shape):
+    """Issue 26: a solid background never touched by the terrain (or its base) at the border."""
+    require("egl")
+    dem = tmp_path / "terrain.npy"
+    np.save(dem, mountains_and_valleys(max(shape)).z[:shape[0], :shape[1]])
+    out = tmp_path / "turn.gif"
+    result = run("orbit", dem, out, "--frames", 12, "--size", 96, 72, "--cellsize", 30, 30,
+                 "--background", "#ff00ff", "--samples", 0, "-q")
+    assert result.exit_code == 0, result.output
+    frames = gif_frames(out)
+    assert len(frames) == 12
+    for i, frame in enumerate(frames):
+        terrain = np.abs(frame - [255, 0, 255]).max(axis=-1) > 24
+        border = np.concatenate([terrain[0], terrain[-1], terrain[:, 0], terrain[:, -1]])
+        assert not border.any(), f"frame {i}: the terrain touches the border"
+        rows, cols = np.nonzero(terrain)
+        # ... and it is not lost in the middle: it spans most of the picture one way or the other.
+        assert max(np.ptp(rows) / 72, np.ptp(cols) / 96) > 0.75, i
+
+
 def test_orbit_writes_an_mp4(dem, tmp_path):
     require("egl")
     require("imageio_ffmpeg")

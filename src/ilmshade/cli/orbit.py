@@ -133,7 +133,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
-            start = renderer.default_camera(azimuth, elevation, distance, fov)
+            start = renderer.orbit_camera(frames, azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None
             with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \
                     progress_bar("rendering", quiet) as progress:

@@ -234,6 +234,91 @@ class OrbitCamera:
                          distance=cam.distance)
         return cam
 
+    @classmethod
+    def turntable(cls, bounds, aspect: float = 4 / 3, *, frames: int = 120, azimuth: float = 180.0,
+                  elevation: float = 40.0, fov_y: float = 35.0, margin: float = 0.96,
+                  distance: float | None = None, points=None) -> OrbitCamera:
+        """The first camera of a turn whose every frame sees all of a scene.
+
+        The target lies on the turn's axis, the vertical line through the centre of
+        the box, so the scene turns in place; the distance is the smallest at which
+        the scene fits at each of the ``frames`` azimuths ``azimuth + 360·i /
+        frames`` (one distance for the whole turn: no jump, no breathing), and the
+        target's height on the axis the one that makes that distance least (the
+        near corners, larger in perspective, get the room they need). Frame ``i``
+        is ``camera.orbit(360·i / frames, 0)``.
+
+        Parameters
+        ----------
+        bounds, aspect, elevation, fov_y, margin, points
+            As for :meth:`framing`.
+        frames : int
+            Frames in the turn (≥ 1).
+        azimuth : float
+            The first frame's.
+        distance : float, optional
+            Use this distance instead of the fitted one.
+
+        Examples
+        --------
+        A long thin box fits across the picture and, a quarter turn on, along it:
+
+        >>> cam = OrbitCamera.turntable([[-100, -5, 0], [100, 5, 1]], 1.0, frames=4, elevation=90)
+        >>> [round(v, 3) + 0.0 for v in cam.target[:2]]
+        [0.0, 0.0]
+        >>> all(abs(cam.orbit(a, 0).project([[-100, -5, 0], [100, 5, 1]], 1.0)[:, :2]).max() <= 0.96
+        ...     for a in (0, 90, 180, 270))
+        True
+        """
+        start = cls.framing(bounds, aspect, azimuth=azimuth, elevation=elevation, fov_y=fov_y,
+                            margin=margin, distance=distance, points=points)
+        box = np.asarray(bounds, dtype=np.float64)
+        if points is None:
+            pts = box[np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)]), [0, 1, 2]]
+        else:
+            pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
+            if len(pts) == 0:
+                pts = box
+        if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 1:
+            raise ValueError(f"frames must be a whole number ≥ 1; got {frames!r}")
+        centre = (np.minimum(box[0], pts.min(axis=0)) + np.maximum(box[1], pts.max(axis=0))) / 2.0
+        cam = replace(start, target=(float(centre[0]), float(centre[1]), float(centre[2])))
+        turns = [360.0 * i / frames for i in range(int(frames))]
+
+        def fitted(height: float, points: np.ndarray, angles) -> float:
+            relative = points - np.array([centre[0], centre[1], height])
+            return max(cam.orbit(a, 0.0)._fit_distance(relative, aspect, margin) for a in angles)
+
+        if distance is None:
+            # The target's height: a golden-section search on a sample (of points and azimuths),
+            # then the distance from every point at every frame.
+            sample = pts[:: max(1, len(pts) // 4000)]
+            angles = turns[:: max(1, len(turns) // 16)]
+            span = float(np.ptp(pts[:, 2])) + float(np.linalg.norm(np.ptp(pts[:, :2], axis=0)))
+            low, high = float(centre[2]) - span / 2.0, float(centre[2]) + span / 2.0
+            ratio = (math.sqrt(5.0) - 1.0) / 2.0
+            a, b = high - ratio * (high - low), low + ratio * (high - low)
+            fa, fb = fitted(a, sample, angles), fitted(b, sample, angles)
+            for _ in range(24):
+                if fa <= fb:
+                    high, b, fb = b, a, fa
+                    a = high - ratio * (high - low)
+                    fa = fitted(a, sample, angles)
+                else:
+                    low, a, fa = a, b, fb
+                    b = low + ratio * (high - low)
+                    fb = fitted(b, sample, angles)
+            height = (low + high) / 2.0
+            cam.target = (float(centre[0]), float(centre[1]), height)
+            cam.distance = fitted(height, pts, turns)
+        relative = pts - np.asarray(cam.target)
+        reach = float(np.linalg.norm(relative, axis=1).max())
+        cam.scene_radius = max(start.scene_radius, reach, 1e-6)
+        cam._home = dict(target=cam.target, azimuth=cam.azimuth, elevation=cam.elevation,
+                         distance=cam.distance)
+        return cam
+
     def _fit_distance(self, relative, aspect: float, margin: float) -> float:
         """Smallest distance at which points (relative to the target) fit the view."""
         right, up, forward = self.frame

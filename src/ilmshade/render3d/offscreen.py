@@ -171,6 +171,18 @@ class OffscreenRenderer:
         return OrbitCamera.framing(geometry.bounds, self.aspect, azimuth=azimuth, elevation=elevation,
                                    distance=distance, fov_y=fov_y, points=geometry.framing_points())
 
+    def orbit_camera(self, frames: int, azimuth: float = 180.0, elevation: float = 40.0,
+                     distance: float | None = None, fov_y: float = 35.0) -> OrbitCamera:
+        """The first camera of a turn of ``frames`` frames, each holding the whole terrain and its base.
+
+        Frame ``i`` is ``camera.orbit(360 * i / frames, 0)``
+        (:meth:`~ilmshade.render3d.camera.OrbitCamera.turntable`).
+        """
+        assert self.scene is not None, "the renderer was released"
+        return OrbitCamera.turntable(self.scene.bounds, self.aspect, frames=frames, azimuth=azimuth,
+                                     elevation=elevation, distance=distance, fov_y=fov_y,
+                                     points=self.scene.framing_points())
+
     # --- drawing ---------------------------------------------------------------------------
 
     def draw(self, camera: OrbitCamera, shading: Shading = Shading()) -> None:

@@ -334,6 +334,7 @@ class TerrainScene:
         self.stats = DrawStats()
         self._version = 0  # counts geometry and base changes: the shadow map is made again after one
         self._base: tuple | None = None  # (part, index buffer, count, colour, floor) of the base, if any
+        self._base_points: np.ndarray | None = None  # its walls' vertices, to frame a camera to
         self._shadow: tuple | None = None  # (program, depth texture, framebuffer), made on first use
         self._shadow_key: tuple | None = None
         self._light_view_projection = np.eye(4)
@@ -348,6 +349,14 @@ class TerrainScene:
         assert self.geometry is not None  # set in __init__
         return self.geometry.bounds
 
+    def framing_points(self) -> np.ndarray:
+        """Points to fit a camera to: the terrain's (``geometry.framing_points()``) and its base's corners."""
+        assert self.geometry is not None  # set in __init__
+        points = self.geometry.framing_points()
+        if self._base_points is not None:
+            points = np.concatenate([points, self._base_points])
+        return points
+
     def set_color(self, color) -> None:
         """Change the colour ramp."""
         self._color = color
@@ -360,7 +369,9 @@ class TerrainScene:
         ``color``: RGB 0..1, lit by the same light (and ambient, and shadows) as the terrain.
         """
         self._release_base()
+        self._base_points = None
         if base is not None and base.triangle_count:
+            self._base_points = np.asarray(base.positions, dtype=np.float64)[np.asarray(base.top) >= 0]
             n = base.vertex_count
             arrays = {"positions": base.positions, "normals": base.normals, "ilm": np.ones(n),
                       "heights": np.zeros(n), "valid": np.ones(n)}
