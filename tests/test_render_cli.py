@@ -147,6 +147,39 @@ def test_every_frame_of_an_orbit_holds_the_whole_terrain(tmp_path, shape):
         assert max(np.ptp(rows) / 72, np.ptp(cols) / 96) > 0.75, i
 
 
+def test_orbit_gif_takes_one_palette_and_a_smaller_default_size(dem, tmp_path):
+    """Issue 26: GIF frames share one palette (at most 255 colours in all), close to the rendering."""
+    require("egl")
+    out = tmp_path / "turn.gif"
+    result = run("orbit", dem, out, "--frames", 3, "--cellsize", 30, 30, "--color", "hypsometric")
+    assert result.exit_code == 0, result.output
+    assert "480×360" in result.output
+    frames = gif_frames(out)
+    assert frames[0].shape == (360, 480, 3)
+    colours = np.unique(np.concatenate([f.reshape(-1, 3) for f in frames]), axis=0)
+    assert 32 < len(colours) <= 255
+
+
+def test_gif_frames_are_mapped_to_one_palette_without_dither(tmp_path):
+    from ilmshade.cli.orbit import _write_gif
+
+    # Gray ramps turning, under a sky of one colour: what a render of the gray terrain holds.
+    ramp = np.linspace(0, 255, 96)
+    frames = []
+    for i in range(6):
+        picture = np.repeat(np.tile(np.roll(ramp, 16 * i), (64, 1))[..., None], 3, axis=-1)
+        picture[:12] = (150, 180, 210)
+        frames.append(picture.astype(np.uint8))
+    path = tmp_path / "t.gif"
+    _write_gif(path, frames, 10.0)
+    back = gif_frames(path)
+    assert len(back) == 6
+    for given, got in zip(frames, back):  # close everywhere, no dither's noise (Pillow maps to 3 levels)
+        assert np.abs(got - given.astype(int)).max() <= 3
+    colours = np.unique(np.concatenate([f.reshape(-1, 3) for f in back]), axis=0)
+    assert len(colours) <= 255
+
+
 def test_orbit_writes_an_mp4(dem, tmp_path):
     require("egl")
     require("imageio_ffmpeg")

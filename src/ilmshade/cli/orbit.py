@@ -7,8 +7,10 @@ import click
 from .options import ilm_options, input_argument, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
+    ANIMATION_SIZES,
     LOD_CHOICE,
     add_base,
+    animation_picture_options,
     camera_options,
     check_camera,
     check_media_output,
@@ -16,7 +18,6 @@ from .render import (
     lit_text,
     look_options,
     look_text,
-    picture_options,
     resolve_exaggeration,
     shading_options,
     terrain_ilm,
@@ -28,11 +29,37 @@ from .render import (
 ANIMATION_FORMATS = {".gif": "GIF", ".mp4": "MP4"}
 
 
-def _write_gif(path, frames, fps: float) -> None:
-    """A looping GIF, with Pillow (imageio's plugin retries a failed save when garbage-collected)."""
+#: Colours of the GIF's one palette (of GIF's 256).
+GIF_COLORS = 255
+
+#: The palette is chosen from about this many of the frames, spread over the turn.
+PALETTE_FRAMES = 8
+
+
+def gif_palette(frames, colors: int = GIF_COLORS):
+    """One palette for a whole animation: median cut of a sample of its frames (a ``P`` image)."""
+    import numpy as np
     from PIL import Image
 
-    first, *rest = (Image.fromarray(frame, mode="RGB") for frame in frames)
+    step = max(1, len(frames) // PALETTE_FRAMES)
+    sample = np.concatenate(list(frames[::step]), axis=0)
+    return Image.fromarray(sample, mode="RGB").quantize(colors, method=Image.Quantize.MEDIANCUT,
+                                                         dither=Image.Dither.NONE)
+
+
+def _write_gif(path, frames, fps: float) -> None:
+    """A looping GIF, with Pillow (imageio's plugin retries a failed save when garbage-collected).
+
+    Every frame is mapped to one palette (:func:`gif_palette`) without dithering: a
+    dither's noise is what GIF's LZW compresses worst (it made the GIFs 40 % larger),
+    and frames with their own palettes flicker. Pillow stores each frame after the
+    first as the box where it differs from the one before.
+    """
+    from PIL import Image
+
+    palette = gif_palette(frames)
+    first, *rest = (Image.fromarray(frame, mode="RGB").quantize(palette=palette, dither=Image.Dither.NONE)
+                    for frame in frames)
     first.save(path, format="GIF", save_all=True, append_images=rest,
                duration=round(1000.0 / fps), loop=0)
 
@@ -88,7 +115,7 @@ def _mp4_writer(path, fps: float):
 @click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
 @ilm_options
 @terrain_options
-@picture_options
+@animation_picture_options
 @look_options
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
@@ -100,8 +127,10 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
 
     The light stays fixed to the terrain while the camera turns clockwise
     from --azimuth, so the valleys' darkness from the ILM can be seen from
-    every side. OUT is a looping GIF, or an MP4 (H.264, needs imageio-ffmpeg;
-    --size must be even both ways). A progress bar shows on a terminal.
+    every side. OUT is a looping GIF (one palette, 480×360 by default), or an
+    MP4 (H.264, needs imageio-ffmpeg; 800×600 by default, --size even both
+    ways; a third of the GIF's size at twice its pixels). Every frame holds the
+    whole terrain. A progress bar shows on a terminal.
 
     \b
     Examples:
@@ -115,6 +144,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     from ..render3d.scene import Shading
 
     kind = check_media_output(input, output, ANIMATION_FORMATS, overwrite)
+    size = tuple(size) if size else ANIMATION_SIZES[kind]
     if kind == "MP4" and (size[0] % 2 or size[1] % 2):
         raise click.UsageError(f"MP4 needs an even width and height; got --size {size[0]} {size[1]}")
     if kind == "MP4":

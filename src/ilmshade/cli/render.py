@@ -56,9 +56,12 @@ shading_options = _compose(
                       "or a gdaldem color-relief text file."),
 )
 
-picture_options = _compose(
-    click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=(800, 600),
-                 show_default=True, metavar="W H", help="Picture size in pixels."),
+def _size_option(default, help_text: str = "Picture size in pixels."):
+    return click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=default,
+                        show_default=default is not None, metavar="W H", help=help_text)
+
+
+_quality_options = _compose(
     click.option("--samples", type=click.IntRange(0, 16), default=4, show_default=True,
                  help="Multisample anti-aliasing samples (0 = off)."),
     click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
@@ -66,6 +69,17 @@ picture_options = _compose(
                       "full mesh would have more triangles than the picture has pixels (auto), always, "
                       "or never (off: every grid point)."),
 )
+
+picture_options = _compose(_size_option((800, 600)), _quality_options)
+
+#: ``orbit`` without ``--size``: GIFs smaller (every frame's pixels are stored, a few bits each), MP4s as stills.
+ANIMATION_SIZES = {"GIF": (480, 360), "MP4": (800, 600)}
+
+#: The picture options of ``orbit``: the size's default depends on the format.
+animation_picture_options = _compose(
+    _size_option(None, "Picture size in pixels. Default: 480 360 for a GIF (about 5 MB for 120 frames "
+                       "of the lidar tile), 800 600 for an MP4."),
+    _quality_options)
 
 LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
 
