@@ -279,9 +279,46 @@ def test_empty_title_draws_nothing(text):
         assert np.array_equal(add_furniture(picture, OrbitCamera(), BOUNDS, title=text), picture)
 
 
-def test_title_characters_the_font_lacks_are_stood_in_for():
-    shown = title(gray(600, 200), "Zürich — 2 × 3")
+def test_title_keeps_the_letters_of_latin_greek_and_cyrillic():
+    """Issue 26: DejaVu Sans (matplotlib's) draws them; CJK, which it lacks, becomes "?"."""
+    shown = title(gray(900, 200), "Zürich — Łódź Αθήνα Москва 2 × 3 北京")
+    assert shown.text == "Zürich — Łódź Αθήνα Москва 2 × 3 ??"
+    assert furniture.default_font_path().name == "DejaVuSans.ttf"
+
+
+def test_title_characters_the_font_lacks_are_stood_in_for(monkeypatch):
+    """Without DejaVu Sans, Pillow's own font: accents dropped, dashes and signs stood in for."""
+    monkeypatch.setattr(furniture, "default_font_path", lambda: None)
+    furniture._font.cache_clear()
+    try:
+        shown = title(gray(600, 200), "Zürich — 2 × 3")
+    finally:
+        furniture._font.cache_clear()
     assert shown.text == "Zurich - 2 x 3"
+
+
+def test_a_font_file_given_draws_the_title():
+    from pathlib import Path
+
+    serif = Path(furniture.default_font_path()).with_name("DejaVuSerif.ttf")
+    picture = gray(400, 120)
+    sans = title(picture, "Łódź")
+    other = title(picture, "Łódź", font=serif)
+    assert other.text == sans.text == "Łódź"
+    assert not np.array_equal(other.image, sans.image)
+    out = add_furniture(picture, OrbitCamera(), BOUNDS, title="Łódź", font=str(serif))
+    assert np.array_equal(out, other.image)
+
+
+def test_a_file_that_is_not_a_font_is_refused(tmp_path):
+    text = tmp_path / "notes.ttf"
+    text.write_text("not a font")
+    with pytest.raises(ValueError, match="is not a font file"):
+        furniture.check_font(text)
+    with pytest.raises(ValueError, match="does not exist"):
+        furniture.check_font(tmp_path / "missing.ttf")
+    with pytest.raises(ValueError, match="is not a font file"):
+        add_furniture(gray(), OrbitCamera(), BOUNDS, title="x", font=text)
 
 
 def test_title_with_the_bitmap_font_when_freetype_is_missing(monkeypatch):
@@ -296,9 +333,17 @@ def test_title_with_the_bitmap_font_when_freetype_is_missing(monkeypatch):
             raise ImportError("The _imagingft C module is not installed")
         return bitmap()
 
+    def no_truetype(*args, **kwargs):
+        raise ImportError("The _imagingft C module is not installed")
+
     monkeypatch.setattr(ImageFont, "load_default", no_freetype)
+    monkeypatch.setattr(ImageFont, "truetype", no_truetype)
+    furniture._font.cache_clear()  # fonts loaded with FreeType before
     picture = gray(200, 100)
-    shown = title(picture, "Grand Canyon — a very long title for so small a picture")
+    try:
+        shown = title(picture, "Grand Canyon — a very long title for so small a picture")
+    finally:
+        furniture._font.cache_clear()  # no bitmap font for the tests after this one
     assert shown.drawn and shown.text.endswith("...") and "?" not in shown.text
     assert dark(shown.image).sum() > 20
 

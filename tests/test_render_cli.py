@@ -237,6 +237,36 @@ def test_render_refuses_other_formats_and_existing_files(dem, tmp_path):
     assert_failed_cleanly(run("orbit", dem, mp4, "--size", 41, 30), mp4, match="even")
 
 
+def test_render_font_of_a_non_font_one_line_nothing_written(dem, tmp_path):
+    """Issue 26: ``--font`` of a file that is not a font (or of none) fails before any work."""
+    notes = tmp_path / "notes.ttf"
+    notes.write_text("not a font")
+    out = tmp_path / "v.png"
+    assert_failed_cleanly(run("render", dem, out, "--title", "Łódź", "--font", notes), out,
+                          match="is not a font file")
+    assert_failed_cleanly(run("render", dem, out, "--font", tmp_path / "missing.ttf"), out,
+                          match="does not exist")
+    out.write_bytes(b"keep")
+    assert_failed_cleanly(run("render", dem, out, "--font", notes, "--overwrite"), match="is not a font file")
+    assert out.read_bytes() == b"keep"
+
+
+def test_render_title_in_a_font_given(dem, tmp_path):
+    require("egl")
+    from ilmshade.render3d.furniture import default_font_path
+
+    serif = default_font_path().with_name("DejaVuSerif.ttf")
+    pictures = []
+    for name, extra in (("sans.png", ()), ("serif.png", ("--font", serif))):
+        out = tmp_path / name
+        result = run("render", dem, out, "--size", 200, 150, "--cellsize", 30, 30, "--title", "Zürich — Łódź",
+                     "-q", *extra)
+        assert result.exit_code == 0, result.output
+        pictures.append(np.asarray(Image.open(out)).astype(int))
+    differ = np.any(pictures[0] != pictures[1], axis=-1)
+    assert differ.any() and np.nonzero(differ)[0].max() < 30  # only the title, at the top
+
+
 def test_without_egl_one_clear_line_and_nothing_written(dem, tmp_path):
     require("egl")
     out = tmp_path / "v.png"

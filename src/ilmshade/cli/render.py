@@ -121,6 +121,17 @@ look_options = _compose(
 )
 
 
+def _check_font(ctx, param, value):
+    if value is None:
+        return None
+    from ..render3d.furniture import check_font
+
+    try:
+        return check_font(value)
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param=param) from None
+
+
 def resolve_exaggeration(hm, z_factor):
     """``(z_factor, text)``: the given one, or :func:`ilmshade.render3d.look.default_exaggeration`'s."""
     if z_factor is not None:
@@ -264,13 +275,16 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @click.option("--scalebar", is_flag=True, help="A scale bar (bottom left), true at the terrain's centre.")
 @click.option("--compass", is_flag=True, help="A north arrow (top right).")
 @click.option("--title", default=None, metavar="TEXT", help="A title (top left).")
+@click.option("--font", default=None, metavar="FILE", callback=_check_font,
+              help="A TrueType or OpenType file for the title and labels (default DejaVu Sans, as "
+                   "matplotlib ships it: Latin, Greek, Cyrillic; give one with CJK for CJK).")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
            contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
-           overwrite, quiet):
+           font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
     The heightmap becomes a triangle mesh (two triangles per grid square)
@@ -328,7 +342,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
                     from ..render3d.furniture import add_furniture
 
                     picture = add_furniture(picture, camera, renderer.scene.bounds, scalebar=scalebar,
-                                            compass=compass, title=title, units=ground_units(hm))
+                                            compass=compass, title=title, units=ground_units(hm), font=font)
                 write_png(output, picture, overwrite)
                 what = f"{size[0]}×{size[1]} view"
             drawn = renderer.scene.stats.triangles

@@ -17,9 +17,10 @@ plane.
 - **Title** (top left): one line of text, shortened with "…" when too long.
 
 Each sits on a white box, 70 % opaque, in near-black ink, so it reads on the
-renderer's pale background and on dark terrain alike. Pillow draws them (its
-bundled scalable font, or the small bitmap one where FreeType is missing); no
-OpenGL is involved.
+renderer's pale background and on dark terrain alike. Pillow draws them in DejaVu
+Sans (the file matplotlib ships: Latin, Greek and Cyrillic in full), or in a font
+file given (``font=``: e.g. one with CJK); Pillow's own font where FreeType is
+missing. No OpenGL is involved.
 
 Examples
 --------
@@ -43,6 +44,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -276,14 +278,75 @@ def scale_length(target: float, units: str = "m") -> tuple[float, str]:
 
 # --- drawing -------------------------------------------------------------------------------
 
-def _font(size: int):
-    """Pillow's bundled scalable font at ``size`` pixels, or its bitmap font without FreeType."""
+def default_font_path():
+    """DejaVu Sans as matplotlib ships it (a path), or None where it is not there.
+
+    Examples
+    --------
+    >>> default_font_path().name
+    'DejaVuSans.ttf'
+    """
+    from pathlib import Path
+
+    import matplotlib
+
+    path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
+    return path if path.is_file() else None
+
+
+def check_font(path) -> str:
+    """``path`` as a string if it is a font file FreeType reads (TrueType, OpenType, …), else a ValueError.
+
+    Examples
+    --------
+    >>> check_font(default_font_path()).endswith("DejaVuSans.ttf")
+    True
+    >>> check_font(__file__)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: ...furniture.py is not a font file (give a TrueType or OpenType font, e.g. a .ttf or .otf)
+    """
     from PIL import ImageFont
 
+    name = str(path)
+    try:
+        ImageFont.truetype(name, 12)
+    except ImportError:
+        raise ValueError(f"cannot use the font {name}: this Pillow was built without FreeType") from None
+    except (OSError, ValueError):
+        import os
+
+        if not os.path.isfile(name):
+            raise ValueError(f"font {name} does not exist (or is not a file)") from None
+        raise ValueError(f"{name} is not a font file (give a TrueType or OpenType font, "
+                         "e.g. a .ttf or .otf)") from None
+    return name
+
+
+@lru_cache(maxsize=32)
+def _font(size: int, path: str | None = None):
+    """The font ``path`` (default :func:`default_font_path`) at ``size`` pixels.
+
+    Without the file, or without FreeType: Pillow's bundled scalable font, or its bitmap one.
+    """
+    from PIL import ImageFont
+
+    chosen = path if path is not None else default_font_path()
+    if chosen is not None:
+        try:
+            return ImageFont.truetype(str(chosen), size)
+        except (OSError, ImportError):
+            if path is not None:
+                check_font(path)  # raises, saying what is wrong with it
+                raise
     try:
         return ImageFont.load_default(size=size)
     except (TypeError, OSError, ImportError):  # Pillow < 10.1, or built without FreeType
         return ImageFont.load_default()
+
+
+def _font_name(font) -> str | None:
+    return None if font is None else str(font)
 
 
 def _scalable(font) -> bool:
@@ -292,8 +355,8 @@ def _scalable(font) -> bool:
     return isinstance(font, ImageFont.FreeTypeFont)
 
 
-#: Stand-ins for characters the bundled font lacks (it holds ASCII and a little punctuation);
-#: others lose their accents (é → e) or become "?".
+#: Stand-ins for characters the font lacks (Pillow's own holds ASCII and a little punctuation);
+#: others lose their accents (é → e) or become "?" (CJK in DejaVu Sans: give a font that has it).
 STAND_INS = {"—": "-", "–": "-", "‒": "-", "−": "-", "×": "x", "•": "·", "µ": "u", "ß": "ss",
              "ø": "o", "Ø": "O", "æ": "ae", "Æ": "AE", "œ": "oe", "Œ": "OE", "ł": "l", "Ł": "L",
              "đ": "d", "Đ": "D", "ð": "d", "Ð": "D", "þ": "th", "Þ": "Th", "ı": "i"}
@@ -317,8 +380,8 @@ def _printable(text: str, font) -> str:
 
     Examples
     --------
-    >>> _printable("Zürich —  Üetliberg\\n 2 × 3", _font(12))
-    'Zurich - Uetliberg 2 x 3'
+    >>> _printable("Zürich —  Łódź\\n 2 × 3 北京", _font(12))
+    'Zürich — Łódź 2 × 3 ??'
     """
     import unicodedata
 
@@ -370,7 +433,7 @@ def _boxed(picture: np.ndarray, box: tuple[int, int, int, int]):
     return Image.alpha_composite(base, overlay).convert("RGB")
 
 
-def scale_bar(image, camera: OrbitCamera, bounds, *, units: str = "m") -> ScaleBar:
+def scale_bar(image, camera: OrbitCamera, bounds, *, units: str = "m", font=None) -> ScaleBar:
     """A scale bar in the bottom-left corner, true at the terrain's centre.
 
     The length is the round length (1, 2 or 5 × 10^k, see :func:`scale_length`) whose bar
@@ -407,7 +470,7 @@ def scale_bar(image, camera: OrbitCamera, bounds, *, units: str = "m") -> ScaleB
     length, label = scale_length(BAR_FRACTION * width / scale, units)
     pixels = int(round(length * scale))
     margin, font_size, pad = _layout(size)
-    font = _font(font_size)
+    font = _font(font_size, _font_name(font))
     label = _printable(label, font)
     lx0, ly0, lx1, ly1 = _ink_box(label, font)
     label_w, label_h = lx1 - lx0, ly1 - ly0
@@ -435,7 +498,7 @@ def scale_bar(image, camera: OrbitCamera, bounds, *, units: str = "m") -> ScaleB
     return ScaleBar(np.array(canvas), box, label, "", length, pixels)
 
 
-def north_arrow(image, camera: OrbitCamera, bounds) -> NorthArrow:
+def north_arrow(image, camera: OrbitCamera, bounds, *, font=None) -> NorthArrow:
     """A north arrow in the top-right corner: where +y points on screen at the terrain's centre.
 
     Straight down with north up (azimuth 180, elevation 90) it points up the picture; from
@@ -483,7 +546,7 @@ def north_arrow(image, camera: OrbitCamera, bounds) -> NorthArrow:
     head = [tip, base + 0.13 * big * n, base - 0.13 * big * n]
     draw.polygon([tuple(p) for p in shaft], fill=ink)
     draw.polygon([tuple(p) for p in head], fill=ink)
-    font = _font(max(8, round(0.28 * big)))
+    font = _font(max(8, round(0.28 * big)), _font_name(font))
     nx0, ny0, nx1, ny1 = _ink_box("N", font, line=False)
     centre_n = o + 0.31 * big * d
     draw.text((centre_n[0] - (nx0 + nx1) / 2.0, centre_n[1] - (ny0 + ny1) / 2.0), "N", font=font, fill=ink)
@@ -493,7 +556,7 @@ def north_arrow(image, camera: OrbitCamera, bounds) -> NorthArrow:
     return NorthArrow(np.array(composed.convert("RGB")), box, "N", "", direction)
 
 
-def title(image, text: str, *, max_width: int | None = None) -> Placed:
+def title(image, text: str, *, max_width: int | None = None, font=None) -> Placed:
     """A title on one line at the top left, on a light box; shortened with "…" when too long.
 
     Parameters
@@ -505,6 +568,10 @@ def title(image, text: str, *, max_width: int | None = None) -> Placed:
     max_width : int, optional
         The most pixels the box may span from the picture's left edge (e.g. to leave room for a
         north arrow); default the picture's width less its margins.
+    font : str or path, optional
+        A TrueType or OpenType file to draw it in; default DejaVu Sans
+        (:func:`default_font_path`). Characters the font lacks lose their
+        accents or become "?".
 
     Returns
     -------
@@ -533,7 +600,7 @@ def title(image, text: str, *, max_width: int | None = None) -> Placed:
     margin, _, _ = _layout((width, height))
     font_size = max(10, round(0.035 * height))
     pad = max(3, round(0.35 * font_size))
-    font = _font(font_size)
+    font = _font(font_size, _font_name(font))
     line = _printable(text, font)
     if not line:
         return Placed(picture.copy(), None, "", "the title is empty")
@@ -569,7 +636,7 @@ _title = title  # add_furniture's keyword ``title`` hides the function there
 
 
 def add_furniture(image, camera: OrbitCamera, bounds, *, scalebar: bool = False, compass: bool = False,
-                  title: str | None = None, units: str = "m") -> np.ndarray:
+                  title: str | None = None, units: str = "m", font=None) -> np.ndarray:
     """A rendered picture with a scale bar, a north arrow and a title, as asked.
 
     The scale bar goes bottom left, the north arrow top right, the title top left (shortened
@@ -591,6 +658,8 @@ def add_furniture(image, camera: OrbitCamera, bounds, *, scalebar: bool = False,
         The title; None or "" draws none.
     units : str
         The ground units' name for the scale bar (see :func:`scale_length`).
+    font : str or path, optional
+        The font file of every label (see :func:`title`); default DejaVu Sans.
 
     Returns
     -------
@@ -599,22 +668,24 @@ def add_furniture(image, camera: OrbitCamera, bounds, *, scalebar: bool = False,
     """
     picture = _check_image(image).copy()
     _check_camera(camera)
+    if font is not None:
+        check_font(font)
     terrain_centre(bounds)  # bad bounds fail whatever is asked
     if scalebar:
-        bar = scale_bar(picture, camera, bounds, units=units)
+        bar = scale_bar(picture, camera, bounds, units=units, font=font)
         if bar.skipped:
             warnings.warn(f"no scale bar: {bar.skipped}", UserWarning, stacklevel=2)
         picture = bar.image
     room = None
     if compass:
-        arrow = north_arrow(picture, camera, bounds)
+        arrow = north_arrow(picture, camera, bounds, font=font)
         if arrow.skipped:
             warnings.warn(f"no north arrow: {arrow.skipped}", UserWarning, stacklevel=2)
         elif arrow.box is not None:
             room = arrow.box[0] - _layout((picture.shape[1], picture.shape[0]))[0]
         picture = arrow.image
     if title is not None and title.strip():
-        heading = _title(picture, title, max_width=room)
+        heading = _title(picture, title, max_width=room, font=font)
         if heading.skipped:
             warnings.warn(f"no title: {heading.skipped}", UserWarning, stacklevel=2)
         picture = heading.image
