@@ -13,7 +13,7 @@ from .pipeline import (
     reports_errors,
     say,
 )
-from .render import lit_text, shading_options, terrain_ilm
+from .render import drape_option, lit_text, read_drape_colors, shading_options, terrain_ilm
 
 #: OUT's extensions (as :data:`ilmshade.export.gltf.FORMATS`; here so ``--help`` needs no numpy).
 EXPORT_FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML"}
@@ -42,13 +42,14 @@ def _size_text(n: int) -> str:
 @click.option("--base-depth", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="D",
               help="The floor's depth below the lowest point, ground units (heights × z-factor); "
                    "default a tenth of the relief, at least 1/50 of the width.")
+@drape_option
 @ilm_options
 @terrain_options
 @click.option("--overwrite", is_flag=True, help="Replace OUT (and a .gltf's NAME.bin) if it exists.")
 @quiet_option
 @reports_errors
 def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, lod,
-           max_vertices, base, base_depth, ilm_params, band, z_factor, scale, cellsize, height_range,
+           max_vertices, base, base_depth, drape, ilm_params, band, z_factor, scale, cellsize, height_range,
            overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin) or OUT.html.
 
@@ -86,6 +87,7 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     check_magnitudes(hm.z, z_factor)
     if max_vertices is None and lod:
         max_vertices = default_max_vertices(kind)
@@ -99,8 +101,9 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     ilm_text = lit_text(hm, ilm_params, shading, contrast)
     asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light_azimuth, altitude=light_altitude,
                           strength=strength, contrast=stretch, color=ramp, texture=texture,
-                          max_vertices=max_vertices, base=base, base_depth=base_depth,
-                          describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source})
+                          max_vertices=max_vertices, base=base, base_depth=base_depth, drape=colors,
+                          describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
+                                    **({"drape": str(drape)} if drape else {})})
     write_asset(asset, output, overwrite=overwrite, title=hm.source or Path(input).name)
     rows, cols = hm.shape
     terrain = asset.terrain

@@ -14,10 +14,12 @@ from .render import (
     camera_options,
     check_camera,
     check_media_output,
+    drape_option,
     lit_by,
     lit_text,
     look_options,
     look_text,
+    read_drape_colors,
     resolve_exaggeration,
     shading_options,
     terrain_ilm,
@@ -117,12 +119,13 @@ def _mp4_writer(path, fps: float):
 @terrain_options
 @animation_picture_options
 @look_options
+@drape_option
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
           strength, contrast, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
-          height_range, size, samples, lod, shadows, ambient, base, background, overwrite, quiet):
+          height_range, size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
     The light stays fixed to the terrain while the camera turns clockwise
@@ -153,6 +156,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
@@ -163,6 +167,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
+            renderer.scene.set_drape(colors)
             start = renderer.orbit_camera(frames, azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None
             with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \

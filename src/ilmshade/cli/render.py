@@ -132,6 +132,23 @@ def _check_font(ctx, param, value):
         raise click.BadParameter(str(err), ctx=ctx, param=param) from None
 
 
+#: ``--drape IMAGE`` of render, orbit, view and export.
+drape_option = click.option(
+    "--drape", "drape", default=None, metavar="IMAGE",
+    help="Colour the terrain with an image — an orthophoto or any georeferenced RGB raster, resampled "
+         "onto the terrain's grid (its CRS to IN's) — lit with Lambert × ILM instead of --color "
+         "(which shows where the image has no data).")
+
+
+def read_drape_colors(path, hm):
+    """The drape's colours on the heightmap's grid (:func:`ilmshade.io.drape.read_drape`), or None."""
+    if path is None:
+        return None
+    from ..io.drape import read_drape
+
+    return read_drape(path, hm)
+
+
 def resolve_exaggeration(hm, z_factor):
     """``(z_factor, text)``: the given one, or :func:`ilmshade.render3d.look.default_exaggeration`'s."""
     if z_factor is not None:
@@ -275,6 +292,7 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @click.option("--scalebar", is_flag=True, help="A scale bar (bottom left), true at the terrain's centre.")
 @click.option("--compass", is_flag=True, help="A north arrow (top right).")
 @click.option("--title", default=None, metavar="TEXT", help="A title (top left).")
+@drape_option
 @click.option("--font", default=None, metavar="FILE", callback=_check_font,
               help="A TrueType or OpenType file for the title and labels (default DejaVu Sans, as "
                    "matplotlib ships it: Latin, Greek, Cyrillic; give one with CJK for CJK).")
@@ -284,7 +302,7 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
            contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
-           font, overwrite, quiet):
+           drape, font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
     The heightmap becomes a triangle mesh (two triangles per grid square)
@@ -317,6 +335,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
 
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
@@ -327,6 +346,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
+            renderer.scene.set_drape(colors)
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)
             if compare:

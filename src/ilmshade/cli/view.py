@@ -8,7 +8,7 @@ import click
 
 from .options import contrast_option, ilm_options, input_argument, quiet_option, strength_option
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
-from .render import LOD_CHOICE, resolve_exaggeration, terrain_ilm, terrain_options
+from .render import LOD_CHOICE, drape_option, read_drape_colors, resolve_exaggeration, terrain_ilm, terrain_options
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds
 # it equal to ilmshade.render3d.viewer.KEYS.
@@ -72,10 +72,11 @@ Examples:
               help="Window library of moderngl-window (headless: offscreen, for scripts).")
 @click.option("--frames", type=click.IntRange(min=1), default=None,
               help="Close after this many frames (default: when the window is closed).")
+@drape_option
 @quiet_option
 @reports_errors
 def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm, ilm_params,
-         band, z_factor, scale, cellsize, height_range, size, lod, window, frames, quiet):
+         band, z_factor, scale, cellsize, height_range, size, lod, window, frames, drape, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
 
@@ -93,6 +94,7 @@ def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm
     from ..contrast import default_strength, resolve_contrast
 
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
                               strength=default_strength(contrast) if strength is None else strength,
@@ -102,7 +104,7 @@ def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
     try:
         viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
-                            lod=LOD_CHOICE[lod], frames=frames)
+                            lod=LOD_CHOICE[lod], frames=frames, drape=colors)
     except NoDisplayError as exc:
         raise click.ClickException(str(exc)) from None
     s = viewer.settings

@@ -467,7 +467,7 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
                   altitude: float = 45.0, strength: float = 1.0, contrast: tuple[float, float] | None = None,
                   color="gray", texture: bool = False, max_vertices: int | None = None,
                   base: bool = False, base_depth: float | None = None, tile_size: int | None = None,
-                  describe: dict | None = None) -> TerrainAsset:
+                  describe: dict | None = None, drape: np.ndarray | None = None) -> TerrainAsset:
     """The arrays of the asset of a heightmap and its ILM (nothing is written).
 
     Parameters
@@ -495,6 +495,9 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
         The level-of-detail tiles' side (``2^k + 1``).
     describe : dict, optional
         More to record in ``asset.extras["ilmshade"]`` (the ILM's parameters, the source).
+    drape : ndarray, shape (rows, cols, 3), optional
+        Colours on the grid (:func:`ilmshade.io.drape.read_drape`) baked in place of the
+        ramp's: ``drape × Lambert × level``; the ramp's where they are NaN.
 
     Returns
     -------
@@ -523,6 +526,10 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
 
     rgb = shade_color(hm, ramp, azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
                       contrast="none" if contrast is None else contrast)
+    if drape is not None:  # the image's colours times the same intensity (gray: I in each channel)
+        intensity = shade_color(hm, "gray", azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
+                                contrast="none" if contrast is None else contrast)
+        rgb = np.where(np.isfinite(drape), intensity * drape, rgb).astype(np.float32)
     positions = mesh.positions[grid_index]
     terrain = Primitive(name="terrain", positions=_to_gltf(positions), normals=_to_gltf(mesh.normals[grid_index]),
                         ilm=np.ascontiguousarray(mesh.ilm[grid_index], dtype=np.float32), indices=indices)

@@ -204,6 +204,7 @@ class _Part:
         # Tiles within the grid cut nothing (2: beyond any coordinate), so that rounding cannot open a
         # seam where they meet; a slack of a thousandth of a texel keeps the last points' own pixels.
         self.extent = (2.0, 2.0)
+        self.origin = (0.0, 0.0)  # a tile's first point in the grid (column, row), for the drape
         if texture_points and inside is not None:
             east, south = (2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
                            for n in (inside[1], inside[0]))
@@ -336,6 +337,7 @@ class TerrainScene:
         self._base: tuple | None = None  # (part, index buffer, count, colour, floor) of the base, if any
         self._base_points: np.ndarray | None = None  # its walls' vertices, to frame a camera to
         self._shadow: tuple | None = None  # (program, depth texture, framebuffer), made on first use
+        self._drape = None  # an RGBA texture over the grid (alpha: the image has data), or None
         self._shadow_key: tuple | None = None
         self._light_view_projection = np.eye(4)
         self._shadow_offset = 0.0
@@ -356,6 +358,40 @@ class TerrainScene:
         if self._base_points is not None:
             points = np.concatenate([points, self._base_points])
         return points
+
+    def set_drape(self, colors) -> None:
+        """Colour the terrain with an image on its grid instead of the ramp, or (None) stop.
+
+        ``colors``: RGB 0..1, shape (rows, cols, 3) as the heightmap's grid, NaN where
+        the image has no data (the ramp's colour shows there), e.g. from
+        :func:`ilmshade.io.drape.read_drape`. Lit as the ramp's colours are. A grid
+        larger than the driver's largest texture is sampled every k-th point.
+        """
+        if self._drape is not None:
+            self._drape.release()
+            self._drape = None
+        if colors is None:
+            return
+        assert self.geometry is not None  # set in __init__
+        rgb = np.asarray(colors, dtype=np.float32)
+        rows, cols = self.geometry.shape
+        if rgb.shape != (rows, cols, 3):
+            raise ValueError(f"drape colours must be of shape ({rows}, {cols}, 3), the terrain's grid; "
+                             f"got {rgb.shape}")
+        largest = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 8192) or 8192)
+        step = max(1, -(-max(rows, cols) // largest))
+        rgb = rgb[::step, ::step]
+        height, width = rgb.shape[0], rgb.shape[1]
+        texels = np.empty((height, width, 4), dtype=np.uint8)
+        have = np.isfinite(rgb).all(axis=-1)
+        texels[..., :3] = np.round(np.clip(np.nan_to_num(rgb), 0.0, 1.0) * 255.0)
+        texels[..., 3] = np.where(have, 255, 0)
+        texture = self.ctx.texture((width, height), 4, texels.tobytes())
+        texture.repeat_x = texture.repeat_y = False
+        texture.filter = (self.ctx.LINEAR_MIPMAP_LINEAR, self.ctx.LINEAR)
+        texture.anisotropy = self.anisotropy
+        texture.build_mipmaps()
+        self._drape = texture
 
     def set_color(self, color) -> None:
         """Change the colour ramp."""
@@ -422,6 +458,8 @@ class TerrainScene:
             else:
                 self._parts = [_Part(self.ctx, self.program, _arrays(t), geometry.tile_size,
                                      self.anisotropy, t.inside) for t in geometry.tiles]
+                for part, tile in zip(self._parts, geometry.tiles):
+                    part.origin = (float(tile.col), float(tile.row))
         self.set_color(self._color)
 
     # --- shadows ---------------------------------------------------------------------------
@@ -541,6 +579,12 @@ class TerrainScene:
         self.ramp.use(0)
         prog["ambient"].value = float(shading.ambient)
         prog["solid"].value = False
+        prog["draped"].value = self._drape is not None
+        if self._drape is not None:
+            self._drape.use(4)
+            prog["drape"].value = 4
+            prog["grid_points"].value = (float(self.geometry.shape[1]), float(self.geometry.shape[0]))
+            prog["tile_origin"].value = (0.0, 0.0)
         # Shadows need this light's map of this geometry (prepare_shadows, before the frame's framebuffer).
         shadows = bool(shading.shadows) and self._shadow is not None \
             and self._shadow_key == (tuple(float(v) for v in shading.light), self._version)
@@ -580,6 +624,8 @@ class TerrainScene:
                 assert part.texture is not None  # tiles have one
                 part.texture.use(1)
                 prog["tile_extent"].value = part.extent
+                if self._drape is not None:
+                    prog["tile_origin"].value = part.origin
                 if shadows:  # the full-resolution heights, for the shadow lookup
                     assert part.surface is not None
                     part.surface.use(3)
@@ -624,6 +670,7 @@ class TerrainScene:
         """Free the GPU resources (the context stays the caller's)."""
         self._release_parts()
         self._release_base()
+        self.set_drape(None)
         if self._shadow is not None:
             for obj in reversed(self._shadow):
                 obj.release()

@@ -234,7 +234,7 @@ class TerrainViewer:
     """
 
     def __init__(self, wnd, hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None,
-                 lod="auto", tile_size=None, camera: OrbitCamera | None = None):
+                 lod="auto", tile_size=None, camera: OrbitCamera | None = None, drape=None):
         self.wnd = wnd
         self.ctx = wnd.ctx
         self.hm = hm
@@ -247,6 +247,7 @@ class TerrainViewer:
             self.settings = settings
         self._built_key = settings.terrain_key
         self.scene = TerrainScene(self.ctx, geometry, settings.color)
+        self.scene.set_drape(drape)  # on the grid: it holds whatever z_factor the keys give
         width, height = self.viewport
         # The camera follows the terrain when z_factor changes: it keeps its place relative to
         # the terrain's framing (see _follow_terrain), one framing per z_factor built.
@@ -562,7 +563,8 @@ def check_display(window: str = "pyglet"):
 
 
 def run_viewer(hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None, window: str = "pyglet",
-               size=(1280, 800), lod="auto", frames: int | None = None, samples: int = 4) -> TerrainViewer:
+               size=(1280, 800), lod="auto", frames: int | None = None, samples: int = 4,
+               drape=None) -> TerrainViewer:
     """Open a window on the terrain and run until it is closed (or for ``frames`` frames).
 
     Parameters
@@ -580,6 +582,9 @@ def run_viewer(hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None
         Stop after this many frames.
     samples : int
         Multisampling of the window's framebuffer.
+    drape : ndarray, shape (rows, cols, 3), optional
+        Colours on the terrain's grid instead of the ramp
+        (:meth:`~ilmshade.render3d.scene.TerrainScene.set_drape`).
 
     Returns
     -------
@@ -610,7 +615,7 @@ def run_viewer(hm, settings: ViewerSettings = ViewerSettings(), *, geometry=None
 
     viewer = None
     try:
-        viewer = TerrainViewer(wnd, hm, settings, geometry=geometry, lod=lod)
+        viewer = TerrainViewer(wnd, hm, settings, geometry=geometry, lod=lod, drape=drape)
         timer = Timer()
         timer.start()
         count = 0

@@ -27,6 +27,9 @@
 uniform mat4 view_projection;
 uniform bool shade_from_texture;
 uniform int tile_points;   // T: a tile's vertex r * T + c is its grid point (r, c)
+uniform bool draped;
+uniform vec2 grid_points;  // the grid's (columns, rows), for the drape's coordinates
+uniform vec2 tile_origin;  // tiled path: the tile's first point in the grid (column, row)
 
 in vec3 in_position;   // x east, y north, z up (ground units, z_factor applied)
 in vec3 in_normal;     // unit vertex normal (Horn's, as the 2-D shading)
@@ -40,6 +43,7 @@ out float v_height;
 out float v_valid;
 out vec2 v_uv;
 out vec3 v_world;
+out vec2 v_grid_uv;
 
 void main() {
     gl_Position = view_projection * vec4(in_position, 1.0);
@@ -52,6 +56,13 @@ void main() {
     if (shade_from_texture) {
         int id = gl_VertexID;  // indexed draws: the vertex number within the tile
         v_uv = (vec2(float(id % tile_points), float(id / tile_points)) + 0.5) / float(tile_points);
+    }
+    v_grid_uv = vec2(0.0);
+    if (draped) {  // the grid point (column, row) of this vertex: the full mesh numbers them in rows
+        int id = gl_VertexID;
+        int across = shade_from_texture ? tile_points : int(grid_points.x);
+        vec2 point = vec2(float(id % across), float(id / across)) + (shade_from_texture ? tile_origin : vec2(0.0));
+        v_grid_uv = (min(point, grid_points - 1.0) + 0.5) / grid_points;
     }
 }
 
@@ -74,6 +85,8 @@ uniform float shadow_offset;   // ground units along the normal before the looku
 uniform sampler2D surface;     // tiled path: the full-resolution heights (z_factor applied)
 uniform bool solid;            // the base: solid_color, no ramp, no ILM
 uniform vec3 solid_color;
+uniform bool draped;           // colour from the drape (an image on the grid) where it has data
+uniform sampler2D drape;       // RGBA over the grid, row 0 = the north row; alpha 0 without data
 
 in vec3 v_normal;
 in float v_ilm;
@@ -81,6 +94,7 @@ in float v_height;
 in float v_valid;
 in vec2 v_uv;
 in vec3 v_world;
+in vec2 v_grid_uv;
 
 out vec4 f_color;
 
@@ -144,6 +158,10 @@ void main() {
     // Texel centres: t = 0 samples the first colour, t = 1 the last.
     float size = float(textureSize(ramp, 0).x);
     vec3 color = texture(ramp, vec2((t * (size - 1.0) + 0.5) / size, 0.5)).rgb;
+    if (draped) {  // the image's colour where it has data (alpha-weighted by the filtering), else the ramp's
+        vec4 image = texture(drape, v_grid_uv);
+        color = image.a > 0.0 ? mix(color, image.rgb / image.a, image.a) : color;
+    }
     f_color = vec4(color * direct * level, 1.0);
 }
 
