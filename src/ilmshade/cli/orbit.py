@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from .options import ilm_options, input_argument, output_argument, quiet_option
@@ -146,6 +148,8 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     from ..render3d.offscreen import OffscreenRenderer, create_context
     from ..render3d.scene import Shading
 
+    if not math.isfinite(fps):  # click's range lets NaN through
+        raise click.BadParameter(f"must be a number of frames per second; got {fps}", param_hint="--fps")
     kind = check_media_output(input, output, ANIMATION_FORMATS, overwrite)
     size = tuple(size) if size else ANIMATION_SIZES[kind]
     if kind == "MP4" and (size[0] % 2 or size[1] % 2):

@@ -23,6 +23,23 @@ import numpy as np
 
 __all__ = ["OrbitCamera", "perspective", "look_at", "check_distance"]
 
+#: Directions whose extreme points stand for a scene when a turntable is fitted.
+EXTREME_DIRECTIONS = 2048
+
+
+def _extreme_points(points: np.ndarray, centre: np.ndarray, count: int = EXTREME_DIRECTIONS) -> np.ndarray:
+    """The points farthest along each of ``count`` directions spread over the sphere (the hull's, nearly)."""
+    i = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * i / count
+    ring = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    turn = math.pi * (3.0 - math.sqrt(5.0)) * i  # a Fibonacci sphere
+    directions = np.stack([ring * np.cos(turn), ring * np.sin(turn), z], axis=1)
+    relative = np.ascontiguousarray((points - centre).T)
+    chosen: set[int] = set()
+    for start in range(0, count, 128):
+        chosen.update(np.argmax(directions[start:start + 128] @ relative, axis=1).tolist())
+    return points[sorted(chosen)]
+
 #: Elevations are kept within this many degrees of straight down / straight up.
 ELEVATION_LIMIT = 89.999
 
@@ -291,9 +308,11 @@ class OrbitCamera:
             return max(cam.orbit(a, 0.0)._fit_distance(relative, aspect, margin) for a in angles)
 
         if distance is None:
-            # The target's height: a golden-section search on a sample (of points and azimuths),
-            # then the distance from every point at every frame.
-            sample = pts[:: max(1, len(pts) // 4000)]
+            # What a camera must hold is a max of linear functions of the points, so only the
+            # points extreme in some direction count: those of many directions stand for all, and
+            # every frame is fitted to them (3000 frames of 40,000 points would take seconds).
+            sample = _extreme_points(pts, centre)
+            # The target's height: a golden-section search on some of the azimuths.
             angles = turns[:: max(1, len(turns) // 16)]
             span = float(np.ptp(pts[:, 2])) + float(np.linalg.norm(np.ptp(pts[:, :2], axis=0)))
             low, high = float(centre[2]) - span / 2.0, float(centre[2]) + span / 2.0
@@ -311,7 +330,10 @@ class OrbitCamera:
                     fb = fitted(b, sample, angles)
             height = (low + high) / 2.0
             cam.target = (float(centre[0]), float(centre[1]), height)
-            cam.distance = fitted(height, pts, turns)
+            # Every frame from the extreme points, a few frames from all points; a thousandth more
+            # for a direction between those sampled.
+            cam.distance = 1.001 * max(fitted(height, sample, turns),
+                                       fitted(height, pts, turns[:: max(1, len(turns) // 8)]))
         relative = pts - np.asarray(cam.target)
         reach = float(np.linalg.norm(relative, axis=1).max())
         cam.scene_radius = max(start.scene_radius, reach, 1e-6)
