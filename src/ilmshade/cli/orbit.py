@@ -134,12 +134,13 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     from --azimuth, so the valleys' darkness from the ILM can be seen from
     every side. OUT is a looping GIF (one palette, 480×360 by default), or an
     MP4 (H.264, needs imageio-ffmpeg; 800×600 by default, --size even both
-    ways; a third of the GIF's size at twice its pixels). Every frame holds the
-    whole terrain. A progress bar shows on a terminal.
+    ways; about as small as the default GIF with 2.8 times its pixels). Every
+    frame holds the whole terrain. A progress bar shows on a terminal.
 
     \b
     Examples:
-      ilmshade orbit dem.tif turn.gif --size 480 360
+      ilmshade orbit dem.tif turn.gif
+      ilmshade orbit dem.tif turn.gif --size 800 600 --drape ortho.tif
       ilmshade orbit dem.tif turn.mp4 --frames 240 -z 2 --color hypsometric
     """
     from ..color import resolve_color
