@@ -117,6 +117,69 @@ def test_orbit_writes_a_looping_gif(dem, tmp_path):
     assert "GIF of 4 frames" in result.output
 
 
+def gif_frames(path):
+    with Image.open(path) as im:
+        frames = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            frames.append(np.asarray(im.convert("RGB")).astype(int))
+    return frames
+
+
+@pytest.mark.parametrize("shape", [(40, 40), (12, 90)], ids=["square", "long-thin"])
+def test_every_frame_of_an_orbit_holds_the_whole_terrain(tmp_path, shape):
+    """Issue 26: a solid background never touched by the terrain (or its base) at the border."""
+    require("egl")
+    dem = tmp_path / "terrain.npy"
+    np.save(dem, mountains_and_valleys(max(shape)).z[:shape[0], :shape[1]])
+    out = tmp_path / "turn.gif"
+    result = run("orbit", dem, out, "--frames", 12, "--size", 96, 72, "--cellsize", 30, 30,
+                 "--background", "#ff00ff", "--samples", 0, "-q")
+    assert result.exit_code == 0, result.output
+    frames = gif_frames(out)
+    assert len(frames) == 12
+    for i, frame in enumerate(frames):
+        terrain = np.abs(frame - [255, 0, 255]).max(axis=-1) > 24
+        border = np.concatenate([terrain[0], terrain[-1], terrain[:, 0], terrain[:, -1]])
+        assert not border.any(), f"frame {i}: the terrain touches the border"
+        rows, cols = np.nonzero(terrain)
+        # ... and it is not lost in the middle: it spans most of the picture one way or the other.
+        assert max(np.ptp(rows) / 72, np.ptp(cols) / 96) > 0.75, i
+
+
+def test_orbit_gif_takes_one_palette_and_a_smaller_default_size(dem, tmp_path):
+    """Issue 26: GIF frames share one palette (at most 255 colours in all), close to the rendering."""
+    require("egl")
+    out = tmp_path / "turn.gif"
+    result = run("orbit", dem, out, "--frames", 3, "--cellsize", 30, 30, "--color", "hypsometric")
+    assert result.exit_code == 0, result.output
+    assert "480×360" in result.output
+    frames = gif_frames(out)
+    assert frames[0].shape == (360, 480, 3)
+    colours = np.unique(np.concatenate([f.reshape(-1, 3) for f in frames]), axis=0)
+    assert 32 < len(colours) <= 255
+
+
+def test_gif_frames_are_mapped_to_one_palette_without_dither(tmp_path):
+    from ilmshade.cli.orbit import _write_gif
+
+    # Gray ramps turning, under a sky of one colour: what a render of the gray terrain holds.
+    ramp = np.linspace(0, 255, 96)
+    frames = []
+    for i in range(6):
+        picture = np.repeat(np.tile(np.roll(ramp, 16 * i), (64, 1))[..., None], 3, axis=-1)
+        picture[:12] = (150, 180, 210)
+        frames.append(picture.astype(np.uint8))
+    path = tmp_path / "t.gif"
+    _write_gif(path, frames, 10.0)
+    back = gif_frames(path)
+    assert len(back) == 6
+    for given, got in zip(frames, back):  # close everywhere, no dither's noise (Pillow maps to 3 levels)
+        assert np.abs(got - given.astype(int)).max() <= 3
+    colours = np.unique(np.concatenate([f.reshape(-1, 3) for f in back]), axis=0)
+    assert len(colours) <= 255
+
+
 def test_orbit_writes_an_mp4(dem, tmp_path):
     require("egl")
     require("imageio_ffmpeg")
@@ -172,6 +235,36 @@ def test_render_refuses_other_formats_and_existing_files(dem, tmp_path):
     assert_failed_cleanly(run("render", dem, out, "--light-altitude", 95), out)
     mp4 = tmp_path / "odd.mp4"
     assert_failed_cleanly(run("orbit", dem, mp4, "--size", 41, 30), mp4, match="even")
+
+
+def test_render_font_of_a_non_font_one_line_nothing_written(dem, tmp_path):
+    """Issue 26: ``--font`` of a file that is not a font (or of none) fails before any work."""
+    notes = tmp_path / "notes.ttf"
+    notes.write_text("not a font")
+    out = tmp_path / "v.png"
+    assert_failed_cleanly(run("render", dem, out, "--title", "Łódź", "--font", notes), out,
+                          match="is not a font file")
+    assert_failed_cleanly(run("render", dem, out, "--font", tmp_path / "missing.ttf"), out,
+                          match="does not exist")
+    out.write_bytes(b"keep")
+    assert_failed_cleanly(run("render", dem, out, "--font", notes, "--overwrite"), match="is not a font file")
+    assert out.read_bytes() == b"keep"
+
+
+def test_render_title_in_a_font_given(dem, tmp_path):
+    require("egl")
+    from ilmshade.render3d.furniture import default_font_path
+
+    serif = default_font_path().with_name("DejaVuSerif.ttf")
+    pictures = []
+    for name, extra in (("sans.png", ()), ("serif.png", ("--font", serif))):
+        out = tmp_path / name
+        result = run("render", dem, out, "--size", 200, 150, "--cellsize", 30, 30, "--title", "Zürich — Łódź",
+                     "-q", *extra)
+        assert result.exit_code == 0, result.output
+        pictures.append(np.asarray(Image.open(out)).astype(int))
+    differ = np.any(pictures[0] != pictures[1], axis=-1)
+    assert differ.any() and np.nonzero(differ)[0].max() < 30  # only the title, at the top
 
 
 def test_without_egl_one_clear_line_and_nothing_written(dem, tmp_path):

@@ -14,13 +14,21 @@ from .pipeline import (
     reports_errors,
     say,
 )
-from .render import lit_text, resolve_exaggeration, shading_options, terrain_ilm, terrain_options
+from .render import (
+    drape_option,
+    lit_text,
+    read_drape_colors,
+    resolve_exaggeration,
+    shading_options,
+    terrain_ilm,
+    terrain_options,
+)
 
 #: OUT's extensions (as :data:`ilmshade.export.gltf.FORMATS`; here so ``--help`` needs no numpy).
 EXPORT_FORMATS = {".glb": "GLB", ".gltf": "glTF", ".html": "HTML", ".png": "terrain maps"}
 
 #: The options of a mesh, which OUT.png's maps do not take.
-MESH_ONLY = ("texture", "tolerance", "max_vertices", "full_resolution", "floats", "base", "base_depth")
+MESH_ONLY = ("texture", "tolerance", "max_vertices", "full_resolution", "floats", "base", "base_depth", "drape")
 
 
 def _size_text(n: int) -> str:
@@ -54,6 +62,7 @@ def _size_text(n: int) -> str:
 @click.option("--base-depth", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="D",
               help="The floor's depth below the lowest point, ground units (heights × z-factor); "
                    "default a tenth of the relief, at least 1/50 of the width.")
+@drape_option
 @ilm_options
 @terrain_options
 @click.option("--overwrite", is_flag=True,
@@ -61,7 +70,7 @@ def _size_text(n: int) -> str:
 @quiet_option
 @reports_errors
 def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, max_size,
-           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, ilm_params, band, z_factor,
+           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, ilm_params, band, z_factor,
            scale, cellsize, height_range, overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
 
@@ -120,6 +129,7 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
+    colors = read_drape_colors(drape, hm)
     check_magnitudes(hm.z, z_factor)
     if not maps:
         check_export_size(hm.shape, kind, not full_resolution, max_vertices,
@@ -140,9 +150,9 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light_azimuth, altitude=light_altitude,
                           strength=strength, contrast=stretch, color=ramp, texture=texture,
                           max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
-                          max_bytes=max_bytes, quantize=not floats, kind=kind,
+                          max_bytes=max_bytes, quantize=not floats, kind=kind, drape=colors,
                           describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
-                                    "z_factor_chosen": z_text})
+                                    "z_factor_chosen": z_text, **({"drape": str(drape)} if drape else {})})
     write_asset(asset, output, overwrite=overwrite, title=hm.source or Path(input).name)
     rows, cols = hm.shape
     terrain = asset.terrain

@@ -2,21 +2,26 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from .options import ilm_options, input_argument, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
+    ANIMATION_SIZES,
     LOD_CHOICE,
     add_base,
+    animation_picture_options,
     camera_options,
     check_camera,
     check_media_output,
+    drape_option,
     lit_by,
     lit_text,
     look_options,
     look_text,
-    picture_options,
+    read_drape_colors,
     resolve_exaggeration,
     shading_options,
     terrain_ilm,
@@ -28,11 +33,37 @@ from .render import (
 ANIMATION_FORMATS = {".gif": "GIF", ".mp4": "MP4"}
 
 
-def _write_gif(path, frames, fps: float) -> None:
-    """A looping GIF, with Pillow (imageio's plugin retries a failed save when garbage-collected)."""
+#: Colours of the GIF's one palette (of GIF's 256).
+GIF_COLORS = 255
+
+#: The palette is chosen from about this many of the frames, spread over the turn.
+PALETTE_FRAMES = 8
+
+
+def gif_palette(frames, colors: int = GIF_COLORS):
+    """One palette for a whole animation: median cut of a sample of its frames (a ``P`` image)."""
+    import numpy as np
     from PIL import Image
 
-    first, *rest = (Image.fromarray(frame, mode="RGB") for frame in frames)
+    step = max(1, len(frames) // PALETTE_FRAMES)
+    sample = np.concatenate(list(frames[::step]), axis=0)
+    return Image.fromarray(sample, mode="RGB").quantize(colors, method=Image.Quantize.MEDIANCUT,
+                                                         dither=Image.Dither.NONE)
+
+
+def _write_gif(path, frames, fps: float) -> None:
+    """A looping GIF, with Pillow (imageio's plugin retries a failed save when garbage-collected).
+
+    Every frame is mapped to one palette (:func:`gif_palette`) without dithering: a
+    dither's noise is what GIF's LZW compresses worst (it made the GIFs 40 % larger),
+    and frames with their own palettes flicker. Pillow stores each frame after the
+    first as the box where it differs from the one before.
+    """
+    from PIL import Image
+
+    palette = gif_palette(frames)
+    first, *rest = (Image.fromarray(frame, mode="RGB").quantize(palette=palette, dither=Image.Dither.NONE)
+                    for frame in frames)
     first.save(path, format="GIF", save_all=True, append_images=rest,
                duration=round(1000.0 / fps), loop=0)
 
@@ -88,24 +119,28 @@ def _mp4_writer(path, fps: float):
 @click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
 @ilm_options
 @terrain_options
-@picture_options
+@animation_picture_options
 @look_options
+@drape_option
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
           strength, contrast, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
-          height_range, size, samples, lod, shadows, ambient, base, background, overwrite, quiet):
+          height_range, size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
     The light stays fixed to the terrain while the camera turns clockwise
     from --azimuth, so the valleys' darkness from the ILM can be seen from
-    every side. OUT is a looping GIF, or an MP4 (H.264, needs imageio-ffmpeg;
-    --size must be even both ways). A progress bar shows on a terminal.
+    every side. OUT is a looping GIF (one palette, 480×360 by default), or an
+    MP4 (H.264, needs imageio-ffmpeg; 800×600 by default, --size even both
+    ways; about as small as the default GIF with 2.8 times its pixels). Every
+    frame holds the whole terrain. A progress bar shows on a terminal.
 
     \b
     Examples:
-      ilmshade orbit dem.tif turn.gif --size 480 360
+      ilmshade orbit dem.tif turn.gif
+      ilmshade orbit dem.tif turn.gif --size 800 600 --drape ortho.tif
       ilmshade orbit dem.tif turn.mp4 --frames 240 -z 2 --color hypsometric
     """
     from ..color import resolve_color
@@ -114,7 +149,10 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     from ..render3d.offscreen import OffscreenRenderer, create_context
     from ..render3d.scene import Shading
 
+    if not math.isfinite(fps):  # click's range lets NaN through
+        raise click.BadParameter(f"must be a number of frames per second; got {fps}", param_hint="--fps")
     kind = check_media_output(input, output, ANIMATION_FORMATS, overwrite)
+    size = tuple(size) if size else ANIMATION_SIZES[kind]
     if kind == "MP4" and (size[0] % 2 or size[1] % 2):
         raise click.UsageError(f"MP4 needs an even width and height; got --size {size[0]} {size[1]}")
     if kind == "MP4":
@@ -123,6 +161,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
@@ -133,7 +172,8 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
-            start = renderer.default_camera(azimuth, elevation, distance, fov)
+            renderer.scene.set_drape(colors)
+            start = renderer.orbit_camera(frames, azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None
             with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \
                     progress_bar("rendering", quiet) as progress:

@@ -56,9 +56,12 @@ shading_options = _compose(
                       "or a gdaldem color-relief text file."),
 )
 
-picture_options = _compose(
-    click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=(800, 600),
-                 show_default=True, metavar="W H", help="Picture size in pixels."),
+def _size_option(default, help_text: str = "Picture size in pixels."):
+    return click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=default,
+                        show_default=default is not None, metavar="W H", help=help_text)
+
+
+_quality_options = _compose(
     click.option("--samples", type=click.IntRange(0, 16), default=4, show_default=True,
                  help="Multisample anti-aliasing samples (0 = off)."),
     click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
@@ -66,6 +69,17 @@ picture_options = _compose(
                       "full mesh would have more triangles than the picture has pixels (auto), always, "
                       "or never (off: every grid point)."),
 )
+
+picture_options = _compose(_size_option((800, 600)), _quality_options)
+
+#: ``orbit`` without ``--size``: GIFs smaller (every frame's pixels are stored, a few bits each), MP4s as stills.
+ANIMATION_SIZES = {"GIF": (480, 360), "MP4": (800, 600)}
+
+#: The picture options of ``orbit``: the size's default depends on the format.
+animation_picture_options = _compose(
+    _size_option(None, "Picture size in pixels. Default: 480 360 for a GIF (about 5 MB for 120 frames "
+                       "of the lidar tile), 800 600 for an MP4."),
+    _quality_options)
 
 LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
 
@@ -105,6 +119,34 @@ look_options = _compose(
                  help="Behind the terrain: the default sky gradient, one colour, or a vertical "
                       "gradient from TOP to BOTTOM."),
 )
+
+
+def _check_font(ctx, param, value):
+    if value is None:
+        return None
+    from ..render3d.furniture import check_font
+
+    try:
+        return check_font(value)
+    except ValueError as err:
+        raise click.BadParameter(str(err), ctx=ctx, param=param) from None
+
+
+#: ``--drape IMAGE`` of render, orbit, view and export.
+drape_option = click.option(
+    "--drape", "drape", default=None, metavar="IMAGE",
+    help="Colour the terrain with an image — an orthophoto or any georeferenced RGB raster, resampled "
+         "onto the terrain's grid (its CRS to IN's) — lit with Lambert × ILM instead of --color "
+         "(which shows where the image has no data).")
+
+
+def read_drape_colors(path, hm):
+    """The drape's colours on the heightmap's grid (:func:`ilmshade.io.drape.read_drape`), or None."""
+    if path is None:
+        return None
+    from ..io.drape import read_drape
+
+    return read_drape(path, hm)
 
 
 def resolve_exaggeration(hm, z_factor):
@@ -250,13 +292,17 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @click.option("--scalebar", is_flag=True, help="A scale bar (bottom left), true at the terrain's centre.")
 @click.option("--compass", is_flag=True, help="A north arrow (top right).")
 @click.option("--title", default=None, metavar="TEXT", help="A title (top left).")
+@drape_option
+@click.option("--font", default=None, metavar="FILE", callback=_check_font,
+              help="A TrueType or OpenType file for the title and labels (default DejaVu Sans, as "
+                   "matplotlib ships it: Latin, Greek, Cyrillic; give one with CJK for CJK).")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
            contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
-           overwrite, quiet):
+           drape, font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
     The heightmap becomes a triangle mesh (two triangles per grid square)
@@ -289,6 +335,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
 
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
@@ -299,6 +346,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
+            renderer.scene.set_drape(colors)
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)
             if compare:
@@ -314,7 +362,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
                     from ..render3d.furniture import add_furniture
 
                     picture = add_furniture(picture, camera, renderer.scene.bounds, scalebar=scalebar,
-                                            compass=compass, title=title, units=ground_units(hm))
+                                            compass=compass, title=title, units=ground_units(hm), font=font)
                 write_png(output, picture, overwrite)
                 what = f"{size[0]}×{size[1]} view"
             drawn = renderer.scene.stats.triangles

@@ -370,7 +370,7 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
                   color="gray", texture: bool = False, max_vertices: int | None = None,
                   base: bool = False, base_depth: float | None = None, tile_size: int | None = None,
                   describe: dict | None = None, tolerance: float | None = None, max_bytes: int | None = None,
-                  quantize: bool = False, kind: str = "GLB") -> TerrainAsset:
+                  quantize: bool = False, kind: str = "GLB", drape: np.ndarray | None = None) -> TerrainAsset:
     """The arrays of the asset of a heightmap and its ILM (nothing is written).
 
     Parameters
@@ -408,6 +408,9 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
         16-bit attributes (``KHR_mesh_quantization``, :mod:`.quantize`).
     kind : str
         The format (a value of :data:`FORMATS`) ``max_bytes`` is for.
+    drape : ndarray, shape (rows, cols, 3), optional
+        Colours on the grid (:func:`ilmshade.io.drape.read_drape`) baked in place of the
+        ramp's: ``drape × Lambert × level``; the ramp's where they are NaN.
 
     Returns
     -------
@@ -429,6 +432,10 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
     rows, cols = mesh.shape
     rgb = shade_color(hm, ramp, azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
                       contrast="none" if contrast is None else contrast)
+    if drape is not None:  # the image's colours times the same intensity (gray: I in each channel)
+        intensity = shade_color(hm, "gray", azimuth, altitude, cellsize, z_factor, ilm=ilm, strength=strength,
+                                contrast="none" if contrast is None else contrast)
+        rgb = np.where(np.isfinite(drape), intensity * drape, rgb).astype(np.float32)
     png = _png(rgb) if texture else None
     reached = None
     if max_vertices is not None:

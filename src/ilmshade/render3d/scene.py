@@ -204,10 +204,12 @@ class _Part:
         # Tiles within the grid cut nothing (2: beyond any coordinate), so that rounding cannot open a
         # seam where they meet; a slack of a thousandth of a texel keeps the last points' own pixels.
         self.extent = (2.0, 2.0)
+        self.origin = (0.0, 0.0)  # a tile's first point in the grid (column, row), for the drape
         if texture_points and inside is not None:
             east, south = (2.0 if n >= texture_points else (n - 0.5 + 1e-3) / texture_points
                            for n in (inside[1], inside[0]))
             self.extent = (east, south)
+        self.surface = None
         if texture_points:  # a tile: normals and ILM also as a mipmapped texture
             self.texture = ctx.texture((texture_points, texture_points), 4, dtype="f2")
             self.texture.repeat_x = False
@@ -215,6 +217,13 @@ class _Part:
             self.texture.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
             self.texture.anisotropy = anisotropy
             self._write_texture(arrays)
+            # The full-resolution heights, where a fragment of a coarse level looks itself up in
+            # the shadow map: its own triangle may lie up to the level's error off the surface.
+            self.surface = ctx.texture((texture_points, texture_points), 1, dtype="f4")
+            self.surface.repeat_x = False
+            self.surface.repeat_y = False
+            self.surface.filter = (ctx.LINEAR, ctx.LINEAR)
+            self._write_surface(arrays)
         self.buffers = {}
         self.content = []
         for attr, field, comps in ATTRIBUTES:
@@ -259,11 +268,18 @@ class _Part:
         self.texture.write(texels.tobytes())
         self.texture.build_mipmaps()
 
+    def _write_surface(self, arrays) -> None:
+        assert self.surface is not None  # called for tiles only, which have one
+        heights = np.ascontiguousarray(np.asarray(arrays["positions"])[:, 2], dtype=np.float32)
+        self.surface.write(heights.tobytes())
+
     def write(self, arrays, fields) -> None:
         for field in fields:
             self.buffers[field].write(np.ascontiguousarray(arrays[field], dtype=np.float32).tobytes())
         if self.texture is not None and {"normals", "ilm", "valid"} & set(fields):
             self._write_texture(arrays)
+        if self.surface is not None and "positions" in fields:
+            self._write_surface(arrays)
 
     def release(self) -> None:
         self.forget_vaos()
@@ -271,6 +287,8 @@ class _Part:
             buf.release()
         if self.texture is not None:
             self.texture.release()
+        if self.surface is not None:
+            self.surface.release()
 
 
 def _arrays(obj) -> dict:
@@ -317,7 +335,9 @@ class TerrainScene:
         self.stats = DrawStats()
         self._version = 0  # counts geometry and base changes: the shadow map is made again after one
         self._base: tuple | None = None  # (part, index buffer, count, colour, floor) of the base, if any
+        self._base_points: np.ndarray | None = None  # its walls' vertices, to frame a camera to
         self._shadow: tuple | None = None  # (program, depth texture, framebuffer), made on first use
+        self._drape = None  # an RGBA texture over the grid (alpha: the image has data), or None
         self._shadow_key: tuple | None = None
         self._light_view_projection = np.eye(4)
         self._shadow_offset = 0.0
@@ -331,6 +351,48 @@ class TerrainScene:
         assert self.geometry is not None  # set in __init__
         return self.geometry.bounds
 
+    def framing_points(self) -> np.ndarray:
+        """Points to fit a camera to: the terrain's (``geometry.framing_points()``) and its base's corners."""
+        assert self.geometry is not None  # set in __init__
+        points = self.geometry.framing_points()
+        if self._base_points is not None:
+            points = np.concatenate([points, self._base_points])
+        return points
+
+    def set_drape(self, colors) -> None:
+        """Colour the terrain with an image on its grid instead of the ramp, or (None) stop.
+
+        ``colors``: RGB 0..1, shape (rows, cols, 3) as the heightmap's grid, NaN where
+        the image has no data (the ramp's colour shows there), e.g. from
+        :func:`ilmshade.io.drape.read_drape`. Lit as the ramp's colours are. A grid
+        larger than the driver's largest texture is sampled every k-th point.
+        """
+        if self._drape is not None:
+            self._drape.release()
+            self._drape = None
+        if colors is None:
+            return
+        assert self.geometry is not None  # set in __init__
+        rgb = np.asarray(colors, dtype=np.float32)
+        rows, cols = self.geometry.shape
+        if rgb.shape != (rows, cols, 3):
+            raise ValueError(f"drape colours must be of shape ({rows}, {cols}, 3), the terrain's grid; "
+                             f"got {rgb.shape}")
+        largest = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 8192) or 8192)
+        step = max(1, -(-max(rows, cols) // largest))
+        rgb = rgb[::step, ::step]
+        height, width = rgb.shape[0], rgb.shape[1]
+        texels = np.empty((height, width, 4), dtype=np.uint8)
+        have = np.isfinite(rgb).all(axis=-1)
+        texels[..., :3] = np.round(np.clip(np.nan_to_num(rgb), 0.0, 1.0) * 255.0)
+        texels[..., 3] = np.where(have, 255, 0)
+        texture = self.ctx.texture((width, height), 4, texels.tobytes())
+        texture.repeat_x = texture.repeat_y = False
+        texture.filter = (self.ctx.LINEAR_MIPMAP_LINEAR, self.ctx.LINEAR)
+        texture.anisotropy = self.anisotropy
+        texture.build_mipmaps()
+        self._drape = texture
+
     def set_color(self, color) -> None:
         """Change the colour ramp."""
         self._color = color
@@ -343,7 +405,9 @@ class TerrainScene:
         ``color``: RGB 0..1, lit by the same light (and ambient, and shadows) as the terrain.
         """
         self._release_base()
+        self._base_points = None
         if base is not None and base.triangle_count:
+            self._base_points = np.asarray(base.positions, dtype=np.float64)[np.asarray(base.top) >= 0]
             n = base.vertex_count
             arrays = {"positions": base.positions, "normals": base.normals, "ilm": np.ones(n),
                       "heights": np.zeros(n), "valid": np.ones(n)}
@@ -394,6 +458,8 @@ class TerrainScene:
             else:
                 self._parts = [_Part(self.ctx, self.program, _arrays(t), geometry.tile_size,
                                      self.anisotropy, t.inside) for t in geometry.tiles]
+                for part, tile in zip(self._parts, geometry.tiles):
+                    part.origin = (float(tile.col), float(tile.row))
         self.set_color(self._color)
 
     # --- shadows ---------------------------------------------------------------------------
@@ -513,6 +579,12 @@ class TerrainScene:
         self.ramp.use(0)
         prog["ambient"].value = float(shading.ambient)
         prog["solid"].value = False
+        prog["draped"].value = self._drape is not None
+        if self._drape is not None:
+            self._drape.use(4)
+            prog["drape"].value = 4
+            prog["grid_points"].value = (float(self.geometry.shape[1]), float(self.geometry.shape[0]))
+            prog["tile_origin"].value = (0.0, 0.0)
         # Shadows need this light's map of this geometry (prepare_shadows, before the frame's framebuffer).
         shadows = bool(shading.shadows) and self._shadow is not None \
             and self._shadow_key == (tuple(float(v) for v in shading.light), self._version)
@@ -524,7 +596,7 @@ class TerrainScene:
             prog["light_view_projection"].write(
                 np.ascontiguousarray(self._light_view_projection.T, dtype=np.float32).tobytes())
             prog["shadow_offset"].value = float(self._shadow_offset)
-            prog["surface_error"].value = 0.0
+            prog["surface"].value = 3
         tiled = isinstance(self.geometry, LodTerrain)
         prog["shade_from_texture"].value = tiled
         if isinstance(self.geometry, LodTerrain):
@@ -545,23 +617,24 @@ class TerrainScene:
             keys = variant_keys(lod, levels)
             if len(self._index_buffers) > MAX_INDEX_LISTS:
                 self._forget_index_lists()
-            for index, (part, key) in enumerate(zip(self._parts, keys)):
+            for part, key in zip(self._parts, keys):
                 if key is None:
                     continue
                 buffer, count = self._index_list(key)
                 assert part.texture is not None  # tiles have one
                 part.texture.use(1)
                 prog["tile_extent"].value = part.extent
-                if shadows:  # this level's surface lies up to its error below the shadow map's
-                    prog["surface_error"].value = float(lod.errors[index, key[0]])
+                if self._drape is not None:
+                    prog["tile_origin"].value = part.origin
+                if shadows:  # the full-resolution heights, for the shadow lookup
+                    assert part.surface is not None
+                    part.surface.use(3)
                 part.vao(key, buffer).render(ctx.TRIANGLES, vertices=count)
                 stats.triangles += count // 3
                 stats.tiles += 1
                 stats.calls += 1
         if self._base is not None:
             part, buffer, count, color = self._base[:4]
-            if shadows:
-                prog["surface_error"].value = 0.0
             prog["shade_from_texture"].value = False
             prog["solid"].value = True
             prog["solid_color"].value = color
@@ -597,6 +670,7 @@ class TerrainScene:
         """Free the GPU resources (the context stays the caller's)."""
         self._release_parts()
         self._release_base()
+        self.set_drape(None)
         if self._shadow is not None:
             for obj in reversed(self._shadow):
                 obj.release()

@@ -27,6 +27,9 @@
 uniform mat4 view_projection;
 uniform bool shade_from_texture;
 uniform int tile_points;   // T: a tile's vertex r * T + c is its grid point (r, c)
+uniform bool draped;
+uniform vec2 grid_points;  // the grid's (columns, rows), for the drape's coordinates
+uniform vec2 tile_origin;  // tiled path: the tile's first point in the grid (column, row)
 
 in vec3 in_position;   // x east, y north, z up (ground units, z_factor applied)
 in vec3 in_normal;     // unit vertex normal (Horn's, as the 2-D shading)
@@ -40,6 +43,7 @@ out float v_height;
 out float v_valid;
 out vec2 v_uv;
 out vec3 v_world;
+out vec2 v_grid_uv;
 
 void main() {
     gl_Position = view_projection * vec4(in_position, 1.0);
@@ -52,6 +56,13 @@ void main() {
     if (shade_from_texture) {
         int id = gl_VertexID;  // indexed draws: the vertex number within the tile
         v_uv = (vec2(float(id % tile_points), float(id / tile_points)) + 0.5) / float(tile_points);
+    }
+    v_grid_uv = vec2(0.0);
+    if (draped) {  // the grid point (column, row) of this vertex: the full mesh numbers them in rows
+        int id = gl_VertexID;
+        int across = shade_from_texture ? tile_points : int(grid_points.x);
+        vec2 point = vec2(float(id % across), float(id / across)) + (shade_from_texture ? tile_origin : vec2(0.0));
+        v_grid_uv = (min(point, grid_points - 1.0) + 0.5) / grid_points;
     }
 }
 
@@ -71,9 +82,11 @@ uniform bool shadows;
 uniform sampler2DShadow shadow_map;
 uniform mat4 light_view_projection;
 uniform float shadow_offset;   // ground units along the normal before the lookup (no self-shadowing)
-uniform float surface_error;   // tiled path: how far this tile's level may lie below the full surface
+uniform sampler2D surface;     // tiled path: the full-resolution heights (z_factor applied)
 uniform bool solid;            // the base: solid_color, no ramp, no ILM
 uniform vec3 solid_color;
+uniform bool draped;           // colour from the drape (an image on the grid) where it has data
+uniform sampler2D drape;       // RGBA over the grid, row 0 = the north row; alpha 0 without data
 
 in vec3 v_normal;
 in float v_ilm;
@@ -81,6 +94,7 @@ in float v_height;
 in float v_valid;
 in vec2 v_uv;
 in vec3 v_world;
+in vec2 v_grid_uv;
 
 out vec4 f_color;
 
@@ -88,12 +102,18 @@ float light_reaches(vec3 n) {
     if (!shadows) {
         return 1.0;
     }
-    // Off the surface along its normal (a texel and a half), and towards the light by as much as
-    // a coarse level may lie below the surface the shadow map holds: no surface shadows itself.
-    // A texel of the map spans more ground the lower the light over the surface: the offset grows
-    // as 1 / (N . L), up to four times.
+    // The point looked up is on the full-resolution surface: a tile drawn at a coarse level takes
+    // its height from the surface texture, as its triangles may lie up to the level's error below
+    // the surface the shadow map holds (which, under a low sun, would put flat fields in their own
+    // shadow: a dithered patch). Then off the surface along its normal by a texel and a half, so
+    // no surface shadows itself; a texel of the map spans more ground the lower the light over the
+    // surface, so the offset grows as 1 / (N . L), up to four times.
+    vec3 world = v_world;
+    if (shade_from_texture) {
+        world.z = texture(surface, v_uv).r;
+    }
     float grazing = clamp(1.0 / max(dot(n, light), 0.25), 1.0, 4.0);
-    vec4 seen = light_view_projection * vec4(v_world + n * shadow_offset * grazing + light * surface_error, 1.0);
+    vec4 seen = light_view_projection * vec4(world + n * shadow_offset * grazing, 1.0);
     vec3 p = seen.xyz / seen.w * 0.5 + 0.5;
     if (any(lessThan(p, vec3(0.0))) || any(greaterThan(p, vec3(1.0)))) {
         return 1.0;  // outside the map: nothing there to cast a shadow
@@ -138,6 +158,10 @@ void main() {
     // Texel centres: t = 0 samples the first colour, t = 1 the last.
     float size = float(textureSize(ramp, 0).x);
     vec3 color = texture(ramp, vec2((t * (size - 1.0) + 0.5) / size, 0.5)).rgb;
+    if (draped) {  // the image's colour where it has data (alpha-weighted by the filtering), else the ramp's
+        vec4 image = texture(drape, v_grid_uv);
+        color = image.a > 0.0 ? mix(color, image.rgb / image.a, image.a) : color;
+    }
     f_color = vec4(color * direct * level, 1.0);
 }
 
