@@ -44,6 +44,11 @@ SLOW_WRITE = ("--output-type", "float32", "--co", "ZLEVEL=9", "--co", "NUM_THREA
 STREAMED = ("--chunks", "64")
 
 
+def _streamed(command):
+    """STREAMED, with shade's depth look: the map look's 300-cell halo makes 64-cell tiles slow to start."""
+    return STREAMED + (("--look", "depth") if command == "shade" else ())
+
+
 def _host_tag() -> str:
     return hashlib.blake2s(socket.gethostname().encode(), digest_size=3).hexdigest()
 
@@ -95,7 +100,7 @@ def test_sigterm_during_computation(dem, tmp_path, command):
 def test_sigterm_during_write(dem, tmp_path, command, mode):
     _old_output(tmp_path)
     before = snapshot(tmp_path)
-    extra = SLOW_WRITE if mode == "memory" else STREAMED
+    extra = SLOW_WRITE if mode == "memory" else _streamed(command)
     proc = start_cli(command, dem, tmp_path / "out.tif", "--overwrite", *extra)
     assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=30)
     assert proc.poll() is None, "finished before its temporary file was seen"
@@ -147,7 +152,7 @@ def _gone_pid() -> int:
     return child.pid
 
 
-@pytest.mark.parametrize("extra", [SLOW_WRITE, STREAMED, ("--cog",)], ids=["memory", "streamed", "cog"])
+@pytest.mark.parametrize("extra", [SLOW_WRITE, _streamed("shade"), ("--cog",)], ids=["memory", "streamed", "cog"])
 def test_sigkill_leaves_a_temp_file_the_next_run_removes(dem, tmp_path, extra):
     _old_output(tmp_path)
     proc = start_cli("shade", dem, tmp_path / "out.tif", "--overwrite", *extra)

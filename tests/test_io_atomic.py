@@ -97,7 +97,11 @@ def _failing_after_temp_exists(tmp_path, real_name_pattern):
     seen = []
 
     def fail(*args, **kwargs):
+        # a temporary file beside OUT, or OUT's name in a set's temporary folder (world file and image together)
+        suffix = "." + real_name_pattern.rsplit(".", 1)[-1]
         temps = [p for p in tmp_path.iterdir() if p.name.startswith(".out.") and p.name.endswith(real_name_pattern)]
+        temps += [p for folder in tmp_path.iterdir() if folder.is_dir() and folder.name.startswith(".out.")
+                  and folder.name.endswith(".tmp.d") for p in folder.iterdir() if p.name == "out" + suffix]
         assert len(temps) == 1, names(tmp_path)
         temps[0].write_bytes(b"half written")
         seen.append(temps[0])
