@@ -251,3 +251,35 @@ def test_contrast_from_a_file_without_the_metadata_fails_cleanly(hills, tmp_path
     assert CliRunner().invoke(main, ["shade", str(dem), str(one), "--look", "depth"]).exit_code == 0
     result = CliRunner().invoke(main, ["shade", str(dem), str(out), "--contrast-from", str(one)])
     assert_failed_cleanly(result, out, match="this run stretches 4 scales apart")
+
+
+# --- the looks in 3-D ---------------------------------------------------------------------------
+
+def test_the_3d_commands_take_a_look(hills, tmp_path):
+    from test_render_cli import require
+
+    require("egl")
+    dem = _write(tmp_path / "dem.tif", hills.z)
+    runner = CliRunner()
+    pictures = {}
+    for look in ("depth", "map", "paper"):
+        out = tmp_path / f"{look}.png"
+        result = runner.invoke(main, ["render", str(dem), str(out), "--size", "96", "72", "--look", look])
+        assert result.exit_code == 0, result.output
+        assert f"look {look}" in result.output
+        with rasterio.open(out) as src:
+            pictures[look] = src.read()
+    assert "every scale stretched apart" in runner.invoke(
+        main, ["render", str(dem), str(tmp_path / "again.png"), "--size", "96", "72", "--look", "map"]).output
+    # the default of the 3-D commands is the depth look, as before the looks
+    default = runner.invoke(main, ["render", str(dem), str(tmp_path / "default.png"), "--size", "96", "72"])
+    assert default.exit_code == 0 and "look depth" in default.output
+    assert not np.array_equal(pictures["map"], pictures["depth"])
+    assert not np.array_equal(pictures["paper"], pictures["depth"])
+
+
+def test_view_refuses_the_map_look_before_any_work(hills, tmp_path):
+    dem = _write(tmp_path / "dem.tif", hills.z)
+    result = CliRunner().invoke(main, ["view", str(dem), "--look", "map"])
+    assert result.exit_code == 2
+    assert "give --look depth or paper" in result.output and result.output.count("Error:") == 1

@@ -69,7 +69,7 @@ def test_render_writes_a_png_of_the_size_asked(dem, tmp_path):
         pixels = np.asarray(im)
     assert pixels.std() > 10  # not a blank picture
     assert f"wrote {out}" in result.output
-    assert "Lambert × ILM (D=8, L=10 (auto: 300 m), rule angle; contrast auto" in result.output
+    assert "Lambert × ILM (look depth; D=8, L=10 (auto: 300 m), rule angle; contrast auto" in result.output
     assert "camera 200°/35°" in result.output and "light 270°/60°" in result.output
 
 

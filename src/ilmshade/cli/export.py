@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .options import ilm_options, input_argument, output_argument, quiet_option
+from .options import ilm_options, input_argument, look_option_for, output_argument, quiet_option
 from .pipeline import (
     check_ilm_parameters,
     describe_ilm,
@@ -16,11 +16,12 @@ from .pipeline import (
 )
 from .render import (
     drape_option,
+    lit_by,
     lit_text,
+    look_ilm,
     read_drape_colors,
     resolve_exaggeration,
     shading_options,
-    terrain_ilm,
     terrain_options,
 )
 
@@ -64,13 +65,14 @@ def _size_text(n: int) -> str:
                    "default a tenth of the relief, at least 1/50 of the width.")
 @drape_option
 @ilm_options
+@look_option_for("depth")
 @terrain_options
 @click.option("--overwrite", is_flag=True,
               help="Replace OUT (and a .gltf's NAME.bin, OUT.png's maps) if it exists.")
 @quiet_option
 @reports_errors
-def export(input, output, light_azimuth, light_altitude, strength, contrast, color, texture, max_size,
-           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, ilm_params, band, z_factor,
+def export(input, output, light_azimuth, light_altitude, color, texture, max_size,
+           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, look, band, z_factor,
            scale, cellsize, height_range, overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
 
@@ -101,7 +103,6 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     from pathlib import Path
 
     from ..color import resolve_color
-    from ..contrast import default_strength, resolve_contrast
     from ..export.gltf import check_export_path, check_export_size, terrain_asset, write_asset
     from ..terrain import check_magnitudes
 
@@ -125,6 +126,7 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
         raise click.UsageError("give --max-vertices or --tolerance, not both")
     max_bytes = None if full_resolution or max_vertices is not None or tolerance is not None \
         else round(max_size * 1e6)
+    ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
@@ -134,13 +136,12 @@ def export(input, output, light_azimuth, light_altitude, strength, contrast, col
     if not maps:
         check_export_size(hm.shape, kind, not full_resolution, max_vertices,
                           how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")
-    ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
-    strength = default_strength(contrast) if strength is None else strength
-    stretch = resolve_contrast(contrast, ilm)
+    ilm = look_ilm(hm, look, z_factor, quiet)
     from ..render3d.scene import Shading
 
-    shading = Shading(light_azimuth, light_altitude, ilm=True, strength=strength, contrast=stretch)
-    ilm_text = lit_text(hm, ilm_params, shading, contrast)
+    shading = lit_by(Shading(light_azimuth, light_altitude, ilm=True), ilm, look)
+    strength, stretch = shading.strength, shading.contrast
+    ilm_text = lit_text(hm, look, shading)
     if maps:
         _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet,
                     describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,

@@ -269,59 +269,80 @@ def _check_look(ctx, param, value):
         raise click.BadParameter(str(err), ctx=ctx, param=param) from None
 
 
-_look_option_list = _compose(
-    click.option("--look", "look", default="map", show_default=True, metavar="map|paper|depth",
-                 callback=_check_look,
-                 help="A named look: map (a relief base map in which depth reads at every scale: four "
-                      "scales of the ILM, 5 to 300 cells out, each stretched apart, darkening weighted by "
-                      "the light), paper (the paper's D 8, L 5, height rule, Lambert × ILM), depth (ten "
-                      "cells out, stretched, strong). -D, -L, --weights, --rule, --step, --sampling, "
-                      "--contrast and --strength given explicitly override the look's values."),
-    click.option("--contrast-from", "contrast_from", default=None, metavar="FILE",
-                 help="Take the contrast stretch recorded in FILE (an output of ilmshade shade), so "
-                      "neighbouring tiles shaded apart match at the seam."),
-)
+def _look_choice(default: str):
+    return click.option(
+        "--look", "look", default=default, show_default=True, metavar="map|paper|depth", callback=_check_look,
+        help="A named look: map (a relief base map in which depth reads at every scale: four scales of the "
+             "ILM, 5 to 300 cells out, each stretched apart, darkening weighted by the light), paper (the "
+             "paper's D 8, L 5, height rule, Lambert × ILM), depth (ten cells out, stretched, strong). -D, -L, "
+             "--weights, --rule, --step, --sampling, --contrast and --strength given explicitly override the "
+             "look's values.")
 
 
-def look_option(fn):
-    """``--look`` and ``--contrast-from``: the command gets ``look``, a :class:`~ilmshade.looks.Look`
-    whose values are the look's where an option was not given, and the options' own where it was.
+_contrast_from_option = click.option(
+    "--contrast-from", "contrast_from", default=None, metavar="FILE",
+    help="Take the contrast stretch recorded in FILE (an output of ilmshade shade), so neighbouring tiles "
+         "shaded apart match at the seam.")
 
-    Must sit below :func:`ilm_options`, :func:`contrast_option` and :data:`strength_option`
-    (their values arrive already collected). An explicit ``-L`` replaces the look's scales, and with
-    them its scale weights.
+
+def chosen_look(look, ilm_params, contrast, strength, contrast_from=None):
+    """The :class:`~ilmshade.looks.Look` a command computes with: ``look``'s values where an option was
+    not given on the command line, the options' own where it was.
+
+    An explicit ``-L`` replaces the look's scales, and with them its scale weights; an explicit
+    ``--contrast`` without ``--strength`` takes the strength that goes with it (1 with ``none``, the
+    paper's, else the look's).
     """
     import dataclasses
 
     from ..params import ILM_PARAMETERS
 
-    @functools.wraps(fn)
-    def collect(*args, **kwargs):
-        ctx = click.get_current_context()
+    ctx = click.get_current_context()
 
-        def given(name):
-            source = ctx.get_parameter_source(name)
-            return source is not None and source != click.core.ParameterSource.DEFAULT
+    def given(name):
+        source = ctx.get_parameter_source(name)
+        return source is not None and source != click.core.ParameterSource.DEFAULT
 
-        look = kwargs.pop("look")
-        contrast_from = kwargs.pop("contrast_from")
-        params = kwargs.pop("ilm_params")
-        chosen = {name: getattr(params, name) for name in ILM_PARAMETERS if given(name)}
-        ilm = look.ilm.replace(**chosen)
-        scale_weights = None if given("levels") else look.scale_weights
-        contrast = kwargs.pop("contrast") if given("contrast") else look.contrast
-        strength = kwargs.pop("strength")
-        if contrast_from is not None:
-            if given("contrast"):
-                raise click.UsageError("--contrast and --contrast-from exclude each other", ctx=ctx)
-            contrast = _recorded_contrast(contrast_from, scale_weights, ctx)
-        kwargs.pop("contrast", None)
-        strength = strength if given("strength") else look.strength
-        kwargs["look"] = dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength,
-                                             scale_weights=scale_weights)
-        return fn(*args, **kwargs)
+    chosen = {name: getattr(ilm_params, name) for name in ILM_PARAMETERS if given(name)}
+    ilm = look.ilm.replace(**chosen)
+    scale_weights = None if given("levels") else look.scale_weights
+    if contrast_from is not None:
+        if given("contrast"):
+            raise click.UsageError("--contrast and --contrast-from exclude each other", ctx=ctx)
+        contrast = _recorded_contrast(contrast_from, scale_weights, ctx)
+    elif not given("contrast"):
+        contrast = look.contrast
+    if given("strength"):
+        pass
+    elif given("contrast") and contrast == "none":
+        strength = 1.0
+    else:
+        strength = look.strength
+    return dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength, scale_weights=scale_weights)
 
-    return _look_option_list(collect)
+
+def look_option_for(default: str = "map"):
+    """``--look`` (default ``default``) and ``--contrast-from``: the command gets ``look``
+    (:func:`chosen_look`) instead of ``ilm_params``, ``contrast`` and ``strength``.
+
+    Must sit below :func:`ilm_options`, :func:`contrast_option` and :data:`strength_option`
+    (their values arrive already collected).
+    """
+
+    def decorate(fn):
+        @functools.wraps(fn)
+        def collect(*args, **kwargs):
+            kwargs["look"] = chosen_look(kwargs.pop("look"), kwargs.pop("ilm_params"), kwargs.pop("contrast"),
+                                         kwargs.pop("strength"), kwargs.pop("contrast_from"))
+            return fn(*args, **kwargs)
+
+        return _compose(_look_choice(default), _contrast_from_option)(collect)
+
+    return decorate
+
+
+#: shade's: the map look by default.
+look_option = look_option_for("map")
 
 
 def _recorded_contrast(path, scale_weights, ctx):

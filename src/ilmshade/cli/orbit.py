@@ -6,7 +6,7 @@ import math
 
 import click
 
-from .options import ilm_options, input_argument, output_argument, quiet_option
+from .options import ilm_options, input_argument, look_option_for, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
     ANIMATION_SIZES,
@@ -19,12 +19,12 @@ from .render import (
     drape_option,
     lit_by,
     lit_text,
+    look_ilm,
     look_options,
     look_text,
     read_drape_colors,
     resolve_exaggeration,
     shading_options,
-    terrain_ilm,
     terrain_options,
     view_caption,
 )
@@ -118,6 +118,7 @@ def _mp4_writer(path, fps: float):
 @shading_options
 @click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
 @ilm_options
+@look_option_for("depth")
 @terrain_options
 @animation_picture_options
 @look_options
@@ -126,7 +127,7 @@ def _mp4_writer(path, fps: float):
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
-          strength, contrast, color, no_ilm, ilm_params, band, z_factor, scale, cellsize,
+          color, no_ilm, look, band, z_factor, scale, cellsize,
           height_range, size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
@@ -157,7 +158,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
         raise click.UsageError(f"MP4 needs an even width and height; got --size {size[0]} {size[1]}")
     if kind == "MP4":
         _require_ffmpeg()
-    check_ilm_parameters(ilm_params)
+    check_ilm_parameters(look.ilm)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
@@ -166,8 +167,8 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()
     try:
-        ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=not no_ilm)
-        shading = lit_by(shading, ilm, contrast, strength)
+        ilm = look_ilm(hm, look, z_factor, quiet, needed=not no_ilm)
+        shading = lit_by(shading, ilm, look)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
@@ -196,6 +197,6 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
                     _write_gif(tmp, pictures, fps)
     finally:
         ctx.release()
-    lit = lit_text(hm, ilm_params, shading, contrast)
+    lit = lit_text(hm, look, shading)
     say(quiet, f"wrote {output}: {kind} of {frames} frames, {size[0]}×{size[1]}, {frames / fps:g} s, "
                f"{view_caption(start, shading, lit)}; {z_text}{look_text(shading, base)}")

@@ -16,6 +16,7 @@ from .options import (
     contrast_option,
     ilm_options,
     input_argument,
+    look_option_for,
     output_argument,
     quiet_option,
     strength_option,
@@ -211,27 +212,53 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     check_distance(distance, max(float(np.linalg.norm([width, depth, relief * z_factor])) / 2.0, 1e-6))
 
 
-def lit_by(shading, ilm, contrast, strength):
-    """``shading`` with the command's strength and the contrast's two numbers from the full ILM.
+def lit_by(shading, ilm, look):
+    """``shading`` with the look's strength and its contrast's two numbers from the full ILM.
 
-    ``strength`` None: the default for the contrast
-    (:func:`ilmshade.contrast.default_strength`). ``ilm`` None (no ILM): no stretch.
+    ``ilm`` None (no ILM): no stretch. A look with scale weights hands the
+    renderer its level map (:func:`look_ilm`), already stretched: no stretch.
     """
-    from ..contrast import default_strength, resolve_contrast
+    from ..contrast import resolve_contrast
 
-    strength = default_strength(contrast) if strength is None else strength
-    stretch = None if ilm is None else resolve_contrast(contrast, ilm)
-    return replace(shading, strength=strength, contrast=stretch)
+    stretched = ilm is None or look.scale_weights is not None
+    contrast = None if stretched else resolve_contrast(look.contrast, ilm)
+    return replace(shading, strength=look.strength, contrast=contrast)
 
 
-def lit_text(hm, ilm_params, shading, contrast) -> str:
-    """``Lambert × ILM (D=8, L=10 (auto: 10 m), rule angle; contrast auto …, strength 0.85)``."""
+def lit_text(hm, look, shading) -> str:
+    """``Lambert × ILM (look depth; D=8, L=10 (auto: 10 m), rule angle; contrast auto …, strength 0.85)``."""
     from ..contrast import describe_contrast
 
     if not shading.ilm:
         return "Lambert"
-    return (f"Lambert × ILM ({describe_ilm(ilm_params, hm.dy, hm.dx)}; "
-            f"{describe_contrast(shading.contrast, contrast, shading.strength)})")
+    if look.scale_weights is not None:
+        stretch = f"every scale stretched apart ({look.contrast if isinstance(look.contrast, str) else 'fixed'}), " \
+                  f"strength {shading.strength:g}"
+    else:
+        asked = look.contrast if isinstance(look.contrast, str) else "fixed"
+        stretch = describe_contrast(shading.contrast, asked, shading.strength)
+    return f"Lambert × ILM ({look.describe()}; {describe_ilm(look.ilm, hm.dy, hm.dx)}; {stretch})"
+
+
+def look_ilm(hm, look, z_factor, quiet, needed: bool = True):
+    """The level map the renderer draws for ``look``, with a progress bar; None when not needed.
+
+    The ILM of the look's parameters, or, for a look with scale weights (``map``),
+    its level map ``1 − Σ w_k·stretch(1 − ILM_k)`` (:func:`ilmshade.lighting.scaled_level`).
+    In 3-D the light is the renderer's own (shadows, its ambient): a look gives
+    the ILM, its stretch and its strength.
+    """
+    if not needed:
+        return None
+    if look.scale_weights is None:
+        return terrain_ilm(hm, look.ilm, z_factor, quiet)
+    from ..lighting import scaled_level
+    from ..terrain import as_grid
+
+    heights, dy, dx = as_grid(hm, None, z_factor)
+    with progress_bar("ilm", quiet) as progress:
+        level, _ = scaled_level(heights, dy, dx, look.ilm, look.scale_weights, look.contrast, progress=progress)
+    return level
 
 
 def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
@@ -286,6 +313,7 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @click.option("--compare", is_flag=True,
               help="The paper's figure 4: the same view without and with the ILM, side by side.")
 @ilm_options
+@look_option_for("depth")
 @terrain_options
 @picture_options
 @look_options
@@ -299,8 +327,8 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
-def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude, strength,
-           contrast, color, no_ilm, compare, ilm_params, band, z_factor, scale, cellsize,
+def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
+           color, no_ilm, compare, look, band, z_factor, scale, cellsize,
            height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
            drape, font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
@@ -329,6 +357,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     if compare and no_ilm:
         raise click.UsageError("--compare shows the view both without and with the ILM; leave out --no-ilm")
     check_media_output(input, output, {".png": "PNG"}, overwrite)
+    ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     from ..color import resolve_color
@@ -340,15 +369,15 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
-        ilm = terrain_ilm(hm, ilm_params, z_factor, quiet, needed=compare or not no_ilm)
-        shading = lit_by(shading, ilm, contrast, strength)
+        ilm = look_ilm(hm, look, z_factor, quiet, needed=compare or not no_ilm)
+        shading = lit_by(shading, ilm, look)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
             renderer.scene.set_drape(colors)
             camera = renderer.default_camera(azimuth, elevation, distance, fov)
-            ilm_text = lit_text(hm, ilm_params, replace(shading, ilm=True), contrast)
+            ilm_text = lit_text(hm, look, replace(shading, ilm=True))
             if compare:
                 plain = renderer.render(camera, replace(shading, ilm=False))
                 deep = renderer.render(camera, shading)

@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import click
 
-from .options import contrast_option, ilm_options, input_argument, quiet_option, strength_option
+from .options import contrast_option, ilm_options, input_argument, look_option_for, quiet_option, strength_option
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
 from .render import LOD_CHOICE, drape_option, read_drape_colors, resolve_exaggeration, terrain_ilm, terrain_options
 
@@ -60,6 +60,7 @@ Examples:
               help="Colour multiplied by the shading (C switches it).")
 @click.option("--no-ilm", is_flag=True, help="Start with Lambert alone (I switches).")
 @ilm_options
+@look_option_for("depth")
 @terrain_options
 @click.option("--size", nargs=2, type=click.IntRange(64, 8192), default=(1280, 800), show_default=True,
               metavar="W H", help="Window size in pixels.")
@@ -75,11 +76,16 @@ Examples:
 @drape_option
 @quiet_option
 @reports_errors
-def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm, ilm_params,
+def view(input, light_azimuth, light_altitude, color, no_ilm, look,
          band, z_factor, scale, cellsize, height_range, size, lod, window, frames, drape, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
 
+    if look.scale_weights is not None:
+        raise click.UsageError(f"view recomputes one ILM as its keys change L: give --look depth or paper, or "
+                               f"-L (the {look.name} look's scales, each stretched apart, are for render, orbit "
+                               "and export)")
+    ilm_params, contrast = look.ilm, look.contrast
     check_ilm_parameters(ilm_params)
     try:
         check_display(window)  # before reading and computing anything
@@ -91,13 +97,13 @@ def view(input, light_azimuth, light_altitude, strength, contrast, color, no_ilm
         click.echo(f"Warning: explicit --weights fit L = {ilm_params.levels} only; the L and K keys will report "
                    "an error (use a preset: uniform, linear, inverse)",
                    err=True)
-    from ..contrast import default_strength, resolve_contrast
+    from ..contrast import resolve_contrast
 
     hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
     colors = read_drape_colors(drape, hm)
     z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
-                              strength=default_strength(contrast) if strength is None else strength,
+                              strength=look.strength,
                               z_factor=z_factor, color=color, ilm_params=ilm_params, contrast=contrast)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
