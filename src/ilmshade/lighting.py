@@ -347,8 +347,8 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
         darkening += part
         if progress is not None:
             progress(index + 1, len(scales))
-    darkening = np.float32(1.0) - darkening
-    return darkening, (None if stretches == "none" else ranges)
+    level = np.float32(1.0) - darkening
+    return level, (None if stretches == "none" else ranges)
 
 
 def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
