@@ -97,6 +97,6 @@ def test_bad_local_scheduler(dem, tmp_path, bad):
 
 
 def test_parse_scheduler():
-    assert tiled.parse_scheduler("local:4") == ("local", 4)
+    assert tiled.parse_scheduler("local:2") == ("local", 2)
     assert tiled.parse_scheduler("LOCAL")[0] == "local"
     assert tiled.parse_scheduler("tls://sched:8786") == ("address", "tls://sched:8786")

@@ -388,8 +388,7 @@ def read_color_relief(path: str | os.PathLike[str]) -> ColorRamp:
     if os.path.isdir(name):
         raise IlmshadeError(f"colour file {name!r} is a folder, not a text file")
     try:
-        with open(name, encoding="utf-8-sig") as fh:
-            lines = fh.read().splitlines()
+        lines = _read_small_text(name).splitlines()
     except UnicodeDecodeError:
         raise IlmshadeError(f"colour file {name!r} is not UTF-8 text") from None
     except OSError as exc:
@@ -450,6 +449,31 @@ def read_color_relief(path: str | os.PathLike[str]) -> ColorRamp:
         raise IlmshadeError(f"colour file {name!r} holds no colour entries ({_LINE_FORMAT})")
     return ColorRamp(stops, nodata=nodata if nodata is not None else (0, 0, 0, 0),
                      name=os.path.basename(name))
+
+
+#: The largest colour file read, in bytes: gdaldem's colour tables are a few kilobytes; a special
+#: file (``/dev/zero``) or a mistaken huge one is refused instead of read until memory runs out.
+MAX_COLOR_FILE_BYTES = 1 << 20
+
+
+def _read_small_text(name: str) -> str:
+    """The text of a regular file of at most :data:`MAX_COLOR_FILE_BYTES` (UTF-8, BOM dropped).
+
+    A FIFO, a device or a socket is refused from its ``stat`` before it is
+    opened (opening a FIFO waits for a writer, reading ``/dev/zero`` never ends).
+    """
+    import stat
+
+    info = os.stat(name)
+    if not stat.S_ISREG(info.st_mode):
+        raise IlmshadeError(f"colour file {name!r} is not a regular file (a FIFO, device or socket); "
+                            "give a text file")
+    with open(name, "rb") as fh:
+        data = fh.read(MAX_COLOR_FILE_BYTES + 1)
+    if len(data) > MAX_COLOR_FILE_BYTES:
+        raise IlmshadeError(f"colour file {name!r} is larger than {MAX_COLOR_FILE_BYTES >> 20} MiB; "
+                            "a colour table holds a few lines")
+    return data.decode("utf-8-sig")
 
 
 #: The names :func:`resolve_color` accepts besides paths.

@@ -64,7 +64,7 @@ def first_radius(radius: int, noise: int = 0) -> int:
 
 
 def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "every",
-                 noise: int = 0) -> RayPlan:
+                 noise: int = 0, shape=None) -> RayPlan:
     """The rays of a horizon product: D directions out to ``radius`` cells.
 
     ``"every"`` samples steps 1..radius along :func:`ilmshade.ilm.direction_vectors`
@@ -73,28 +73,45 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
     repeat their last one, which changes no horizon. ``noise`` (RVT's
     ``svf_noise``, 0..3) starts the rays at :func:`first_radius` instead of 1.
 
+    ``shape`` (rows, cols): the grid the plan is for. A sample farther out
+    than the grid's longer side along either axis lies outside the grid from
+    every cell and is left out, as the ILM's rays are cut
+    (:func:`ilmshade.rays.ray_plan`): the result is the same bit for bit,
+    while ``radius=5000`` on 200 × 200 cells walks 199 steps, not 5000, and
+    ``radius=10**9`` lays out no more than the grid.
+
     Examples
     --------
     >>> plan = horizon_plan(4, 2, sampling="rvt")
     >>> plan.row_off[1].tolist(), plan.samples
     ([1.0, 2.0], 2)
+    >>> horizon_plan(16, 10**9, shape=(50, 60)).reach  # nothing beyond the grid's 60 columns
+    59
     """
     directions = whole_number("directions", directions, 1)
     radius = whole_number("radius", radius, 1)
     if sampling not in HORIZON_SAMPLINGS:
         raise ValueError(f"sampling must be one of {', '.join(HORIZON_SAMPLINGS)}; got {sampling!r}")
     start = first_radius(radius, noise)
+    farthest = _farthest_in_grid(shape)
     if sampling == "every":
-        along = np.arange(start, radius + 1)[None, :, None] * direction_vectors(directions)[:, None, :]
+        # A step is one cell along the ray's major axis: steps beyond the grid's side read nothing.
+        last = radius if farthest is None else max(start, min(radius, farthest))
+        along = np.arange(start, last + 1)[None, :, None] * direction_vectors(directions)[:, None, :]
         rows, cols = along[..., 0], along[..., 1]
     else:
-        radii = start + np.arange(3 * (radius - start) + 1) / 3.0
+        last = radius if farthest is None else min(radius, max(start, int(np.ceil(farthest * np.sqrt(2))) + 1))
+        radii = start + np.arange(3 * (last - start) + 1) / 3.0
         angle = 2.0 * np.pi * np.arange(directions) / directions
         rays = []
         for a in angle:
             cells = np.stack([np.round(np.sin(a) * radii), np.round(np.cos(a) * radii)], axis=1)
             cells = np.unique(cells, axis=0)
             cells = cells[np.argsort(np.hypot(cells[:, 0], cells[:, 1]), kind="stable")]
+            if farthest is not None:  # keep the first cell, so every ray has one: outside, it reads nothing
+                inside = np.abs(cells).max(axis=1) <= farthest
+                inside[0] = True
+                cells = cells[inside]
             rays.append(cells)
         samples = max(len(ray) for ray in rays)
         padded = np.array([np.concatenate([ray, np.repeat(ray[-1:], samples - len(ray), axis=0)])
@@ -106,12 +123,21 @@ def horizon_plan(directions: int = 16, radius: int = 10, *, sampling: str = "eve
                    weights=np.full(samples, 1.0 / samples))
 
 
+def _farthest_in_grid(shape) -> int | None:
+    """Cells along an axis that stay inside a grid of ``shape`` (its longer side − 1); None: any grid."""
+    if shape is None:
+        return None
+    rows, cols = (int(n) for n in shape)
+    return max(rows, cols, 1) - 1
+
+
 def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend, noise=0):
     names = {"svf": "sky_view_factor", "openness": "positive_openness", "both": "sky_view_and_openness"}
     refuse_lazy(z, names[product])
-    plan = horizon_plan(directions, radius, sampling=sampling, noise=noise)
+    horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=(1, 1))  # the checks, cheaply
     check_backend(backend)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
+    plan = horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=heights.shape)
     return run_plan(heights, plan, dy, dx, PRODUCTS.get(product, Mode.HORIZONS), backend=backend)
 
 

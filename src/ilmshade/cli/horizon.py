@@ -72,7 +72,7 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
             raise OutputError(f"{output} is asked for both products; give the "
                               f"{'--openness' if kind == 'svf' else '--svf'} output another name")
         outputs[other] = other_output
-    horizon_plan(directions, radius, sampling=sampling, noise=noise)  # every check, before any work
+    horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=(1, 1))  # every check, before any work
     for path in outputs.values():  # PNG is 8-bit (openness / 180°); everything else float32
         prepare_output(input, path, overwrite, creation_options=creation_options, cog=cog,
                        output_type=_output_type(path))

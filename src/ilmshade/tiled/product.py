@@ -133,7 +133,7 @@ class WindowProduct:
         """
         if self.kind in ("svf", "openness"):
             directions, radius, options = self._horizon_arguments
-            return max(1, horizon_module.horizon_plan(directions, radius, **options).reach)
+            return max(1, horizon_module.horizon_plan(directions, radius, **options, shape=shape).reach)
         if self.kind in ("lambert", "lambert_bytes") or (self.kind == "shade" and self.strength == 0.0):
             return 1
         params = self.ilm
@@ -207,7 +207,7 @@ class WindowProduct:
             self.ilm.validate()
         if self.kind in ("svf", "openness"):
             directions, radius, options = self._horizon_arguments
-            horizon_module.horizon_plan(directions, radius, **options)
+            horizon_module.horizon_plan(directions, radius, **options, shape=(1, 1))  # the checks, cheaply
         if self.ramp is not None and (self.kind != "shade" or not isinstance(self.ramp, ColorRamp)):
             raise ValueError(f"a colour ramp goes with kind 'shade' and must be a ColorRamp; got "
                              f"{type(self.ramp).__name__} with kind {self.kind!r}")

@@ -40,15 +40,37 @@ def parse_scheduler(text: str):
     """
     text = str(text).strip()
     if text.lower() == "local":
-        return "local", os.cpu_count() or 1
+        return "local", usable_cores()
     if text.lower().startswith("local:"):
         count = text.split(":", 1)[1]
         if not count.isdigit() or int(count) < 1:
             raise IlmshadeError(f"--scheduler {text}: local:N needs a number of workers N ≥ 1")
+        most = max_local_workers()
+        if int(count) > most:
+            raise IlmshadeError(f"--scheduler {text}: this machine runs at most local:{most} (one worker "
+                                f"process a core, {usable_cores()} usable here)")
         return "local", int(count)
     if not text:
         raise IlmshadeError("--scheduler needs a scheduler address (tcp://HOST:8786) or local:N")
     return "address", text
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, else the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def max_local_workers() -> int:
+    """The most ``local:N`` worker processes: one a core (two on a one-core machine).
+
+    Each worker is a process with its own interpreter and tiles; more than the
+    cores run nothing faster and ``local:1000`` started workers until memory
+    ran out.
+    """
+    return max(2, usable_cores())
 
 
 def _share_cores(tiles_at_once: int) -> None:
@@ -120,6 +142,42 @@ class _DaskRunner:
                 self._cluster.close()
 
 
+def _probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Connect to ``address`` and ask the scheduler who it is, all within ``timeout`` seconds.
+
+    dask.distributed's own connect times out only until the TCP connection is
+    accepted, then waits for the handshake for good: a port that accepts and
+    never answers (another service, a stopped process) hung the run. One clear
+    error instead, before a Client exists (one that never connected hung for
+    10 s again at exit, closing itself).
+    """
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def ask():
+        comm = await connect(address, timeout=timeout,
+                             **Security().get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:  # connect's own timeout first (a refused port says so), then the answer's
+        asyncio.run(asyncio.wait_for(ask(), timeout + 1))
+    except TimeoutError:
+        reason = f"it accepted the connection but did not answer within {timeout + 1:g} s"
+    except (OSError, ValueError, TypeError) as err:
+        reason = " ".join(str(err).split()) or type(err).__name__
+    else:
+        return
+    raise IlmshadeError(
+        f"cannot reach the dask scheduler at {address} ({reason}); check that `dask scheduler` "
+        "runs there and the address (tcp://HOST:8786), or use --scheduler local:N")
+
+
 def _connect(address: str):
     """A distributed Client for a running scheduler, or one clear error."""
     from distributed import Client
@@ -134,6 +192,7 @@ def _connect(address: str):
     except (ValueError, TypeError) as err:
         raise IlmshadeError(f"--scheduler {address}: not a scheduler address ({err}); give "
                             "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786) or local:N") from None
+    _probe_scheduler(address)
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as err:

@@ -1,0 +1,162 @@
+"""Nothing lost at the edges (issue 25): special files, runaway work, paths GDAL reads as given,
+files a run would write over its own input, two outputs all or none, a cluster only this run can use.
+
+Each bad case must fail cleanly (:func:`faultkit.assert_clean_failure`: non-zero exit, exactly one
+``Error:`` line, nothing left behind, an existing output unchanged); each valid one must give the
+same output as its plain spelling.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import traceback
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+from click.testing import CliRunner
+
+from faultkit import assert_clean_failure, run_cli, snapshot
+from ilmshade.cli import main
+
+SHAPE = (50, 60)
+
+
+def write_dem(path, z=None, driver="GTiff", **extra):
+    z = np.add.outer(np.arange(SHAPE[0]) * 0.7, np.sin(np.arange(SHAPE[1]) / 3.0) * 9).astype(np.float32) \
+        if z is None else z
+    with rasterio.open(path, "w", driver=driver, width=z.shape[1], height=z.shape[0], count=1,
+                       dtype="float32", crs="EPSG:32617",
+                       transform=Affine(30.0, 0.0, 500000.0, 0.0, -30.0, 4000000.0), **extra) as dst:
+        dst.write(z, 1)
+    return path
+
+
+@pytest.fixture
+def folder(tmp_path):
+    write_dem(tmp_path / "dem.tif")
+    (tmp_path / "out.tif").write_bytes(b"an existing output that must survive\n")
+    return tmp_path
+
+
+def invoke(argv, env=None):
+    """``ilmshade ARGV`` through click's runner: (exit status, stderr with any escaped traceback)."""
+    result = CliRunner().invoke(main, [str(a) for a in argv], env=env, prog_name="ilmshade")
+    stderr = result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "".join(traceback.format_exception(result.exception))
+    return result.exit_code, stderr
+
+
+def fails_cleanly(folder, argv, env=None) -> str:
+    before = snapshot(folder)
+    code, stderr = invoke(argv, env)
+    return assert_clean_failure(code, stderr, folder, before)
+
+
+def read(path):
+    with rasterio.open(path) as src:
+        return src.read(1)
+
+
+# --- 9. Hangs and runaway work -------------------------------------------------------------------
+
+def test_color_fifo_is_refused_without_waiting_for_a_writer(folder):
+    os.mkfifo(folder / "ramp.txt")
+    line = fails_cleanly(folder, ["shade", folder / "dem.tif", folder / "out.tif", "--overwrite",
+                                  "--color", folder / "ramp.txt"])
+    assert "not a regular file" in line
+
+
+def test_color_device_is_refused_without_reading_it(folder):
+    line = fails_cleanly(folder, ["shade", folder / "dem.tif", folder / "new.tif", "--color", "/dev/zero"])
+    assert "not a regular file" in line
+
+
+def test_color_file_too_large_is_refused(folder):
+    from ilmshade.color import MAX_COLOR_FILE_BYTES
+
+    (folder / "huge.txt").write_bytes(b"0 0 0 0\n" * (MAX_COLOR_FILE_BYTES // 8 + 1))
+    line = fails_cleanly(folder, ["shade", folder / "dem.tif", folder / "new.tif", "--color", folder / "huge.txt"])
+    assert "larger than" in line
+
+
+@pytest.fixture
+def silent_port():
+    """A port on 127.0.0.1 that accepts connections and never says a word."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    accepted = []
+    stop = threading.Event()
+
+    def accept():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                continue
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    yield server.getsockname()[1]
+    stop.set()
+    thread.join()
+    for conn in accepted:
+        conn.close()
+    server.close()
+
+
+def test_scheduler_that_accepts_and_never_answers_is_one_line(folder, silent_port):
+    before = snapshot(folder)
+    proc = run_cli("shade", folder / "dem.tif", folder / "out.tif", "--overwrite",
+                   "--scheduler", f"tcp://127.0.0.1:{silent_port}", timeout=60)
+    line = assert_clean_failure(proc.returncode, proc.stderr, folder, before)
+    assert "did not answer" in line
+
+
+def test_local_cluster_larger_than_the_machine_is_refused(folder):
+    line = fails_cleanly(folder, ["shade", folder / "dem.tif", folder / "out.tif", "--overwrite",
+                                  "--scheduler", "local:1000"])
+    assert "at most local:" in line
+
+
+@pytest.mark.parametrize("sampling", ["every", "rvt"])
+@pytest.mark.parametrize("noise", [0, 1, 3])
+def test_horizon_plan_cut_to_the_grid_changes_nothing(sampling, noise):
+    from ilmshade.horizon import PRODUCTS, horizon_plan
+    from ilmshade.kernels import Mode
+    from ilmshade.kernels.driver import run_plan
+    from ilmshade.terrain import as_grid
+
+    shape = (23, 31)
+    rng = np.random.default_rng(3)
+    z = (rng.random(shape) * 40 + np.add.outer(np.arange(shape[0]), np.arange(shape[1]))).astype(np.float32)
+    z[5:7, 9:12] = np.nan
+    heights, dy, dx = as_grid(z, (2.0, 3.0), 1.0)
+    for radius in (70, 250):  # beyond the grid; with noise 3 at 250 every ray starts outside it
+        full = horizon_plan(16, radius, sampling=sampling, noise=noise)
+        cut = horizon_plan(16, radius, sampling=sampling, noise=noise, shape=shape)
+        assert cut.reach <= max(shape) - 1 or cut.samples == 1
+        assert cut.samples < full.samples
+        for mode in (PRODUCTS["svf"], PRODUCTS["openness"], Mode.HORIZONS):
+            for backend in ("numba", "numpy"):
+                a = run_plan(heights, full, dy, dx, mode, backend=backend)
+                b = run_plan(heights, cut, dy, dx, mode, backend=backend)
+                for x, y in zip(*((a, b) if isinstance(a, tuple) else ((a,), (b,)))):
+                    np.testing.assert_array_equal(x, y)
+
+
+def test_svf_radius_beyond_the_raster_is_cut_before_any_work(folder):
+    # --radius 10**9 laid out 10**9 samples a ray (7.8 GB) before failing; now the grid's 59.
+    for radius in ("59", "1000000000"):
+        code, stderr = invoke(["svf", folder / "dem.tif", folder / f"svf{radius}.tif", "--radius", radius, "-q"])
+        assert code == 0, stderr
+    np.testing.assert_array_equal(read(folder / "svf59.tif"), read(folder / "svf1000000000.tif"))
+    from ilmshade.tiled import WindowProduct
+
+    assert WindowProduct("svf", horizon=(16, 10**9, "every")).halo_for(SHAPE) == max(SHAPE) - 1
