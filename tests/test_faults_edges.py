@@ -12,6 +12,7 @@ import os
 import socket
 import threading
 import traceback
+import zipfile
 
 import numpy as np
 import pytest
@@ -160,3 +161,41 @@ def test_svf_radius_beyond_the_raster_is_cut_before_any_work(folder):
     from ilmshade.tiled import WindowProduct
 
     assert WindowProduct("svf", horizon=(16, 10**9, "every")).halo_for(SHAPE) == max(SHAPE) - 1
+
+
+# --- 12. Valid input refused or misread ---------------------------------------------------------
+
+def test_ascii_grid_number_with_underscore_is_refused_naming_the_line(folder):
+    (folder / "u.asc").write_text("ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 1_000 6\n")
+    line = fails_cleanly(folder, ["shade", folder / "u.asc", folder / "new.tif"])
+    assert "line 7" in line and "'1_000' is not a number" in line
+
+
+def test_absolute_vsizip_path_is_read_as_given(folder):
+    with zipfile.ZipFile(folder / "dem.zip", "w") as archive:
+        archive.write(folder / "dem.tif", "dem.tif")
+    code, stderr = invoke(["hillshade", f"/vsizip/{folder}/dem.zip/dem.tif", folder / "zip.tif", "-q"])
+    assert code == 0, stderr
+    code, stderr = invoke(["hillshade", folder / "dem.tif", folder / "plain.tif", "-q"])
+    assert code == 0, stderr
+    np.testing.assert_array_equal(read(folder / "zip.tif"), read(folder / "plain.tif"))
+
+
+def test_url_reaches_gdal_as_typed(folder):
+    line = fails_cleanly(folder, ["shade", "https://host.invalid//dem.tif", folder / "new.tif"],
+                         env={"GDAL_HTTP_TIMEOUT": "1", "GDAL_HTTP_MAX_RETRY": "0"})
+    assert "https://host.invalid//dem.tif" in line
+
+
+def test_dataarray_with_uneven_coordinates_is_refused():
+    xr = pytest.importorskip("xarray")
+    from ilmshade import shade
+
+    z = np.random.default_rng(1).random((20, 30)).astype(np.float32) * 10
+    x = np.r_[np.arange(15) * 10.0, 150 + np.arange(15) * 30.0]
+    uneven = xr.DataArray(z, dims=("y", "x"), coords={"y": np.arange(20) * -10.0, "x": x})
+    with pytest.raises(ValueError, match="'x' coordinates are not evenly spaced"):
+        shade(uneven)
+    even = uneven.assign_coords(x=np.arange(30) * 10.0 + 5e5)
+    assert shade(even).shape == z.shape
+    assert shade(uneven, cellsize=(10.0, 10.0)).shape == z.shape  # the user says what the cells are

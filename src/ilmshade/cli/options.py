@@ -32,7 +32,44 @@ def _parse_creation_options(ctx, param, values):
     return options
 
 
-input_argument = click.argument("input", metavar="IN", type=click.Path(path_type=Path))
+class _VerbatimPath(type(Path())):  # type: ignore[misc]  # PosixPath or WindowsPath, as Path() gives
+    """A path that gives GDAL exactly the text typed: ``/vsizip//abs/…`` and URLs keep their ``//``.
+
+    A :class:`~pathlib.Path` collapses ``//`` (``/vsizip//data/a.zip`` became
+    the relative ``/vsizip/data/a.zip``, ``https://host/dem.tif`` became
+    ``https:/host/dem.tif``); this one's ``str`` and ``os.fspath`` are the text
+    as given. Paths derived from it (``.parent``, ``.with_suffix``) are plain.
+    """
+
+    _verbatim: str | None = None
+
+    def __str__(self) -> str:
+        return self._verbatim if self._verbatim is not None else super().__str__()
+
+    def __fspath__(self) -> str:
+        return str(self)
+
+
+def is_virtual_name(text: str) -> bool:
+    """Whether ``text`` names a GDAL virtual file (``/vsizip/…``, ``/vsicurl/…``) or a URL."""
+    return text.startswith("/vsi") or "://" in text
+
+
+class _RasterPath(click.Path):
+    """IN: a local path (a :class:`~pathlib.Path`), or a GDAL virtual path or URL passed through untouched."""
+
+    def __init__(self):
+        super().__init__(path_type=Path)
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and is_virtual_name(value):
+            path = _VerbatimPath(value)
+            path._verbatim = value
+            return path
+        return super().convert(value, param, ctx)
+
+
+input_argument = click.argument("input", metavar="IN", type=_RasterPath())
 output_argument = click.argument("output", metavar="OUT", type=click.Path(path_type=Path))
 
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")

@@ -2,7 +2,8 @@
 
 GDAL's AAIGrid driver reads the values as one stream of numbers: a row with a
 value too many or too few silently shifts every later row (the grid is
-re-wrapped), and a word where a number should be is read as 0. This module
+re-wrapped), a word where a number should be is read as 0, and ``1_000`` is read
+as 1 (Python would read 1000: the file is refused instead, as a bad number). This module
 reads the text once and refuses such a file, naming the line, the row and the
 column. Rows written over several lines are fine when every row ends at the
 end of a line and the total is ``nrows × ncols``.
@@ -25,6 +26,8 @@ _checked: dict = {}  # (path, size, mtime) of files already found good
 
 def _first_bad(tokens) -> int:
     for i, token in enumerate(tokens):
+        if b"_" in token:
+            return i
         try:
             float(token)
         except ValueError:
@@ -87,6 +90,8 @@ def check_ascii_grid(path, *, rows: int, cols: int) -> None:
             if row > rows:
                 fail(f"line {lineno}: more values than nrows × ncols ({rows} × {cols})")
             try:
+                if b"_" in line:  # Python reads 1_000 as 1000, GDAL as 1: neither is the file's number
+                    raise ValueError
                 np.array(tokens).astype(np.float64)
             except ValueError:
                 i = _first_bad(tokens)

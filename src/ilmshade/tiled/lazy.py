@@ -143,6 +143,8 @@ class _LazyGrid:
         if arr.dtype.kind not in "fiub":
             raise TypeError(f"heights must be numbers; got a DataArray of dtype {arr.dtype}")
         rows = arr.shape[0]
+        if cellsize is None:
+            _check_even_spacing(arr)
         transform, crs = _georeference(arr)
         # Heights are computed north-up (row 0 north, columns west to east): a DataArray whose
         # georeference says it is stored south-up or mirrored is flipped, lazily, and the result
@@ -277,6 +279,31 @@ def _steps_disagree(arr, transform) -> bool:
         if (float(coord.values[1]) - float(coord.values[0])) * step < 0:
             return True
     return False
+
+
+def _check_even_spacing(arr) -> None:
+    """Refuse 1-D numeric coordinates whose steps differ: one cell size cannot describe them.
+
+    The cell size comes from the transform or the first two coordinates; on an
+    uneven grid (a DataArray from ``sel`` of scattered rows, a stretched axis)
+    every cell was shaded with that one size without a word. Steps that differ
+    by more than 0.1 % of the step (or the coordinates' own rounding) are refused.
+    """
+    for dim in arr.dims:
+        coord = arr.coords.get(dim)
+        if coord is None or coord.ndim != 1 or coord.size < 3 or coord.dtype.kind not in "fiu":
+            continue
+        values = np.asarray(coord.values, dtype=np.float64)
+        steps = np.diff(values)
+        step = steps[0]
+        rounding = 4 * np.finfo(coord.dtype).eps * np.abs(values).max() if coord.dtype.kind == "f" else 0.0
+        worst = int(np.argmax(np.abs(steps - step)))
+        if not np.isfinite(steps).all() or abs(steps[worst] - step) > max(1e-3 * abs(step), rounding):
+            raise ValueError(
+                f"the DataArray's {dim!r} coordinates are not evenly spaced (step {step:g} at the start, "
+                f"{steps[worst]:g} between {values[worst]:g} and {values[worst + 1]:g}): ilmshade needs "
+                "a regular grid; resample it (e.g. DataArray.interp onto even coordinates) or give "
+                "cellsize=")
 
 
 def _coordinate_spacing(arr):
