@@ -199,3 +199,87 @@ def test_dataarray_with_uneven_coordinates_is_refused():
     even = uneven.assign_coords(x=np.arange(30) * 10.0 + 5e5)
     assert shade(even).shape == z.shape
     assert shade(uneven, cellsize=(10.0, 10.0)).shape == z.shape  # the user says what the cells are
+
+
+# --- 3, 3b. No output over a file the input is read from ------------------------------------------
+
+def test_gltf_buffer_is_not_written_over_an_envi_input(folder):
+    write_dem(folder / "terrain.bin", driver="ENVI")
+    assert (folder / "terrain.hdr").exists()
+    line = fails_cleanly(folder, ["export", folder / "terrain.bin", folder / "terrain.gltf", "--overwrite"])
+    assert "terrain.bin" in line and "the input is read from" in line
+
+
+def test_output_a_vrt_reads_is_refused(folder):
+    from rasterio.shutil import copy as gdal_copy
+
+    gdal_copy(folder / "dem.tif", folder / "data.tif", driver="GTiff")
+    gdal_copy(folder / "data.tif", folder / "in.vrt", driver="VRT")
+    line = fails_cleanly(folder, ["ilm", folder / "in.vrt", folder / "data.tif", "--overwrite"])
+    assert "data.tif" in line and "the input is read from" in line
+
+
+def test_output_a_vrt_reads_through_a_hard_link_is_refused(folder):
+    from rasterio.shutil import copy as gdal_copy
+
+    gdal_copy(folder / "dem.tif", folder / "in.vrt", driver="VRT")
+    os.link(folder / "dem.tif", folder / "alias.tif")  # another name, the same file
+    fails_cleanly(folder, ["hillshade", folder / "in.vrt", folder / "alias.tif", "--overwrite"])
+
+
+def test_world_file_of_the_output_is_not_the_inputs(folder):
+    # dem.jpg's world file dem.wld is removed when dem.jpeg is published (a new output comes with its own)
+    from PIL import Image
+
+    Image.fromarray(np.full(SHAPE, 7, dtype=np.uint8)).save(folder / "img.jpg")
+    (folder / "img.wld").write_text("30\n0\n0\n-30\n500015\n3999985\n")
+    line = fails_cleanly(folder, ["hillshade", folder / "img.jpg", folder / "img.jpeg"])
+    assert "img.wld" in line
+
+
+def test_output_beside_the_input_with_its_own_names_is_fine(folder):
+    write_dem(folder / "terrain.bin", driver="ENVI")
+    code, stderr = invoke(["hillshade", folder / "terrain.bin", folder / "terrain.tif", "-q"])
+    assert code == 0, stderr
+
+
+# --- 7. Two outputs, all or none -----------------------------------------------------------------
+
+def test_an_output_named_like_the_others_side_file_is_refused(folder):
+    line = fails_cleanly(folder, ["openness", folder / "dem.tif", folder / "o.tif.aux.xml", "--svf", folder / "o.tif"])
+    assert "o.tif.aux.xml" in line
+
+
+@pytest.mark.parametrize("command, other", [("svf", "--openness"), ("openness", "--svf")])
+def test_second_output_failing_leaves_the_first_unpublished(tmp_path, command, other):
+    from faultkit import rough_dem
+
+    rough_dem(tmp_path / "dem.tif", 200, seed=5)
+    (tmp_path / "first.png").write_bytes(b"an existing first output\n")
+    (tmp_path / "second.tif").write_bytes(b"an existing second output\n")
+    before = snapshot(tmp_path)
+    # The 8-bit PNG (about 40 kB) fits under the cap, the float32 GeoTIFF (about 120 kB) does not.
+    proc = run_cli(command, tmp_path / "dem.tif", tmp_path / "first.png", other, tmp_path / "second.tif",
+                   "--overwrite", fsize=80_000, timeout=120)
+    assert_clean_failure(proc.returncode, proc.stderr, tmp_path, before)
+    proc = run_cli(command, tmp_path / "dem.tif", tmp_path / "first.png", other, tmp_path / "second.tif",
+                   "--overwrite", "-q", timeout=120)
+    assert proc.returncode == 0, proc.stderr  # without the cap both are written
+    assert (tmp_path / "first.png").stat().st_size > 1000 and (tmp_path / "second.tif").stat().st_size > 80_000
+
+
+def test_two_streamed_outputs_are_published_together(folder):
+    code, stderr = invoke(["svf", folder / "dem.tif", folder / "s.tif", "--openness", folder / "o.tif",
+                           "--chunks", "16", "-q"])
+    assert code == 0, stderr
+    assert (folder / "s.tif").exists() and (folder / "o.tif").exists()
+
+
+def test_output_a_vrt_of_a_vrt_reads_is_refused(folder):
+    from rasterio.shutil import copy as gdal_copy
+
+    gdal_copy(folder / "dem.tif", folder / "data.tif", driver="GTiff")
+    gdal_copy(folder / "data.tif", folder / "inner.vrt", driver="VRT")
+    gdal_copy(folder / "inner.vrt", folder / "outer.vrt", driver="VRT")
+    line = fails_cleanly(folder, ["shade", folder / "outer.vrt", folder / "data.tif", "--overwrite"])
+    assert "data.tif" in line

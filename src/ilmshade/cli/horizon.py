@@ -21,7 +21,7 @@ from .options import (
     streaming_options,
     terrain_options,
 )
-from .pipeline import open_input, prepare_output, reports_errors, say, stream
+from .pipeline import check_files_apart, open_input, prepare_output, reports_errors, say, stream
 
 #: What each command writes: (name on the result line, progress label).
 _NAMES = {"svf": ("sky-view factor", "SVF tiles"), "openness": ("positive openness", "openness tiles")}
@@ -64,6 +64,7 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
     """Write ``kind`` (``"svf"`` or ``"openness"``) of IN to OUT, and the other product to ``other_output``."""
     from ..errors import OutputError
     from ..horizon import first_radius, horizon_plan
+    from ..io.atomic import output_group
 
     other = "openness" if kind == "svf" else "svf"
     outputs = {kind: output}
@@ -76,6 +77,8 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
     for path in outputs.values():  # PNG is 8-bit (openness / 180°); everything else float32
         prepare_output(input, path, overwrite, creation_options=creation_options, cog=cog,
                        output_type=_output_type(path))
+    if len(outputs) == 2:  # neither may write the other's side files (o.tif.aux.xml beside o.tif)
+        check_files_apart(input, {path: dict(creation_options=creation_options) for path in outputs.values()})
     streams = chunks is not None or cog or scheduler is not None
     for path in outputs.values():
         if streams and path.suffix.lower() not in (".tif", ".tiff"):
@@ -101,13 +104,17 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
             if path.suffix.lower() not in (".tif", ".tiff"):
                 raise OutputError(f"{input} is streamed tile by tile, and only GeoTIFF output can be: "
                                   f"{path} must end in .tif or .tiff")
-        for what, path in outputs.items():  # streamed: one pass per output
-            (rows, cols), summary = stream(
-                plan, path, what, label=_NAMES[what][1], output_type="float32",
-                creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-                quiet=quiet, horizon=(directions, radius, sampling, noise), z_factor=z_factor)
-            say(quiet, f"wrote {path}: {_NAMES[what][0]} of {rows}×{cols} cells, {rays}, "
-                       f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
+        lines = []
+        with output_group():  # streamed: one pass per output, both published or neither
+            for what, path in outputs.items():
+                (rows, cols), summary = stream(
+                    plan, path, what, label=_NAMES[what][1], output_type="float32",
+                    creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
+                    quiet=quiet, horizon=(directions, radius, sampling, noise), z_factor=z_factor)
+                lines.append(f"wrote {path}: {_NAMES[what][0]} of {rows}×{cols} cells, {rays}, "
+                             f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
+        for line in lines:
+            say(quiet, line)
         return
     import numpy as np
 
@@ -120,13 +127,16 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
     else:
         function = sky_view_factor if kind == "svf" else positive_openness
         results = {kind: function(hm, directions, radius, z_factor=z_factor, **options)}
+    with output_group():  # both outputs verified before either is renamed; on failure neither is
+        for what, path in outputs.items():
+            values = results[what]
+            written = values
+            if what == "openness" and path.suffix.lower() == ".png":
+                written = values / np.float32(180.0)  # 8-bit PNG: 0° black, 180° white
+            write_raster(path, written, like=hm, kind="intensity", output_type=_output_type(path),
+                         overwrite=overwrite, creation_options=creation_options)
     for what, path in outputs.items():
         values = results[what]
-        written = values
-        if what == "openness" and path.suffix.lower() == ".png":
-            written = values / np.float32(180.0)  # 8-bit PNG: 0° black, 180° white
-        write_raster(path, written, like=hm, kind="intensity", output_type=_output_type(path),
-                     overwrite=overwrite, creation_options=creation_options)
         say(quiet, f"wrote {path}: {_NAMES[what][0]} of {hm.shape[0]}×{hm.shape[1]} cells, {rays}, "
                    f"range {np.nanmin(values):.3f}..{np.nanmax(values):.3f}")
 

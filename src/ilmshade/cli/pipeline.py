@@ -340,6 +340,21 @@ def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats
     elif formats is None:
         check_output_format(output_path, driver, dtype=dtype, bands=bands,
                             creation_options=creation_options)
+    check_files_apart(input_path, {output_path: dict(driver=driver, creation_options=creation_options,
+                                                     raster=formats is None)})
+
+
+def check_files_apart(input_path: Path, outputs: dict) -> None:
+    """Before any work: no file an output writes (side files included) is one IN is made of, or another's.
+
+    ``outputs``: each OUT → the keywords of :func:`ilmshade.io.footprint.files_written`
+    (its ``driver``, ``creation_options``, whether it is a raster). IN's files
+    are GDAL's list of them (an ENVI ``.bin`` and its ``.hdr``, the files a VRT
+    reads).
+    """
+    from ..io.footprint import check_apart, files_read, files_written
+
+    check_apart(files_read(input_path), {out: files_written(out, **how) for out, how in outputs.items()})
 
 
 def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
