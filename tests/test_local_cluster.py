@@ -15,10 +15,11 @@ import time
 
 import distributed  # noqa: F401,E402  (the test extra installs it: never skipped)
 import numpy as np
+import pytest
 import rasterio
 from affine import Affine
 
-from faultkit import start_cli, temp_files
+from faultkit import error_lines, start_cli, temp_files
 
 DASHBOARD_PORT = 8787
 
@@ -82,7 +83,10 @@ def test_local_cluster_listens_on_localhost_only():
     assert all(ip == "127.0.0.1" for _, ip, _ in sockets), sockets
 
 
-def test_ctrl_c_on_local_cluster_is_one_line(tmp_path):
+@pytest.mark.parametrize("moment", ["while-the-cluster-starts", "while-the-workers-run"])
+def test_ctrl_c_on_local_cluster_is_one_line(tmp_path, moment):
+    # While the cluster started, SIGINT was ignored in the main process too (so that the workers
+    # inherited it): a Ctrl-C then was lost and the run went on to its end.
     n = 3000
     z = (np.add.outer(np.sin(np.arange(n) / 37.0), np.cos(np.arange(n) / 23.0)) * 500).astype(np.float32)
     dem = tmp_path / "dem.tif"
@@ -97,9 +101,12 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path):
         import psutil
 
         deadline = time.monotonic() + 60
-        while len(_family(proc.pid)) < 3 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.1)  # until the workers run
-        time.sleep(1.0)
+        starting = moment == "while-the-cluster-starts"
+        while (len(_family(proc.pid)) < (2 if starting else 3) and time.monotonic() < deadline
+               and proc.poll() is None):
+            time.sleep(0.02 if starting else 0.1)  # until the first process of the cluster, or the workers
+        if not starting:
+            time.sleep(1.0)
         assert proc.poll() is None, "the run finished before Ctrl-C; make the raster larger"
         family = _family(proc.pid)
         os.killpg(proc.pid, signal.SIGINT)  # as the terminal does: the whole process group
@@ -108,7 +115,7 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path):
         if proc.poll() is None:  # pragma: no cover - only if the test failed
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    lines = [line for line in stderr.splitlines() if line.strip()]
+    lines = error_lines(stderr)  # the first run's "compiling" note is no error
     assert proc.returncode != 0
     assert "Traceback" not in stderr, stderr
     assert len(lines) <= 1, stderr
@@ -117,3 +124,46 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path):
     alive = [pid for pid in family if psutil.pid_exists(pid)
              and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]
     assert not alive, f"worker processes left running: {alive}"  # the workers went with it
+
+
+def _answers(address: str, security) -> bool:
+    """Whether the dask server at ``address`` answers an ``identity`` call made with ``security``'s credentials."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask():
+        comm = await connect(address, timeout=2, **security.get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(asyncio.wait_for(ask(), 4))
+    except Exception:  # noqa: BLE001 - refused, in whatever way the TLS layer says it
+        return False
+    return isinstance(reply, dict) and "type" in reply
+
+
+def test_local_cluster_refuses_connections_without_this_runs_credentials():
+    from distributed.security import Security
+
+    from ilmshade.tiled import open_runner
+
+    runner = open_runner("local:2")
+    try:
+        assert runner.submit(sum, [1, 2]).result() == 3
+        client = runner._client
+        own = client.security
+        addresses = [client.scheduler.address, *client.nthreads()]  # the scheduler and each worker
+        assert all(address.startswith("tls://") for address in addresses), addresses
+        for address in addresses:
+            assert _answers(address, own)  # the run itself gets in
+            plain = address.replace("tls://", "tcp://", 1)
+            assert not _answers(plain, Security()), plain  # a plain client, as any local process
+            assert not _answers(address, Security()), address  # TLS without a certificate
+            assert not _answers(address, Security.temporary()), address  # a certificate of its own
+    finally:
+        runner.close()

@@ -219,33 +219,89 @@ def _connect(address: str):
 LOCAL_HOST = "127.0.0.1"
 
 
+def _cluster_credentials():
+    """TLS credentials made for this run alone: only processes given them can use its cluster.
+
+    A scheduler on 127.0.0.1 is still open to every process of the machine,
+    and a dask client can run any code on the workers. With a certificate
+    authority and key that exist only in this process's memory (and, handed
+    over on start, in its workers'), the scheduler and workers require TLS
+    with a certificate it signed: a connection without one is refused.
+    """
+    try:
+        from distributed.security import Security
+
+        return Security.temporary()
+    except ImportError:
+        raise IlmshadeError("--scheduler local:N needs the cryptography package for its private "
+                            "connections: pip install 'ilmshade[dask]'") from None
+
+
 def _local_cluster(workers: int):
     """A LocalCluster of ``workers`` processes on :data:`LOCAL_HOST`, which ignore Ctrl-C.
 
-    The worker processes start with SIGINT ignored (they inherit it): Ctrl-C
-    at the terminal reaches the whole process group, and each worker printed
-    its own traceback. The main process takes the KeyboardInterrupt and
-    closes the cluster, which stops them.
+    Its connections are TLS with credentials of this run only (:func:`_cluster_credentials`).
+
+    Ctrl-C at the terminal reaches the whole process group, and each worker
+    printed its own traceback: the workers must ignore SIGINT, and a process
+    inherits that only from its parent. They are forked from multiprocessing's
+    fork server, started (:func:`_forkserver_ignoring_sigint`) with SIGINT
+    ignored, which its children keep. The main process ignores SIGINT only the
+    moment the server starts, not while the cluster starts (a Ctrl-C in those
+    seconds was lost, and the run went on to the end). A Ctrl-C while the
+    cluster starts is held until it has started (half a cluster cannot be
+    closed: it printed tracebacks at exit), then the cluster is closed and
+    the KeyboardInterrupt goes on.
     """
     import logging
-    import signal
 
     import dask
     from distributed import LocalCluster
 
+    from ..io.atomic import signals_held
+
     cores = os.cpu_count() or 1
     kernel_threads = str(max(1, cores // workers))
+    security = _cluster_credentials()
+    cluster = None
+    try:
+        with dask.config.set({"distributed.scheduler.http.routes": [],
+                              "distributed.worker.http.routes": [],
+                              "distributed.worker.multiprocessing-method": "forkserver"}):
+            _forkserver_ignoring_sigint()
+            with signals_held():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       protocol="tls://", security=security,
+                                       host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
+                                       worker_dashboard_address=f"{LOCAL_HOST}:0",
+                                       silence_logs=logging.ERROR,
+                                       env={"NUMBA_NUM_THREADS": kernel_threads,
+                                            "OMP_NUM_THREADS": kernel_threads})
+    except BaseException:
+        if cluster is not None:  # the Ctrl-C held while it started
+            with contextlib.suppress(Exception):
+                cluster.close()
+        raise
+    return cluster
+
+
+def _forkserver_ignoring_sigint() -> None:
+    """Start multiprocessing's fork server (with dask's preloads) with SIGINT ignored, if not yet running.
+
+    The server keeps SIGINT ignored and so do the processes forked from it
+    (it restores the dispositions it started with). Only the main thread can
+    change a signal's handler; elsewhere the server starts as it is.
+    """
+    import signal
+    from multiprocessing import forkserver
+
+    from distributed.utils import get_mp_context
+
+    get_mp_context()  # sets dask's preloads of the fork server (distributed), which must precede its start
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
     try:
-        with dask.config.set({"distributed.scheduler.http.routes": [],
-                              "distributed.worker.http.routes": []}):
-            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
-                                worker_dashboard_address=f"{LOCAL_HOST}:0",
-                                silence_logs=logging.ERROR,
-                                env={"NUMBA_NUM_THREADS": kernel_threads,
-                                     "OMP_NUM_THREADS": kernel_threads})
+        forkserver.ensure_running()
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
@@ -290,7 +346,7 @@ def open_runner(scheduler: str | None = None, *, threads: int | None = None):
 
     cluster = _local_cluster(value)
     try:
-        client = Client(cluster, set_as_default=False)
+        client = Client(cluster, security=cluster.security, set_as_default=False)
     except BaseException:
         cluster.close()
         raise
