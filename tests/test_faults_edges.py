@@ -9,6 +9,7 @@ same output as its plain spelling.
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import threading
 import traceback
@@ -164,6 +165,25 @@ def test_svf_radius_beyond_the_raster_is_cut_before_any_work(folder):
 
 
 # --- 12. Valid input refused or misread ---------------------------------------------------------
+
+@pytest.mark.parametrize("command, suffix", [("shade", ".tif"), ("export", ".glb"), ("render", ".png")])
+def test_file_names_that_are_not_utf8_are_read_and_written(folder, command, suffix):
+    # Latin-1 bytes in a name: Python keeps them as surrogates, which GDAL (through rasterio) refused.
+    latin = folder / (os.fsdecode(b"d\xe9m") + ".tif")
+    shutil.copy(folder / "dem.tif", latin)
+    out = folder / (os.fsdecode(b"r\xe9sultat") + suffix)
+    extra = ["--size", "64", "48"] if command == "render" else []
+    code, stderr = invoke([command, latin, out, "-q", *extra])
+    assert code == 0, stderr
+    code, stderr = invoke([command, folder / "dem.tif", folder / f"plain{suffix}", "-q", *extra])
+    assert code == 0, stderr
+    if suffix == ".glb":
+        assert out.read_bytes()[:4] == b"glTF" and abs(out.stat().st_size - (folder / "plain.glb").stat().st_size) < 64
+    else:
+        shutil.copy(out, folder / f"got{suffix}")  # the test's own reader takes UTF-8 names only
+        np.testing.assert_array_equal(read(folder / f"got{suffix}"), read(folder / f"plain{suffix}"))
+    assert not [p for p in folder.iterdir() if ".tmp" in p.name]
+
 
 def test_ascii_grid_number_with_underscore_is_refused_naming_the_line(folder):
     (folder / "u.asc").write_text("ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 1_000 6\n")

@@ -42,12 +42,13 @@ class _VerbatimPath(type(Path())):  # type: ignore[misc]  # PosixPath or Windows
     """
 
     _verbatim: str | None = None
+    _gdal_name: str | None = None  # what the file system calls for, where GDAL needs another name
 
     def __str__(self) -> str:
         return self._verbatim if self._verbatim is not None else super().__str__()
 
     def __fspath__(self) -> str:
-        return str(self)
+        return self._gdal_name if self._gdal_name is not None else str(self)
 
 
 def is_virtual_name(text: str) -> bool:
@@ -56,7 +57,12 @@ def is_virtual_name(text: str) -> bool:
 
 
 class _RasterPath(click.Path):
-    """IN: a local path (a :class:`~pathlib.Path`), or a GDAL virtual path or URL passed through untouched."""
+    """IN: a local path (a :class:`~pathlib.Path`), or a GDAL virtual path or URL passed through untouched.
+
+    A name that is not UTF-8 (raw bytes of another encoding) is opened
+    through a UTF-8 alias (:func:`ilmshade.io.names.utf8_alias`), removed when
+    the command ends; messages still show the name as given.
+    """
 
     def __init__(self):
         super().__init__(path_type=Path)
@@ -66,7 +72,24 @@ class _RasterPath(click.Path):
             path = _VerbatimPath(value)
             path._verbatim = value
             return path
+        if isinstance(value, str) and not _is_utf8(value):
+            from ..io.names import utf8_alias
+
+            alias, remove = utf8_alias(value)
+            if ctx is not None:
+                ctx.call_on_close(remove)
+            path = _VerbatimPath(value)
+            path._gdal_name = alias
+            return path
         return super().convert(value, param, ctx)
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 input_argument = click.argument("input", metavar="IN", type=_RasterPath())

@@ -253,8 +253,19 @@ def read_input(path: Path, *, band, height_range, cellsize, scale):
     """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`)."""
     from ..io import read_heightmap
 
-    return read_heightmap(path, band=band, height_range=height_range,
-                          cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    hm = read_heightmap(path, band=band, height_range=height_range,
+                        cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    return _named_as_given(hm, path)
+
+
+def _named_as_given(hm, path: Path):
+    """``hm`` with its source named as IN was given where it was read through an alias (:mod:`.options`)."""
+    import os
+
+    if os.fspath(path) == str(path):
+        return hm
+    hm.source = str(path).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    return hm
 
 
 def check_ilm_parameters(ilm_params) -> None:

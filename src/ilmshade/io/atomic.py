@@ -56,8 +56,14 @@ TEMP_PATTERN = re.compile(r"\.(?:.*)\.ilmshade-(?P<pid>[1-9][0-9]{0,9})-(?P<host
 
 
 def temp_prefix(path) -> str:
-    """The start of this process's temporary names for ``path`` (see :data:`TEMP_PATTERN`)."""
-    return f".{Path(path).stem}.ilmshade-{os.getpid()}-{_host_tag()}-"
+    """The start of this process's temporary names for ``path`` (see :data:`TEMP_PATTERN`).
+
+    GDAL takes names as UTF-8: a stem that is not (bytes of another encoding,
+    which Python keeps as surrogates) has them as ``_`` in the temporary name,
+    and the rename gives the output its own name.
+    """
+    stem = Path(path).stem.encode("utf-8", "surrogateescape").decode("utf-8", "replace").replace("\ufffd", "_")
+    return f".{stem}.ilmshade-{os.getpid()}-{_host_tag()}-"
 
 
 def _process_gone(pid: int) -> bool:
