@@ -38,6 +38,8 @@ def files_read(path) -> list[str]:
     """
     name = os.fspath(path)
     files = [name]
+    if _remote(name):  # nothing a run writes here can be it; and no second trip over the network
+        return files
     pending = [name]
     while pending and len(files) < MAX_FILES_READ:
         listed = _gdal_file_list(pending.pop())
@@ -49,6 +51,14 @@ def files_read(path) -> list[str]:
 
 #: VRTs of VRTs are followed down to this many files at most.
 MAX_FILES_READ = 1000
+
+#: GDAL's virtual file systems over the network (a URL is one too).
+REMOTE_PREFIXES = ("/vsicurl", "/vsis3", "/vsigs", "/vsiaz", "/vsiadls", "/vsioss", "/vsiswift",
+                   "/vsiwebhdfs", "/vsihdfs")
+
+
+def _remote(name: str) -> bool:
+    return "://" in name or name.startswith(REMOTE_PREFIXES)
 
 
 def _gdal_file_list(name: str) -> list[str]:
