@@ -35,8 +35,8 @@ def parse_scheduler(text: str):
 
     Examples
     --------
-    >>> parse_scheduler("local:3"), parse_scheduler("tcp://10.0.0.5:8786")
-    (('local', 3), ('address', 'tcp://10.0.0.5:8786'))
+    >>> parse_scheduler("local:2"), parse_scheduler("tcp://10.0.0.5:8786")
+    (('local', 2), ('address', 'tcp://10.0.0.5:8786'))
     """
     text = str(text).strip()
     if text.lower() == "local":
