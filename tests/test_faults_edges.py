@@ -257,6 +257,16 @@ def test_world_file_of_the_output_is_not_the_inputs(folder):
     assert "img.wld" in line
 
 
+def test_world_file_a_creation_option_writes_is_not_the_inputs(folder):
+    # a.tif is georeferenced by a.tfw; a.tiff --co TFW=YES writes a.tfw too
+    with rasterio.open(folder / "a.tif", "w", driver="GTiff", width=SHAPE[1], height=SHAPE[0], count=1,
+                       dtype="float32") as dst:
+        dst.write(np.add.outer(np.arange(SHAPE[0]), np.arange(SHAPE[1])).astype(np.float32), 1)
+    (folder / "a.tfw").write_text("30\n0\n0\n-30\n500015\n3999985\n")
+    line = fails_cleanly(folder, ["hillshade", folder / "a.tif", folder / "a.tiff", "--co", "TFW=YES"])
+    assert "a.tfw" in line
+
+
 def test_output_beside_the_input_with_its_own_names_is_fine(folder):
     write_dem(folder / "terrain.bin", driver="ENVI")
     code, stderr = invoke(["hillshade", folder / "terrain.bin", folder / "terrain.tif", "-q"])

@@ -77,19 +77,21 @@ def _gdal_file_list(name: str) -> list[str]:
         return []
 
 
-def _driver_companions(driver: str, suffix: str) -> list[str]:
+def _driver_companions(driver: str, suffix: str, options=None) -> list[str]:
     """What GDAL's ``driver`` writes beside a file of ``suffix``, as suffixes of its stem (``.hdr``).
 
-    A 1 × 1 raster written in a temporary folder of the system: every file
-    that appears besides ``probe{suffix}`` is named after its stem.
+    A 1 × 1 raster written with the creation ``options`` (``TFW=YES`` adds a
+    world file) in a temporary folder of the system: every file that appears
+    besides ``probe{suffix}`` is named after its stem.
     """
     import numpy as np
+    from affine import Affine
 
     from .formats import _copy, _delete, _memory_copy
 
-    try:
-        mem = _memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None, transform=None,
-                           crs=None, colorinterp=None)
+    try:  # georeferenced, as outputs are: world files are written only then
+        mem = _memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None,
+                           transform=Affine(1.0, 0.0, 0.0, 0.0, -1.0, 1.0), crs=None, colorinterp=None)
     except Exception:  # noqa: BLE001 - the write itself will report a driver that cannot work
         return []
     found: list[str] = []
@@ -97,7 +99,7 @@ def _driver_companions(driver: str, suffix: str) -> list[str]:
         with tempfile.TemporaryDirectory(prefix="ilmshade-footprint-") as folder:
             probe = f"probe{suffix}"
             with contextlib.suppress(Exception):
-                _copy(mem, Path(folder) / probe, driver, None, probe)
+                _copy(mem, Path(folder) / probe, driver, options, probe)
             for name in os.listdir(folder):
                 if name != probe and name.startswith("probe"):
                     found.append(name[len("probe"):])
@@ -113,7 +115,9 @@ def files_written(path, driver: str | None = None, *, creation_options=None, ras
     (:mod:`ilmshade.io.atomic` removes an older output's), the files of
     ilmshade's own writers (:data:`OWN_COMPANIONS`) and, for a ``raster``
     written by a GDAL driver (``-of`` ``driver``, or the one OUT's extension
-    names), the files that driver writes beside it.
+    names), the files that driver writes beside it with the creation options
+    (also for a GeoTIFF given creation options: ``--co TFW=YES`` writes a
+    world file).
     """
     out = Path(os.fspath(path))
     suffix = out.suffix.lower()
@@ -123,9 +127,11 @@ def files_written(path, driver: str | None = None, *, creation_options=None, ras
     if raster:
         from . import _gdal_driver, output_format
 
-        gdal = _gdal_driver(output_format(out, driver), creation_options)
+        fmt = output_format(out, driver)
+        gdal = "GTiff" if fmt == "GeoTIFF" and creation_options else _gdal_driver(fmt, creation_options)
         if gdal is not None:
-            names += [out.with_name(out.stem + extra) for extra in _driver_companions(gdal, out.suffix)]
+            names += [out.with_name(out.stem + extra)
+                      for extra in _driver_companions(gdal, out.suffix, creation_options)]
     return list(dict.fromkeys(names))
 
 
