@@ -102,9 +102,10 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path, moment):
 
         deadline = time.monotonic() + 60
         starting = moment == "while-the-cluster-starts"
-        while (len(_family(proc.pid)) < (2 if starting else 3) and time.monotonic() < deadline
-               and proc.poll() is None):
-            time.sleep(0.02 if starting else 0.1)  # until the first process of the cluster, or the workers
+        # The first worker process (beside the fork server and resource tracker): the cluster is
+        # still starting (its workers import and connect for a second or more); or a second later.
+        while len(_family(proc.pid)) < 4 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02 if starting else 0.1)
         if not starting:
             time.sleep(1.0)
         assert proc.poll() is None, "the run finished before Ctrl-C; make the raster larger"

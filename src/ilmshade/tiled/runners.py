@@ -274,7 +274,8 @@ def _local_cluster(workers: int):
                                        protocol="tls://", security=security,
                                        host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
                                        worker_dashboard_address=f"{LOCAL_HOST}:0",
-                                       silence_logs=logging.ERROR,
+                                       # CRITICAL: a worker losing its scheduler as a run stops logs an ERROR
+                                       silence_logs=logging.CRITICAL,
                                        env={"NUMBA_NUM_THREADS": kernel_threads,
                                             "OMP_NUM_THREADS": kernel_threads})
     except BaseException:
