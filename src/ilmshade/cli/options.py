@@ -32,7 +32,67 @@ def _parse_creation_options(ctx, param, values):
     return options
 
 
-input_argument = click.argument("input", metavar="IN", type=click.Path(path_type=Path))
+class _VerbatimPath(type(Path())):  # type: ignore[misc]  # PosixPath or WindowsPath, as Path() gives
+    """A path that gives GDAL exactly the text typed: ``/vsizip//abs/…`` and URLs keep their ``//``.
+
+    A :class:`~pathlib.Path` collapses ``//`` (``/vsizip//data/a.zip`` became
+    the relative ``/vsizip/data/a.zip``, ``https://host/dem.tif`` became
+    ``https:/host/dem.tif``); this one's ``str`` and ``os.fspath`` are the text
+    as given. Paths derived from it (``.parent``, ``.with_suffix``) are plain.
+    """
+
+    _verbatim: str | None = None
+    _gdal_name: str | None = None  # what the file system calls for, where GDAL needs another name
+
+    def __str__(self) -> str:
+        return self._verbatim if self._verbatim is not None else super().__str__()
+
+    def __fspath__(self) -> str:
+        return self._gdal_name if self._gdal_name is not None else str(self)
+
+
+def is_virtual_name(text: str) -> bool:
+    """Whether ``text`` names a GDAL virtual file (``/vsizip/…``, ``/vsicurl/…``) or a URL."""
+    return text.startswith("/vsi") or "://" in text
+
+
+class _RasterPath(click.Path):
+    """IN: a local path (a :class:`~pathlib.Path`), or a GDAL virtual path or URL passed through untouched.
+
+    A name that is not UTF-8 (raw bytes of another encoding) is opened
+    through a UTF-8 alias (:func:`ilmshade.io.names.utf8_alias`), removed when
+    the command ends; messages still show the name as given.
+    """
+
+    def __init__(self):
+        super().__init__(path_type=Path)
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and is_virtual_name(value):
+            path = _VerbatimPath(value)
+            path._verbatim = value
+            return path
+        if isinstance(value, str) and not _is_utf8(value):
+            from ..io.names import utf8_alias
+
+            alias, remove = utf8_alias(value)
+            if ctx is not None:
+                ctx.call_on_close(remove)
+            path = _VerbatimPath(value)
+            path._gdal_name = alias
+            return path
+        return super().convert(value, param, ctx)
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+input_argument = click.argument("input", metavar="IN", type=_RasterPath())
 output_argument = click.argument("output", metavar="OUT", type=click.Path(path_type=Path))
 
 def _keep_progress(ctx, param, value):

@@ -35,20 +35,42 @@ def parse_scheduler(text: str):
 
     Examples
     --------
-    >>> parse_scheduler("local:3"), parse_scheduler("tcp://10.0.0.5:8786")
-    (('local', 3), ('address', 'tcp://10.0.0.5:8786'))
+    >>> parse_scheduler("local:2"), parse_scheduler("tcp://10.0.0.5:8786")
+    (('local', 2), ('address', 'tcp://10.0.0.5:8786'))
     """
     text = str(text).strip()
     if text.lower() == "local":
-        return "local", os.cpu_count() or 1
+        return "local", usable_cores()
     if text.lower().startswith("local:"):
         count = text.split(":", 1)[1]
         if not count.isdigit() or int(count) < 1:
             raise IlmshadeError(f"--scheduler {text}: local:N needs a number of workers N ≥ 1")
+        most = max_local_workers()
+        if int(count) > most:
+            raise IlmshadeError(f"--scheduler {text}: this machine runs at most local:{most} (one worker "
+                                f"process a core, {usable_cores()} usable here)")
         return "local", int(count)
     if not text:
         raise IlmshadeError("--scheduler needs a scheduler address (tcp://HOST:8786) or local:N")
     return "address", text
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, else the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def max_local_workers() -> int:
+    """The most ``local:N`` worker processes: one a core (two on a one-core machine).
+
+    Each worker is a process with its own interpreter and tiles; more than the
+    cores run nothing faster and ``local:1000`` started workers until memory
+    ran out.
+    """
+    return max(2, usable_cores())
 
 
 def _share_cores(tiles_at_once: int) -> None:
@@ -120,6 +142,42 @@ class _DaskRunner:
                 self._cluster.close()
 
 
+def _probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Connect to ``address`` and ask the scheduler who it is, all within ``timeout`` seconds.
+
+    dask.distributed's own connect times out only until the TCP connection is
+    accepted, then waits for the handshake for good: a port that accepts and
+    never answers (another service, a stopped process) hung the run. One clear
+    error instead, before a Client exists (one that never connected hung for
+    10 s again at exit, closing itself).
+    """
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def ask():
+        comm = await connect(address, timeout=timeout,
+                             **Security().get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:  # connect's own timeout first (a refused port says so), then the answer's
+        asyncio.run(asyncio.wait_for(ask(), timeout + 1))
+    except TimeoutError:
+        reason = f"it accepted the connection but did not answer within {timeout + 1:g} s"
+    except (OSError, ValueError, TypeError) as err:
+        reason = " ".join(str(err).split()) or type(err).__name__
+    else:
+        return
+    raise IlmshadeError(
+        f"cannot reach the dask scheduler at {address} ({reason}); check that `dask scheduler` "
+        "runs there and the address (tcp://HOST:8786), or use --scheduler local:N")
+
+
 def _connect(address: str):
     """A distributed Client for a running scheduler, or one clear error."""
     from distributed import Client
@@ -134,6 +192,7 @@ def _connect(address: str):
     except (ValueError, TypeError) as err:
         raise IlmshadeError(f"--scheduler {address}: not a scheduler address ({err}); give "
                             "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786) or local:N") from None
+    _probe_scheduler(address)
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
@@ -160,33 +219,90 @@ def _connect(address: str):
 LOCAL_HOST = "127.0.0.1"
 
 
+def _cluster_credentials():
+    """TLS credentials made for this run alone: only processes given them can use its cluster.
+
+    A scheduler on 127.0.0.1 is still open to every process of the machine,
+    and a dask client can run any code on the workers. With a certificate
+    authority and key that exist only in this process's memory (and, handed
+    over on start, in its workers'), the scheduler and workers require TLS
+    with a certificate it signed: a connection without one is refused.
+    """
+    try:
+        from distributed.security import Security
+
+        return Security.temporary()
+    except ImportError:
+        raise IlmshadeError("--scheduler local:N needs the cryptography package for its private "
+                            "connections: pip install 'ilmshade[dask]'") from None
+
+
 def _local_cluster(workers: int):
     """A LocalCluster of ``workers`` processes on :data:`LOCAL_HOST`, which ignore Ctrl-C.
 
-    The worker processes start with SIGINT ignored (they inherit it): Ctrl-C
-    at the terminal reaches the whole process group, and each worker printed
-    its own traceback. The main process takes the KeyboardInterrupt and
-    closes the cluster, which stops them.
+    Its connections are TLS with credentials of this run only (:func:`_cluster_credentials`).
+
+    Ctrl-C at the terminal reaches the whole process group, and each worker
+    printed its own traceback: the workers must ignore SIGINT, and a process
+    inherits that only from its parent. They are forked from multiprocessing's
+    fork server, started (:func:`_forkserver_ignoring_sigint`) with SIGINT
+    ignored, which its children keep. The main process ignores SIGINT only the
+    moment the server starts, not while the cluster starts (a Ctrl-C in those
+    seconds was lost, and the run went on to the end). A Ctrl-C while the
+    cluster starts is held until it has started (half a cluster cannot be
+    closed: it printed tracebacks at exit), then the cluster is closed and
+    the KeyboardInterrupt goes on.
     """
     import logging
-    import signal
 
     import dask
     from distributed import LocalCluster
 
+    from ..io.atomic import signals_held
+
     cores = os.cpu_count() or 1
     kernel_threads = str(max(1, cores // workers))
+    security = _cluster_credentials()
+    cluster = None
+    try:
+        with dask.config.set({"distributed.scheduler.http.routes": [],
+                              "distributed.worker.http.routes": [],
+                              "distributed.worker.multiprocessing-method": "forkserver"}):
+            _forkserver_ignoring_sigint()
+            with signals_held():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       protocol="tls://", security=security,
+                                       host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
+                                       worker_dashboard_address=f"{LOCAL_HOST}:0",
+                                       # CRITICAL: a worker losing its scheduler as a run stops logs an ERROR
+                                       silence_logs=logging.CRITICAL,
+                                       env={"NUMBA_NUM_THREADS": kernel_threads,
+                                            "OMP_NUM_THREADS": kernel_threads})
+    except BaseException:
+        if cluster is not None:  # the Ctrl-C held while it started
+            with contextlib.suppress(Exception):
+                cluster.close()
+        raise
+    return cluster
+
+
+def _forkserver_ignoring_sigint() -> None:
+    """Start multiprocessing's fork server (with dask's preloads) with SIGINT ignored, if not yet running.
+
+    The server keeps SIGINT ignored and so do the processes forked from it
+    (it restores the dispositions it started with). Only the main thread can
+    change a signal's handler; elsewhere the server starts as it is.
+    """
+    import signal
+    from multiprocessing import forkserver
+
+    from distributed.utils import get_mp_context
+
+    get_mp_context()  # sets dask's preloads of the fork server (distributed), which must precede its start
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
     try:
-        with dask.config.set({"distributed.scheduler.http.routes": [],
-                              "distributed.worker.http.routes": []}):
-            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
-                                worker_dashboard_address=f"{LOCAL_HOST}:0",
-                                silence_logs=logging.ERROR,
-                                env={"NUMBA_NUM_THREADS": kernel_threads,
-                                     "OMP_NUM_THREADS": kernel_threads})
+        forkserver.ensure_running()
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
@@ -231,7 +347,7 @@ def open_runner(scheduler: str | None = None, *, threads: int | None = None):
 
     cluster = _local_cluster(value)
     try:
-        client = Client(cluster, set_as_default=False)
+        client = Client(cluster, security=cluster.security, set_as_default=False)
     except BaseException:
         cluster.close()
         raise
