@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import OutputError
-from .atomic import SIDECAR_SUFFIXES, WORLD_FILE_SUFFIXES
+from .atomic import SIDECAR_SUFFIXES, _world_file_names
 
 __all__ = ["files_read", "files_written", "check_apart"]
 
@@ -122,7 +122,7 @@ def files_written(path, driver: str | None = None, *, creation_options=None, ras
     out = Path(os.fspath(path))
     suffix = out.suffix.lower()
     names = [out, *(Path(str(out) + side) for side in SIDECAR_SUFFIXES)]
-    names += [out.with_suffix(world) for world in WORLD_FILE_SUFFIXES.get(suffix, ())]
+    names += [out.with_name(world) for world in sorted(_world_file_names(out))]  # any case, as GDAL reads them
     names += [out.with_name(out.stem + extra) for extra in OWN_COMPANIONS.get(suffix, ())]
     if raster:
         from . import _gdal_driver, output_format

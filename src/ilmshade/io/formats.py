@@ -411,8 +411,22 @@ def files_read_with(path) -> list[Path]:
 
     Given to :func:`~ilmshade.io.atomic.atomic_output` (``reads``), so that an
     older file's world file, ``.tab`` or ``.prj`` that GDAL would apply to a
-    new output is removed when the output is published.
+    new output is removed when the output is published. A name that is not
+    UTF-8 is asked about through an alias (:func:`ilmshade.io.names.utf8_alias`),
+    and the files found are named back as they lie beside ``path``.
     """
+    from .names import ALIAS_STEM, is_utf8, utf8_alias
+
+    name = os.fspath(path)
+    if not is_utf8(name):
+        alias, remove = utf8_alias(name)
+        try:
+            found = files_read_with(alias) if alias != name else []
+        finally:
+            remove()
+        folder, base = os.path.split(os.path.abspath(name))
+        stem = os.path.splitext(base)[0]
+        return [Path(folder, stem + f.name[len(ALIAS_STEM):]) for f in found if f.name.startswith(ALIAS_STEM)]
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
