@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .options import input_argument, quiet_option, terrain_options
+from .options import FINITE, input_argument, quiet_option, terrain_options
 from .pipeline import prepare_output, progress_bar, read_input, reports_errors, say
 
 #: What every run writes into OUTDIR besides one PNG per panel.
@@ -54,9 +54,9 @@ def prepare_outdir(input_path: Path, outdir: Path, outputs, overwrite: bool) -> 
 @click.command("compare")
 @input_argument
 @click.argument("outdir", metavar="OUTDIR", type=click.Path(path_type=Path))
-@click.option("-az", "--azimuth", type=float, default=315.0, show_default=True,
+@click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
               help="Light azimuth, degrees clockwise from north (up the raster).")
-@click.option("-alt", "--altitude", type=float, default=90.0, show_default=True,
+@click.option("-alt", "--altitude", type=FINITE, default=90.0, show_default=True,
               help="Light altitude, degrees above the horizon. The default, overhead, lights every "
                    "slope alike whatever way it faces, so the score measures the depth cue and "
                    "not the aspect.")

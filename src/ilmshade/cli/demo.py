@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import contrast_option, quiet_option, strength_option
+from .options import FINITE, contrast_option, quiet_option, strength_option
 from .pipeline import reports_errors, say
 
 #: Output files per terrain: figure number → file name suffix.
@@ -23,9 +23,9 @@ FIGURE_4_SIZE = (640, 480)
 @click.option("--size", type=click.IntRange(min=8), default=200, show_default=True,
               help="Side of the procedural terrain, in cells (200 = the paper's 40,000 points).")
 @click.option("--seed", type=int, default=None, help="Seed of the procedural terrain (default: fixed).")
-@click.option("-az", "--azimuth", type=float, default=315.0, show_default=True,
+@click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
               help="Light azimuth, degrees clockwise from north.")
-@click.option("-alt", "--altitude", type=float, default=90.0, show_default=True,
+@click.option("-alt", "--altitude", type=FINITE, default=90.0, show_default=True,
               help="Light altitude; 90 is the paper's light from above.")
 @contrast_option("auto")
 @strength_option

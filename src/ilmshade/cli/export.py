@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .options import ilm_options, input_argument, look_option_for, output_argument, quiet_option
+from .options import FiniteFloat, ilm_options, input_argument, look_option_for, output_argument, quiet_option
 from .pipeline import (
     check_ilm_parameters,
     describe_ilm,
@@ -46,10 +46,10 @@ def _size_text(n: int) -> str:
 @click.option("--texture", is_flag=True,
               help="Bake the shading as a PNG texture (one texel a grid point) instead of vertex colours: "
                    "full detail on a decimated mesh.")
-@click.option("--max-size", type=click.FloatRange(min=0.1), default=16.0, show_default=True, metavar="MB",
+@click.option("--max-size", type=FiniteFloat(min=0.1), default=16.0, show_default=True, metavar="MB",
               help="The largest file written, MB (10^6 bytes): the full mesh where it fits, else the "
                    "renderer's level of detail with the smallest error that fits (printed, ground units).")
-@click.option("--tolerance", type=click.FloatRange(min=0.0), default=None, metavar="E",
+@click.option("--tolerance", type=FiniteFloat(min=0.0), default=None, metavar="E",
               help="Decimate to the coarsest levels within E ground units of the full mesh, whatever the size.")
 @click.option("--max-vertices", type=click.IntRange(min=3), default=None, metavar="N",
               help="Decimate to at most N terrain vertices, whatever the size.")
@@ -60,7 +60,7 @@ def _size_text(n: int) -> str:
                    "(28), for readers without that extension.")
 @click.option("--lod", is_flag=True, hidden=True, help="Decimated to fit --max-size: the default.")
 @click.option("--base", is_flag=True, help="Add a solid base: walls down from the terrain's edges to a floor.")
-@click.option("--base-depth", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="D",
+@click.option("--base-depth", type=FiniteFloat(min=0.0, min_open=True), default=None, metavar="D",
               help="The floor's depth below the lowest point, ground units (heights × z-factor); "
                    "default a tenth of the relief, at least 1/50 of the width.")
 @drape_option

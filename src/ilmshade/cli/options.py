@@ -9,9 +9,41 @@ them — reading IN, checking OUT, streaming, errors, signals, progress — is i
 from __future__ import annotations
 
 import functools
+import math
 from pathlib import Path
 
 import click
+
+
+class FiniteFloat(click.FloatRange):
+    """A float option that refuses NaN and ±inf at once (click's float and FloatRange take ``nan``).
+
+    Bounds as :class:`click.FloatRange`'s; without them, any finite number.
+
+    Examples
+    --------
+    >>> FiniteFloat(0, 1).convert("0.5", None, None)
+    0.5
+    >>> FiniteFloat().convert("nan", None, None)
+    Traceback (most recent call last):
+    ...
+    click.exceptions.BadParameter: 'nan' is not a finite number.
+    """
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        number = click.FLOAT.convert(value, param, ctx)
+        if not math.isfinite(number):  # before the range, which inf may fail and NaN always passes
+            self.fail(f"{value!r} is not a finite number.", param, ctx)
+        return super().convert(number, param, ctx)
+
+    def __repr__(self) -> str:
+        return "FiniteFloat"
+
+
+#: Any finite number: the type of every float option without bounds.
+FINITE = FiniteFloat()
 
 
 def _compose(*decorators):
@@ -119,27 +151,27 @@ def terrain_options_for(z_default: float | None = 1.0,
     return _compose(
         click.option("-b", "--band", type=click.IntRange(min=1), default=None,
                      help="Band holding the heights (1-based); needed for multi-band rasters."),
-        click.option("-z", "--zfactor", "z_factor", type=float, default=z_default,
+        click.option("-z", "--zfactor", "z_factor", type=FINITE, default=z_default,
                      show_default=z_default is not None, help=z_help),
         *_TERRAIN_REST)
 
 
 _TERRAIN_REST = (
-    click.option("-s", "--scale", type=float, default=None,
+    click.option("-s", "--scale", type=FINITE, default=None,
                  help="Ratio of vertical to horizontal units, as gdaldem's -s "
                       "(111120 for metres over degrees); replaces the per-row geographic conversion."),
-    click.option("--cellsize", nargs=2, type=float, default=None, metavar="DY DX",
+    click.option("--cellsize", nargs=2, type=FINITE, default=None, metavar="DY DX",
                  help="Cell size in height units, overriding the file's."),
-    click.option("--height-range", nargs=2, type=float, default=None, metavar="MIN MAX",
+    click.option("--height-range", nargs=2, type=FINITE, default=None, metavar="MIN MAX",
                  help="Heights of gray 0 and gray max for PNG heightmaps (default 0..gray max)."),
 )
 
 terrain_options = terrain_options_for(1.0)
 
 light_options = _compose(
-    click.option("-az", "--azimuth", type=float, default=315.0, show_default=True,
+    click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north (up the raster)."),
-    click.option("-alt", "--altitude", type=float, default=45.0, show_default=True,
+    click.option("-alt", "--altitude", type=FINITE, default=45.0, show_default=True,
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
 
@@ -226,7 +258,7 @@ _ilm_option_list = _compose(
                  help="Which levels count: angle (the horizon rule: none below the horizon seen so "
                       "far; ranks depth best on real DEMs) or height (the paper's: none lower than "
                       "an earlier level)."),
-    click.option("--step", type=float, default=1.0, show_default=True,
+    click.option("--step", type=FINITE, default=1.0, show_default=True,
                  help="Cells between levels along a ray (a diagonal step is one diagonal cell)."),
     click.option("--sampling", type=click.Choice(["auto", "every", "sparse"]), default="auto",
                  show_default=True,
@@ -271,7 +303,7 @@ def contrast_option(default: str):
 
 
 strength_option = click.option(
-    "--strength", type=click.FloatRange(min=0.0), default=None, metavar="S",
+    "--strength", type=FiniteFloat(min=0.0), default=None, metavar="S",
     help="How much the ILM darkens: Lambert × max(0, 1 − S·d). Default 0.85 with a contrast stretch "
          "(the deepest cells keep 15% of their light), 1 (the paper's Lambert × ILM) with "
          "--contrast none; above 1 darkens more, down to black.")

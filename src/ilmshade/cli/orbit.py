@@ -6,7 +6,7 @@ import math
 
 import click
 
-from .options import ilm_options, input_argument, look_option_for, output_argument, quiet_option
+from .options import FiniteFloat, ilm_options, input_argument, look_option_for, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
 from .render import (
     ANIMATION_SIZES,
@@ -112,7 +112,7 @@ def _mp4_writer(path, fps: float):
 @output_argument
 @click.option("--frames", type=click.IntRange(2, 3600), default=120, show_default=True,
               help="Frames in one full turn.")
-@click.option("--fps", type=click.FloatRange(1.0, 60.0), default=30.0, show_default=True,
+@click.option("--fps", type=FiniteFloat(1.0, 60.0), default=30.0, show_default=True,
               help="Frames per second of the animation.")
 @camera_options
 @shading_options

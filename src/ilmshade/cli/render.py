@@ -12,6 +12,8 @@ from pathlib import Path
 import click
 
 from .options import (
+    FINITE,
+    FiniteFloat,
     _compose,
     contrast_option,
     ilm_options,
@@ -33,22 +35,22 @@ from .pipeline import (
 )
 
 camera_options = _compose(
-    click.option("--azimuth", type=float, default=180.0, show_default=True,
+    click.option("--azimuth", type=FINITE, default=180.0, show_default=True,
                  help="Camera direction seen from the terrain's centre, degrees clockwise from "
                       "north (180 = from the south, north at the top)."),
-    click.option("--elevation", type=click.FloatRange(-89.0, 90.0), default=40.0, show_default=True,
+    click.option("--elevation", type=FiniteFloat(-89.0, 90.0), default=40.0, show_default=True,
                  help="Camera height above the horizon, degrees (90 = straight down)."),
-    click.option("--distance", type=click.FloatRange(min=0.0, min_open=True), default=None,
+    click.option("--distance", type=FiniteFloat(min=0.0, min_open=True), default=None,
                  help="Camera distance from the terrain's centre, ground units "
                       "(default: just far enough to see all of it)."),
-    click.option("--fov", type=click.FloatRange(5.0, 120.0), default=35.0, show_default=True,
+    click.option("--fov", type=FiniteFloat(5.0, 120.0), default=35.0, show_default=True,
                  help="Vertical field of view, degrees."),
 )
 
 shading_options = _compose(
-    click.option("--light-azimuth", type=float, default=315.0, show_default=True,
+    click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north."),
-    click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
+    click.option("--light-altitude", type=FiniteFloat(0.0, 90.0), default=45.0, show_default=True,
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
     strength_option,
     contrast_option("auto"),
@@ -107,7 +109,7 @@ def _check_color(ctx, param, value):
 look_options = _compose(
     click.option("--shadows/--no-shadows", default=True, show_default=True,
                  help="Cast shadows from the light (a shadow map)."),
-    click.option("--ambient", type=click.FloatRange(0.0, 1.0), default=0.25, show_default=True,
+    click.option("--ambient", type=FiniteFloat(0.0, 1.0), default=0.25, show_default=True,
                  help="Share of the light that reaches every point, darkened by the ILM as the direct "
                       "light is: shadowed slopes keep ambient × ILM instead of going black (0: the "
                       "paper's Lambert × ILM)."),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (
+    FINITE,
     alpha_option,
     contrast_option,
     format_options,
@@ -50,7 +51,7 @@ from .pipeline import (
                    "sea level 0, then the land ramp), relative (the hypsometric tints stretched over the "
                    "raster's own height range), or a gdaldem color-relief text file (elevation R G B per "
                    "line; N% stops are percentages of the height range).")
-@click.option("--color-range", "color_range", nargs=2, type=float, default=None, metavar="MIN MAX",
+@click.option("--color-range", "color_range", nargs=2, type=FINITE, default=None, metavar="MIN MAX",
               help="Stretch the named colour ramp over MIN..MAX instead of its heights in metres (the "
                    "same range on every tile of a mosaic); its sea level stays at 0 where MIN < 0 < MAX.")
 @terrain_options

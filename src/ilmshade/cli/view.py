@@ -6,7 +6,16 @@ from dataclasses import replace
 
 import click
 
-from .options import contrast_option, ilm_options, input_argument, look_option_for, quiet_option, strength_option
+from .options import (
+    FINITE,
+    FiniteFloat,
+    contrast_option,
+    ilm_options,
+    input_argument,
+    look_option_for,
+    quiet_option,
+    strength_option,
+)
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
 from .render import LOD_CHOICE, drape_option, read_drape_colors, resolve_exaggeration, terrain_ilm, terrain_options
 
@@ -50,9 +59,9 @@ Examples:
 
 @click.command("view", help=_HELP)
 @input_argument
-@click.option("--light-azimuth", type=float, default=315.0, show_default=True,
+@click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
               help="Light azimuth, degrees clockwise from north.")
-@click.option("--light-altitude", type=click.FloatRange(0.0, 90.0), default=45.0, show_default=True,
+@click.option("--light-altitude", type=FiniteFloat(0.0, 90.0), default=45.0, show_default=True,
               help="Light altitude, degrees above the horizon (90 = overhead).")
 @strength_option
 @contrast_option("auto")
