@@ -1,7 +1,7 @@
 """What the check before publishing costs a GDAL driver's output, against the write itself.
 
 For each driver (HFA, ENVI, netCDF by default) a float32 raster of ``--side``² cells (the lidar
-DEM of /work/shared/data tiled, nodata holes included, or the procedural terrain) is written by
+DEM of ../shared/data tiled, nodata holes included, or the procedural terrain) is written by
 GDAL's CreateCopy as ``ilmshade.io.formats.write`` does, then checked by
 :func:`ilmshade.io.formats.check_written` (every cell read back and compared, the georeference
 compared). Reports the fastest and slowest of ``--repeats`` runs of each.
@@ -24,7 +24,7 @@ import numpy as np
 from ilmshade.io import formats
 
 SUFFIX = {"HFA": ".img", "ENVI": ".envi", "netCDF": ".nc", "EHdr": ".bil"}
-LIDAR = Path("/work/shared/data/lidar_1m_nodata.tif")
+LIDAR = Path(__file__).resolve().parents[2] / "shared" / "data" / "lidar_1m_nodata.tif"
 
 
 def _terrain(side: int):
