@@ -9,7 +9,7 @@ its 21 × 21-cell neighbourhood (``ilmshade.compare.relative_height``, reach 10)
 - **rank score**: the Spearman correlation of brightness with relative height
   (``ilmshade.compare.spearman``).
 
-Pictures: plain hillshade; the paper's ``shade`` (D = 8, L = 5, eq. 6); the default of
+Pictures: plain hillshade; the paper's ``shade`` (D = 8, L = 5, eq. 6); the depth look of
 ``ilmshade shade`` (auto reach, horizon rule, contrast auto, strength 0.85); and RVT's
 sky-view factor with RVT's defaults (16 directions, radius 10, no noise removal) in its
 default 8-bit stretch (0.6375..1 → 0..255).
@@ -61,7 +61,7 @@ def pictures(hm) -> dict[str, np.ndarray]:
     return {
         "hillshade": ilmshade.lambert(hm, **light),
         "paper's shade (D=8, L=5, eq. 6)": ilmshade.shade(hm, **light),
-        "ilmshade shade default": ilmshade.shade(hm, **light, levels="auto", rule="angle", contrast="auto",
+        "ilmshade shade --look depth": ilmshade.shade(hm, **light, levels="auto", rule="angle", contrast="auto",
                                                  strength=0.85),
         "RVT sky-view factor, default stretch": rvt_svf(hm),
     }
@@ -92,7 +92,7 @@ def crops(dems, path: Path) -> None:
     light = dict(azimuth=315.0, altitude=45.0)
     columns = [("hillshade", lambda hm: ilmshade.lambert(hm, **light)),
                ("the paper's shade (D=8, L=5, eq. 6)", lambda hm: ilmshade.shade(hm, **light)),
-               ("ilmshade shade, defaults", lambda hm: ilmshade.shade(
+               ("ilmshade shade --look depth", lambda hm: ilmshade.shade(
                    hm, **light, levels="auto", rule="angle", contrast="auto", strength=0.85))]
     fig, axes = plt.subplots(len(dems), len(columns), figsize=(4 * len(columns), 4.3 * len(dems)),
                              squeeze=False)
