@@ -22,7 +22,7 @@ test: lint
 	$(PY) -m pytest src tests
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks qgis
 	$(VENV)/bin/mypy
 
 # Several minutes: rewrites docs/benchmarks.md and the scaling plot. The peer rows need RVT
