@@ -118,7 +118,7 @@ def _lazy_light(kind):
 
 
 def _lazy_shade(z, **arguments):
-    arguments = look_arguments(arguments.pop("look"), arguments, lighting._SHADE_DEFAULTS)
+    arguments = look_arguments(arguments.pop("look"), arguments, lighting.SHADE_DEFAULTS)
     color = arguments.get("color")
     ramp = None if color is None else resolve_color(color)
     if arguments["ilm"] is not None:

@@ -136,9 +136,6 @@ def jacksboro_dem() -> Heightmap:
     """
     from affine import Affine
     from matplotlib import cbook
-    from rasterio.crs import CRS
-
-    from .terrain import cellsize_from_transform
 
     # matplotlib's stub says ndarray | IO; an .npz file comes back as np.load's NpzFile.
     data: NpzFile = cbook.get_sample_data("jacksboro_fault_dem.npz")  # type: ignore[assignment]
@@ -146,10 +143,18 @@ def jacksboro_dem() -> Heightmap:
     # The file's "ymin" is the northern edge (row 0 is north).
     north = max(float(data["ymin"]), float(data["ymax"]))
     transform = Affine(float(data["dx"]), 0.0, float(data["xmin"]), 0.0, -float(data["dy"]), north)
+    return _geographic(z, transform, "USGS Jacksboro fault DEM (matplotlib sample data)")
+
+
+def _geographic(z: np.ndarray, transform, source: str) -> Heightmap:
+    """A north-up WGS84 grid as a Heightmap: metres per row from its transform, and how they were found."""
+    from rasterio.crs import CRS
+
+    from .terrain import cellsize_from_transform
+
     crs = CRS.from_epsg(4326)
     dy, dx, how = cellsize_from_transform(transform, crs, z.shape[0])
-    hm = Heightmap.from_array(z, (dy, dx), transform=transform, crs=crs,
-                              source="USGS Jacksboro fault DEM (matplotlib sample data)")
+    hm = Heightmap.from_array(z, (dy, dx), transform=transform, crs=crs, source=source)
     hm.cellsize_source = how
     return hm
 
@@ -173,9 +178,6 @@ def topobathy_dem() -> Heightmap:
     """
     from affine import Affine
     from matplotlib import cbook
-    from rasterio.crs import CRS
-
-    from .terrain import cellsize_from_transform
 
     data: NpzFile = cbook.get_sample_data("topobathy.npz")  # type: ignore[assignment]
     z = np.asarray(data["topo"], dtype=np.float32)
@@ -188,9 +190,4 @@ def topobathy_dem() -> Heightmap:
     west = float(longitude[0]) - step_x / 2.0
     west = west - 360.0 if west > 180.0 else west
     transform = Affine(step_x, 0.0, west, 0.0, -step_y, float(latitude[0]) + step_y / 2.0)
-    crs = CRS.from_epsg(4326)
-    dy, dx, how = cellsize_from_transform(transform, crs, z.shape[0])
-    hm = Heightmap.from_array(np.ascontiguousarray(z), (dy, dx), transform=transform, crs=crs,
-                              source="topography and bathymetry (matplotlib sample data)")
-    hm.cellsize_source = how
-    return hm
+    return _geographic(np.ascontiguousarray(z), transform, "topography and bathymetry (matplotlib sample data)")

@@ -427,7 +427,7 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
         arguments = look_arguments(look, dict(
             directions=directions, levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
             strength=strength, contrast=contrast, params=params, scale_weights=scale_weights, ambient=ambient,
-            lit_darkening=lit_darkening), _SHADE_DEFAULTS)
+            lit_darkening=lit_darkening), SHADE_DEFAULTS)
         return shade(z, azimuth, altitude, cellsize, z_factor, ilm=ilm, backend=backend, mode=mode,
                      algorithm=algorithm, edges=edges, **arguments)
     params = resolve_params(params, directions=directions, levels=levels, weights=weights, rule=rule,
@@ -546,7 +546,7 @@ def shade_color(z: ArrayLike | Heightmap, color: str | os.PathLike[str] | ColorR
         arguments = look_arguments(look, dict(
             directions=directions, levels=levels, weights=weights, rule=rule, step=step, sampling=sampling,
             strength=strength, contrast=contrast, params=params, scale_weights=scale_weights, ambient=ambient,
-            lit_darkening=lit_darkening), _SHADE_DEFAULTS)
+            lit_darkening=lit_darkening), SHADE_DEFAULTS)
         return shade_color(z, color, azimuth, altitude, cellsize, z_factor, ilm=ilm, backend=backend, mode=mode,
                            algorithm=algorithm, edges=edges, **arguments)
     ramp = resolve_color(color)
@@ -582,5 +582,5 @@ def colored(heights: np.ndarray, intensity: np.ndarray, ramp: ColorRamp,
 #: Cells coloured at a time by :func:`shade_color` (its temporaries: about 200 bytes a cell).
 COLOR_BLOCK_CELLS = 1 << 16
 
-#: :func:`shade`'s defaults of the keywords a look fills (a keyword still at its default takes the look's).
-_SHADE_DEFAULTS = {name: parameter.default for name, parameter in inspect.signature(shade).parameters.items()}
+#: :func:`shade`'s defaults (by keyword): a keyword a look fills takes the look's value while it is still at its default (a keyword still at its default takes the look's).
+SHADE_DEFAULTS = {name: parameter.default for name, parameter in inspect.signature(shade).parameters.items()}

@@ -404,12 +404,8 @@ def chosen_look(look, ilm_params, contrast, strength, contrast_from=None):
         contrast = _recorded_contrast(contrast_from, scale_weights, ctx)
     elif not given("contrast"):
         contrast = look.contrast
-    if given("strength"):
-        pass
-    elif given("contrast") and contrast == "none":
-        strength = 1.0
-    else:
-        strength = look.strength
+    if not given("strength"):  # --contrast none alone: the paper's strength
+        strength = 1.0 if given("contrast") and contrast == "none" else look.strength
     return dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength, scale_weights=scale_weights)
 
 
