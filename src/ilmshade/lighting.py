@@ -582,5 +582,5 @@ def colored(heights: np.ndarray, intensity: np.ndarray, ramp: ColorRamp,
 #: Cells coloured at a time by :func:`shade_color` (its temporaries: about 200 bytes a cell).
 COLOR_BLOCK_CELLS = 1 << 16
 
-#: :func:`shade`'s defaults (by keyword): a keyword a look fills takes the look's value while it is still at its default (a keyword still at its default takes the look's).
+#: :func:`shade`'s defaults by keyword: a keyword a look fills takes the look's value while still at its default.
 SHADE_DEFAULTS = {name: parameter.default for name, parameter in inspect.signature(shade).parameters.items()}
