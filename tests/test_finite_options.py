@@ -48,3 +48,11 @@ def test_nan_and_inf_are_refused_at_once(tmp_path, command, option, nargs, bad):
     assert sum(line.startswith("Error:") for line in lines) == 1, result.output
     assert "not a finite number" in result.output and "Traceback" not in result.output
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_help_shows_a_range_only_where_an_option_has_one(command):
+    # an unbounded FiniteFloat is a FloatRange to click, which would print "x<=None"
+    result = CliRunner().invoke(main, [command, "--help"])
+    assert result.exit_code == 0, result.output
+    assert "None" not in result.output.replace("--no-", "")
