@@ -58,10 +58,10 @@ def main() -> None:
             writes, checks = [], []
             for _ in range(args.repeats):
                 started = time.perf_counter()
-                mem = formats._memory_copy([z], dtype="float32", nodata=float("nan"), transform=transform,
-                                           crs=crs, colorinterp=None)
+                mem = formats.memory_copy([z], dtype="float32", nodata=float("nan"), transform=transform,
+                                          crs=crs, colorinterp=None)
                 formats._copy_or_refuse(mem, path, driver, None, path, "float32")
-                formats._delete(mem)
+                formats.delete_memory_copy(mem)
                 written = time.perf_counter()
                 formats.check_written(path, [z], transform=transform, crs=crs, driver=driver, name=path)
                 checks.append(time.perf_counter() - written)

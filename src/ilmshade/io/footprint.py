@@ -87,11 +87,11 @@ def _driver_companions(driver: str, suffix: str, options=None) -> list[str]:
     import numpy as np
     from affine import Affine
 
-    from .formats import _copy, _delete, _memory_copy
+    from .formats import copy_from_memory, delete_memory_copy, memory_copy
 
     try:  # georeferenced, as outputs are: world files are written only then
-        mem = _memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None,
-                           transform=Affine(1.0, 0.0, 0.0, 0.0, -1.0, 1.0), crs=None, colorinterp=None)
+        mem = memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None,
+                          transform=Affine(1.0, 0.0, 0.0, 0.0, -1.0, 1.0), crs=None, colorinterp=None)
     except Exception:  # noqa: BLE001 - the write itself will report a driver that cannot work
         return []
     found: list[str] = []
@@ -99,12 +99,12 @@ def _driver_companions(driver: str, suffix: str, options=None) -> list[str]:
         with tempfile.TemporaryDirectory(prefix="ilmshade-footprint-") as folder:
             probe = f"probe{suffix}"
             with contextlib.suppress(Exception):
-                _copy(mem, Path(folder) / probe, driver, options, probe)
+                copy_from_memory(mem, Path(folder) / probe, driver, options, probe)
             for name in os.listdir(folder):
                 if name != probe and name.startswith("probe"):
                     found.append(name[len("probe"):])
     finally:
-        _delete(mem)
+        delete_memory_copy(mem)
     return found
 
 
@@ -125,10 +125,10 @@ def files_written(path, driver: str | None = None, *, creation_options=None, ras
     names += [out.with_name(world) for world in sorted(_world_file_names(out))]  # any case, as GDAL reads them
     names += [out.with_name(out.stem + extra) for extra in OWN_COMPANIONS.get(suffix, ())]
     if raster:
-        from . import _gdal_driver, output_format
+        from .write import gdal_driver, output_format
 
         fmt = output_format(out, driver)
-        gdal = "GTiff" if fmt == "GeoTIFF" and creation_options else _gdal_driver(fmt, creation_options)
+        gdal = "GTiff" if fmt == "GeoTIFF" and creation_options else gdal_driver(fmt, creation_options)
         if gdal is not None:
             names += [out.with_name(out.stem + extra)
                       for extra in _driver_companions(gdal, out.suffix, creation_options)]

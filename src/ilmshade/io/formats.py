@@ -38,21 +38,21 @@ from rasterio.windows import Window
 
 from ..errors import OutputError
 from ..terrain import flip_grid, flip_transform
-from .geotiff import (
-    _GDAL_ERRORS,
+from .gdal_messages import (
     GDAL_ENV,
-    _detail,
-    _drain,
-    _libtiff_printing,
-    _one_line,
-    _refusing_bad_options,
-    verify,
+    GDAL_ERRORS,
+    collecting_messages,
+    drain_messages,
+    first_error,
+    one_line,
+    refusing_bad_options,
     written_errors,
 )
+from .geotiff import verify
 
 #: What GDAL raises for a failure, and rasterio's "Unknown GDAL Error" (a failure GDAL gave no
 #: message for, as some drivers do on a full disk).
-_WRITE_ERRORS = (*_GDAL_ERRORS, SystemError)
+_WRITE_ERRORS = (*GDAL_ERRORS, SystemError)
 
 #: Drivers whose values do not read back as written (lossy compression): their cells are read
 #: back, not compared.
@@ -149,15 +149,15 @@ def crs_aux_xml(crs) -> str:
     Made by GDAL's PNG driver on a 1 × 1 image in a temporary folder of the
     system, so the SRS and its axis mapping are GDAL's own.
     """
-    mem = _memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None, transform=None,
+    mem = memory_copy([np.zeros((1, 1), dtype=np.uint8)], dtype="uint8", nodata=None, transform=None,
                        crs=crs, colorinterp=None)
     try:
         with tempfile.TemporaryDirectory(prefix="ilmshade-aux-") as folder:
             probe = Path(folder) / "crs.png"
-            _copy(mem, probe, "PNG", None, "aux.xml")
+            copy_from_memory(mem, probe, "PNG", None, "aux.xml")
             return Path(str(probe) + ".aux.xml").read_text(encoding="utf-8")
     finally:
-        _delete(mem)
+        delete_memory_copy(mem)
 
 
 def write_crs_aux(image, crs) -> None:
@@ -165,7 +165,7 @@ def write_crs_aux(image, crs) -> None:
     Path(str(image) + ".aux.xml").write_text(crs_aux_xml(crs), encoding="utf-8")
 
 
-def _memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp, mask=None):
+def memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp, mask=None):
     """An in-memory GeoTIFF of ``bands`` (2-D arrays), for CreateCopy: its /vsimem path.
 
     ``mask``: a Byte array, 0 where nodata: the dataset's mask, which drivers such as JPEG copy.
@@ -185,25 +185,31 @@ def _memory_copy(bands, *, dtype, nodata, transform, crs, colorinterp, mask=None
     return mem
 
 
-def _delete(name) -> None:
+def delete_memory_copy(name) -> None:
+    """Remove the in-memory GeoTIFF :func:`memory_copy` made (quietly: it may be gone already)."""
     from rasterio.shutil import delete
 
     with contextlib.suppress(Exception):
         delete(name)
 
 
-def _copy(mem, path, driver, options, name) -> None:
+def copy_from_memory(mem, path, driver, options, name) -> None:
+    """GDAL's CreateCopy of the in-memory GeoTIFF ``mem`` to ``path`` with ``driver`` and creation ``options``.
+
+    A creation option the driver ignores is refused (:func:`~.gdal_messages.refusing_bad_options`,
+    naming ``name``); GDAL's own failures are raised as they come.
+    """
     from rasterio.shutil import copy as gdal_copy
 
     with warnings.catch_warnings(), rasterio.Env(GDAL_PAM_ENABLED="YES"):
         warnings.simplefilter("ignore", NotGeoreferencedWarning)
-        with _refusing_bad_options(name, driver):
+        with refusing_bad_options(name, driver):
             gdal_copy(mem, str(path), driver=driver, strict=True,
                       **{str(k).upper(): str(v) for k, v in (options or {}).items()})
 
 
 def _refusal(name, driver, dtype, err, detail: str = "") -> OutputError:
-    detail = detail or ("" if isinstance(err, SystemError) else _one_line(err))
+    detail = detail or ("" if isinstance(err, SystemError) else one_line(err))
     lowered = detail.lower()
     if "data type" in lowered:
         hint = "; use --output-type byte" if np.dtype(dtype).kind == "f" else ""
@@ -230,17 +236,17 @@ def _reported(lines: list[str]) -> list[str]:
 
 
 def _copy_or_refuse(mem, path, driver, options, name, dtype, *, probe: bool = False) -> list[str]:
-    """:func:`_copy`, a failure refused in one line; returns what GDAL reported meanwhile."""
+    """:func:`copy_from_memory`, a failure refused in one line; returns what GDAL reported meanwhile."""
     try:
-        with _libtiff_printing():
-            _copy(mem, path, driver, options, name)
+        with collecting_messages():
+            copy_from_memory(mem, path, driver, options, name)
     except _WRITE_ERRORS as err:
-        detail = _detail(_reported(_drain())).replace(str(path), name)
+        detail = first_error(_reported(drain_messages())).replace(str(path), name)
         if probe and not detail and isinstance(err, SystemError):
             detail = "it fails without saying why"
         refusal = _refusal(name, driver, dtype, err, detail)
         raise OutputError(str(refusal).replace(str(path), name)) from None
-    return _reported(_drain())
+    return _reported(drain_messages())
 
 
 def _check_read_back(path, name, driver, dtype, count) -> None:
@@ -249,9 +255,9 @@ def _check_read_back(path, name, driver, dtype, count) -> None:
         try:
             with rasterio.open(path) as src:
                 got = (src.count, tuple(src.dtypes))
-        except _GDAL_ERRORS as err:
+        except GDAL_ERRORS as err:
             raise OutputError(f"{name}: GDAL's {driver} driver writes files GDAL cannot read back "
-                              f"({_one_line(err)})") from None
+                              f"({one_line(err)})") from None
     if got[0] != count or any(np.dtype(t) != np.dtype(dtype) for t in got[1]):
         raise OutputError(f"{name}: GDAL's {driver} driver cannot hold {count} band{'s' * (count != 1)} "
                           f"of {dtype} (it writes {got[0]} of {', '.join(dict.fromkeys(got[1]))})")
@@ -283,20 +289,20 @@ def check_driver(driver: str, *, dtype: str, count: int, options=None, suffix: s
 
     value = np.dtype(dtype).type(0.5 if np.dtype(dtype).kind == "f" else 7)
     bands = [np.full((16, 16), value, dtype=dtype) for _ in range(count)]
-    mem = _memory_copy(bands, dtype=dtype, nodata=None, transform=Affine(1.0, 0.0, 0.0, 0.0, -1.0, 16.0),
+    mem = memory_copy(bands, dtype=dtype, nodata=None, transform=Affine(1.0, 0.0, 0.0, 0.0, -1.0, 16.0),
                        crs=CRS.from_epsg(32633), colorinterp=None)
     try:
         with tempfile.TemporaryDirectory(prefix="ilmshade-probe-") as folder:
             probe = Path(folder) / f"probe{suffix}"
             lines = _copy_or_refuse(mem, probe, driver, options, name, dtype, probe=True)
             if any(line.startswith("ERROR") for line in lines):
-                raise _refusal(name, driver, dtype, None, _detail(lines).replace(str(probe), name))
+                raise _refusal(name, driver, dtype, None, first_error(lines).replace(str(probe), name))
             if probe.is_dir():
                 raise OutputError(f"{name}: GDAL's {driver} driver writes a folder, not a file; "
                                   "ilmshade writes files (e.g. -of GTiff)")
             _check_read_back(probe, name, driver, dtype, count)
     finally:
-        _delete(mem)
+        delete_memory_copy(mem)
 
 
 def _lossy(driver: str, options) -> bool:
@@ -401,8 +407,8 @@ def check_written(path, bands, *, transform, crs, driver, options=None, name=Non
                                 f"cannot write {name}: the file GDAL's {driver} driver wrote does not read "
                                 f"back as written (band {index}, rows {row}..{min(row + strip, rows) - 1}); "
                                 "is the disk full? Nothing was written")
-    except _GDAL_ERRORS as err:
-        raise OutputError(f"cannot write {name}: the file GDAL wrote is incomplete ({_one_line(err)}); is "
+    except GDAL_ERRORS as err:
+        raise OutputError(f"cannot write {name}: the file GDAL wrote is incomplete ({one_line(err)}); is "
                           "the disk full? Nothing was written") from None
 
 
@@ -432,7 +438,7 @@ def files_read_with(path) -> list[Path]:
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
             with rasterio.open(path) as src:
                 return [Path(name) for name in src.files]
-    except _GDAL_ERRORS:
+    except GDAL_ERRORS:
         return []
 
 
@@ -450,14 +456,14 @@ def write(path, bands, *, dtype, nodata, transform=None, crs=None, colorinterp=N
     error GDAL reported meanwhile fails it.
     """
     name = final_name or str(path)
-    mem = _memory_copy(bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
+    mem = memory_copy(bands, dtype=dtype, nodata=nodata, transform=transform, crs=crs,
                        colorinterp=colorinterp, mask=mask)
     try:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(path)  # some drivers (GPKG, netCDF) will not create over an existing file
         lines = _copy_or_refuse(mem, path, driver, options, name, dtype)
     finally:
-        _delete(mem)
+        delete_memory_copy(mem)
     check_written(path, [np.asarray(b, dtype=dtype) for b in bands], transform=transform, crs=crs,
                   driver=driver, options=options, name=name)
     written_errors(name, lines)

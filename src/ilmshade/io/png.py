@@ -82,10 +82,10 @@ def read(path, *, band=None, check_header=None, convert_units=True) -> RasterCon
     im = _open(path, name)
     with im:
         if _sixteen_bit_color(im):
-            from . import geotiff  # GDAL keeps all 16 bits
+            from . import gdal_read  # GDAL keeps all 16 bits
 
             im.close()
-            content = geotiff.read(path, band=band, check_header=check_header)
+            content = gdal_read.read(path, band=band, check_header=check_header)
             content.meta["reader"] = "GDAL (16-bit colour or gray+alpha PNG)"
             return content
         cols, rows = im.size

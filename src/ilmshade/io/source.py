@@ -2,7 +2,7 @@
 
 :func:`open_raster` is the one way a GDAL raster is opened: it checks the
 path, ``--height-range``, ``-s`` and ``--cellsize`` (in that order, one message
-each), reads the header (:class:`~ilmshade.io.geotiff.WindowedRaster`: band,
+each), reads the header (:class:`~ilmshade.io.gdal_read.WindowedRaster`: band,
 nodata rule, north-up orientation, scale/offset, units), refuses absurd sizes
 and derives the per-row cell sizes. The :class:`RasterSource` it returns reads
 any window, or the whole raster, with the same rules:
@@ -28,18 +28,21 @@ from .limits import MAX_CELLS, MAX_SIDE
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["open_raster", "RasterSource", "WHOLE_FILE_SUFFIXES", "infinite_to_nodata"]
+__all__ = ["open_raster", "RasterSource", "WHOLE_FILE_SUFFIXES", "infinite_to_nodata", "warn_infinite",
+           "is_virtual", "check_input_path", "check_read_options", "cellsize_of"]
 
 #: Inputs read whole, never in windows: NumPy arrays and images Pillow reads.
 WHOLE_FILE_SUFFIXES = (".npy", ".png", ".jpg", ".jpeg", ".bmp", ".gif", ".webp")
 
 
-def _is_virtual(name: str) -> bool:
+def is_virtual(name: str) -> bool:
+    """Whether ``name`` is one of GDAL's virtual file systems (``/vsizip/…``) or a URL, not a path."""
     return name.startswith("/vsi") or "://" in name
 
 
-def _check_input_path(name: str) -> None:
-    if _is_virtual(name):
+def check_input_path(name: str) -> None:
+    """Refuse, in one line, an input path that is missing, a broken link, a folder or unreadable."""
+    if is_virtual(name):
         return
     if not os.path.lexists(name):
         raise RasterReadError(f"{name} does not exist; check the path")
@@ -96,13 +99,34 @@ def _per_row(cellsize) -> bool:
             and any(np.ndim(v) >= 1 for v in cellsize))
 
 
+def check_read_options(name: str, height_range, scale, cellsize):
+    """``--height-range``, ``-s`` and ``--cellsize`` checked, in that order, before the file is read.
+
+    Returns ``(height_range, scale)`` as floats (or None); a per-row
+    ``cellsize`` is checked once the rows are known (:func:`cellsize_of`).
+
+    Raises
+    ------
+    IlmshadeError
+        Naming ``name`` and the option.
+    """
+    height_range = _check_height_range(name, height_range)
+    scale = _check_scale(name, scale)
+    if cellsize is not None and not _per_row(cellsize):
+        _given_cellsize(name, cellsize, 1)  # fail before reading the file
+    return height_range, scale
+
+
 def _sizes(values: np.ndarray) -> str:
     lo, hi = float(values.min()), float(values.max())
     return f"{lo:g}" if lo == hi else f"{lo:g}..{hi:g}"
 
 
-def _resolve_cellsize(name, rows, transform, crs, cellsize, scale):
-    """Per-row (dy, dx) and the sentence saying where they came from."""
+def cellsize_of(name, rows, transform, crs, cellsize, scale):
+    """A file's per-row cell sizes (dy, dx) and the sentence saying where they came from.
+
+    ``--cellsize`` where given, else the transform (times ``-s``), else 1 × 1 (times ``-s``).
+    """
     if cellsize is not None:
         dy, dx = _given_cellsize(name, cellsize, rows)
         return dy, dx, f"given with --cellsize: {_sizes(dy)} × {_sizes(dx)}"
@@ -162,7 +186,7 @@ class RasterSource:
     :func:`ilmshade.io.read_heightmap` gives those cells of the whole.
     """
 
-    raster: Any  # ilmshade.io.geotiff.WindowedRaster (reading an absolute path)
+    raster: Any  # ilmshade.io.gdal_read.WindowedRaster (reading an absolute path)
     dy: np.ndarray
     dx: np.ndarray
     cellsize_source: str
@@ -273,23 +297,20 @@ def open_raster(path: str | os.PathLike[str], *, band: int | None = None,
     IlmshadeError
         A bad ``height_range``, ``cellsize`` or ``scale``.
     """
-    from . import geotiff
+    from . import gdal_read
 
     name = os.fspath(path)
     if isinstance(name, bytes):
         name = os.fsdecode(name)
-    _check_input_path(name)
+    check_input_path(name)
     suffix = Path(name).suffix.lower()
-    if suffix in WHOLE_FILE_SUFFIXES and not _is_virtual(name):
+    if suffix in WHOLE_FILE_SUFFIXES and not is_virtual(name):
         raise RasterReadError(
             f"{name}: {suffix} files are read whole, not in tiles; convert it to a GeoTIFF "
             "(gdal_translate) to stream it"
         )
-    height_range = _check_height_range(name, height_range)
-    scale = _check_scale(name, scale)
-    if cellsize is not None and not _per_row(cellsize):
-        _given_cellsize(name, cellsize, 1)  # fail before reading the file
-    raster = geotiff.WindowedRaster(name, band=band, convert_units=cellsize is None and scale is None)
+    height_range, scale = check_read_options(name, height_range, scale, cellsize)
+    raster = gdal_read.WindowedRaster(name, band=band, convert_units=cellsize is None and scale is None)
     rows, cols = raster.shape
     if rows < 1 or cols < 1:
         raise RasterReadError(f"{name} has no cells ({rows} × {cols})")
@@ -298,7 +319,7 @@ def open_raster(path: str | os.PathLike[str], *, band: int | None = None,
             f"{name}: header claims {rows} × {cols} cells (a corrupt file or a decompression bomb); "
             "refusing to read it"
         )
-    dy, dx, how = _resolve_cellsize(name, rows, raster.transform, raster.crs, cellsize, scale)
+    dy, dx, how = cellsize_of(name, rows, raster.transform, raster.crs, cellsize, scale)
     meta = dict(raster.meta)
     if height_range is not None:
         if raster.gray_max is None:
