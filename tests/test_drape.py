@@ -174,7 +174,7 @@ def test_rendered_drape_is_the_image_times_the_shading(lod):
 
 
 def test_exported_drape_is_the_image_times_the_baked_shading():
-    from ilmshade.export.gltf import srgb_to_linear, terrain_asset
+    from ilmshade.export.asset import srgb_to_linear, terrain_asset
     from ilmshade.ilm import intensity_level_map
     from ilmshade.lighting import shade_color
 

@@ -28,8 +28,9 @@ import ilmshade
 from conftest import require
 from ilmshade.cli import main
 from ilmshade.datasets import crater, jacksboro_dem, mountains_and_valleys
-from ilmshade.export import gltf
-from ilmshade.export.gltf import linear_to_srgb, read_glb, srgb_to_linear
+from ilmshade.export import asset, gltf
+from ilmshade.export.asset import linear_to_srgb, srgb_to_linear
+from ilmshade.export.gltf import read_glb
 from ilmshade.render3d.base import open_edges
 from ilmshade.render3d.mesh import terrain_mesh
 from test_render_cli import assert_failed_cleanly
@@ -342,7 +343,7 @@ def test_an_output_it_cannot_write(dem, tmp_path):
 
 
 def test_too_large_at_full_resolution(dem, tmp_path, monkeypatch):
-    monkeypatch.setattr(gltf, "FULL_RESOLUTION_POINTS", 1000)
+    monkeypatch.setattr(asset, "FULL_RESOLUTION_POINTS", 1000)
     out = tmp_path / "big.glb"
     assert_failed_cleanly(run("export", dem, out, "--cellsize", 30, 30, "--full-resolution"), out,
                           match="40 × 48 = 1,920 points, more than the 1,000 exported at full resolution to GLB; "

@@ -186,7 +186,8 @@ def terrain_page(asset, glb: bytes, *, title: str) -> str:
     Examples
     --------
     >>> from ilmshade.datasets import crater
-    >>> from ilmshade.export.gltf import glb_bytes, terrain_asset
+    >>> from ilmshade.export.asset import terrain_asset
+    >>> from ilmshade.export.gltf import glb_bytes
     >>> asset = terrain_asset(crater(16, radius=4), np.ones((16, 16)))
     >>> text = terrain_page(asset, glb_bytes(asset), title="crater")
     >>> text.startswith("<!DOCTYPE html>"), text.count('<script type="module">')

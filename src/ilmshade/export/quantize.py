@@ -129,7 +129,7 @@ def dequantize(q: Quantized, translation=None, scale: float = 1.0) -> np.ndarray
 def primitive_attributes(part, frame=None) -> list[tuple[str, np.ndarray | Quantized, str, bool]]:
     """A glTF primitive's vertex attributes as written: ``(name, values, accessor type, with bounds)``.
 
-    ``part``: an :class:`ilmshade.export.gltf.Primitive`. ``frame``: the node's
+    ``part``: an :class:`ilmshade.export.asset.Primitive`. ``frame``: the node's
     ``(translation, scale)`` to quantise under (:func:`position_grid`); None
     for 32-bit floats.
     """

@@ -98,7 +98,7 @@ def fitted_triangles(mesh, budget: int, *, quantized: bool, texture: bool, extra
     tile_size : int, optional
         The level-of-detail tiles' side.
     most_vertices : int, optional
-        The format's most vertices (:func:`ilmshade.export.gltf.check_export_size`), whatever the size.
+        The format's most vertices (:func:`ilmshade.export.asset.check_export_size`), whatever the size.
 
     Returns
     -------

@@ -6,7 +6,7 @@ level whose geometric error is within one tolerance ε (ground units), and
 neighbours of different levels meet with the renderer's crack-free edges.
 ε is either given or the smallest that keeps a vertex budget.
 
-Plain numpy; used by :mod:`ilmshade.export.gltf`.
+Plain numpy; used by :mod:`ilmshade.export.asset`.
 """
 
 from __future__ import annotations
@@ -124,11 +124,9 @@ def decimate(mesh, max_vertices: int | None = None, tile_size: int | None = None
 
 def _tile_triangles(lod, levels: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Every drawn tile's triangles at its level, as grid point numbers; none touching nodata."""
-    from .lod import level_indices, variant_keys
+    from .lod import level_indices, tile_points, variant_keys
 
-    rows, cols = lod.shape
     t = lod.tile_size
-    local_r, local_c = np.divmod(np.arange(t * t, dtype=np.int64), t)
     lists: dict = {}
     parts = []
     for tile, key in zip(lod.tiles, variant_keys(lod, levels)):
@@ -136,9 +134,7 @@ def _tile_triangles(lod, levels: np.ndarray, valid: np.ndarray) -> np.ndarray:
             continue
         if key not in lists:
             lists[key] = level_indices(t, key[0], sides=key[1:]).astype(np.int64)
-        # A tile beyond the grid repeats its last row / column (lod._tile_block): the same points.
-        grid = np.minimum(tile.row + local_r, rows - 1) * cols + np.minimum(tile.col + local_c, cols - 1)
-        tris = grid[lists[key]]
+        tris = tile_points(lod.shape, tile.row, tile.col, t)[lists[key]]
         keep = ((tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
                 & valid[tris].all(axis=1))
         parts.append(tris[keep])

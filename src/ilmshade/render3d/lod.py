@@ -37,7 +37,7 @@ from .mesh import TerrainMesh, mesh_bounds
 
 __all__ = ["LOD_POINTS", "DEFAULT_TOLERANCE", "LodTerrain", "LodTile", "lod_terrain",
            "level_indices", "geometric_errors", "select_levels", "visible_tiles",
-           "variant_keys", "shadow_levels", "auto_tile_size", "auto_tiles", "terrain_geometry"]
+           "variant_keys", "tile_points", "shadow_levels", "auto_tile_size", "auto_tiles", "terrain_geometry"]
 
 #: The picture size ``lod="auto"`` assumes when it is not told the real one (the commands' default).
 DEFAULT_VIEWPORT = (800, 600)
@@ -327,6 +327,23 @@ def _tile_block(grid: np.ndarray, row: int, col: int, t: int, fill=None) -> np.n
     if fill is not None:
         return np.pad(block, pad, mode="constant", constant_values=fill)
     return np.pad(block, pad, mode="edge")
+
+
+def tile_points(shape: tuple[int, int], row: int, col: int, t: int) -> np.ndarray:
+    """Grid point numbers ``r · cols + c`` of the t × t tile at (``row``, ``col``), row by row.
+
+    Where the tile overflows the grid, its last row / column repeated: the
+    points :func:`_tile_block` gives each tile's arrays.
+
+    Examples
+    --------
+    >>> tile_points((2, 3), 0, 1, 3).reshape(3, 3).tolist()
+    [[1, 2, 2], [4, 5, 5], [4, 5, 5]]
+    """
+    rows, cols = shape
+    r = np.minimum(row + np.arange(t, dtype=np.int64), rows - 1)
+    c = np.minimum(col + np.arange(t, dtype=np.int64), cols - 1)
+    return (r[:, None] * cols + c[None, :]).reshape(-1)
 
 
 def _tile_positions(pos: np.ndarray, row: int, col: int, t: int) -> np.ndarray:
