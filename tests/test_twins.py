@@ -1,8 +1,8 @@
-"""The numpy twins equal the compiled kernels bit for bit, and the choice between them follows its rule.
+"""The numpy twins equal the compiled kernels bit for bit, and the registry's choice follows its rule.
 
-Small jobs run the twins (nothing to load or compile); large ones, or any job once the compiled
-kernels are loaded, run the kernels. A result must not depend on which ran, so every comparison
-here is exact: ``np.array_equal``, NaN where NaN.
+Small jobs run the twins (nothing to load or compile); large ones, a process that keeps calling,
+or any job once the compiled kernels are loaded, run the kernels. A result must not depend on
+which ran, so every comparison here is exact: ``np.array_equal``, NaN where NaN.
 """
 
 from __future__ import annotations
@@ -121,23 +121,149 @@ def test_the_byte_twin_equals_the_compiled_kernel(values, dtype):
     assert np.array_equal(twins.intensity_bytes(values), compiled)
 
 
-def test_auto_takes_the_twins_for_small_work_and_the_kernels_for_large():
-    # (The compiled modules are loaded in this process, so "auto" is tried on a module name never loaded.)
+@pytest.fixture
+def fresh_auto(monkeypatch):
+    """``"auto"`` as in a fresh process: no compiled module loaded, no twin work counted yet.
+
+    A compiled form counts as loaded from the first time ``"auto"`` chooses it (as importing it
+    would make it): the real modules are loaded in this test process.
+    """
+    chosen: set[str] = set()
+    real_choose = choice.choose
+
+    def choose(family, work, **kwargs):
+        kind = real_choose(family, work, **kwargs)
+        if kind == "compiled":
+            chosen.add(choice.FAMILIES[family].module)
+        return kind
+
+    monkeypatch.setattr(choice, "loaded", lambda module: module in chosen)
+    monkeypatch.setattr(choice, "choose", choose)
+    monkeypatch.setattr("ilmshade.kernels.driver.choose", choose)
+    choice.forget()
     with choice.using("auto"):
-        assert not choice.compiled_pays(choice.RAY_STEPS, choice.RAY_STEPS, "never_loaded")
-        assert choice.compiled_pays(choice.RAY_STEPS + 1, choice.RAY_STEPS, "never_loaded")
-        assert choice.compiled_pays(1, choice.RAY_STEPS, "ilm_numba")  # once loaded, always
-        with choice.using(scale=1e9):  # the warm-up of a large raster decides as the raster will
-            assert choice.compiled_pays(1, choice.RAY_STEPS, "never_loaded")
+        yield choice
+    choice.forget()
+
+
+def test_auto_takes_the_twins_for_small_work_and_the_kernels_for_large(fresh_auto):
+    limit = choice.RAY_STEPS
+    assert choice.choose("rays", limit) == "twin"  # a first call: its own work against the limit
+    choice.forget()
+    assert choice.choose("rays", limit + 1) == "compiled"
+    assert choice.choose("rays", 1) == "compiled"  # once loaded, always
+    assert choice.choose("lambert", 10) == "twin"  # each family on its own
+    choice.forget()
+    with choice.using(scale=1e9):  # the warm-up of a large raster decides as the raster will
+        assert choice.choose("bytes", 1 << 20) == "compiled"
     with choice.using("twins"):
-        assert not choice.compiled_pays(10 ** 15, choice.RAY_STEPS, "ilm_numba")
-    assert choice.policy() == "compiled"  # this test process's own (tests/conftest.py), restored
+        assert choice.choose("rays", 10 ** 15) == "twin"
+        assert choice.choose("rays", 10, twin=False) == "compiled"  # the horizon products have no twin
+    assert choice.choose("rays", 10 ** 15, backend="numpy") == "reference"
+    assert choice.choose("bytes", 100) == "twin"  # tiny arrays: the twin even when loaded
+
+
+def test_a_warm_up_counts_no_work(fresh_auto):
+    with choice.using(scale=2.0):
+        for _ in range(100):
+            assert choice.choose("rays", choice.RAY_STEPS // 4) == "twin"
+    assert choice.choose("rays", choice.RAY_STEPS // 4) == "twin"  # the process's first real call
+
+
+def test_a_process_that_keeps_calling_moves_to_the_compiled_kernels(fresh_auto):
+    """Twin calls until their work, with the next few repeats, would have paid for loading the kernels."""
+    limit, repeats = choice.RAY_STEPS, choice.REPEATS
+    # 400×400 cells, D = 8, L = 10: the second call already takes the compiled kernel.
+    big = 400 * 400 * 8 * 10
+    assert [choice.choose("rays", big) for _ in range(4)] == ["twin", "compiled", "compiled", "compiled"]
+    choice.forget()
+    fresh_auto.loaded = lambda module: False  # (forget the load too)
+    small = limit // 100
+    kinds = [choice.choose("rays", small) for _ in range(200)]
+    twins_ran = kinds.index("compiled")
+    assert set(kinds[:twins_ran]) == {"twin"}
+    # The last twin call's work so far plus its repeats was within the limit; the next was not.
+    assert (twins_ran - 1) * small + (1 + repeats) * small <= limit < twins_ran * small + (1 + repeats) * small
+
+
+def test_one_job_of_different_calls_stays_with_the_twins(fresh_auto):
+    """Calls that repeat nothing (the `map` look's four scales of ILM) count their own work only."""
+    limit = choice.RAY_STEPS
+    works = [limit // 40, limit // 8, limit // 5, limit // 4]  # a sum within the limit
+    assert [choice.choose("rays", work) for work in works] == ["twin"] * 4
+    assert choice.choose("rays", limit // 2) == "compiled"  # and then past it
+
+
+@given(st.lists(st.integers(1, choice.RAY_STEPS), min_size=1, max_size=30))
+def test_the_twins_never_do_more_than_the_limit_of_work(works):
+    choice.forget()
+    done = 0
+    with choice.using("auto"):
+        saved = choice.loaded
+        choice.loaded = lambda module: False
+        try:
+            for work in works:
+                if choice.choose("rays", work) == "twin":
+                    done += work
+        finally:
+            choice.loaded = saved
+    choice.forget()
+    assert done <= choice.RAY_STEPS
+
+
+def test_results_are_identical_across_the_switch(fresh_auto, monkeypatch):
+    """The same ILM, Lambert and bytes from the twin calls before the switch and the compiled ones after."""
+    import dataclasses
+
+    from ilmshade.ilm import intensity_level_map
+    from ilmshade.lighting import lambert
+
+    rng = np.random.default_rng(12)
+    z = np.cumsum(rng.normal(size=(60, 50)), 0).astype(np.float32)
+    z[10:14, 20:30] = np.nan
+    values = rng.uniform(-0.1, 1.1, 1 << 17)
+    works = {"rays": z.size * 8 * 6, "lambert": z.size, "bytes": values.size}
+    # Limits that let the first round's calls take the twins (the rays: two calls of the same work,
+    # the second a repeat) and no more.
+    calls = {"rays": 2, "lambert": 1, "bytes": 1}
+    families = {name: dataclasses.replace(choice.FAMILIES[name], limit=(calls[name] + choice.REPEATS) * work)
+                for name, work in works.items()}
+    monkeypatch.setattr(choice, "FAMILIES", families)
+    results, kinds = [], []
+    for _ in range(3):
+        results.append((intensity_level_map(z, 8, 6, rule="angle"), intensity_level_map(z, 8, 6),
+                        lambert(z, cellsize=2.0), intensity_to_byte(values)))
+        kinds.append([choice.last_choice(name) for name in works])
+    assert kinds == [["twin"] * 3, ["compiled"] * 3, ["compiled"] * 3]
+    for later in results[1:]:
+        for first, then in zip(results[0], later):
+            assert np.array_equal(first, then, equal_nan=True)
+
+
+def test_a_fresh_process_in_a_loop_moves_to_the_compiled_kernels():
+    """The default policy, in a fresh interpreter: 400×400, D = 8, L = 10 — the twin once, then compiled."""
+    code = """
+import sys
+from ilmshade import intensity_level_map
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.kernels import choice
+z = mountains_and_valleys(400, seed=2).z
+first = intensity_level_map(z, 8, 10)
+seen = [(choice.last_choice("rays"), "numba" in sys.modules)]
+for _ in range(2):
+    again = intensity_level_map(z, 8, 10)
+    assert (again == first).all()
+    seen.append((choice.last_choice("rays"), "numba" in sys.modules))
+print(seen)
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[('twin', False), ('compiled', True), ('compiled', True)]", run.stderr
 
 
 def test_a_bad_policy_is_refused():
-    with pytest.raises(ValueError, match="auto, compiled, twins"):
+    with pytest.raises(ValueError, match="auto, compiled, twins, reference"):
         choice.set_policy("fast")
-    with pytest.raises(ValueError, match="auto, compiled, twins"):
+    with pytest.raises(ValueError, match="auto, compiled, twins, reference"):
         with choice.using("numba"):
             pass
 

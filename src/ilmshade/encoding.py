@@ -11,11 +11,6 @@ import numpy as np
 #: The byte value that marks nodata in 8-bit outputs.
 BYTE_NODATA = 0
 
-#: Arrays of at least this many values are converted by the parallel numba
-#: kernel where it is loaded or the array is large (:mod:`ilmshade.kernels.choice`),
-#: others by numpy (the same rounding).
-LARGE = 1 << 16
-
 
 def intensity_to_byte(intensity) -> np.ndarray:
     """Map intensities in [0, 1] to bytes 1..255, NaN to 0 (nodata).
@@ -37,20 +32,11 @@ def intensity_to_byte(intensity) -> np.ndarray:
     values = np.asarray(intensity)
     if values.dtype not in (np.float32, np.float64):
         values = values.astype(np.float64)
-    from .kernels.choice import BYTE_VALUES, compiled_pays
+    from .kernels import choice
 
-    if values.size >= LARGE and compiled_pays(values.size, BYTE_VALUES, "bytes_numba"):
-        from .kernels.bytes_numba import intensity_bytes
-        from .kernels.jit import threads_for
-
-        flat = np.ascontiguousarray(values).reshape(-1)
-        out = np.empty(flat.shape, dtype=np.uint8)
-        with threads_for(flat.size * 4):
-            intensity_bytes(flat, out)
-        return out.reshape(values.shape)
-    from .kernels.twins import intensity_bytes as twin
-
-    return twin(values)
+    # The kernel registry picks the form: the compiled kernel for large arrays, its twin (the same
+    # rounding, bit for bit) where loading numba would cost more than the work.
+    return choice.run("bytes", values.size, values)
 
 
 def byte_to_intensity(byte) -> np.ndarray:

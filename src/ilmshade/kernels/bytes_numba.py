@@ -8,6 +8,7 @@ import numpy as np
 from numba import prange
 
 from . import jit
+from .jit import threads_for
 
 #: Cells per parallel chunk.
 CHUNK = 1 << 16
@@ -31,3 +32,16 @@ def intensity_bytes(values, out):
         dst = out[start:stop]
         for j in range(stop - start):
             dst[j] = encode(src[j])
+
+
+def to_bytes(values: np.ndarray) -> np.ndarray:
+    """:func:`intensity_bytes` of float32 or float64 ``values`` of any shape, as a new uint8 array.
+
+    The registry's compiled form of the bytes (:mod:`.choice`): what the twin,
+    :func:`ilmshade.kernels.twins.intensity_bytes`, takes and gives.
+    """
+    flat = np.ascontiguousarray(values).reshape(-1)
+    out = np.empty(flat.shape, dtype=np.uint8)
+    with threads_for(flat.size * 4):
+        intensity_bytes(flat, out)
+    return out.reshape(np.shape(values))

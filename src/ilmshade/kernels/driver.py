@@ -1,8 +1,8 @@
 """The ray kernels' driver: a plan of rays and validated heights in, the kernel's product out.
 
 Everything between a :class:`RayPlan` and the numba kernels of
-:mod:`ilmshade.kernels.ilm_numba` (their numpy twins where the work is small,
-:mod:`.choice`; or the numpy reference): which kernel runs
+:mod:`ilmshade.kernels.ilm_numba` (or their numpy twins, or the numpy
+reference: the registry's choice, :mod:`.choice`): which kernel runs
 (the paired one for opposite grid directions, or one direction at a time),
 in bands of how many rows, whether cells nothing can occlude are skipped, and
 how many threads. Plain arrays and numbers in and out; the plans are laid out
@@ -17,13 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import Mode
+from .choice import BACKENDS, check_backend, choose, form
 
 __all__ = ["RayPlan", "BACKENDS", "check_backend", "run_plan", "kernel_call", "kernel_work",
-           "grid_pairs", "unoccluded_bound", "runs_compiled"]
-
-#: Backends of the ray kernels: the parallel numba kernels (or, for small work, their numpy twins,
-#: the same numbers bit for bit: :mod:`.choice`), or the plain numpy reference.
-BACKENDS = ("numba", "numpy")
+           "grid_pairs", "unoccluded_bound", "form_for"]
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
 #: least this share of the cells qualifies. Measured on islands in a flat sea
@@ -88,13 +85,6 @@ class RayPlan:
         return grid_pairs(self)
 
 
-def check_backend(backend: str) -> str:
-    """``backend`` if it is one of :data:`BACKENDS`, else a ValueError naming them."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
-    return backend
-
-
 def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend: str = "numba",
              skip=False, progress=None) -> np.ndarray:
     """Validated heights and rays → the kernel's product.
@@ -103,16 +93,11 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend:
     by the height or the angle rule, the sky-view factor or positive openness.
     The numba kernel runs in blocks of rows when reporting progress.
     """
-    if backend == "numpy":
-        from .reference import rays_reference
-
-        return rays_reference(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
     rows = heights.shape[0]
-    if not runs_compiled(heights, plan, mode):
-        from .twins import rays
-
-        out = rays(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
-        if progress is not None:
+    kind = form_for(heights, plan, mode, backend)
+    if kind != "compiled":
+        out = form("rays", kind)(heights, plan.row_off, plan.col_off, plan.weights, dy, dx, Mode(mode))
+        if progress is not None and kind == "twin":
             progress(rows, rows)
         return out
     from .jit import threads_for
@@ -141,17 +126,15 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
     rows = heights.shape[0]
     out = np.empty(heights.shape, dtype=np.float32)
     for start, stop, plan in bands:
-        if backend == "numpy" or not runs_compiled(heights[start:stop], plan, mode):
-            from .reference import rays_reference
-            from .twins import rays
-
+        kind = form_for(heights[start:stop], plan, mode, backend)
+        if kind != "compiled":
             # Rows beyond the reach are never read: the band with its reach above and below.
             top, bottom = max(0, start - plan.reach), min(rows, stop + plan.reach)
-            part = (rays_reference if backend == "numpy" else rays)(
+            part = form("rays", kind)(
                 np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off, plan.weights,
                 dy[top:bottom], dx[top:bottom], Mode(mode))
             out[start:stop] = part[start - top:stop - top]
-            if progress is not None and backend != "numpy":
+            if progress is not None and kind == "twin":
                 progress(stop, rows)
             continue
         from .jit import threads_for
@@ -173,12 +156,14 @@ def kernel_work(heights: np.ndarray, plan: RayPlan) -> int:
     return heights.size * plan.directions * plan.samples
 
 
-def runs_compiled(heights: np.ndarray, plan: RayPlan, mode: Mode) -> bool:
-    """Whether the compiled kernel computes this, or its numpy twin (the same numbers; :mod:`.choice`)."""
-    from .choice import RAY_STEPS, compiled_pays
+def form_for(heights: np.ndarray, plan: RayPlan, mode: Mode, backend: str = "numba") -> str:
+    """Which form of the ray kernels computes this: ``"compiled"``, ``"twin"`` or ``"reference"`` (:mod:`.choice`).
+
+    The twin computes the ILM's modes only.
+    """
     from .twins import TWIN_MODES
 
-    return Mode(mode) not in TWIN_MODES or compiled_pays(kernel_work(heights, plan), RAY_STEPS, "ilm_numba")
+    return choose("rays", kernel_work(heights, plan), backend=backend, twin=Mode(mode) in TWIN_MODES)
 
 
 def kernel_call(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, skip=False, paired="auto"):

@@ -336,17 +336,22 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     >>> lambert_kernel(np.zeros((3, 3)), np.ones(3), np.ones(3), 315.0, 90.0, np.uint8, edges="nodata").tolist()
     [[0, 0, 0], [0, 255, 0], [0, 0, 0]]
     """
-    from .choice import LAMBERT_CELLS, compiled_pays
+    from . import choice
 
     as_bytes = np.dtype(dtype) == np.uint8
     z = np.ascontiguousarray(z)
     dy = np.ascontiguousarray(dy, dtype=np.float64)
     dx = np.ascontiguousarray(dx, dtype=np.float64)
     lx, ly, lz = light_vector(azimuth, altitude)
-    if mode == "single" and algorithm == "horn" and not compiled_pays(z.size, LAMBERT_CELLS, "horn_numba"):
-        from .twins import lambert
+    single = mode == "single" and algorithm == "horn"
+    kind = choice.choose("lambert", z.size, twin=single)
+    if kind == "reference":
+        value = lambert_reference(z, dy, dx, azimuth, altitude, mode=mode, algorithm=algorithm)
+        from .twins import intensity_bytes
 
-        out = lambert(z, dy, dx, lx, ly, lz, as_bytes)  # the same numbers, nothing to load
+        out = intensity_bytes(value) if as_bytes else value.astype(np.float32)
+    elif single:
+        out = choice.form("lambert", kind)(z, dy, dx, lx, ly, lz, as_bytes)  # twin: the same numbers
     else:
         out = _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm)
     if edges == "nodata":
@@ -355,18 +360,15 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
 
 
 def _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm):
-    """:func:`lambert_kernel` by the numba kernels."""
+    """:func:`lambert_kernel` of gdaldem's other light modes and gradients by the numba kernel."""
     from .jit import threads_for
 
     out = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
     kernels = _numba()
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
-        if mode == "single" and algorithm == "horn":
-            kernels.lambert_rows(z, dy, dx, lx, ly, lz, out, as_bytes)
-        else:
-            cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
-            kernels.shade_rows(z, dy, dx, MODE_CODES[mode], ALGORITHM_CODES[algorithm], lx, ly, lz,
-                               cos_alt, igor_reference_angle(azimuth), out, as_bytes)
+        cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
+        kernels.shade_rows(z, dy, dx, MODE_CODES[mode], ALGORITHM_CODES[algorithm], lx, ly, lz,
+                           cos_alt, igor_reference_angle(azimuth), out, as_bytes)
     return out
 
 

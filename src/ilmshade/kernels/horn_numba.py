@@ -117,6 +117,19 @@ def _lambert_row(z, r, inv8dx, inv8dy, lx, ly, lz, line, as_bytes):
             inner[j] = encode(v) if as_bytes else v
 
 
+def lambert(z, dy, dx, lx, ly, lz, as_bytes):
+    """:func:`lambert_rows` into a new array: the registry's compiled form of Lambert (:mod:`.choice`).
+
+    Takes and gives what :func:`ilmshade.kernels.twins.lambert` does.
+    """
+    from .jit import threads_for
+
+    out = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
+    with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
+        lambert_rows(z, dy, dx, lx, ly, lz, out, as_bytes)
+    return out
+
+
 @jit.parallel
 def lambert_rows(z, dy, dx, lx, ly, lz, out, as_bytes):
     """``out`` = max(0, N·L) of every cell of ``z``: float32 (NaN where z is NaN), or with
