@@ -12,7 +12,8 @@ def test_bench_quick_writes_report_and_plot(tmp_path):
     result = CliRunner().invoke(main, ["bench", "--quick", "--output", str(report), "--plot", str(plot)])
     assert result.exit_code == 0, result.output
     text = report.read_text()
-    for title in ("Table 1", "Table 2", "Peers — ILM", "ilmshade SVF", "Scaling", "Reduce the test points",
+    for title in ("Table 1", "Table 2", "Peers — ILM", "ilmshade SVF", "Scaling", "Ray kernels", "floor",
+                  "Reduce the test points",
                   "Machine:"):
         assert title in text and title in result.output
     # The paper's numbers stand beside ours, and every row has a measured speed-up.

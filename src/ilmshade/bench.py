@@ -294,6 +294,91 @@ def scaling(sides=(100, 200, 400, 1000, 2000, 4000), levels=(5, 10, 20, 40), L_s
     return table, by_n, by_L
 
 
+#: Arithmetic operations per ray step of each kernel's inner loop (every subtraction, product,
+#: quotient, square root, absolute value, comparison, mask and select; loads and stores not
+#: counted), for :func:`kernel_rates`' floor. The paired kernel does one step of two opposite
+#: directions in 19, so 9.5 a step; the sky-view factor's inner loop is a difference, a quotient
+#: and a maximum (its per-direction finish, 8 more per cell and direction, is left out).
+KERNEL_OPS = {"height (paired)": 9.5, "height": 13, "angle": 17, "sky-view factor": 4}
+
+
+def clock_ghz() -> float:
+    """The CPU's clock from /proc/cpuinfo (``cpu MHz``; a VM reports its nominal one), GHz."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("cpu MHz"):
+                    return float(line.split(":", 1)[1]) / 1000
+    except OSError:
+        pass
+    return float("nan")
+
+
+def kernel_rates(side: int = 1000, cases=((4, 10), (8, 10), (8, 40)), repeats: int = 5,
+                 small: int = 400) -> Table:
+    """G ray steps/s of each ray kernel per rule, D and L, on one thread and on every core, against a floor.
+
+    The floor is what the arithmetic alone allows: vector lanes (16 float32 with
+    AVX-512, 8 with AVX2) × cores × clock / :data:`KERNEL_OPS` of the rule, one
+    vector instruction per cycle per core. The kernel alone runs (its inputs laid
+    out once); one thread and all threads are interleaved, medians of
+    ``repeats``. The last rows time a small grid (``small``², D = 8, L = 10)
+    on the threads :func:`~ilmshade.kernels.jit.threads_for` gives it and on
+    all of them, in the same process.
+    """
+    import numba
+
+    from .ilm import ray_plan
+    from .kernels import Mode
+    from .kernels.driver import kernel_call
+    from .kernels.jit import threads_for
+
+    cores = numba.get_num_threads()
+    lanes = 16 if "AVX-512" in cpu_model() else 8
+    clock = clock_ghz()
+    rules = {"height (paired)": (Mode.HEIGHT, True), "height": (Mode.HEIGHT, False),
+             "angle": (Mode.ANGLE, False), "sky-view factor": (Mode.SKY_VIEW, False)}
+    table = Table(f"Ray kernels — G steps/s ({side}×{side} float32; floor: {lanes} lanes × {cores} cores × "
+                  f"{clock:.2f} GHz / ops per step)",
+                  ["rule", "D", "L", "ops/step", "1 thread", f"{cores} threads", "floor", "of floor"])
+
+    def rate(run, steps, threads):
+        saved = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            run()
+            return steps / median_time(run, repeats, warmup=0) / 1e9
+        finally:
+            numba.set_num_threads(saved)
+
+    z = _terrain(side)
+    ones = np.ones(side)
+    for name, (mode, paired) in rules.items():
+        for d, L in cases:
+            plan = ray_plan(d, L)
+            run, _ = kernel_call(z, plan, ones, ones, mode, paired=paired)
+            steps = z.size * d * L
+            one, every = rate(run, steps, 1), rate(run, steps, cores)
+            floor = lanes * cores * clock / KERNEL_OPS[name]
+            table.rows.append([name, d, L, KERNEL_OPS[name], f"{one:.2f}", f"{every:.2f}", f"{floor:.1f}",
+                               f"{max(one, every) / floor:.0%}"])
+    z = _terrain(small)
+    ones = np.ones(small)
+    steps = z.size * 8 * 10
+    for name in ("height (paired)", "angle"):
+        mode, paired = rules[name]
+        run, _ = kernel_call(z, ray_plan(8, 10), ones, ones, mode, paired=paired)
+        with threads_for(steps):
+            chosen = numba.get_num_threads()
+        table.rows.append([f"{name}, {small}×{small}", 8, 10, KERNEL_OPS[name],
+                           f"{rate(run, steps, chosen):.2f} ({chosen} chosen)", f"{rate(run, steps, cores):.2f}",
+                           "—", "—"])
+    table.note = ("The floor counts one vector instruction per cycle per core; a core that issues several "
+                  "a cycle runs above it. A shared machine's second core is often busy: then the one-thread "
+                  "column is the steadier.")
+    return table
+
+
 def scaling_plot(by_n, by_L, path, info: dict) -> Path:
     """The scaling table as a PNG: flat lines mean work grows linearly with n·D·L."""
     from matplotlib.figure import Figure
@@ -414,9 +499,10 @@ def run_all(quick: bool = False, *, plot=None, echo=print) -> str:
         steps = [lambda: table1((50, 100), repeats=3), lambda: table2((50, 100), repeats=3),
                  lambda: peers_rvt((100,), repeats=1),
                  lambda: scaling((50, 100), (5, 10), L_side=100, repeats=3, rounds=1),
+                 lambda: kernel_rates(200, ((8, 10),), repeats=3, small=100),
                  lambda: skipping(repeats=3, side=200)]
     else:
-        steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, skipping, memory, startup]
+        steps = [table1, table2, peers_rvt, peers_gdaldem, scaling, kernel_rates, skipping, memory, startup]
     from .kernels.choice import using
 
     curves: list | None = None

@@ -66,11 +66,14 @@ def parallel(fn):
 
 
 #: Parallel kernels run on one thread below this many inner-loop steps (about
-#: 50 µs of ILM work): waking the other threads (a few µs with OpenMP) costs more
-#: than it saves there, and on a busy machine a parallel region waits for a core
-#: to come free. Above it, two threads beat one even at 100×100 cells (D = 8,
-#: L = 10: 0.15 against 0.28 ms for the kernel).
-PARALLEL_MIN_WORK = 1 << 18
+#: 3 ms of ILM work on one core). A parallel region ends when its slowest thread
+#: does, and on a shared machine the second thread waits for a busy core to come
+#: free: on the 2-core VM of docs/benchmarks.md, with the other core busy, 400×400
+#: cells at D = 8, L = 10 (12.8 M steps) took 1.1 ms on one thread and 10.7 ms on
+#: two (the paired kernel; the angle rule's 2.4 against 9.5 ms), while at
+#: 1000×1000 (80 M steps) two threads still won (24 against 30 ms). On an idle
+#: machine two threads halve the time; below this size that is at most 1.5 ms.
+PARALLEL_MIN_WORK = 1 << 24
 
 
 class threads_for:
