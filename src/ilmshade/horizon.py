@@ -161,7 +161,8 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
         Every step along the ray (bilinear), or the Relief Visualization
         Toolbox's rounded 1/3-cell radii (see :func:`horizon_plan`).
     backend : {"numba", "numpy"}
-        The numba kernel or the plain numpy reference.
+        The numba kernel or the plain numpy reference (the kernel registry's
+        ``"reference"`` policy, :mod:`ilmshade.kernels.choice`).
     noise : {0, 1, 2, 3}
         RVT's ``svf_noise``: the rays start 0, 10, 20 or 40% of the radius
         out (at least one cell; :func:`first_radius`), so small bumps near a

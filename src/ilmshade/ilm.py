@@ -82,7 +82,10 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
         Every level, or sparse far levels (O(log L) samples per ray); ``"auto"``
         is every level for one L and sparse for several scales.
     backend : {"numba", "numpy"}
-        The parallel numba kernel (default) or the plain numpy reference.
+        The kernel registry's choice (default: the parallel numba kernel, or
+        its numpy twin where loading numba would cost more than the work —
+        the same numbers; :mod:`ilmshade.kernels.choice`) or the plain numpy
+        reference.
     skip : {"auto", True, False}
         Skip cells that nothing within reach can occlude — a cell not lower
         than any cell in the square of radius L around it has ILM = 1 (the
