@@ -86,6 +86,37 @@ def _segments(z0, W, pad, cols, bound, r0, nrows, starts, stops):
     return count
 
 
+#: ``atan(u) ≈ u·Σ_k c_k·u^(2k)`` on [0, 1]: a least-squares fit at Chebyshev nodes, within
+#: 4.1e-8 rad of the arctangent (2.3e-6°); :func:`_atan` reduces every argument to [0, 1].
+ATAN_COEFFICIENTS = (0.9999994368363008, -0.3333010664510747, 0.19948508569708437, -0.139157999956055,
+                     0.09656250266902573, -0.05606308700109941, 0.02194654562529627, -0.00407329054861251)
+
+
+@jit.serial
+def _atan(t):
+    """The arctangent of ``t`` within 5e-8 rad (float64), without branches: the openness kernels' one.
+
+    ``math.atan`` is a library call the compiler cannot vectorise, and it was
+    nine tenths of positive openness's time; this vectorises. ``|t| > 1``
+    takes ``π/2 − atan(1/|t|)``, then the sign; ±inf gives ±π/2.
+    """
+    a = abs(float(t))
+    big = a > 1.0
+    u = 1.0 / a if big else a
+    u2 = u * u
+    c = ATAN_COEFFICIENTS
+    p = c[7]
+    p = p * u2 + c[6]
+    p = p * u2 + c[5]
+    p = p * u2 + c[4]
+    p = p * u2 + c[3]
+    p = p * u2 + c[2]
+    p = p * u2 + c[1]
+    p = (p * u2 + c[0]) * u
+    r = math.pi / 2 - p if big else p
+    return -r if t < 0 else r
+
+
 @jit.serial
 def _bilinear(flat, at, W, tr, tc, n, line):
     """``line[j]`` = the heights at ``flat[at + j]`` moved ``tr`` rows and ``tc`` columns on.
@@ -300,16 +331,15 @@ def _ray_rows_for(mode: int):
                             acc[j] += one - rise / np.sqrt(one + rise * rise)
                     elif mode == 3:
                         for j in range(tops.shape[0]):
-                            if tops[j] > -np.inf:
-                                acc[j] += math.atan(tops[j])
+                            # No sample (−inf): nothing added; selects only, so the loop vectorises.
+                            acc[j] += ftype(_atan(tops[j])) if tops[j] > -np.inf else zero
                     elif mode == 4:
                         angles = later[slot:slot + (r1 - r0) * W]
                         for j in range(tops.shape[0]):
                             rise = tops[j] if tops[j] > zero else zero
                             acc[j] += one - rise / np.sqrt(one + rise * rise)
                         for j in range(tops.shape[0]):
-                            if tops[j] > -np.inf:
-                                angles[j] += math.atan(tops[j])
+                            angles[j] += ftype(_atan(tops[j])) if tops[j] > -np.inf else zero
                 r0 = r1
             for r in range(b0, b1):
                 heights = z[r]
