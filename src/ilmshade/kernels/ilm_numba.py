@@ -86,15 +86,16 @@ def _segments(z0, W, pad, cols, bound, r0, nrows, starts, stops):
     return count
 
 
-#: ``atan(u) ≈ u·Σ_k c_k·u^(2k)`` on [0, 1]: a least-squares fit at Chebyshev nodes, within
-#: 4.1e-8 rad of the arctangent (2.3e-6°); :func:`_atan` reduces every argument to [0, 1].
-ATAN_COEFFICIENTS = (0.9999994368363008, -0.3333010664510747, 0.19948508569708437, -0.139157999956055,
-                     0.09656250266902573, -0.05606308700109941, 0.02194654562529627, -0.00407329054861251)
+#: ``atan(u) ≈ u·Σ_k c_k·u^(2k)`` on [0, 1]: a least-squares fit at Chebyshev nodes with
+#: Σ c_k = π/4 (so a 45° horizon is π/4 exactly, as ``math.atan(1)``), within 4.3e-8 rad of
+#: the arctangent (2.4e-6°); :func:`_atan` reduces every argument to [0, 1].
+ATAN_COEFFICIENTS = (0.9999994123916602, -0.33329990339033405, 0.19947023371300526, -0.13907714342117983,
+                     0.096341055317198, -0.05574278659150064, 0.021713062322070396, -0.004005766943471087)
 
 
 @jit.serial
 def _atan(t):
-    """The arctangent of ``t`` within 5e-8 rad (float64), without branches: the openness kernels' one.
+    """The arctangent of ``t`` within 4.3e-8 rad (float64), without branches: the openness kernels' one.
 
     ``math.atan`` is a library call the compiler cannot vectorise, and it was
     nine tenths of positive openness's time; this vectorises. ``|t| > 1``
