@@ -23,7 +23,7 @@ LAYERS = [
     ("values", ["ilmshade.errors", "ilmshade.validation", "ilmshade.arrays", "ilmshade.progress"]),
     ("kernels", ["ilmshade.kernels"]),
     ("terrain and parameters", ["ilmshade.terrain", "ilmshade.encoding", "ilmshade.rays", "ilmshade.params",
-                                "ilmshade.contrast", "ilmshade.looks",
+                                "ilmshade.contrast", "ilmshade.light", "ilmshade.readopts", "ilmshade.looks",
                                 "ilmshade.color", "ilmshade.datasets"]),
     ("in-memory core", ["ilmshade.ilm", "ilmshade.lighting", "ilmshade.horizon"]),
     ("files", ["ilmshade.io"]),

@@ -14,6 +14,7 @@ from ilmshade.cli import main
 from ilmshade.color import bathymetric_ramp, check_color_range, land_ramp, resolve_color
 from ilmshade.datasets import mountains_and_valleys, topobathy_dem
 from ilmshade.encoding import intensity_to_byte
+from ilmshade.light import Light
 from ilmshade.lighting import _combine_lit, scaled_level
 from ilmshade.looks import LOOKS, contrast_from_tags, get_look, look_arguments, provenance
 from test_render_cli import assert_failed_cleanly
@@ -223,7 +224,7 @@ def test_contrast_from_matches_neighbouring_tiles_at_the_seam(tmp_path):
 
 
 def test_provenance_of_the_paper_look_has_no_stretch():
-    tags = provenance(LOOKS["paper"], contrast_ranges=None, azimuth=315, altitude=45)
+    tags = provenance(LOOKS["paper"], contrast_ranges=None, light=Light(azimuth=315, altitude=45))
     assert tags["ILMSHADE_CONTRAST"] == "none" and contrast_from_tags(tags, "p.tif", None) == "none"
 
 

@@ -245,12 +245,13 @@ def test_dataarray_not_north_up_is_lit_as_the_ground_lies(tmp_path, flip):
 @pytest.mark.parametrize("mode", ["single", "multidirectional", "combined", "igor"])
 @pytest.mark.parametrize("algorithm", ["horn", "zevenbergen-thorne"])
 def test_light_modes_need_a_halo_of_one_and_tile_to_the_whole(mode, algorithm):
+    from ilmshade.light import Light
     from ilmshade.lighting import lambert_bytes
     from ilmshade.tiled.product import WindowProduct
 
     light = dict(mode=mode, algorithm=algorithm, edges="nodata")
-    assert WindowProduct("lambert", **light).validate().halo_for((50, 60)) == 1
-    assert WindowProduct("lambert_bytes", **light).halo == 1
+    assert WindowProduct("lambert", light=Light(**light)).validate().halo_for((50, 60)) == 1
+    assert WindowProduct("lambert_bytes", light=Light(**light)).halo == 1
     z = np.random.default_rng(5).normal(size=(29, 31)).cumsum(0) * 4
     z[9:12, 14:17] = np.nan
     got = lambert(da.from_array(z, chunks=(6, 7)), cellsize=10.0, **light).compute()
@@ -266,8 +267,11 @@ def ilmshade_lambert_bytes(*args, **kwargs):
 
 
 def test_window_product_checks_the_light_mode():
+    from ilmshade.light import Light
     from ilmshade.tiled.product import WindowProduct
 
     for field, value in [("mode", "sideways"), ("algorithm", "sobel"), ("edges", "wrap")]:
         with pytest.raises(ValueError, match=f"{field} must be one of"):
-            WindowProduct("lambert", **{field: value}).validate()
+            Light(**{field: value})  # the light is checked as it is made, before any product holds it
+    with pytest.raises(TypeError, match="light must be a Light"):
+        WindowProduct("lambert", light={"mode": "single"}).validate()

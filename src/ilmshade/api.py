@@ -32,6 +32,7 @@ import numpy as np  # noqa: F401  (the namespace of the examples the functions c
 from . import horizon, ilm, lighting
 from .arrays import is_lazy
 from .color import resolve_color
+from .light import Light
 from .looks import look_arguments
 from .params import ILM_PARAMETERS, IlmParams, resolve_params
 from .tiled import lazy
@@ -89,17 +90,21 @@ def _dispatching(in_memory: Callable, lazy_form: Callable) -> PublicFunction:
     return cast(PublicFunction, public)
 
 
-#: The WindowProduct fields a public function's arguments fill by name (azimuth, strength,
-#: contrast, z_factor, backend, ...): a parameter added to both is passed on with no code here.
-#: ``ilm`` is not one: a function's ``ilm=`` is a precomputed ILM, the product's its parameters.
+#: The WindowProduct fields a public function's arguments fill by name (strength, contrast,
+#: backend, ...): a parameter added to both is passed on with no code here. ``ilm`` is not one:
+#: a function's ``ilm=`` is a precomputed ILM, the product's its parameters.
 _PRODUCT_FIELDS = frozenset(f.name for f in dataclasses.fields(WindowProduct)) - {"kind", "ilm", "ramp",
-                                                                                  "horizon"}
+                                                                                  "horizon", "light"}
+
+#: The :class:`~ilmshade.light.Light` fields a public function's arguments fill by name.
+_LIGHT_FIELDS = frozenset(f.name for f in dataclasses.fields(Light))
 
 
 def _product(kind: str, arguments: dict, **fields) -> WindowProduct:
-    """The WindowProduct of ``kind`` with every argument that names one of its fields."""
+    """The WindowProduct of ``kind`` with every argument that names one of its fields, or of its light."""
     given = {name: value for name, value in arguments.items() if name in _PRODUCT_FIELDS}
-    return WindowProduct(kind, **given, **fields)
+    light = Light(**{name: value for name, value in arguments.items() if name in _LIGHT_FIELDS})
+    return WindowProduct(kind, light=light, **given, **fields)
 
 
 def _ilm_params(arguments: dict) -> IlmParams:

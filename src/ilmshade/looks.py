@@ -26,7 +26,7 @@ given when it differs from the function's default (as :func:`resolve_params`
 decides for the ILM's parameters), so ``shade(hm, look="map", strength=0.5)``
 is the map look at half strength.
 
-Only the standard library is imported here (the command line's ``--help`` stays fast).
+Only the standard library, :mod:`ilmshade.params` and :mod:`ilmshade.light` are imported here.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from .light import DEFAULT_LIGHT, Light
 from .params import IlmParams
 
 __all__ = ["Look", "LOOKS", "LOOK_NAMES", "DEFAULT_LOOK", "get_look", "look_arguments", "LOOK_FIELDS", "provenance",
@@ -164,17 +165,17 @@ def _same(value: Any, default: Any) -> bool:
 TAG_PREFIX = "ILMSHADE_"
 
 
-def provenance(look: Look, *, contrast_ranges, azimuth: float, altitude: float, mode: str = "single",
-               algorithm: str = "horn", z_factor: float = 1.0) -> dict[str, str]:
+def provenance(look: Look, *, contrast_ranges, light: Light = DEFAULT_LIGHT) -> dict[str, str]:
     """The parameters of a shaded output as GDAL metadata items (``ILMSHADE_*``), all text.
 
     ``contrast_ranges``: the stretch as resolved (``(low, high)``, one per
     scale with scale weights, or None for no stretch), the numbers
-    ``--contrast-from`` reads back to shade a neighbouring tile the same way.
+    ``--contrast-from`` reads back to shade a neighbouring tile the same way;
+    ``light``: the :class:`~ilmshade.light.Light` it was shaded with.
 
     Examples
     --------
-    >>> tags = provenance(LOOKS["paper"], contrast_ranges=None, azimuth=315, altitude=45)
+    >>> tags = provenance(LOOKS["paper"], contrast_ranges=None, light=Light(azimuth=315, altitude=45))
     >>> tags["ILMSHADE_LOOK"], tags["ILMSHADE_LEVELS"], tags["ILMSHADE_CONTRAST"]
     ('paper', '5', 'none')
     """
@@ -192,8 +193,8 @@ def provenance(look: Look, *, contrast_ranges, azimuth: float, altitude: float, 
             "CONTRAST": contrast, "STRENGTH": f"{look.strength:g}",
             "SCALE_WEIGHTS": "none" if look.scale_weights is None else ",".join(f"{w:g}" for w in look.scale_weights),
             "AMBIENT": f"{look.ambient:g}", "LIT_DARKENING": f"{look.lit_darkening:g}",
-            "AZIMUTH": f"{azimuth:g}", "ALTITUDE": f"{altitude:g}", "LIGHT_MODE": mode, "ALGORITHM": algorithm,
-            "Z_FACTOR": f"{z_factor:g}"}
+            "AZIMUTH": f"{light.azimuth:g}", "ALTITUDE": f"{light.altitude:g}", "LIGHT_MODE": light.mode,
+            "ALGORITHM": light.algorithm, "Z_FACTOR": f"{light.z_factor:g}"}
     return {TAG_PREFIX + key: value for key, value in tags.items()}
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .options import FINITE, input_argument, quiet_option, terrain_options
+from .options import FINITE, input_argument, quiet_option, read_options
 from .pipeline import prepare_output, progress_bar, read_input, reports_errors, say
 
 #: What every run writes into OUTDIR besides one PNG per panel.
@@ -72,12 +72,12 @@ def prepare_outdir(input_path: Path, outdir: Path, outputs, overwrite: bool) -> 
 @click.option("--reach", type=int, default=None, metavar="CELLS",
               help="The score compares each cell's height with the mean height within this many "
                    "cells.  [default: L]")
-@terrain_options
+@read_options
 @click.option("--overwrite", is_flag=True, help="Replace files left in OUTDIR by an earlier run.")
 @quiet_option
 @reports_errors
-def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scales, reach, band,
-            z_factor, scale, cellsize, height_range, overwrite, quiet):
+def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scales, reach, read,
+            z_factor, overwrite, quiet):
     """Shade IN with every depth cue and score how well dark means deep, into OUTDIR.
 
     Seven panels, each Lambert times one depth cue: Lambert alone, the
@@ -115,7 +115,7 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
     outputs = planned_outputs(outdir, [cue.key for cue in cues])
     prepare_outdir(input, outdir, outputs, overwrite)
 
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    hm = read_input(input, read)
     with progress_bar("cues", quiet) as progress:
         results = cues_module.compare_cues(hm, azimuth=azimuth, altitude=altitude,
                                            z_factor=z_factor, directions=directions, levels=levels,

@@ -21,8 +21,8 @@ from .render import (
     look_ilm,
     read_drape_colors,
     resolve_exaggeration,
-    shading_options,
-    terrain_options,
+    scene_light_options,
+    scene_terrain_options,
 )
 
 #: OUT's extensions (as :data:`ilmshade.export.gltf.FORMATS`; here so ``--help`` needs no numpy).
@@ -42,7 +42,7 @@ def _size_text(n: int) -> str:
 @click.command("export")
 @input_argument
 @output_argument
-@shading_options
+@scene_light_options
 @click.option("--texture", is_flag=True,
               help="Bake the shading as a PNG texture (one texel a grid point) instead of vertex colours: "
                    "full detail on a decimated mesh.")
@@ -66,14 +66,14 @@ def _size_text(n: int) -> str:
 @drape_option
 @ilm_options
 @look_option_for("depth")
-@terrain_options
+@scene_terrain_options
 @click.option("--overwrite", is_flag=True,
               help="Replace OUT (and a .gltf's NAME.bin, OUT.png's maps) if it exists.")
 @quiet_option
 @reports_errors
 def export(input, output, light_azimuth, light_altitude, color, texture, max_size,
-           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, look, band, z_factor,
-           scale, cellsize, height_range, overwrite, quiet):
+           tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, look, read,
+           z_factor, overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
 
     The renderer's mesh (the same cell sizes, z-factor and nodata holes as
@@ -129,7 +129,7 @@ def export(input, output, light_azimuth, light_altitude, color, texture, max_siz
     ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    hm = read_input(input, read)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     colors = read_drape_colors(drape, hm)
     check_magnitudes(hm.z, z_factor)

@@ -18,10 +18,11 @@ from .options import (
     output_argument,
     output_options,
     quiet_option,
+    read_options,
     streaming_options,
-    terrain_options,
 )
-from .pipeline import check_files_apart, open_input, prepare_output, reports_errors, say, steps, stream
+from .pipeline import check_files_apart, prepare_output, reports_errors
+from .runner import Output, StreamOptions, WriteOptions, run_raster
 
 #: What each command writes: (name on the result line, progress label).
 _NAMES = {"svf": ("sky-view factor", "SVF tiles"), "openness": ("positive openness", "openness tiles")}
@@ -59,12 +60,10 @@ def _horizon_options(other: str):
 
 
 def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, directions, radius, noise,
-         sampling, band, z_factor, scale, cellsize, height_range, overwrite, creation_options, chunks,
-         cog, scheduler, quiet) -> None:
+         sampling, read, z_factor, overwrite, creation_options, chunks, cog, scheduler, quiet) -> None:
     """Write ``kind`` (``"svf"`` or ``"openness"``) of IN to OUT, and the other product to ``other_output``."""
     from ..errors import OutputError
     from ..horizon import first_radius, horizon_plan
-    from ..io.atomic import output_group
 
     other = "openness" if kind == "svf" else "svf"
     outputs = {kind: output}
@@ -96,50 +95,33 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
         {"svf": sky_view_factor, "openness": positive_openness,
          "both": sky_view_and_openness}[mode](cells, directions, radius, **options)
 
-    plan, hm = open_input(input, output, warm_up=warm_up, chunks=chunks, scheduler=scheduler, cog=cog,
-                          band=band, height_range=height_range, cellsize=cellsize, scale=scale,
-                          quiet=quiet)
-    if plan is not None:
-        for path in outputs.values():
-            if path.suffix.lower() not in (".tif", ".tiff"):
-                raise OutputError(f"{input} is streamed tile by tile, and only GeoTIFF output can be: "
-                                  f"{path} must end in .tif or .tiff")
-        lines = []
-        with output_group():  # streamed: one pass per output, both published or neither
-            for what, path in outputs.items():
-                (rows, cols), summary = stream(
-                    plan, path, what, label=_NAMES[what][1], output_type="float32",
-                    creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-                    quiet=quiet, horizon=(directions, radius, sampling, noise), z_factor=z_factor)
-                lines.append(f"wrote {path}: {_NAMES[what][0]} of {rows}×{cols} cells, {rays}, "
-                             f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
-        for line in lines:
-            say(quiet, line)
-        return
+    from ..light import Light
+    from ..tiled.product import WindowProduct
+
+    light = Light(z_factor=z_factor)
+
+    def line_of(what, path):
+        def line(result):
+            low, high = result.value_range()
+            rows, cols = result.shape
+            return (f"wrote {path}: {_NAMES[what][0]} of {rows}×{cols} cells, {rays}, range {low:.3f}..{high:.3f}"
+                    + (f" ({result.how})" if result.how else ""))
+
+        return line
+
+    run_raster(input, [Output(path, WindowProduct(what, light=light, horizon=(directions, radius, sampling, noise)),
+                              line_of(what, path), label=_NAMES[what][1],
+                              write=WriteOptions(_output_type(path), overwrite, creation_options, world_file=False),
+                              encode=_degrees_in_bytes if what == "openness" and _output_type(path) == "byte" else None)
+                       for what, path in outputs.items()],
+               read=read, quiet=quiet, streaming=StreamOptions(chunks, cog, scheduler), warm_up=warm_up)
+
+
+def _degrees_in_bytes(values):
+    """Openness in an 8-bit PNG: 0° black, 180° white."""
     import numpy as np
 
-    from ..horizon import positive_openness, sky_view_and_openness, sky_view_factor
-    from ..io import write_raster
-
-    with steps("horizons"):
-        if mode == "both":
-            svf, opn = sky_view_and_openness(hm, directions, radius, z_factor=z_factor, **options)
-            results = {"svf": svf, "openness": opn}
-        else:
-            function = sky_view_factor if kind == "svf" else positive_openness
-            results = {kind: function(hm, directions, radius, z_factor=z_factor, **options)}
-    with output_group():  # both outputs verified before either is renamed; on failure neither is
-        for what, path in outputs.items():
-            values = results[what]
-            written = values
-            if what == "openness" and path.suffix.lower() == ".png":
-                written = values / np.float32(180.0)  # 8-bit PNG: 0° black, 180° white
-            write_raster(path, written, like=hm, kind="intensity", output_type=_output_type(path),
-                         overwrite=overwrite, creation_options=creation_options, world_file=False)
-    for what, path in outputs.items():
-        values = results[what]
-        say(quiet, f"wrote {path}: {_NAMES[what][0]} of {hm.shape[0]}×{hm.shape[1]} cells, {rays}, "
-                   f"range {np.nanmin(values):.3f}..{np.nanmax(values):.3f}")
+    return values / np.float32(180.0)
 
 
 def _output_type(path: Path) -> str:
@@ -150,13 +132,13 @@ def _output_type(path: Path) -> str:
 @input_argument
 @output_argument
 @_horizon_options("openness")
-@terrain_options
+@read_options
 @output_options
 @streaming_options
 @quiet_option
 @reports_errors
-def svf(input, output, directions, radius, noise, sampling, other_output, band, z_factor, scale, cellsize,
-        height_range, overwrite, creation_options, chunks, cog, scheduler, quiet):
+def svf(input, output, directions, radius, noise, sampling, other_output, read, z_factor, overwrite,
+        creation_options, chunks, cog, scheduler, quiet):
     """Compute the sky-view factor of IN and write it to OUT.
 
     The share of the sky each cell sees, 1 − mean over the directions of
@@ -176,8 +158,7 @@ def svf(input, output, directions, radius, noise, sampling, other_output, band, 
       ilmshade svf big_dem.tif big_svf.tif --chunks 2048 --cog
     """
     _run("svf", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, band=band, z_factor=z_factor, scale=scale, cellsize=cellsize,
-         height_range=height_range, overwrite=overwrite, creation_options=creation_options,
+         sampling=sampling, read=read, z_factor=z_factor, overwrite=overwrite, creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)
 
 
@@ -185,13 +166,13 @@ def svf(input, output, directions, radius, noise, sampling, other_output, band, 
 @input_argument
 @output_argument
 @_horizon_options("svf")
-@terrain_options
+@read_options
 @output_options
 @streaming_options
 @quiet_option
 @reports_errors
-def openness(input, output, directions, radius, noise, sampling, other_output, band, z_factor, scale,
-             cellsize, height_range, overwrite, creation_options, chunks, cog, scheduler, quiet):
+def openness(input, output, directions, radius, noise, sampling, other_output, read, z_factor, overwrite,
+        creation_options, chunks, cog, scheduler, quiet):
     """Compute the positive openness of IN, in degrees, and write it to OUT.
 
     90° − the mean over the directions of the horizon angle γ within the
@@ -209,6 +190,5 @@ def openness(input, output, directions, radius, noise, sampling, other_output, b
       ilmshade openness dem.tif opns.tif --svf svf.tif
     """
     _run("openness", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, band=band, z_factor=z_factor, scale=scale, cellsize=cellsize,
-         height_range=height_range, overwrite=overwrite, creation_options=creation_options,
+         sampling=sampling, read=read, z_factor=z_factor, overwrite=overwrite, creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)

@@ -13,20 +13,11 @@ from .options import (
     output_options,
     output_type_option,
     quiet_option,
+    read_options,
     streaming_options,
-    terrain_options,
 )
-from .pipeline import (
-    check_ilm_parameters,
-    describe_ilm,
-    open_input,
-    prepare_output,
-    progress_bar,
-    reports_errors,
-    say,
-    steps,
-    stream,
-)
+from .pipeline import check_ilm_parameters, describe_ilm, prepare_output, reports_errors
+from .runner import Output, StreamOptions, WriteOptions, run_raster
 
 
 @click.command("ilm")
@@ -34,15 +25,15 @@ from .pipeline import (
 @output_argument
 @ilm_options
 @contrast_option("none")
-@terrain_options
+@read_options
 @output_type_option("float32")
 @output_options
 @format_options
 @streaming_options
 @quiet_option
 @reports_errors
-def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, height_range,
-        output_type, overwrite, creation_options, driver, overviews, chunks, cog, scheduler, quiet):
+def ilm(input, output, ilm_params, contrast, read, z_factor, output_type, overwrite, creation_options, driver,
+        overviews, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
     The ILM is 1 where nothing within reach is higher and darker the more
@@ -62,11 +53,10 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
       ilmshade ilm dem.tif dem_ilm.tif -D 32 -L 5,20,80   # multi-scale, no star artefacts
       ilmshade ilm big_dem.tif big_ilm.tif --chunks 2048 --cog
     """
-    import numpy as np
-
-    from ..contrast import resolve_contrast, stretch
     from ..ilm import intensity_level_map
-    from ..io import holds_float32, write_raster
+    from ..io import holds_float32
+    from ..light import Light
+    from ..tiled.product import WindowProduct
 
     what = "ILM" if contrast == "none" else "stretched ILM"
     encoding = ""
@@ -83,34 +73,20 @@ def ilm(input, output, ilm_params, contrast, band, z_factor, scale, cellsize, he
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type, driver=driver)
     check_ilm_parameters(ilm_params)
-    plan, hm = open_input(
-        input, output, warm_up=lambda cells: intensity_level_map(cells, params=ilm_params),
-        chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
-        cellsize=cellsize, scale=scale, quiet=quiet)
-    if plan is not None:
-        (rows, cols), summary = stream(
-            plan, output, "ilm", label="ILM tiles", output_type=output_type,
-            creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, ilm_params=ilm_params, driver=driver, overviews=overviews, z_factor=z_factor,
-            contrast=contrast)
-        source = plan[0]
-        say(quiet, f"wrote {output}: {what} of {rows}×{cols} cells, "
-                   f"{describe_ilm(ilm_params, source.dy, source.dx)}{_stretch(summary.product.contrast, contrast)}, "
-                   f"range {summary.low:.3f}..{summary.high:.3f} ({summary.how})")
-        return
-    with progress_bar("ilm", quiet) as progress:
-        result = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-    with steps("histogram", contrast == "auto"):  # the percentiles of the ILM's darkening
-        stretched = resolve_contrast(contrast, result)
-    if stretched is not None:
-        result = 1.0 - stretch(result, *stretched)
-    write_raster(output, result, like=hm, kind="intensity", output_type=output_type,
-                 overwrite=overwrite, creation_options=creation_options, driver=driver,
-                 overviews=overviews, world_file=True)
-    shown = _stretch(stretched, contrast)
-    say(quiet, f"wrote {output}{encoding}: {what} of {hm.shape[0]}×{hm.shape[1]} cells, "
-               f"{describe_ilm(ilm_params, hm.dy, hm.dx)}{shown}, "
-               f"range {np.nanmin(result):.3f}..{np.nanmax(result):.3f}")
+    product = WindowProduct("ilm", ilm_params, light=Light(z_factor=z_factor), contrast=contrast)
+
+    def line(result):
+        low, high = result.value_range()
+        rows, cols = result.shape
+        return (f"wrote {output}{'' if result.how else encoding}: {what} of {rows}×{cols} cells, "
+                f"{describe_ilm(ilm_params, result.dy, result.dx)}"
+                f"{_stretch(result.product.contrast_ranges, contrast)}, range {low:.3f}..{high:.3f}"
+                + (f" ({result.how})" if result.how else ""))
+
+    write = WriteOptions(output_type, overwrite, creation_options, driver, overviews)
+    run_raster(input, [Output(output, product, line, label="ILM tiles", write=write)], read=read, quiet=quiet,
+               streaming=StreamOptions(chunks, cog, scheduler),
+               warm_up=lambda cells: intensity_level_map(cells, params=ilm_params))
 
 
 def _stretch(stretched, asked) -> str:

@@ -151,15 +151,36 @@ quiet_option = _compose(click.option("-q", "--quiet", is_flag=True, help="Print 
                         progress_option)
 
 
-def terrain_options_for(z_default: float | None = 1.0,
-                        z_help: str = "Vertical exaggeration: heights are multiplied by it first."):
-    """The terrain options, with ``-z``'s default (None: the command chooses one)."""
+def read_options_for(z_default: float | None = 1.0,
+                     z_help: str = "Vertical exaggeration: heights are multiplied by it first.", *,
+                     collected: bool = True):
+    """The terrain options, with ``-z``'s default (None: the command chooses one).
+
+    The reading options (``-b``, ``-s``, ``--cellsize``, ``--height-range``)
+    reach the command as one :class:`~ilmshade.readopts.ReadOptions`,
+    ``read``; ``-z`` as ``z_factor`` (or inside the command's ``light``:
+    :func:`light_options`). ``collected`` False: each as its own keyword.
+    """
+
+    def collect_for(fn):
+        @functools.wraps(fn)
+        def collect(*args, **kwargs):
+            from ..readopts import ReadOptions
+
+            cellsize, height_range = kwargs.pop("cellsize"), kwargs.pop("height_range")
+            kwargs["read"] = ReadOptions(band=kwargs.pop("band"), scale=kwargs.pop("scale"),
+                                         cellsize=tuple(cellsize) if cellsize else None,
+                                         height_range=tuple(height_range) if height_range else None)
+            return fn(*args, **kwargs)
+
+        return collect
+
     return _compose(
         click.option("-b", "--band", type=click.IntRange(min=1), default=None,
                      help="Band holding the heights (1-based); needed for multi-band rasters."),
         click.option("-z", "--zfactor", "z_factor", type=FINITE, default=z_default,
                      show_default=z_default is not None, help=z_help),
-        *_TERRAIN_REST)
+        *_TERRAIN_REST, *([collect_for] if collected else []))
 
 
 _TERRAIN_REST = (
@@ -172,14 +193,20 @@ _TERRAIN_REST = (
                  help="Heights of gray 0 and gray max for PNG heightmaps (default 0..gray max)."),
 )
 
-terrain_options = terrain_options_for(1.0)
+#: The raster commands' terrain options, ``read`` and ``z_factor``.
+read_options = read_options_for(1.0)
 
-light_options = _compose(
+#: The same options, each its own keyword (``band``, ``z_factor``, ``scale``, ``cellsize``,
+#: ``height_range``): for ``info``, which reports them one by one.
+terrain_options = read_options_for(1.0, collected=False)
+
+_light_angle_options = (
     click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north (up the raster)."),
     click.option("-alt", "--altitude", type=FINITE, default=45.0, show_default=True,
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
 )
+
 
 def _check_algorithm(ctx, param, value):
     """gdaldem's -alg, in any case, as :func:`ilmshade.lighting.lambert`'s ``algorithm``."""
@@ -194,7 +221,8 @@ def _check_algorithm(ctx, param, value):
 _MODES = (("multidirectional", "-multidirectional", "azimuth"), ("combined", "-combined", None),
           ("igor", "-igor", "altitude"))
 
-_shading_option_list = _compose(
+_light_option_list = _compose(
+    *_light_angle_options,
     click.option("-multidirectional", "--multidirectional", "multidirectional", is_flag=True,
                  help="Four lights, from 225°, 270°, 315° and 360°, weighted by the slope's aspect "
                       "(gdaldem's -multidirectional; -az does not apply)."),
@@ -215,16 +243,20 @@ _shading_option_list = _compose(
 )
 
 
-def shading_options(fn):
-    """Lambert's light mode, gradient and edges, handed to the command as one dict, ``shading``.
+def light_options(fn):
+    """The light: angles, gdaldem's light mode, gradient and edges, and ``-z``, as one
+    :class:`~ilmshade.light.Light`, ``light``.
 
-    ``{"mode", "algorithm", "edges"}`` as :func:`ilmshade.lighting.lambert` takes
-    them. The modes exclude each other, as in gdaldem, and so do
-    ``-multidirectional`` with ``-az`` and ``-igor`` with ``-alt``.
+    Must sit above :func:`terrain_options` (whose ``-z`` it takes). The modes
+    exclude each other, as in gdaldem, and so do ``-multidirectional`` with
+    ``-az`` and ``-igor`` with ``-alt``; a value the light refuses (``-alt
+    120``) is a usage error naming the option, before any work.
     """
 
     @functools.wraps(fn)
     def collect(*args, **kwargs):
+        from ..light import Light
+
         ctx = click.get_current_context()
         given = [(mode, flag, unused) for mode, flag, unused in _MODES if kwargs.pop(mode)]
         if len(given) > 1:
@@ -239,10 +271,16 @@ def shading_options(fn):
         edges = kwargs.pop("edges")
         if compute_edges and edges != "compute":
             raise click.UsageError(f"-compute_edges and --edges {edges} exclude each other", ctx=ctx)
-        kwargs["shading"] = {"mode": mode, "algorithm": kwargs.pop("algorithm"), "edges": edges}
+        values = dict(azimuth=kwargs.pop("azimuth"), altitude=kwargs.pop("altitude"),
+                      z_factor=kwargs.pop("z_factor"))
+        try:
+            kwargs["light"] = Light(**values, mode=mode, algorithm=kwargs.pop("algorithm"), edges=edges)
+        except ValueError as err:
+            hint = {"azimuth": "-az/--azimuth", "altitude": "-alt/--altitude", "z_factor": "-z/--zfactor"}
+            raise click.BadParameter(str(err), ctx=ctx, param_hint=hint.get(str(err).split(" ", 1)[0])) from None
         return fn(*args, **kwargs)
 
-    return _shading_option_list(collect)
+    return _light_option_list(collect)
 
 
 _ilm_option_list = _compose(

@@ -24,8 +24,8 @@ from .render import (
     look_text,
     read_drape_colors,
     resolve_exaggeration,
-    shading_options,
-    terrain_options,
+    scene_light_options,
+    scene_terrain_options,
     view_caption,
 )
 
@@ -115,11 +115,11 @@ def _mp4_writer(path, fps: float):
 @click.option("--fps", type=FiniteFloat(1.0, 60.0), default=30.0, show_default=True,
               help="Frames per second of the animation.")
 @camera_options
-@shading_options
+@scene_light_options
 @click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
 @ilm_options
 @look_option_for("depth")
-@terrain_options
+@scene_terrain_options
 @animation_picture_options
 @look_options
 @drape_option
@@ -127,8 +127,8 @@ def _mp4_writer(path, fps: float):
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
-          color, no_ilm, look, band, z_factor, scale, cellsize,
-          height_range, size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
+          color, no_ilm, look, read, z_factor,
+          size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
     The light stays fixed to the terrain while the camera turns clockwise
@@ -161,7 +161,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     check_ilm_parameters(look.ilm)
     shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)

@@ -326,13 +326,13 @@ def say(quiet: bool, message: str) -> None:
                       "the output is complete", UserWarning, stacklevel=2)
 
 
-def read_input(path: Path, *, band, height_range, cellsize, scale):
-    """Read IN whole with the terrain options (:func:`ilmshade.io.read_heightmap`), as phase ``reading``."""
+def read_input(path: Path, read=None):
+    """Read IN whole with the reading options (a :class:`~ilmshade.readopts.ReadOptions`), as phase ``reading``."""
     from ..io import read_heightmap
+    from ..readopts import ReadOptions
 
     with steps("reading"):
-        hm = read_heightmap(path, band=band, height_range=height_range,
-                            cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+        hm = read_heightmap(path, **(read or ReadOptions()).keywords)
     return _named_as_given(hm, path)
 
 
@@ -381,30 +381,6 @@ def _levels_text(levels) -> str:
     return ",".join(map(str, levels)) if isinstance(levels, tuple) else str(levels)
 
 
-def describe_light(shading: dict, azimuth: float, altitude: float) -> str:
-    """The light for a result line: the mode when it is not the default, and the angles it uses.
-
-    ``shading``: the ``{"mode", "algorithm", "edges"}`` of :func:`.options.shading_options`.
-
-    Examples
-    --------
-    >>> describe_light({"mode": "single", "algorithm": "horn", "edges": "compute"}, 315, 45)
-    'light azimuth 315°, altitude 45°'
-    >>> describe_light({"mode": "multidirectional", "algorithm": "zevenbergen-thorne", "edges": "nodata"}, 315, 30)
-    'multidirectional light (225°, 270°, 315°, 360°), altitude 30°, Zevenbergen–Thorne gradient, edges nodata'
-    """
-    mode = shading["mode"]
-    parts = {"single": [f"light azimuth {azimuth:g}°, altitude {altitude:g}°"],
-             "combined": [f"combined light, azimuth {azimuth:g}°, altitude {altitude:g}°"],
-             "multidirectional": [f"multidirectional light (225°, 270°, 315°, 360°), altitude {altitude:g}°"],
-             "igor": [f"igor light, azimuth {azimuth:g}°"]}[mode]
-    if shading["algorithm"] != "horn":
-        parts.append("Zevenbergen–Thorne gradient")
-    if shading["edges"] != "compute":
-        parts.append("edges nodata")
-    return ", ".join(parts)
-
-
 def prepare_output(input_path: Path, output_path: Path, overwrite: bool, formats=None, *,
                    creation_options=None, cog: bool = False, output_type: str = "byte",
                    driver=None, bands: int = 1) -> None:
@@ -446,28 +422,28 @@ def check_files_apart(input_path: Path, outputs: dict) -> None:
     check_apart(files_read(input_path), {out: files_written(out, **how) for out, how in outputs.items()})
 
 
-def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, cog, band,
-                   height_range, cellsize, scale, quiet: bool):
+def streaming_plan(input_path: Path, output_path: Path, *, streaming, read, quiet: bool,
+                   streamable: bool = True):
     """Decide how IN is processed: ``(None, shape)`` (read whole, in memory) or ``((source, chunks), shape)``.
 
     ``shape`` is IN's (rows, cols), or None where it is known only once read
-    (the formats read whole: ``.npy``, images).
+    (the formats read whole: ``.npy``, images). ``streaming``: the run's
+    :class:`.runner.StreamOptions`; ``read``: its :class:`~ilmshade.readopts.ReadOptions`.
 
-    ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL raster
-    too large to hold comfortably in memory (more than half the available
-    memory, see :func:`ilmshade.io.limits.fits_comfortably`) streams, with a
-    note on stderr; anything else is read whole. ``chunks`` is None where
-    ``--chunks`` is not given: :func:`stream` then takes 2048-cell tiles, or
-    smaller ones where those would not fit in memory.
+    ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL
+    raster too large to hold comfortably in memory (more than half the
+    available memory, see :func:`ilmshade.io.limits.fits_comfortably`)
+    streams, with a note on stderr; anything else is read whole.
+    ``streamable``: whether every output can be streamed (GeoTIFFs).
+    The tile side is then as large as fits (:func:`stream`: 2048 cells, or
+    smaller ones where those would not fit in memory).
     """
     from ..errors import OutputError
     from ..io.limits import format_bytes, processing_mode, too_large_to_stream_unasked
     from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
 
-    explicit = chunks is not None or scheduler is not None or cog
-    terrain = dict(band=band, height_range=height_range,
-                   cellsize=tuple(cellsize) if cellsize else None, scale=scale)
-    if not explicit:
+    terrain = read.keywords
+    if not streaming.asked:
         if input_path.suffix.lower() in WHOLE_FILE_SUFFIXES or not input_path.is_file():
             return None, None  # read whole; the in-memory reader reports any problem
         source = open_raster(input_path, **terrain, warn=False)  # warned once, below or by the reader
@@ -486,6 +462,7 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
                        err=True)
         source.warn()  # RGB to luminance, heights converted between units
         return (source, None), source.shape  # the tile side: as large as fits, up to DEFAULT_CHUNKS (stream)
+    chunks, cog, scheduler = streaming.chunks, streaming.cog, streaming.scheduler
     flags = " / ".join(name for name, given in (("--chunks", chunks is not None), ("--cog", cog),
                                                 ("--scheduler", scheduler is not None)) if given)
     if output_path.suffix.lower() not in (".tif", ".tiff"):
@@ -495,9 +472,8 @@ def streaming_plan(input_path: Path, output_path: Path, *, chunks, scheduler, co
     return (source, chunks), source.shape
 
 
-
-def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, scheduler, cog, band,
-               height_range, cellsize, scale, quiet: bool):
+def open_input(input_path: Path, output_path: Path, *, warm_up, streaming, read, quiet: bool,
+               streamable: bool = True):
     """How IN is processed, and its Heightmap when it is read whole: ``(plan, hm)``.
 
     ``plan`` is :func:`streaming_plan`'s: ``None`` to read IN whole (then
@@ -507,18 +483,18 @@ def open_input(input_path: Path, output_path: Path, *, warm_up, chunks, schedule
     choosing its kernels as IN's size will (IN's header gives it; the
     formats read whole are read first).
     """
-    plan, shape = streaming_plan(input_path, output_path, chunks=chunks, scheduler=scheduler, cog=cog,
-                                 band=band, height_range=height_range, cellsize=cellsize, scale=scale,
-                                 quiet=quiet)
-    def read():
-        return read_input(input_path, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    plan, shape = streaming_plan(input_path, output_path, streaming=streaming, read=read, quiet=quiet,
+                                 streamable=streamable)
 
-    hm = read() if plan is None and shape is None else None  # its shape is known only once read
+    def whole():
+        return read_input(input_path, read)
+
+    hm = whole() if plan is None and shape is None else None  # its shape is known only once read
     shape = hm.shape if hm is not None else shape
     cells = warm_up_cells()
     with warming_up(lambda: warm_up(cells), quiet=quiet, scale=shape[0] * shape[1] / cells.size):
         if plan is None and hm is None:
-            hm = read()
+            hm = whole()
     return plan, hm
 
 
@@ -533,21 +509,19 @@ def _check_streamable(output: Path, driver, alpha: bool) -> None:
                           "written whole (drop --chunks/--cog/--scheduler, or write a .tif)")
 
 
-def stream(plan, output: Path, kind: str, *, label: str, output_type: str, creation_options,
-           cog: bool, overwrite: bool, scheduler, quiet: bool, ilm_params=None, driver=None,
-           alpha: bool = False, overviews: bool = False, tags=None, **light):
+def stream(plan, output: Path, product, *, label: str, output_type: str, creation_options,
+           cog: bool, overwrite: bool, scheduler, quiet: bool, driver=None,
+           alpha: bool = False, overviews: bool = False, tags=None):
     """Stream IN tile by tile into OUT (the plan from :func:`streaming_plan`), with a progress bar.
 
-    ``kind``, ``ilm_params`` (an :class:`~ilmshade.params.IlmParams`) and
-    ``light`` (azimuth, altitude, strength, z_factor, ramp) make the
-    :class:`ilmshade.tiled.WindowProduct`. Returns ``((rows, cols), summary)``.
+    ``product``: the :class:`ilmshade.tiled.WindowProduct` every tile runs.
+    Returns ``((rows, cols), summary)``.
     """
-    from ..params import IlmParams
-    from ..tiled import WindowProduct, stream_raster
+    from ..tiled import stream_raster
 
     source, tile = plan
     _check_streamable(output, driver, alpha)
-    product = WindowProduct(kind, ilm_params or IlmParams(), **light).for_raster(source.dy, source.dx).validate()
+    product = product.for_raster(source.dy, source.dx).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
         from ..tiled import fitting_chunks
 

@@ -21,8 +21,8 @@ from .options import (
     look_option_for,
     output_argument,
     quiet_option,
+    read_options_for,
     strength_option,
-    terrain_options_for,
 )
 from .pipeline import (
     check_ilm_parameters,
@@ -47,7 +47,7 @@ camera_options = _compose(
                  help="Vertical field of view, degrees."),
 )
 
-shading_options = _compose(
+scene_light_options = _compose(
     click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north."),
     click.option("--light-altitude", type=FiniteFloat(0.0, 90.0), default=45.0, show_default=True,
@@ -87,7 +87,7 @@ animation_picture_options = _compose(
 LOD_CHOICE = {"auto": "auto", "on": True, "off": False}
 
 #: The terrain options of the 3-D commands: -z chosen from the terrain when not given.
-terrain_options = terrain_options_for(
+scene_terrain_options = read_options_for(
     None, "Vertical exaggeration: heights are multiplied by it first. Default: chosen from the relief "
           "and the extent, so the relief spans about 15% of the longest side (1 to 10; printed).")
 
@@ -310,13 +310,13 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @input_argument
 @output_argument
 @camera_options
-@shading_options
+@scene_light_options
 @click.option("--no-ilm", is_flag=True, help="Lambert alone (no ILM).")
 @click.option("--compare", is_flag=True,
               help="The paper's figure 4: the same view without and with the ILM, side by side.")
 @ilm_options
 @look_option_for("depth")
-@terrain_options
+@scene_terrain_options
 @picture_options
 @look_options
 @click.option("--scalebar", is_flag=True, help="A scale bar (bottom left), true at the terrain's centre.")
@@ -330,8 +330,8 @@ def write_png(path: Path, pixels, overwrite: bool) -> None:
 @quiet_option
 @reports_errors
 def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
-           color, no_ilm, compare, look, band, z_factor, scale, cellsize,
-           height_range, size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
+           color, no_ilm, compare, look, read, z_factor,
+           size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
            drape, font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
 
@@ -365,7 +365,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     from ..color import resolve_color
 
     ramp = resolve_color(color)
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     check_camera(hm, z_factor, distance, azimuth, elevation, fov)

@@ -17,30 +17,18 @@ from .options import (
     output_options,
     output_type_option,
     quiet_option,
-    shading_options,
+    read_options,
     streaming_options,
     strength_option,
-    terrain_options,
 )
-from .pipeline import (
-    check_ilm_parameters,
-    describe_ilm,
-    describe_light,
-    open_input,
-    prepare_output,
-    progress_bar,
-    reports_errors,
-    say,
-    steps,
-    stream,
-)
+from .pipeline import check_ilm_parameters, describe_ilm, prepare_output, reports_errors
+from .runner import Output, StreamOptions, WriteOptions, run_raster
 
 
 @click.command("shade")
 @input_argument
 @output_argument
 @light_options
-@shading_options
 @ilm_options
 @strength_option
 @contrast_option("auto")
@@ -54,7 +42,7 @@ from .pipeline import (
 @click.option("--color-range", "color_range", nargs=2, type=FINITE, default=None, metavar="MIN MAX",
               help="Stretch the named colour ramp over MIN..MAX instead of its heights in metres (the "
                    "same range on every tile of a mosaic); its sea level stays at 0 where MIN < 0 < MAX.")
-@terrain_options
+@read_options
 @output_type_option("byte")
 @output_options
 @format_options
@@ -62,8 +50,7 @@ from .pipeline import (
 @streaming_options
 @quiet_option
 @reports_errors
-def shade(input, output, azimuth, altitude, shading, look, color, color_range, band,
-          z_factor, scale, cellsize, height_range, output_type, overwrite, creation_options, driver,
+def shade(input, output, light, look, color, color_range, read, output_type, overwrite, creation_options, driver,
           overviews, alpha, chunks, cog, scheduler, quiet):
     """Shade IN so that depth shows: Lambert × ILM, written to OUT.
 
@@ -91,13 +78,11 @@ def shade(input, output, azimuth, altitude, shading, look, color, color_range, b
       ilmshade shade heightmap.png shaded.png --height-range 0 1200 --cellsize 30 30
       ilmshade shade county_lidar.tif shaded.tif --chunks 2048 --scheduler local:4
     """
-    from .. import lighting
     from ..color import check_color_range, resolve_color
-    from ..contrast import resolve_contrast
-    from ..ilm import intensity_level_map
-    from ..io import write_raster
+    from ..lighting import check_scale_weights
+    from ..lighting import shade as shade_function
     from ..looks import provenance
-    from ..terrain import as_grid
+    from ..tiled.product import WindowProduct
 
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type, driver=driver, bands=(1 if color == "gray" else 3) + alpha)
@@ -105,70 +90,31 @@ def shade(input, output, azimuth, altitude, shading, look, color, color_range, b
         from ..errors import OutputError
 
         raise OutputError("--alpha needs Byte output (--output-type byte)")
-    ilm_params = look.ilm
-    check_ilm_parameters(ilm_params)
-    lighting.check_scale_weights(look.scale_weights, ilm_params)
+    check_ilm_parameters(look.ilm)
+    check_scale_weights(look.scale_weights, look.ilm)
     if color_range is not None:
         check_color_range(color_range)
     ramp = None if color == "gray" else resolve_color(color, color_range)
-    combination = dict(scale_weights=look.scale_weights, ambient=look.ambient, lit_darkening=look.lit_darkening)
+    product = WindowProduct.of_look("shade", look, light, ramp=ramp)
 
-    def tags(contrast_ranges):
-        return provenance(look, contrast_ranges=contrast_ranges, azimuth=azimuth, altitude=altitude,
-                          mode=shading["mode"], algorithm=shading["algorithm"], z_factor=z_factor)
+    def tags(computed):
+        return provenance(look, contrast_ranges=computed.contrast_ranges, light=light)
 
-    plan, hm = open_input(
-        input, output, warm_up=lambda cells: lighting.shade(cells, azimuth, altitude, params=ilm_params,
-                                                            contrast=look.contrast, **combination, **shading),
-        chunks=chunks, scheduler=scheduler, cog=cog, band=band, height_range=height_range,
-        cellsize=cellsize, scale=scale, quiet=quiet)
-    if plan is not None:
-        (rows, cols), summary = stream(
-            plan, output, "shade", label="Shading tiles", output_type=output_type,
-            creation_options=creation_options, cog=cog, overwrite=overwrite, scheduler=scheduler,
-            quiet=quiet, ilm_params=ilm_params, driver=driver, alpha=alpha, overviews=overviews,
-            azimuth=azimuth, altitude=altitude, strength=look.strength, contrast=look.contrast,
-            z_factor=z_factor, ramp=ramp, tags=lambda product: tags(_resolved(product.contrast)),
-            **combination, **shading)
-        source = plan[0]
-        say(quiet, f"wrote {output}: Lambert × ILM of {rows}×{cols} cells ({look.describe()}; "
-                   f"{describe_ilm(ilm_params, source.dy, source.dx)}; "
-                   f"{_describe_contrast(_resolved(summary.product.contrast), look)}; "
-                   f"{_light(shading, azimuth, altitude)}; {summary.how})")
-        return
-    if look.scale_weights is not None:
-        heights, dy, dx = as_grid(hm, None, z_factor)
-        with progress_bar("ilm", quiet) as progress:  # one ILM a scale, each stretched apart
-            level, ranges = lighting.scaled_level(heights, dy, dx, ilm_params, look.scale_weights, look.contrast,
-                                                  progress=progress)
-        del heights
-        stretch = None
-    else:
-        with progress_bar("ilm", quiet) as progress:
-            level = intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
-        with steps("histogram", look.contrast == "auto"):  # the percentiles of the ILM's darkening
-            ranges = stretch = resolve_contrast(look.contrast, level)  # "auto": the two numbers, reported below
-    shading_args = dict(z_factor=z_factor, strength=look.strength, contrast=stretch or "none", ilm=level,
-                        ambient=look.ambient, lit_darkening=look.lit_darkening, **shading)
-    with steps("shading"):
-        if ramp is None:
-            result = lighting.shade(hm, azimuth, altitude, **shading_args)
-            kind = "intensity"
-        else:
-            result = lighting.shade_color(hm, color=ramp, azimuth=azimuth, altitude=altitude, **shading_args)
-            kind = "rgb"
-    del level
-    write_raster(output, result, like=hm, kind=kind, output_type=output_type,
-                 overwrite=overwrite, creation_options=creation_options, driver=driver, alpha=alpha,
-                 overviews=overviews, world_file=True, tags=tags(ranges))
-    say(quiet, f"wrote {output}: Lambert × ILM of {hm.shape[0]}×{hm.shape[1]} cells ({look.describe()}; "
-               f"{describe_ilm(ilm_params, hm.dy, hm.dx)}; {_describe_contrast(ranges, look)}; "
-               f"{_light(shading, azimuth, altitude)})")
+    def line(result):
+        rows, cols = result.shape
+        how = f"; {result.how}" if result.how else ""
+        return (f"wrote {output}: Lambert × ILM of {rows}×{cols} cells ({look.describe()}; "
+                f"{describe_ilm(look.ilm, result.dy, result.dx)}; "
+                f"{_describe_contrast(result.product.contrast_ranges, look)}; {light.brief()}{how})")
 
-
-def _resolved(contrast):
-    """A product's contrast as resolved ranges: None for no stretch."""
-    return None if isinstance(contrast, str) else contrast
+    write = WriteOptions(output_type, overwrite, creation_options, driver, overviews, alpha)
+    run_raster(input, [Output(output, product, line, write=write, kind="intensity" if ramp is None else "rgb",
+                              tags=tags)],
+               read=read, quiet=quiet, streaming=StreamOptions(chunks, cog, scheduler),
+               warm_up=lambda cells: shade_function(cells, light.azimuth, light.altitude, params=look.ilm,
+                                                    contrast=look.contrast, scale_weights=look.scale_weights,
+                                                    ambient=look.ambient, lit_darkening=look.lit_darkening,
+                                                    **light.shading))
 
 
 def _describe_contrast(ranges, look) -> str:
@@ -181,10 +127,3 @@ def _describe_contrast(ranges, look) -> str:
                                  look.strength)
     shown = ", ".join("none" if r is None else f"{r[0]:.3g}..{r[1]:.3g}" for r in ranges)
     return f"contrast {'auto ' if asked == 'auto' else ''}per scale {shown}, strength {look.strength:g}"
-
-
-def _light(shading: dict, azimuth: float, altitude: float) -> str:
-    """``light 315°/45°`` for the result line, or the light mode in full when it is not the default."""
-    if shading == {"mode": "single", "algorithm": "horn", "edges": "compute"}:
-        return f"light {azimuth:g}°/{altitude:g}°"
-    return describe_light(shading, azimuth, altitude)

@@ -17,7 +17,14 @@ from .options import (
     strength_option,
 )
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
-from .render import LOD_CHOICE, drape_option, read_drape_colors, resolve_exaggeration, terrain_ilm, terrain_options
+from .render import (
+    LOD_CHOICE,
+    drape_option,
+    read_drape_colors,
+    resolve_exaggeration,
+    scene_terrain_options,
+    terrain_ilm,
+)
 
 # The key list is written out here (not imported) so that ``--help`` stays fast; a test holds
 # it equal to ilmshade.render3d.viewer.KEYS.
@@ -70,7 +77,7 @@ Examples:
 @click.option("--no-ilm", is_flag=True, help="Start with Lambert alone (I switches).")
 @ilm_options
 @look_option_for("depth")
-@terrain_options
+@scene_terrain_options
 @click.option("--size", nargs=2, type=click.IntRange(64, 8192), default=(1280, 800), show_default=True,
               metavar="W H", help="Window size in pixels.")
 @click.option("--lod", type=click.Choice(["auto", "on", "off"]), default="auto", show_default=True,
@@ -86,7 +93,7 @@ Examples:
 @quiet_option
 @reports_errors
 def view(input, light_azimuth, light_altitude, color, no_ilm, look,
-         band, z_factor, scale, cellsize, height_range, size, lod, window, frames, drape, quiet):
+         read, z_factor, size, lod, window, frames, drape, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
 
@@ -108,7 +115,7 @@ def view(input, light_azimuth, light_altitude, color, no_ilm, look,
                    err=True)
     from ..contrast import resolve_contrast
 
-    hm = read_input(input, band=band, height_range=height_range, cellsize=cellsize, scale=scale)
+    hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
     settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,

@@ -22,10 +22,11 @@ from .. import lighting
 from ..color import ColorRamp
 from ..contrast import check_contrast, stretch
 from ..kernels.driver import check_backend
+from ..light import DEFAULT_LIGHT, Light
 from ..params import IlmParams
-from ..validation import check_altitude, check_azimuth, check_shading, check_strength, check_z_factor
+from ..validation import check_strength
 
-__all__ = ["WindowProduct", "kernel_guard"]
+__all__ = ["WindowProduct", "kernel_guard", "compute_together"]
 
 _KERNEL_LOCK = threading.Lock()
 
@@ -68,15 +69,15 @@ class WindowProduct:
         (:data:`KINDS`; ``"shade"`` with a ``ramp`` is ``shade_color``).
     ilm : IlmParams
         The ILM's parameters (:class:`ilmshade.params.IlmParams`).
+    light : Light
+        The light (:class:`ilmshade.light.Light`): azimuth, altitude, the
+        vertical exaggeration applied to the heights first (for every kind),
+        Lambert's light mode, gradient and edge rule (a window's edges that are
+        not the raster's lie in the halo, so tiles equal the whole).
+    strength : float
+        How much the ILM darkens (see :func:`ilmshade.lighting.shade`).
     backend : {"numba", "numpy"}
         The ILM backend (see :func:`ilmshade.ilm.intensity_level_map`).
-    azimuth, altitude, strength
-        Light parameters (see :func:`ilmshade.lighting.shade`).
-    mode, algorithm, edges
-        Lambert's light mode, gradient and edge rule (see :func:`ilmshade.lighting.lambert`);
-        a window's edges that are not the raster's lie in the halo, so tiles equal the whole.
-    z_factor : float
-        Vertical exaggeration applied to the heights first.
     horizon : (directions, radius, sampling[, noise])
         For ``"svf"`` and ``"openness"`` (:mod:`ilmshade.horizon`); ``noise``
         (RVT's ``svf_noise``) is 0 when left out.
@@ -93,18 +94,13 @@ class WindowProduct:
 
     kind: str
     ilm: IlmParams = IlmParams()
-    azimuth: float = 315.0
-    altitude: float = 45.0
+    light: Light = DEFAULT_LIGHT
     strength: float = 1.0
-    z_factor: float = 1.0
     backend: str = "numba"
     ramp: Any = None
     horizon: tuple = (16, 10, "every")
     contrast: Any = "none"
     widest: IlmParams | None = None  # a ground reach's farthest-looking levels on the raster (for_raster)
-    mode: str = "single"
-    algorithm: str = "horn"
-    edges: str = "compute"
     scale_weights: tuple | None = None  # a look's weights of every scale's stretched darkening
     ambient: float = 0.0
     lit_darkening: float = 0.0
@@ -114,6 +110,22 @@ class WindowProduct:
         "ilm": ilm_module.intensity_level_map, "lambert": lighting.lambert,
         "lambert_bytes": lighting.lambert_bytes, "shade": lighting.shade,
         "svf": horizon_module.sky_view_factor, "openness": horizon_module.positive_openness}
+
+    @classmethod
+    def of_look(cls, kind: str, look, light: Light = DEFAULT_LIGHT, **fields) -> WindowProduct:
+        """The product of ``kind`` shading with a :class:`~ilmshade.looks.Look`: its ILM and darkening.
+
+        The look holds what the darkening is (the contrast and how it resolves
+        against the ILM, the strength, the scale weights, the ambient light and
+        the lit darkening); ``light`` the light.
+        """
+        return cls(kind, look.ilm, light=light, strength=look.strength, contrast=look.contrast,
+                   scale_weights=look.scale_weights, ambient=look.ambient, lit_darkening=look.lit_darkening,
+                   **fields)
+
+    def replace(self, **changes) -> WindowProduct:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
 
     @property
     def halo(self) -> int:
@@ -199,15 +211,13 @@ class WindowProduct:
         """
         if self.kind not in self.KINDS:
             raise ValueError(f"kind must be one of {', '.join(self.KINDS)}; got {self.kind!r}")
-        check_azimuth(self.azimuth)
-        check_altitude(self.altitude)
+        if not isinstance(self.light, Light):
+            raise TypeError(f"light must be a Light (ilmshade.light.Light); got {type(self.light).__name__}")
         check_strength(self.strength)
         if self.scale_weights is None or isinstance(self.contrast, str):
             check_contrast(self.contrast)
         lighting.check_lit(self.ambient, self.lit_darkening)
         lighting.check_scale_weights(self.scale_weights, self.ilm)
-        check_shading(self.mode, self.algorithm, self.edges)
-        check_z_factor(self.z_factor)
         check_backend(self.backend)
         if self.kind in ("ilm", "shade"):
             self.ilm.validate()
@@ -219,39 +229,75 @@ class WindowProduct:
                              f"{type(self.ramp).__name__} with kind {self.kind!r}")
         return self
 
-    def __call__(self, heights, dy, dx) -> np.ndarray:
-        """The product of one window: (rows, cols) of :attr:`dtype`, or (rows, cols, 3) with a ramp."""
+    def __call__(self, heights, dy, dx, level=None) -> np.ndarray:
+        """The product of one window: (rows, cols) of :attr:`dtype`, or (rows, cols, 3) with a ramp.
+
+        ``level``: for ``"ilm"`` and ``"shade"``, the window's level map already
+        computed (:meth:`level_of`; a look's scales already weighted), used
+        instead of computing it again: a whole raster in memory computes its
+        ILM once for the contrast's percentiles and the picture.
+        """
         cellsize = (dy, dx)
+        light = self.light
         if self.contrast == "auto":  # a window cannot know the whole raster's percentiles
             raise ValueError("contrast 'auto' must be resolved for the whole raster before tiles are "
                              "computed (with_contrast_range)")
-        if self.kind == "ilm" and self.scale_weights is not None:
-            return lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
-                                         self.backend)[0]
         if self.kind == "ilm":
-            level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm,
-                                                   cellsize=cellsize, z_factor=self.z_factor)
+            if level is None:
+                level, _ = self.level_of(heights, dy, dx)
+            if self.scale_weights is not None:
+                return level
             stretched = check_contrast(self.contrast)
             return level if stretched == "none" else np.float32(1.0) - stretch(level, *stretched)
         if self.kind in ("svf", "openness"):
             directions, radius, options = self._horizon_arguments
             return self.KINDS[self.kind](heights, directions, radius, **options,
-                                         backend=self.backend, cellsize=cellsize, z_factor=self.z_factor)
+                                         backend=self.backend, cellsize=cellsize, z_factor=light.z_factor)
         if self.kind in ("lambert", "lambert_bytes"):
-            return self.KINDS[self.kind](heights, self.azimuth, self.altitude, cellsize=cellsize,
-                                         z_factor=self.z_factor, mode=self.mode, algorithm=self.algorithm,
-                                         edges=self.edges)
+            return self.KINDS[self.kind](heights, light.azimuth, light.altitude, cellsize=cellsize,
+                                         z_factor=light.z_factor, **light.shading)
+        given = {} if level is None else dict(ilm=level, scale_weights=None)
+        if level is not None and self.scale_weights is not None:
+            given["contrast"] = "none"  # every scale was stretched apart in the level map
+        arguments = dict(params=self.ilm, strength=self.strength, contrast=self.contrast, backend=self.backend,
+                         cellsize=cellsize, z_factor=light.z_factor, scale_weights=self.scale_weights,
+                         ambient=self.ambient, lit_darkening=self.lit_darkening, **light.shading)
+        arguments.update(given)
         if self.ramp is None:
-            return lighting.shade(heights, self.azimuth, self.altitude, params=self.ilm, strength=self.strength,
-                                  contrast=self.contrast, backend=self.backend, cellsize=cellsize,
-                                  z_factor=self.z_factor, mode=self.mode,
-                                  algorithm=self.algorithm, edges=self.edges, scale_weights=self.scale_weights,
-                                  ambient=self.ambient, lit_darkening=self.lit_darkening)
-        return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, params=self.ilm,
-                                    strength=self.strength, contrast=self.contrast, backend=self.backend,
-                                    cellsize=cellsize, z_factor=self.z_factor, mode=self.mode,
-                                    algorithm=self.algorithm, edges=self.edges, scale_weights=self.scale_weights,
-                                    ambient=self.ambient, lit_darkening=self.lit_darkening)
+            return lighting.shade(heights, light.azimuth, light.altitude, **arguments)
+        return lighting.shade_color(heights, self.ramp, light.azimuth, light.altitude, **arguments)
+
+    def level_of(self, heights, dy, dx, progress=None):
+        """The level map ``"ilm"`` and ``"shade"`` combine with the light, and its stretch: ``(level, ranges)``.
+
+        The ILM itself (``ranges`` None: :meth:`resolved_on` resolves an
+        ``"auto"`` contrast on it), or with :attr:`scale_weights` the weighted
+        map of every scale stretched apart (``ranges``: each scale's stretch as
+        :func:`ilmshade.lighting.scaled_level` resolved it).
+        ``progress(done, total)`` as the in-memory functions take it.
+        """
+        if self.scale_weights is not None:
+            from ..terrain import as_grid
+
+            grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
+            return lighting.scaled_level(grid, dy, dx, self.ilm, self.scale_weights, self.contrast,
+                                         self.backend, progress=progress)
+        level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm, cellsize=(dy, dx),
+                                               z_factor=self.light.z_factor, progress=progress)
+        return level, None
+
+    def resolved_on(self, level, ranges=None) -> WindowProduct:
+        """This product with its contrast resolved on the whole raster's ``level`` (:meth:`level_of`).
+
+        ``ranges``: the scales' stretch :meth:`level_of` gave, for a look with scale weights.
+        """
+        if self.scale_weights is not None:
+            return self if ranges is None else self.with_contrast_range(ranges)
+        if self.contrast != "auto":
+            return self
+        from ..contrast import resolve_contrast
+
+        return self.with_contrast_range(resolve_contrast(self.contrast, level))
 
     @property
     def needs_contrast_range(self) -> bool:
@@ -286,6 +332,11 @@ class WindowProduct:
             return dataclasses.replace(self, contrast=tuple(None if r is None else tuple(r) for r in contrast_range))
         return dataclasses.replace(self, contrast="none" if contrast_range is None else tuple(contrast_range))
 
+    @property
+    def contrast_ranges(self):
+        """The stretch as resolved: ``(low, high)``, one per scale with scale weights, or None for none."""
+        return None if isinstance(self.contrast, str) else self.contrast
+
     def describe(self) -> tuple[str, str, str]:
         """``(name, long name, units)`` of what it computes, for a DataArray of the result."""
         if self.kind == "shade" and self.ramp is not None:
@@ -296,3 +347,23 @@ class WindowProduct:
                 "shade": ("shade", "shaded intensity (Lambert × ILM)", "1"),
                 "svf": ("svf", "sky-view factor", "1"),
                 "openness": ("openness", "positive openness", "degrees")}[self.kind]
+
+
+def compute_together(products, heights, dy, dx) -> list[np.ndarray]:
+    """Every product of ``products`` on the same heights, sharing what they can: ``[result, ...]``.
+
+    The sky-view factor and positive openness of the same rays come from one
+    walk (:func:`ilmshade.horizon.sky_view_and_openness`); any other
+    products are computed one by one.
+    """
+    products = list(products)
+    kinds = [p.kind for p in products]
+    if (sorted(kinds) == ["openness", "svf"] and products[0].horizon == products[1].horizon
+            and products[0].light.z_factor == products[1].light.z_factor
+            and products[0].backend == products[1].backend):
+        directions, radius, options = products[0]._horizon_arguments
+        svf, openness = horizon_module.sky_view_and_openness(
+            heights, directions, radius, **options, backend=products[0].backend, cellsize=(dy, dx),
+            z_factor=products[0].light.z_factor)
+        return [svf if kind == "svf" else openness for kind in kinds]
+    return [product(heights, dy, dx) for product in products]
