@@ -181,6 +181,39 @@ def test_rasters_too_large_for_memory_stream_automatically(geo_dem, tmp_path, mo
     assert not (tmp_path / "auto.png").exists()
 
 
+@pytest.mark.parametrize("command, extra", [("shade", ("--look", "depth")), ("ilm", ("-L", "5")),
+                                            ("hillshade", ())])
+def test_rasters_above_the_stream_size_stream_unasked(geo_dem, tmp_path, monkeypatch, command, extra):
+    from ilmshade.cli.pipeline import STREAM_ABOVE_ENV
+
+    memory, auto = tmp_path / "m.tif", tmp_path / "auto.tif"
+    assert run(command, geo_dem, memory, "-q", *extra).exit_code == 0  # 333 × 271 cells: about 2 MiB
+    monkeypatch.setenv(STREAM_ABOVE_ENV, "1M")
+    result = run(command, geo_dem, auto, *extra)
+    assert result.exit_code == 0, result.output
+    assert "more than 1.0 MiB: streaming it tile by tile" in result.stderr
+    assert "streamed in" in result.stdout
+    assert_same_raster(auto, memory)
+    # an output that cannot be streamed is still written whole, as below the size
+    png = run(command, geo_dem, tmp_path / "whole.png", *extra)
+    assert png.exit_code == 0, png.output
+    assert "streaming" not in png.stderr and "streamed" not in png.stdout
+    monkeypatch.setenv(STREAM_ABOVE_ENV, "1G")
+    assert "streamed" not in run(command, geo_dem, tmp_path / "below.tif", *extra).stdout
+
+
+def test_the_stream_size_must_be_a_size(geo_dem, tmp_path, monkeypatch):
+    from ilmshade.cli.pipeline import STREAM_ABOVE_ENV
+
+    monkeypatch.setenv(STREAM_ABOVE_ENV, "lots")
+    out = tmp_path / "o.tif"
+    result = run("shade", geo_dem, out)
+    assert result.exit_code == 1 and not out.exists()
+    assert [line for line in result.stderr.splitlines() if line.startswith("Error:")] == [
+        line for line in result.stderr.splitlines() if line.strip()]
+    assert STREAM_ABOVE_ENV in result.stderr
+
+
 def test_info_counts_the_same_when_streamed(geo_dem, monkeypatch):
     small = run("info", geo_dem)
     assert small.exit_code == 0 and "processing: in memory" in small.stdout

@@ -422,6 +422,64 @@ def check_files_apart(input_path: Path, outputs: dict) -> None:
     check_apart(files_read(input_path), {out: files_written(out, **how) for out, how in outputs.items()})
 
 
+#: Above this many bytes (the in-memory estimate of :func:`ilmshade.io.limits.processing_mode`,
+#: 24 bytes a cell), a raster whose outputs can be streamed streams unasked, as gdaldem keeps its
+#: memory flat: 1 GiB, about 45 million cells (6 700 × 6 700). The
+#: tiles are then as large as keep the tiles computed at once within half of it
+#: (:func:`auto_tile_side`), so the run's peak stays near 1 GB whatever the raster.
+#: ``ILMSHADE_STREAM_ABOVE`` (bytes, or a size such as 512M or 2G) changes it.
+STREAM_ABOVE_BYTES = 2**30
+
+#: The environment variable that overrides :data:`STREAM_ABOVE_BYTES`.
+STREAM_ABOVE_ENV = "ILMSHADE_STREAM_ABOVE"
+
+
+def stream_above_bytes() -> int:
+    """The in-memory size above which a streamable raster streams unasked (:data:`STREAM_ABOVE_BYTES`).
+
+    ``ILMSHADE_STREAM_ABOVE`` overrides it (a size as ``ILMSHADE_MEMORY_LIMIT`` takes it: ``512M``).
+    """
+    import os
+
+    from ..io.limits import parse_size
+
+    text = os.environ.get(STREAM_ABOVE_ENV, "").strip()
+    if not text:
+        return STREAM_ABOVE_BYTES
+    try:
+        return parse_size(text)
+    except ValueError as err:
+        raise ValueError(f"{STREAM_ABOVE_ENV}={text!r}: {err}") from None
+
+
+def auto_tile_side(shape, halo: int, scheduler) -> int:
+    """The tile side of a raster streamed unasked: as large as fits in memory (``tiled.fitting_chunks``),
+    halved while the tiles computed at once would take more than half of :func:`stream_above_bytes`
+    (less the process's own :data:`~ilmshade.io.limits.PROCESS_BYTES`), down to 256 cells.
+
+    Examples
+    --------
+    >>> auto_tile_side((100, 100), 5, None)
+    2048
+    """
+    from ..io.limits import BYTES_PER_CELL, PROCESS_BYTES
+    from ..tiled import fitting_chunks
+    from ..tiled.runners import tiles_at_once
+
+    side = fitting_chunks(shape, halo, scheduler)
+    here = tiles_at_once(scheduler, None)
+    if here is None:  # a remote cluster: its workers' memory is theirs
+        return side
+    budget = (stream_above_bytes() - PROCESS_BYTES) / 2
+    rows, cols = (int(n) for n in shape)
+    while side > 256:
+        window = min(rows, side + 2 * halo) * min(cols, side + 2 * halo)
+        if window * BYTES_PER_CELL * here[0] <= budget:
+            break
+        side //= 2
+    return side
+
+
 def streaming_plan(input_path: Path, output_path: Path, *, streaming, read, quiet: bool,
                    streamable: bool = True):
     """Decide how IN is processed: ``(None, shape)`` (read whole, in memory) or ``((source, chunks), shape)``.
@@ -431,10 +489,12 @@ def streaming_plan(input_path: Path, output_path: Path, *, streaming, read, quie
     :class:`.runner.StreamOptions`; ``read``: its :class:`~ilmshade.readopts.ReadOptions`.
 
     ``--chunks``, ``--cog`` or ``--scheduler`` stream. Otherwise a GDAL
-    raster too large to hold comfortably in memory (more than half the
-    available memory, see :func:`ilmshade.io.limits.fits_comfortably`)
-    streams, with a note on stderr; anything else is read whole.
-    ``streamable``: whether every output can be streamed (GeoTIFFs).
+    raster streams, with a note on stderr, where holding it in memory would
+    take more than :func:`stream_above_bytes` (1 GiB) and every output can be
+    streamed (``streamable``: GeoTIFFs without an alpha band), or where it is
+    too large to hold comfortably in memory (more than half the available
+    memory, see :func:`ilmshade.io.limits.fits_comfortably`); anything else
+    is read whole.
     The tile side is then as large as fits (:func:`stream`: 2048 cells, or
     smaller ones where those would not fit in memory).
     """
@@ -449,12 +509,18 @@ def streaming_plan(input_path: Path, output_path: Path, *, streaming, read, quie
         source = open_raster(input_path, **terrain, warn=False)  # warned once, below or by the reader
         rows, cols = source.shape
         mode, need, available = processing_mode(rows, cols)
-        if mode == "memory":
+        threshold = stream_above_bytes()
+        large = mode == "memory" and streamable and need > threshold
+        if mode == "memory" and not large:
             return None, source.shape
         if mode == "refuse":
             raise too_large_to_stream_unasked(rows, cols, need, available, what=str(input_path))
-        why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
-               f"memory, more than half of the {format_bytes(available)} available")
+        if large:
+            why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
+                   f"memory, more than {format_bytes(threshold)}")
+        else:
+            why = (f"{input_path}: {rows} × {cols} cells need about {format_bytes(need)} to shade in "
+                   f"memory, more than half of the {format_bytes(available)} available")
         if output_path.suffix.lower() not in (".tif", ".tiff"):
             raise OutputError(f"{why}; only GeoTIFF output can be streamed tile by tile: write a .tif")
         if not quiet:
@@ -523,9 +589,7 @@ def stream(plan, output: Path, product, *, label: str, output_type: str, creatio
     _check_streamable(output, driver, alpha)
     product = product.for_raster(source.dy, source.dx).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
-        from ..tiled import fitting_chunks
-
-        tile = fitting_chunks(source.shape, product.halo_for(source.shape), scheduler)
+        tile = auto_tile_side(source.shape, product.halo_for(source.shape), scheduler)
     run = reporter()
     if isinstance(run, RunProgress):
         run.labels["tiles"] = label  # the passes before it have their own names (stream_raster)

@@ -111,7 +111,9 @@ def run_raster(input_path: Path, outputs: list[Output], *, read, streaming: Stre
     ``read``: the :class:`~ilmshade.readopts.ReadOptions`; ``warm_up(cells)``:
     the command's kernels on a few cells (:func:`.pipeline.warming_up`).
     Every product is validated before IN is read. Streamed where asked
-    (``--chunks``, ``--cog``, ``--scheduler``) or where IN is too large for
+    (``--chunks``, ``--cog``, ``--scheduler``), or where holding IN in memory
+    would take more than :func:`.pipeline.stream_above_bytes` (1 GiB) and
+    every OUT can be streamed (a GeoTIFF), or where IN is too large for
     memory (:func:`.pipeline.streaming_plan`); otherwise read whole, and each
     product runs on the whole raster as on one tile. Several outputs are published
     together or not at all. Prints each result line; returns the results.
