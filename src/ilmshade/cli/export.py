@@ -14,7 +14,7 @@ from .pipeline import (
     reports_errors,
     say,
 )
-from .render import (
+from .scene_options import (
     drape_option,
     lit_by,
     lit_text,

@@ -8,7 +8,7 @@ import click
 
 from .options import FiniteFloat, ilm_options, input_argument, look_option_for, output_argument, quiet_option
 from .pipeline import check_ilm_parameters, progress_bar, read_input, reports_errors, say
-from .render import (
+from .scene_options import (
     ANIMATION_SIZES,
     LOD_CHOICE,
     add_base,

@@ -17,7 +17,7 @@ from .options import (
     strength_option,
 )
 from .pipeline import check_ilm_parameters, describe_ilm, read_input, reports_errors, say
-from .render import (
+from .scene_options import (
     LOD_CHOICE,
     drape_option,
     read_drape_colors,
