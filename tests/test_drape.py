@@ -15,6 +15,7 @@ from rasterio.transform import from_origin
 
 from ilmshade.errors import RasterReadError
 from ilmshade.io.drape import read_drape
+from ilmshade.light import Light
 from ilmshade.terrain import Heightmap
 from test_render_cli import assert_failed_cleanly, require, run
 
@@ -163,8 +164,8 @@ def test_rendered_drape_is_the_image_times_the_shading(lod):
         r.scene.set_drape(colors)
         cam = OrbitCamera.framing(geometry.bounds, 1.0, azimuth=180, elevation=90,
                                   points=geometry.framing_points())
-        low = r.render(cam, Shading(light_altitude=30.0, ilm=False)).astype(float)
-        lit = r.render(cam, Shading(light_altitude=30.0, ilm=True, strength=1.0, ambient=0.5)).astype(float)
+        low = r.render(cam, Shading(Light(altitude=30.0), ilm=False)).astype(float)
+        lit = r.render(cam, Shading(Light(altitude=30.0), ilm=True, strength=1.0, ambient=0.5)).astype(float)
     # Flat ground: Lambert = sin 30° = 0.5; the ILM of flat ground is 1. North is up the picture.
     for (row, col), (r0, c0) in (((50, 50), (0, 0)), ((50, 150), (0, 20)), ((150, 50), (20, 0)),
                                  ((150, 150), (20, 20))):

@@ -14,6 +14,7 @@ from PIL import Image
 
 from ilmshade.cli import main
 from ilmshade.ilm import intensity_level_map
+from ilmshade.light import Light
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.look import EXAGGERATIONS, default_exaggeration, parse_background, terrain_base
 from ilmshade.render3d.mesh import terrain_mesh
@@ -56,7 +57,7 @@ def test_ground_behind_a_tall_wall_is_in_shadow_and_keeps_the_ambient_light(ctx)
     hm = wall_terrain()
     mesh = terrain_mesh(hm)
     cam = top_down(mesh)
-    low_east = dict(light_azimuth=90.0, light_altitude=20.0, ilm=False, ambient=0.25)
+    low_east = dict(light=Light(azimuth=90.0, altitude=20.0), ilm=False, ambient=0.25)
     with OffscreenRenderer(mesh, SIZE, ctx=ctx, samples=0) as r:
         lit = r.render(cam, Shading(**low_east)).astype(float)
         shadowed = r.render(cam, Shading(**low_east, shadows=True)).astype(float)
@@ -80,7 +81,7 @@ def test_in_shadow_the_ilm_darkens_the_ambient_light(ctx):
     ilm = intensity_level_map(hm, 8, 10)
     mesh = terrain_mesh(hm, ilm)
     cam = top_down(mesh)
-    shading = Shading(light_azimuth=90.0, light_altitude=20.0, ambient=0.4, strength=1.0, shadows=True)
+    shading = Shading(Light(azimuth=90.0, altitude=20.0), ambient=0.4, strength=1.0, shadows=True)
     with OffscreenRenderer(mesh, SIZE, ctx=ctx, samples=0) as r:
         picture = r.render(cam, shading).astype(float)
     for c in (44, 46, 48):  # 2-6 m west of the wall: the ILM is well below 1 there
@@ -97,7 +98,7 @@ def test_full_ambient_lights_every_slope_alike(ctx):
     mesh = terrain_mesh(hm)
     cam = OrbitCamera.framing(mesh.bounds, 1.0, elevation=35, azimuth=200, points=mesh.framing_points())
     with OffscreenRenderer(mesh, SIZE, ctx=ctx, samples=0) as r:
-        picture = r.render(cam, Shading(ilm=False, ambient=1.0, shadows=True, light_altitude=10))
+        picture = r.render(cam, Shading(Light(altitude=10), ilm=False, ambient=1.0, shadows=True))
     sky = np.all(np.abs(picture.astype(int) - [round(255 * c) for c in BACKGROUND]) <= 1, axis=-1)
     assert (~sky).mean() > 0.2 and np.all(picture[~sky] >= 254)
 
@@ -115,9 +116,9 @@ def test_the_base_lies_below_the_lowest_point_and_shows_under_the_terrain(ctx):
     cam = OrbitCamera.framing(np.vstack([mesh.bounds[0] - [0, 0, 20], mesh.bounds[1]]), 1.0, elevation=15,
                               azimuth=200)
     with OffscreenRenderer(mesh, SIZE, ctx=ctx, samples=0) as r:
-        bare = r.render(cam, Shading(light_altitude=60)).astype(int)
+        bare = r.render(cam, Shading(Light(altitude=60))).astype(int)
         r.scene.set_base(base, (1.0, 0.0, 0.0))
-        based = r.render(cam, Shading(light_altitude=60)).astype(int)
+        based = r.render(cam, Shading(Light(altitude=60))).astype(int)
     changed = np.any(based != bare, axis=-1)
     reddish = (based[..., 0] > 60) & (based[..., 1] < 10) & (based[..., 2] < 10)
     assert changed.sum() > 500 and np.array_equal(changed, changed & reddish)  # only the base changed
@@ -133,7 +134,7 @@ def test_a_gradient_background_runs_from_top_to_bottom_behind_the_terrain(ctx):
     top, bottom = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
     cam = OrbitCamera.framing(mesh.bounds, 1.0, elevation=90).zoom(3.0)  # small in the middle
     with OffscreenRenderer(mesh, (64, 64), ctx=ctx, samples=4, background=(top, bottom)) as r:
-        picture = r.render(cam, Shading(light_altitude=90, ilm=False)).astype(int)
+        picture = r.render(cam, Shading(Light(altitude=90), ilm=False)).astype(int)
     # Pixel centres: the top row is 0.5/64 of the way down, the bottom row 63.5/64.
     assert np.abs(picture[0, 0] - [255, 0, 0]).max() <= 3 and np.abs(picture[-1, 0] - [0, 0, 255]).max() <= 3
     assert abs(picture[32, 0, 0] - 127) <= 3 and abs(picture[32, 0, 2] - 127) <= 3
@@ -217,7 +218,7 @@ def test_flat_fields_of_coarse_tiles_are_not_in_their_own_shadow(ctx, altitude):
     size = (400, 300)
     geometry = terrain_geometry(hm, None, 1.0, lod=True, viewport=size)
     assert isinstance(geometry, LodTerrain) and geometry.errors[:, -1].min() >= 3.0
-    low = dict(light_azimuth=315.0, light_altitude=altitude, ilm=False, ambient=0.25)
+    low = dict(light=Light(azimuth=315.0, altitude=altitude), ilm=False, ambient=0.25)
     with OffscreenRenderer(geometry, size, ctx=ctx, samples=0) as r:
         cam = r.default_camera(azimuth=160.0)
         lit = r.render(cam, Shading(**low)).astype(int)

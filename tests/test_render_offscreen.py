@@ -21,6 +21,7 @@ from conftest import require
 from ilmshade.color import ColorRamp
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.ilm import intensity_level_map
+from ilmshade.light import Light
 from ilmshade.render3d import scene as scene_module
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.lod import terrain_geometry
@@ -74,13 +75,13 @@ def render(ctx, geometry, camera=None, shading=Shading(), size=(64, 48), **kwarg
 
 def test_flat_plane_sky_around_and_sin_altitude_on_it(ctx):
     geometry = terrain_mesh(np.zeros((9, 9)), cellsize=10.0)
-    picture = render(ctx, geometry, shading=Shading(light_altitude=30))
+    picture = render(ctx, geometry, shading=Shading(Light(altitude=30)))
     assert picture.shape == (48, 64, 3) and picture.dtype == np.uint8
     # The square plane fills the middle; the sides of the 4:3 picture are sky.
     assert is_sky(picture[:, :4]).all() and is_sky(picture[:, -4:]).all()
     middle = picture[8:40, 16:48].astype(int)
     assert np.all(np.abs(middle - round(255 * math.sin(math.radians(30)))) <= 1)
-    overhead = render(ctx, geometry, shading=Shading(light_altitude=90))
+    overhead = render(ctx, geometry, shading=Shading(Light(altitude=90)))
     assert np.all(overhead[8:40, 16:48] >= 254)
 
 
@@ -89,9 +90,9 @@ def test_lit_from_the_side_the_light_comes_from(ctx):
     geometry = terrain_mesh(np.tile(np.arange(12.0), (12, 1)))
     cam = top_down(geometry, (64, 48))
     middle = (slice(16, 32), slice(26, 38))
-    west = render(ctx, geometry, cam, Shading(light_azimuth=270, light_altitude=45))[middle]
-    east = render(ctx, geometry, cam, Shading(light_azimuth=90, light_altitude=45))[middle]
-    south = render(ctx, geometry, cam, Shading(light_azimuth=180, light_altitude=45))[middle]
+    west = render(ctx, geometry, cam, Shading(Light(azimuth=270, altitude=45)))[middle]
+    east = render(ctx, geometry, cam, Shading(Light(azimuth=90, altitude=45)))[middle]
+    south = render(ctx, geometry, cam, Shading(Light(azimuth=180, altitude=45)))[middle]
     assert np.all(west >= 254)  # square on: N·L = 1
     assert np.all(east <= 1)  # from behind: max(0, N·L) = 0
     assert np.all(np.abs(south.astype(int) - 128) <= 1)  # cos 60° = 0.5
@@ -102,12 +103,12 @@ def test_north_is_up_and_east_is_right(ctx):
     z[:6, :6] = 5.0  # a plateau in the north-west corner
     ramp = ColorRamp([(0, (255, 0, 0)), (5, (0, 0, 255))])  # low red, high blue
     geometry = terrain_mesh(Heightmap.from_array(z, cellsize=1.0))
-    from_south = render(ctx, geometry, shading=Shading(light_altitude=90), color=ramp, size=(60, 60))
+    from_south = render(ctx, geometry, shading=Shading(Light(altitude=90)), color=ramp, size=(60, 60))
     blue = (from_south[..., 2] > 200) & (from_south[..., 0] < 50)
     rows, cols = np.nonzero(blue)
     assert rows.mean() < 25 and cols.mean() < 25  # upper left
     cam = OrbitCamera.framing(geometry.bounds, 1.0, azimuth=0, elevation=90)  # from the north
-    from_north = render(ctx, geometry, cam, Shading(light_altitude=90), color=ramp, size=(60, 60))
+    from_north = render(ctx, geometry, cam, Shading(Light(altitude=90)), color=ramp, size=(60, 60))
     rows, cols = np.nonzero((from_north[..., 2] > 200) & (from_north[..., 0] < 50))
     assert rows.mean() > 35 and cols.mean() > 35  # turned round: lower right
 
@@ -124,7 +125,7 @@ def test_a_pit_is_darker_with_the_ilm(ctx):
     ilm = intensity_level_map(hm, 8, 5)
     geometry = terrain_mesh(hm, ilm)
     cam = top_down(geometry, (64, 64))
-    light = dict(light_azimuth=315, light_altitude=90)
+    light = dict(light=Light(azimuth=315, altitude=90))
     off = render(ctx, geometry, cam, Shading(ilm=False, **light), size=(64, 64)).astype(int)
     on = render(ctx, geometry, cam, Shading(ilm=True, **light), size=(64, 64)).astype(int)
     half = render(ctx, geometry, cam, Shading(ilm=True, strength=0.5, **light), size=(64, 64)).astype(int)
@@ -158,7 +159,7 @@ def test_the_shader_stretches_the_darkening_as_the_2d_path_does(ctx):
     for level in (1.0, 0.96, 0.9, 0.8, 0.55):
         geometry = terrain_mesh(flat, np.full(flat.shape, level), cellsize=10.0)
         for strength, stretch in ((0.85, (0.05, 0.3)), (2.0, (0.05, 0.3)), (1.0, None)):
-            picture = render(ctx, geometry, cam, Shading(light_altitude=90, strength=strength,
+            picture = render(ctx, geometry, cam, Shading(Light(altitude=90), strength=strength,
                                                          contrast=stretch))[middle].astype(int)
             want = combine([1.0], [level], strength, stretch or "none")[0]
             assert np.all(np.abs(picture - 255 * want) <= 1), (level, strength, stretch)
@@ -168,7 +169,7 @@ def test_a_hole_shows_the_sky_and_its_rim_is_lit(ctx):
     z = np.zeros((21, 21))
     z[8:13, 8:13] = np.nan
     geometry = terrain_mesh(Heightmap.from_array(z, cellsize=1.0))
-    picture = render(ctx, geometry, shading=Shading(light_altitude=90), size=(64, 64))
+    picture = render(ctx, geometry, shading=Shading(Light(altitude=90)), size=(64, 64))
     assert is_sky(picture[30:34, 30:34]).all()
     ground = ~is_sky(picture)
     assert ground.sum() > 0.5 * 64 * 64
@@ -182,9 +183,9 @@ def test_new_ilm_upload_and_frame_time(ctx):
     deep = terrain_mesh(hm, intensity_level_map(hm, 8, 5))
     with OffscreenRenderer(plain, (48, 48), ctx=ctx, samples=0) as r:
         cam = r.default_camera(elevation=90)
-        before = r.render(cam, Shading(light_altitude=90))
+        before = r.render(cam, Shading(Light(altitude=90)))
         r.scene.set_geometry(deep, fields=("ilm",))
-        after = r.render(cam, Shading(light_altitude=90))
+        after = r.render(cam, Shading(Light(altitude=90)))
         assert after[24, 24].mean() < before[24, 24].mean() - 40
         times = r.frame_time(cam, Shading(), frames=3, warmup=1)
         assert times.shape == (3,) and np.all(times > 0)
@@ -217,9 +218,9 @@ def test_tiled_path_matches_the_full_mesh_and_has_no_cracks(ctx, monkeypatch):
     checker = np.indices((4, 4)).sum(axis=0).ravel() % 2 * 4
     monkeypatch.setattr(scene_module, "select_levels", lambda lod, *a, **k: checker.copy())
     close = top_down(tiled, (64, 64), zoom=0.6)
-    mixed = render(ctx, tiled, close, Shading(light_altitude=90), size=(64, 64))
+    mixed = render(ctx, tiled, close, Shading(Light(altitude=90)), size=(64, 64))
     assert not is_sky(mixed).any()
-    assert not is_sky(render(ctx, full, close, Shading(light_altitude=90), size=(64, 64))).any()
+    assert not is_sky(render(ctx, full, close, Shading(Light(altitude=90)), size=(64, 64))).any()
 
 
 def test_tiled_path_keeps_holes_and_updates_the_ilm(ctx):
@@ -230,16 +231,16 @@ def test_tiled_path_keeps_holes_and_updates_the_ilm(ctx):
     tiled = terrain_geometry(holed, None, lod=True, tile_size=9)
     cam = top_down(tiled, (64, 64))
     with OffscreenRenderer(tiled, (64, 64), ctx=ctx, samples=0, lod_tolerance=1e-6) as r:
-        plain = r.render(cam, Shading(light_altitude=90))
+        plain = r.render(cam, Shading(Light(altitude=90)))
         r.scene.set_geometry(terrain_geometry(holed, intensity_level_map(holed, 8, 5), lod=True,
                                               tile_size=9), fields=("ilm",))
-        deep = r.render(cam, Shading(light_altitude=90))
-    full = render(ctx, terrain_mesh(holed), cam, Shading(light_altitude=90), size=(64, 64))
+        deep = r.render(cam, Shading(Light(altitude=90)))
+    full = render(ctx, terrain_mesh(holed), cam, Shading(Light(altitude=90)), size=(64, 64))
     # The same hole, nothing else missing. The full mesh leaves out every triangle that touches
     # a nodata point; the tiles cut the hole where the shading texture's coverage falls below
     # one half, halfway between the points with and without data: within the full mesh's hole,
     # and more than its nodata cells' share of it (3×4 of the 5×6 squares).
-    open_sky = is_sky(render(ctx, terrain_mesh(hm), cam, Shading(light_altitude=90), size=(64, 64)))
+    open_sky = is_sky(render(ctx, terrain_mesh(hm), cam, Shading(Light(altitude=90)), size=(64, 64)))
     assert np.array_equal(is_sky(plain) & open_sky, open_sky)  # the terrain's own edges alike
     assert np.array_equal(is_sky(plain) & ~open_sky, is_sky(plain) & is_sky(full) & ~open_sky)
     tiled_hole, full_hole = is_sky(plain) & ~open_sky, is_sky(full) & ~open_sky
@@ -266,11 +267,11 @@ def test_coarse_tiles_keep_holes_and_the_grid_edge_without_dark_seams(ctx):
     assert tiled.tiles[-1].inside == (150 - 4 * 32, 150 - 4 * 32)
     cam = top_down(tiled, (300, 300))
     with OffscreenRenderer(tiled, (300, 300), ctx=ctx, samples=0, lod_tolerance=1e6) as r:
-        coarse = r.render(cam, Shading(light_altitude=90))
+        coarse = r.render(cam, Shading(Light(altitude=90)))
         assert r.scene.stats.triangles == 2 * len(tiled.tiles)  # every tile at its coarsest level
-    full = render(ctx, terrain_mesh(hm), cam, Shading(light_altitude=90), size=(300, 300))
+    full = render(ctx, terrain_mesh(hm), cam, Shading(Light(altitude=90)), size=(300, 300))
     outline = render(ctx, terrain_mesh(Heightmap.from_array(np.zeros((150, 150)), cellsize=1.0)), cam,
-                     Shading(light_altitude=90), size=(300, 300))
+                     Shading(Light(altitude=90)), size=(300, 300))
     ground = ~is_sky(coarse)
     assert np.all(coarse[ground] >= 254)  # nothing dark anywhere
     assert np.array_equal(is_sky(coarse) & is_sky(outline), is_sky(outline))  # not past the edge
@@ -312,7 +313,7 @@ def test_render_offscreen_in_one_call_with_its_own_context():
 def test_bad_settings_are_refused(ctx):
     geometry = terrain_mesh(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="altitude"):
-        Shading(light_altitude=91)
+        Light(altitude=91)  # the light is checked as it is made
     with pytest.raises(ValueError, match="strength"):
         Shading(strength=-1)
     with pytest.raises(ValueError, match="contrast"):

@@ -17,6 +17,7 @@ import pytest
 
 from conftest import require
 from ilmshade.datasets import mountains_and_valleys
+from ilmshade.light import Light
 from ilmshade.params import IlmParams
 from ilmshade.render3d import viewer as viewer_module
 from ilmshade.render3d.offscreen import headless_unavailable
@@ -49,7 +50,7 @@ def headless_window(keys=None):
 def viewer():
     require_viewer()
     wnd = headless_window()
-    settings = ViewerSettings(ilm_params=IlmParams(levels=3), light_altitude=90)
+    settings = ViewerSettings(ilm_params=IlmParams(levels=3), light=Light(altitude=90))
     view = TerrainViewer(wnd, mountains_and_valleys(40), settings)
     yield view
     view.release()

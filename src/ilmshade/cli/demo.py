@@ -119,6 +119,7 @@ def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overw
 
 def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
     """Figure 4: the terrain in 3-D from the south, without and with the ILM."""
+    from ..light import Light
     from ..render3d.figure import figure_render_compare
     from ..render3d.lod import terrain_geometry
     from ..render3d.offscreen import OffscreenRenderer
@@ -126,8 +127,8 @@ def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
 
     with OffscreenRenderer(terrain_geometry(hm, ilm, viewport=FIGURE_4_SIZE), FIGURE_4_SIZE) as renderer:
         camera = renderer.default_camera()
-        plain = renderer.render(camera, Shading(azimuth, altitude, ilm=False))
-        deep = renderer.render(camera, Shading(azimuth, altitude, ilm=True, strength=strength, contrast=stretch))
+        plain = renderer.render(camera, Shading(Light(azimuth, altitude), ilm=False))
+        deep = renderer.render(camera, Shading(Light(azimuth, altitude), ilm=True, strength=strength, contrast=stretch))
     caption = (f"camera from the south, {camera.elevation:g}° up; light azimuth {azimuth:g}°, "
                f"altitude {altitude:g}°; ILM D = 8, L = 5, uniform")
     figure_render_compare(plain, deep, path, title=hm.source, caption=caption, overwrite=overwrite)

@@ -71,7 +71,7 @@ def _size_text(n: int) -> str:
               help="Replace OUT (and a .gltf's NAME.bin, OUT.png's maps) if it exists.")
 @quiet_option
 @reports_errors
-def export(input, output, light_azimuth, light_altitude, color, texture, max_size,
+def export(input, output, light, color, texture, max_size,
            tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, look, read,
            z_factor, overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
@@ -139,16 +139,16 @@ def export(input, output, light_azimuth, light_altitude, color, texture, max_siz
     ilm = look_ilm(hm, look, z_factor, quiet)
     from ..render3d.scene import Shading
 
-    shading = lit_by(Shading(light_azimuth, light_altitude, ilm=True), ilm, look)
+    shading = lit_by(Shading(light, ilm=True), ilm, look)
     strength, stretch = shading.strength, shading.contrast
     ilm_text = lit_text(hm, look, shading)
     if maps:
         _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet,
                     describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
                               "z_factor_chosen": z_text},
-                    text=f"{ilm_text}, light {light_azimuth:g}°/{light_altitude:g}°; {z_text}")
+                    text=f"{ilm_text}, light {light.azimuth:g}°/{light.altitude:g}°; {z_text}")
         return
-    asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light_azimuth, altitude=light_altitude,
+    asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light.azimuth, altitude=light.altitude,
                           strength=strength, contrast=stretch, color=ramp, texture=texture,
                           max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
                           max_bytes=max_bytes, quantize=not floats, kind=kind, drape=colors,
@@ -167,7 +167,7 @@ def export(input, output, light_azimuth, light_altitude, color, texture, max_siz
     size = _size_text(output.stat().st_size)
     say(quiet, f"wrote {output} ({kind}, {size}): {rows}×{cols} points → {terrain.vertex_count:,} vertices, "
                f"{terrain.triangle_count:,} triangles ({detail}){solid}; {baked}: {ilm_text}, "
-               f"light {light_azimuth:g}°/{light_altitude:g}°; {z_text}")
+               f"light {light.azimuth:g}°/{light.altitude:g}°; {z_text}")
 
 
 def _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet, *, describe, text):

@@ -126,7 +126,7 @@ def _mp4_writer(path, fps: float):
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
-def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
+def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light,
           color, no_ilm, look, read, z_factor,
           size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
@@ -159,7 +159,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light_a
     if kind == "MP4":
         _require_ffmpeg()
     check_ilm_parameters(look.ilm)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
+    shading = Shading(light, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)

@@ -70,7 +70,7 @@ from .scene_options import (
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
-def render(input, output, azimuth, elevation, distance, fov, light_azimuth, light_altitude,
+def render(input, output, azimuth, elevation, distance, fov, light,
            color, no_ilm, compare, look, read, z_factor,
            size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
            drape, font, overwrite, quiet):
@@ -102,7 +102,7 @@ def render(input, output, azimuth, elevation, distance, fov, light_azimuth, ligh
     check_media_output(input, output, {".png": "PNG"}, overwrite)
     ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
-    shading = Shading(light_azimuth, light_altitude, ilm=not no_ilm, shadows=shadows, ambient=ambient)
+    shading = Shading(light, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     from ..color import resolve_color
 
     ramp = resolve_color(color)

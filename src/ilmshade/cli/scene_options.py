@@ -9,6 +9,7 @@ imported only when a command runs.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 from pathlib import Path
 
@@ -37,17 +38,39 @@ camera_options = _compose(
                  help="Vertical field of view, degrees."),
 )
 
-scene_light_options = _compose(
+def _light_collected(fn):
+    """``--light-azimuth`` and ``--light-altitude`` handed to the command as one
+    :class:`~ilmshade.light.Light`, ``light`` (the z-factor is the terrain's: ``-z``)."""
+
+    @functools.wraps(fn)
+    def collect(*args, **kwargs):
+        from ..light import Light
+
+        kwargs["light"] = Light(azimuth=kwargs.pop("light_azimuth"), altitude=kwargs.pop("light_altitude"))
+        return fn(*args, **kwargs)
+
+    return collect
+
+
+#: The scene's light, one :class:`~ilmshade.light.Light` (``light``): every 3-D command's.
+scene_light_angle_options = _compose(
     click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north."),
     click.option("--light-altitude", type=FiniteFloat(0.0, 90.0), default=45.0, show_default=True,
                  help="Light altitude, degrees above the horizon (90 = overhead)."),
+    _light_collected,
+)
+
+#: The light and the darkening of render, orbit and export.
+scene_light_options = _compose(
+    scene_light_angle_options,
     strength_option,
     contrast_option("auto"),
     click.option("--color", "color", default="gray", show_default=True, metavar="gray|hypsometric|FILE",
                  help="Colour multiplied by the shading: white, the built-in hypsometric ramp, "
                       "or a gdaldem color-relief text file."),
 )
+
 
 def _size_option(default, help_text: str = "Picture size in pixels."):
     return click.option("--size", nargs=2, type=click.IntRange(16, 8192), default=default,

@@ -7,8 +7,6 @@ from dataclasses import replace
 import click
 
 from .options import (
-    FINITE,
-    FiniteFloat,
     contrast_option,
     ilm_options,
     input_argument,
@@ -22,6 +20,7 @@ from .scene_options import (
     drape_option,
     read_drape_colors,
     resolve_exaggeration,
+    scene_light_angle_options,
     scene_terrain_options,
     terrain_ilm,
 )
@@ -66,10 +65,7 @@ Examples:
 
 @click.command("view", help=_HELP)
 @input_argument
-@click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
-              help="Light azimuth, degrees clockwise from north.")
-@click.option("--light-altitude", type=FiniteFloat(0.0, 90.0), default=45.0, show_default=True,
-              help="Light altitude, degrees above the horizon (90 = overhead).")
+@scene_light_angle_options
 @strength_option
 @contrast_option("auto")
 @click.option("--color", type=click.Choice(["gray", "hypsometric"]), default="gray", show_default=True,
@@ -92,7 +88,7 @@ Examples:
 @drape_option
 @quiet_option
 @reports_errors
-def view(input, light_azimuth, light_altitude, color, no_ilm, look,
+def view(input, light, color, no_ilm, look,
          read, z_factor, size, lod, window, frames, drape, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
@@ -118,9 +114,8 @@ def view(input, light_azimuth, light_altitude, color, no_ilm, look,
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
-    settings = ViewerSettings(light_azimuth=light_azimuth, light_altitude=light_altitude, ilm=not no_ilm,
-                              strength=look.strength,
-                              z_factor=z_factor, color=color, ilm_params=ilm_params, contrast=contrast)
+    settings = ViewerSettings(light=light.replace(z_factor=z_factor), ilm=not no_ilm, strength=look.strength,
+                              color=color, ilm_params=ilm_params, contrast=contrast)
     ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)

@@ -21,6 +21,7 @@ from importlib import resources
 import numpy as np
 
 from ..contrast import check_contrast
+from ..light import DEFAULT_LIGHT, Light
 from ..validation import check_strength
 from .lod import DEFAULT_TOLERANCE, LodTerrain, level_indices, select_levels, shadow_levels, variant_keys
 from .mesh import TerrainMesh
@@ -97,10 +98,10 @@ class Shading:
 
     Parameters
     ----------
-    light_azimuth : float
-        Degrees clockwise from north the light comes from (SPEC §3); default 315.
-    light_altitude : float
-        Degrees above the horizon, 0..90; default 45.
+    light : Light
+        Where the light comes from (:class:`ilmshade.light.Light`: degrees
+        clockwise from north, SPEC §3, and above the horizon, 0..90; default
+        315°, 45°). Only its direction is used here: the mesh holds the z-factor.
     ilm : bool
         Multiply by the ILM (True) or show Lambert alone.
     strength : float
@@ -124,10 +125,11 @@ class Shading:
     --------
     >>> Shading(ilm=False).ilm_strength, Shading(strength=0.5).ilm_strength
     (0.0, 0.5)
+    >>> Shading(Light(azimuth=270)).light_azimuth
+    270.0
     """
 
-    light_azimuth: float = 315.0
-    light_altitude: float = 45.0
+    light: Light = DEFAULT_LIGHT
     ilm: bool = True
     strength: float = 1.0
     contrast: tuple[float, float] | None = None
@@ -135,10 +137,8 @@ class Shading:
     ambient: float = 0.0
 
     def __post_init__(self):
-        _number("light azimuth", self.light_azimuth)
-        altitude = _number("light altitude", self.light_altitude)
-        if not 0.0 <= altitude <= 90.0:
-            raise ValueError(f"light altitude must be in [0, 90] degrees (90 = overhead); got {altitude:g}")
+        if not isinstance(self.light, Light):
+            raise TypeError(f"light must be a Light (ilmshade.light.Light); got {type(self.light).__name__}")
         check_strength(self.strength)
         ambient = _number("ambient", self.ambient)
         if not 0.0 <= ambient <= 1.0:
@@ -155,11 +155,21 @@ class Shading:
         return float(self.strength) if self.ilm else 0.0
 
     @property
-    def light(self) -> tuple[float, float, float]:
+    def light_azimuth(self) -> float:
+        """The light's azimuth, degrees clockwise from north."""
+        return self.light.azimuth
+
+    @property
+    def light_altitude(self) -> float:
+        """The light's altitude, degrees above the horizon."""
+        return self.light.altitude
+
+    @property
+    def light_direction(self) -> tuple[float, float, float]:
         """Unit vector towards the light (east, north, up)."""
         from ..kernels.horn import light_vector
 
-        return light_vector(float(self.light_azimuth), float(self.light_altitude))
+        return light_vector(self.light.azimuth, self.light.altitude)
 
 
 @dataclass
@@ -501,7 +511,7 @@ class TerrainScene:
         """
         if not shading.shadows:
             return
-        light = tuple(float(v) for v in shading.light)
+        light = tuple(float(v) for v in shading.light_direction)
         key = (light, self._version)
         if key == self._shadow_key:
             return
@@ -570,7 +580,7 @@ class TerrainScene:
         assert self.geometry is not None  # set in __init__
         prog["view_projection"].write(
             np.ascontiguousarray(camera.view_projection(width / height).T, dtype=np.float32).tobytes())
-        prog["light"].value = tuple(float(v) for v in shading.light)
+        prog["light"].value = tuple(float(v) for v in shading.light_direction)
         prog["ilm_strength"].value = shading.ilm_strength
         prog["ilm_stretched"].value = shading.contrast is not None
         prog["ilm_stretch"].value = tuple(float(v) for v in (shading.contrast or (0.0, 1.0)))
@@ -587,7 +597,7 @@ class TerrainScene:
             prog["tile_origin"].value = (0.0, 0.0)
         # Shadows need this light's map of this geometry (prepare_shadows, before the frame's framebuffer).
         shadows = bool(shading.shadows) and self._shadow is not None \
-            and self._shadow_key == (tuple(float(v) for v in shading.light), self._version)
+            and self._shadow_key == (tuple(float(v) for v in shading.light_direction), self._version)
         prog["shadows"].value = shadows
         if shadows:
             assert self._shadow is not None

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..contrast import resolve_contrast
+from ..light import DEFAULT_LIGHT, Light
 from ..params import ILM_PARAMETERS, IlmParams
 from .camera import OrbitCamera
 from .scene import BACKGROUND, Shading, TerrainScene, load_program
@@ -95,26 +96,41 @@ def help_text() -> str:
 class ViewerSettings:
     """Everything the keys change.
 
-    ``z_factor`` and the ILM's parameters (``ilm_params``, an
-    :class:`~ilmshade.params.IlmParams`) define the mesh and its ILM
-    (changing them starts a background job); the rest are uniforms. ``ilm``
-    says whether the ILM is shown.
+    ``light`` (a :class:`~ilmshade.light.Light`) holds the light's direction,
+    a uniform, and the z-factor, which with the ILM's parameters
+    (``ilm_params``, an :class:`~ilmshade.params.IlmParams`) defines the mesh
+    and its ILM (changing them starts a background job); the rest are
+    uniforms. ``ilm`` says whether the ILM is shown.
     """
 
-    light_azimuth: float = 315.0
-    light_altitude: float = 45.0
+    light: Light = DEFAULT_LIGHT
     ilm: bool = True
     strength: float = 1.0
-    z_factor: float = 1.0
     ilm_params: IlmParams = IlmParams()
     color: str = "gray"
     contrast: Any = "none"  # "none", "auto" or (low, high), as for ilmshade.contrast
     stretch: tuple[float, float] | None = None  # the contrast's two numbers for the current ILM
 
     @property
+    def light_azimuth(self) -> float:
+        return self.light.azimuth
+
+    @property
+    def light_altitude(self) -> float:
+        return self.light.altitude
+
+    @property
+    def z_factor(self) -> float:
+        return self.light.z_factor
+
+    def with_light(self, **changes) -> ViewerSettings:
+        """These settings with the light's fields changed (``azimuth``, ``altitude``, ``z_factor``)."""
+        return replace(self, light=self.light.replace(**changes))
+
+    @property
     def shading(self) -> Shading:
         """The uniforms of these settings."""
-        return Shading(self.light_azimuth, self.light_altitude, self.ilm, self.strength, self.stretch)
+        return Shading(self.light, self.ilm, self.strength, self.stretch)
 
     @property
     def terrain_key(self) -> tuple:
@@ -319,10 +335,14 @@ class TerrainViewer:
             raise ValueError(f"unknown viewer action {action!r}; known: {', '.join(self._actions)}") from None
 
     def _set(self, **changes) -> None:
-        """Change settings; the ILM's parameters by name (``levels=6``) change ``ilm_params``."""
+        """Change settings; the ILM's parameters by name (``levels=6``) change ``ilm_params``, the
+        light's (``azimuth``, ``altitude``, ``z_factor``) ``light``."""
         ilm_changes = {name: changes.pop(name) for name in ILM_PARAMETERS if name in changes}
         if ilm_changes:
             changes["ilm_params"] = self.settings.ilm_params.replace(**ilm_changes)
+        light_changes = {name: changes.pop(name) for name in ("azimuth", "altitude", "z_factor") if name in changes}
+        if light_changes:
+            changes["light"] = self.settings.light.replace(**light_changes)
         self.settings = replace(self.settings, **changes)
         self._start_job()
 
@@ -330,16 +350,16 @@ class TerrainViewer:
         self._set(ilm=not self.settings.ilm)
 
     def _light_left(self):
-        self._set(light_azimuth=(self.settings.light_azimuth - 15.0) % 360.0)
+        self._set(azimuth=(self.settings.light_azimuth - 15.0) % 360.0)
 
     def _light_right(self):
-        self._set(light_azimuth=(self.settings.light_azimuth + 15.0) % 360.0)
+        self._set(azimuth=(self.settings.light_azimuth + 15.0) % 360.0)
 
     def _light_up(self):
-        self._set(light_altitude=min(90.0, self.settings.light_altitude + 5.0))
+        self._set(altitude=min(90.0, self.settings.light_altitude + 5.0))
 
     def _light_down(self):
-        self._set(light_altitude=max(0.0, self.settings.light_altitude - 5.0))
+        self._set(altitude=max(0.0, self.settings.light_altitude - 5.0))
 
     def _z_up(self):
         self._set(z_factor=self.settings.z_factor * 1.25)
