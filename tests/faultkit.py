@@ -96,7 +96,8 @@ def cli_command(*args) -> list[str]:
 
 
 #: The environment of every run here: these tests compare stderr line for line, and a run slowed by
-#: a fault (or a busy machine) would otherwise add ``Progress:`` lines after 5 s (docs/cli.md).
+#: a fault (or a busy machine) would otherwise add ``Progress:`` lines after 5 s, and a run that is the
+#: first to compile a kernel the compiling note (both held back by this variable; docs/cli.md).
 RUN_ENV = {"ILMSHADE_PROGRESS_AFTER_S": "3600"}
 
 

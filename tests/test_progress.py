@@ -246,6 +246,33 @@ def test_a_warm_up_that_compiles_says_so_once(monkeypatch, capsys):
     assert capsys.readouterr().err.splitlines() == [pipeline.COMPILING_NOTE]
 
 
+def test_the_progress_threshold_holds_the_note_back(monkeypatch, capsys):
+    """``ILMSHADE_PROGRESS_AFTER_S`` set high (as tests comparing stderr exactly set it): no note.
+
+    The warm-up compiles (the count grows), yet the block ends long before the threshold.
+    """
+    import numba
+
+    from ilmshade.cli import pipeline
+    from ilmshade.kernels import jit
+
+    monkeypatch.setattr(pipeline, "_said_compiling", False)
+    monkeypatch.setenv("ILMSHADE_PROGRESS_AFTER_S", "3600")
+    before = jit.compiles_started()
+
+    def compiles():
+        numba.njit(cache=False)(lambda x: x - 1)(3)
+
+    with pipeline.warming_up(compiles):
+        pass
+    assert jit.compiles_started() > before
+    assert capsys.readouterr().err == "" and not pipeline._said_compiling
+    monkeypatch.setenv("ILMSHADE_PROGRESS_AFTER_S", "0")  # from the start: the note, as by default
+    with pipeline.warming_up(compiles):
+        pass
+    assert capsys.readouterr().err.splitlines() == [pipeline.COMPILING_NOTE]
+
+
 def test_quiet_warm_up_says_nothing(monkeypatch, capsys):
     import numba
 

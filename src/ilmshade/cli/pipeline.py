@@ -18,7 +18,7 @@ import click
 
 from ..errors import STOP_REQUESTED, command_line
 from ..progress import reporter, reporting_to
-from .progress import RunProgress, resolve_mode
+from .progress import RunProgress, lines_after_s, resolve_mode
 
 
 class Terminated(KeyboardInterrupt):
@@ -214,9 +214,13 @@ def warming_up(work, quiet: bool = False, scale: float = 1.0):
     :func:`ilmshade.kernels.jit.compiles_started`), one ``Note:`` line,
     :data:`COMPILING_NOTE`, says so unless ``quiet``, instead of seconds of
     silence. Kernels loaded from the cache say nothing, however slow the
-    machine.
+    machine. ``ILMSHADE_PROGRESS_AFTER_S`` (:func:`.progress.lines_after_s`)
+    holds the note back too, until the warm-up has run that many seconds: the
+    tests that compare a run's stderr line for line set it high, so a kernel
+    their run happens to be the first to compile adds no line.
     """
     import threading
+    import time
 
     global _said_compiling
 
@@ -230,12 +234,13 @@ def warming_up(work, quiet: bool = False, scale: float = 1.0):
             pass
 
     before = _compiles_started()
+    note_after = time.monotonic() + lines_after_s(0.0)
     thread = threading.Thread(target=quietly, name="ilmshade-warm-up", daemon=True)
     thread.start()
     try:
         yield
         while not quiet and not _said_compiling and thread.is_alive():
-            if _compiles_started() > before:
+            if _compiles_started() > before and time.monotonic() >= note_after:
                 _said_compiling = True
                 run = reporter()
                 if isinstance(run, RunProgress):
