@@ -12,6 +12,7 @@ real process (the dask scheduler, signals).
 from __future__ import annotations
 
 import os
+import resource
 import signal
 import time
 import traceback
@@ -270,12 +271,23 @@ CASES = [
     ("compare-outdir-file", ["compare", "{d}/dem.tif", "{d}/out.tif"], None, "cli"),
 ]
 
-#: Seconds a case may take: refusing is cheap (the scheduler case waits for its timeout).
+#: CPU seconds a case may spend (this process's, or its child's for a "process" case): refusing is
+#: cheap; computing first is not (``orbit --fps nan`` used to render its 120 frames, 10–20 s, and
+#: then fail). CPU time, not wall time: a busy machine makes a refusal wait, not work (the scheduler
+#: cases wait for their timeout, idle).
 CASE_SECONDS = 15
+#: Wall seconds after which an in-process case counts as hung (its alarm).
+HANG_SECONDS = 300
 
 
-def _write_png_bomb(path, width, height):
-    """A tiny PNG whose header declares ``width × height`` gray 16-bit pixels (one zlib stream)."""
+def _write_png_bomb(path, width, height, rows_per_block=100):
+    """A tiny PNG whose header declares ``width × height`` gray 16-bit pixels (one zlib stream).
+
+    Every row is zeros (filter byte and pixels), so after a full flush each block of
+    ``rows_per_block`` rows compresses to the same bytes: one block is compressed and repeated
+    (seconds of zlib otherwise), and the stream ends with the Adler-32 of ``n`` zero bytes,
+    ``(n mod 65521) << 16 | 1``.
+    """
     import struct
     import zlib
 
@@ -284,8 +296,13 @@ def _write_png_bomb(path, width, height):
         return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
 
     row = b"\0" + b"\0" * (2 * width)
+    assert height % rows_per_block == 0
     compressor = zlib.compressobj(9)
-    data = b"".join(compressor.compress(row) for _ in range(height)) + compressor.flush()
+    block = row * rows_per_block
+    first = compressor.compress(block) + compressor.flush(zlib.Z_FULL_FLUSH)  # with the zlib header
+    again = compressor.compress(block) + compressor.flush(zlib.Z_FULL_FLUSH)
+    end = compressor.flush()[:-4] + struct.pack(">I", (len(row) * height % 65521) << 16 | 1)
+    data = first + again * (height // rows_per_block - 1) + end
     header = struct.pack(">IIBBBBB", width, height, 16, 0, 0, 0, 0)
     path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data)
                      + chunk(b"IEND", b""))
@@ -319,13 +336,13 @@ class _TooSlow(BaseException):
 
 
 def _too_slow(signum, frame):
-    raise _TooSlow(f"still running after {2 * CASE_SECONDS} s")
+    raise _TooSlow(f"still running after {HANG_SECONDS} s")
 
 
 def run_in_process(argv, env):
     """``ilmshade ARGV`` through click's runner: (exit status, stderr with any escaped traceback)."""
     previous = signal.signal(signal.SIGALRM, _too_slow)
-    signal.alarm(2 * CASE_SECONDS)
+    signal.alarm(HANG_SECONDS)
     try:
         result = CliRunner().invoke(main, argv, env=env, prog_name="ilmshade")
     finally:
@@ -337,6 +354,12 @@ def run_in_process(argv, env):
     return result.exit_code, stderr
 
 
+def _children_cpu() -> float:
+    """CPU seconds (user and system) of this process's finished child processes."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _params():
     for name, argv, env, how in CASES:
         yield pytest.param(argv, env, how, id=name)
@@ -346,15 +369,17 @@ def _params():
 def test_bad_input_fails_cleanly(folder, argv, env, how):
     argv = [arg.replace("{d}", str(folder)) for arg in argv]
     before = snapshot(folder)
-    started = time.perf_counter()
     if how == "process":
-        proc = run_cli(*argv, env=env, timeout=120)
+        started = _children_cpu()
+        proc = run_cli(*argv, env=env, timeout=HANG_SECONDS)
         code, stderr = proc.returncode, proc.stderr
+        seconds = _children_cpu() - started
     else:
+        started = time.process_time()
         code, stderr = run_in_process(argv, env)
-    seconds = time.perf_counter() - started
+        seconds = time.process_time() - started
     assert_clean_failure(code, stderr, folder, before)
-    assert seconds < CASE_SECONDS, f"refused only after {seconds:.1f} s"
+    assert seconds < CASE_SECONDS, f"refused only after {seconds:.1f} s of work (CPU time)"
 
 
 def test_usage_error_is_one_line_naming_the_help():

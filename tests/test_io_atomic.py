@@ -342,7 +342,7 @@ def test_signals_held_defers_sigterm_whichever_thread_the_kernel_hands_it_to():
             while time.monotonic() < deadline and not order:
                 time.sleep(0.01)  # time for the handler to run, were it not held
             order.append("block ended")
-        deadline = time.monotonic() + 2.0
+        deadline = time.monotonic() + 60.0  # at once, unless the machine is very busy
         while time.monotonic() < deadline and len(order) < 2:
             time.sleep(0.01)
     finally:

@@ -81,20 +81,22 @@ def test_plan_inside_the_grid_is_untouched():
 
 
 def test_reach_is_refused_before_any_array():
-    started = time.perf_counter()
+    started = time.process_time()  # CPU time: work done, however busy the machine
     for levels in (10**9, "5,1000000000", 10**400):
         with pytest.raises(ValueError, match="at most 1,000,000 cells"):
             check_parameters(8, levels)
     with pytest.raises(ValueError, match="at most 1,000,000 cells"):
         check_parameters(8, MAX_REACH // 2, step=3)
-    assert time.perf_counter() - started < 1.0
+    assert time.process_time() - started < 1.0
 
 
 def test_large_levels_on_a_small_raster_are_quick(heights):
-    started = time.perf_counter()
-    ilm = intensity_level_map(np.tile(heights, (3, 2))[:50, :60], levels=5000)
+    grid = np.tile(heights, (3, 2))[:50, :60]
+    intensity_level_map(grid, levels=5)  # the kernels loaded (or compiled, on a fresh cache) first
+    started = time.process_time()  # CPU time (all threads): work done, however busy the machine
+    ilm = intensity_level_map(grid, levels=5000)
     assert ilm.shape == (50, 60)
-    assert time.perf_counter() - started < 5.0  # was 25 s and 1 GB: the raster padded by L
+    assert time.process_time() - started < 5.0  # was 25 s and 1 GB: the raster padded by L
     assert ray_plan(8, 5000, shape=(50, 60)).reach == 59
 
 

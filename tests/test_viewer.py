@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib.util
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -132,20 +131,24 @@ def test_ilm_and_z_factor_change_in_the_background(viewer):
 
 
 def test_drawing_goes_on_while_the_ilm_is_computed(viewer, monkeypatch):
+    # The job waits until released (or 120 s); were drawing to wait for it, the frames below would
+    # come only after it had returned. No stopwatch: a busy machine draws slowly but still draws.
     release = threading.Event()
+    returned = threading.Event()
     real_build = viewer_module._build
 
     def slow_build(*args, **kwargs):
-        release.wait(10)
-        return real_build(*args, **kwargs)
+        release.wait(120)
+        try:
+            return real_build(*args, **kwargs)
+        finally:
+            returned.set()
 
     monkeypatch.setattr(viewer_module, "_build", slow_build)
     viewer.act("levels_up")
-    start = time.perf_counter()
     for _ in range(5):
         frame(viewer)
-    elapsed = time.perf_counter() - start
-    assert viewer.busy and elapsed < 5  # five frames drawn while the job waits
+    assert viewer.busy and not returned.is_set()  # five frames drawn while the job waits
     release.set()
     viewer.wait(timeout=30)
     assert not viewer.busy and viewer.settings.ilm_params.levels == 4
