@@ -9,9 +9,9 @@ alone in a fresh interpreter, loads no module of a higher layer.
 from __future__ import annotations
 
 import ast
+import json
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -130,16 +130,51 @@ def test_the_checker_finds_upward_imports_and_circles(tmp_path):
     assert all(layer_of(other) > layer_of("ilmshade.lighting") for other in found)
 
 
-def _loaded_alone(module: str) -> list[str]:
-    code = f"import sys, {module}; print(' '.join(m for m in sys.modules if m.startswith('ilmshade')))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return out.stdout.split()
+#: One process that imports each module given in a child forked from it. Before forking it has loaded
+#: no module of the package, only the standard library and numpy, numba and rasterio, which most
+#: modules need: for the package each child is as fresh an interpreter as a new process, without each
+#: paying for starting Python and loading those (seconds, for some seventy modules).
+_IMPORT_EACH_ALONE = """
+import json, os, sys
+import numba, numpy, rasterio  # noqa: F401
+assert not [m for m in sys.modules if m.startswith("ilmshade")]
+found = {}
+for module in sys.argv[1:]:
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(read)
+        code, text = 0, ""
+        try:
+            __import__(module)
+            text = " ".join(m for m in sys.modules if m.startswith("ilmshade"))
+        except BaseException as error:
+            code, text = 1, f"importing {module} failed: {error!r}"
+        with os.fdopen(write, "w") as out:
+            out.write(text)
+        os._exit(code)
+    os.close(write)
+    with os.fdopen(read) as child:
+        text = child.read()
+    _, status = os.waitpid(pid, 0)
+    if status:
+        sys.exit(text or f"importing {module}: status {status}")
+    found[module] = text.split()
+print(json.dumps(found))
+"""
+
+
+def _loaded_alone(modules: list[str]) -> dict[str, list[str]]:
+    """The package's modules loaded by importing each of ``modules`` alone in a fresh interpreter."""
+    out = subprocess.run([sys.executable, "-c", _IMPORT_EACH_ALONE, *modules], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
 
 
 def test_modules_imported_alone_load_nothing_above_them():
     below_cli = sorted(m for m in MODULES if m != "ilmshade" and layer_of(m) < layer_of("ilmshade.cli"))
-    with ThreadPoolExecutor(4) as pool:
-        loaded = dict(zip(below_cli, pool.map(_loaded_alone, below_cli)))
+    loaded = _loaded_alone(below_cli)
+    assert sorted(loaded) == below_cli
     for module, names in loaded.items():
         above = [n for n in names if n != "ilmshade" and n in MODULES and layer_of(n) > layer_of(module)]
         assert not above, f"importing {module} alone loads {', '.join(above)}"
