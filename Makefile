@@ -18,8 +18,12 @@ run: $(STAMP)
 	$(VENV)/bin/ilmshade demo out/demo --overwrite
 
 # The lint step (ruff: pyflakes, pycodestyle errors, isort, bugbear, pyupgrade; then mypy) runs first.
+# The tests run in TEST_WORKERS processes (pytest-xdist), by default one a core; each worker collects
+# the suite and loads the kernels itself (about 8 s of CPU), so more workers than cores cost more than
+# they win on a busy machine. TEST_WORKERS=0: one process, as plain `pytest`.
+TEST_WORKERS ?= auto
 test: lint
-	$(PY) -m pytest src tests
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup src tests
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks qgis

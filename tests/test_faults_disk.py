@@ -20,9 +20,12 @@ from faultkit import assert_clean_failure, rough_dem, run_cli, snapshot, temp_fi
 ORBIT = ("--size", "64", "48", "--frames", "2")
 
 #: id → (command arguments after IN, output name). Outputs are written into folder ``out``.
+#: The streamed shade takes the paper look: the default (map) look's 300-cell halo makes each 64-cell
+#: tile shade most of the raster (23 s of CPU for 300 × 300 cells, against 1 s), and the look is
+#: no part of what is tested here, the streamed writer.
 CASES = {
     "geotiff-memory": (("shade",), "out.tif", ()),
-    "geotiff-streamed": (("shade",), "out.tif", ("--chunks", "64")),
+    "geotiff-streamed": (("shade",), "out.tif", ("--chunks", "64", "--look", "paper")),
     "geotiff-cog": (("shade",), "out.tif", ("--cog",)),
     "hillshade-streamed": (("hillshade",), "out.tif", ("--chunks", "64")),
     "png": (("shade",), "out.png", ()),

@@ -116,7 +116,7 @@ def silent_port():
 def test_scheduler_that_accepts_and_never_answers_is_one_line(folder, silent_port):
     before = snapshot(folder)
     proc = run_cli("shade", folder / "dem.tif", folder / "out.tif", "--overwrite",
-                   "--scheduler", f"tcp://127.0.0.1:{silent_port}", timeout=60)
+                   "--scheduler", f"tcp://127.0.0.1:{silent_port}", timeout=240)
     line = assert_clean_failure(proc.returncode, proc.stderr, folder, before)
     assert "did not answer" in line
 

@@ -65,7 +65,7 @@ def _old_output(folder, name="out.tif"):
     return out
 
 
-def _finish(proc, timeout=60):
+def _finish(proc, timeout=240):
     try:
         _, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -89,7 +89,7 @@ def test_sigterm_during_computation(dem, tmp_path, command):
     extra = ("-L", "60") if command != "hillshade" else ()
     proc = start_cli(command, dem, tmp_path / "out.tif", "--overwrite", *extra, *SLOW_WRITE)
     assert wait_until(lambda: catches_signal(proc.pid, signal.SIGTERM) or proc.poll() is not None,
-                      timeout=20), "SIGTERM is never caught"
+                      timeout=240), "SIGTERM is never caught"
     assert not temp_files(tmp_path)  # still computing (or reading): nothing written yet
     proc.send_signal(signal.SIGTERM)
     _assert_terminated(*_finish(proc), tmp_path, before)
@@ -102,7 +102,7 @@ def test_sigterm_during_write(dem, tmp_path, command, mode):
     before = snapshot(tmp_path)
     extra = SLOW_WRITE if mode == "memory" else _streamed(command)
     proc = start_cli(command, dem, tmp_path / "out.tif", "--overwrite", *extra)
-    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=30)
+    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=240)
     assert proc.poll() is None, "finished before its temporary file was seen"
     proc.send_signal(signal.SIGTERM)
     _assert_terminated(*_finish(proc), tmp_path, before)
@@ -113,7 +113,7 @@ def test_sigterm_around_the_rename(dem, tmp_path, delay):
     """Whenever SIGTERM lands, OUT is the old file or the complete new one, and no temporary file stays."""
     old = _old_output(tmp_path).read_bytes()
     proc = start_cli("shade", dem, tmp_path / "out.tif", "--overwrite", *SLOW_WRITE)
-    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=30)
+    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=240)
     time.sleep(delay)
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
@@ -138,12 +138,12 @@ def test_sigterm_orbit(dem, tmp_path, name):
     before = snapshot(tmp_path)
     proc = start_cli("orbit", dem, tmp_path / name, "--overwrite", "--size", "64", "48",
                      "--frames", "3000", "-L", "3")
-    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=30)
+    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=240)
     assert proc.poll() is None
     time.sleep(0.3)  # rendering frames (and, for MP4, ffmpeg writing them)
     proc.send_signal(signal.SIGTERM)
     _assert_terminated(*_finish(proc), tmp_path, before)
-    assert wait_until(lambda: not group_alive(proc.pid), timeout=10), "ffmpeg outlived ilmshade"
+    assert wait_until(lambda: not group_alive(proc.pid), timeout=60), "ffmpeg outlived ilmshade"
 
 
 def _gone_pid() -> int:
@@ -156,7 +156,7 @@ def _gone_pid() -> int:
 def test_sigkill_leaves_a_temp_file_the_next_run_removes(dem, tmp_path, extra):
     _old_output(tmp_path)
     proc = start_cli("shade", dem, tmp_path / "out.tif", "--overwrite", *extra)
-    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=30)
+    assert wait_until(lambda: temp_files(tmp_path) or proc.poll() is not None, timeout=240)
     assert proc.poll() is None
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate()

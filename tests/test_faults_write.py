@@ -199,7 +199,7 @@ def test_a_driver_gdal_cannot_write_is_one_line(dem, tmp_path, args, name, words
 
 def test_bench_checks_the_plot_format_before_the_benchmark(tmp_path):
     before = snapshot(tmp_path)
-    run = run_cli("bench", "--quick", "--plot", tmp_path / "r.md", timeout=60)
+    run = run_cli("bench", "--quick", "--plot", tmp_path / "r.md", timeout=240)
     line = assert_clean_failure(run.returncode, run.stderr, tmp_path, before)
     assert ".png" in line and "Table" not in run.stdout
 

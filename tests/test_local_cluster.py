@@ -100,7 +100,7 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path, moment):
     try:
         import psutil
 
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         starting = moment == "while-the-cluster-starts"
         # The first worker process (beside the fork server and resource tracker): the cluster is
         # still starting (its workers import and connect for a second or more); or a second later.
@@ -111,7 +111,7 @@ def test_ctrl_c_on_local_cluster_is_one_line(tmp_path, moment):
         assert proc.poll() is None, "the run finished before Ctrl-C; make the raster larger"
         family = _family(proc.pid)
         os.killpg(proc.pid, signal.SIGINT)  # as the terminal does: the whole process group
-        _, stderr = proc.communicate(timeout=60)
+        _, stderr = proc.communicate(timeout=120)  # seconds when it works; a busy machine is slow
     finally:
         if proc.poll() is None:  # pragma: no cover - only if the test failed
             os.killpg(proc.pid, signal.SIGKILL)
