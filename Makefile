@@ -19,11 +19,14 @@ run: $(STAMP)
 
 # The lint step (ruff: pyflakes, pycodestyle errors, isort, bugbear, pyupgrade; then mypy) runs first.
 # The tests run in TEST_WORKERS processes (pytest-xdist), by default one a core; each worker collects
-# the suite and loads the kernels itself (about 8 s of CPU), so more workers than cores cost more than
-# they win on a busy machine. TEST_WORKERS=0: one process, as plain `pytest`.
+# the suite and loads the kernels itself (4-8 s of CPU), so more workers than cores cost more than
+# they win on a busy machine. TEST_WORKERS=0: one process, as plain `pytest`. The suite starts
+# hundreds of Python processes: with PYTHONDONTWRITEBYTECODE set, each would compile every module of
+# the package it imports, and each worker every test module (collecting took 7.8 s of CPU, 4.5 s
+# with the byte code kept), so it is unset here.
 TEST_WORKERS ?= auto
 test: lint
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup src tests
+	env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup src tests
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks qgis

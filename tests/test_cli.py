@@ -473,6 +473,7 @@ def test_the_first_run_says_it_is_compiling_once(tmp_path):
     write_raster(dem, mountains_and_valleys(1500, seed=2), kind="height")
     assert 1500 * 1500 > LAMBERT_CELLS
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("ILMSHADE_PROGRESS_AFTER_S", None)  # which holds the note back (docs/cli.md)
     command = [sys.executable, "-m", "ilmshade", "hillshade", str(dem), str(tmp_path / "out.tif"), "--overwrite"]
     first = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
     second = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
