@@ -21,6 +21,15 @@ from ilmshade.kernels import choice  # noqa: E402
 choice.set_policy("compiled")
 
 
+def pytest_collection_modifyitems(items):
+    """Tests held to one pytest-xdist worker (``xdist_group``: a costly module fixture shared) run first.
+
+    Such a group is one long piece of work; started last, it would leave the other workers idle
+    while it runs. (A stable sort: the order is otherwise the collection's.)
+    """
+    items.sort(key=lambda item: item.get_closest_marker("xdist_group") is None)
+
+
 def require(available: bool, reason: str) -> None:
     """Skip a test whose optional system tool is missing — but fail under CI, which installs it."""
     if not available:

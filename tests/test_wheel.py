@@ -37,6 +37,8 @@ from ilmshade.datasets import jacksboro_dem
 from ilmshade.io import write_raster
 
 ROOT = Path(__file__).resolve().parents[1]
+# One pytest-xdist worker runs them all: the wheel and its venv (module fixtures) are built once.
+pytestmark = pytest.mark.xdist_group("wheel")
 # The optional extras: none of them may be needed to import the package or to shade.
 EXTRA_MODULES = ["dask", "distributed", "xarray", "rioxarray", "moderngl_window", "imageio_ffmpeg"]
 # moderngl is a core dependency (render, orbit) but only the 3-D commands may import it: the test
