@@ -310,7 +310,8 @@ def _scale_ranges(contrast, count: int):
 
 
 def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, contrast="auto",
-                 backend: str = "numba", progress=None) -> tuple[np.ndarray, list[tuple[float, float] | None] | None]:
+                 backend: str = "numba", progress=None, levels=None
+                 ) -> tuple[np.ndarray, list[tuple[float, float] | None] | None]:
     """The level map of a look with scale weights, ``1 − Σ_k w_k · d_k``, and each scale's stretch.
 
     ``d_k`` is the darkening ``1 − ILM_k`` of scale ``k`` alone (the ILM with
@@ -318,7 +319,9 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
     (each scale's percentiles, :func:`ilmshade.contrast.auto_range`), one
     ``(low, high)`` for every scale, one per scale, or ``"none"``. Heights
     already carry the z-factor. ``progress(done, total)``, if given, is
-    called after each scale.
+    called after each scale. ``levels``, if given, holds every scale's ILM
+    of these heights already computed (one per scale, in order), as a
+    streamed run keeps them from its first pass; they are not computed again.
 
     Returns
     -------
@@ -335,8 +338,11 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
     darkening = np.zeros(heights.shape, dtype=np.float32)
     ranges: list[tuple[float, float] | None] = []
     for index, (scale, weight) in enumerate(zip(scales, weights)):
-        level = intensity_level_map(heights, cellsize=(dy, dx), z_factor=1.0, backend=backend,
-                                    params=params.replace(levels=scale))
+        if levels is not None:
+            level = np.asarray(levels[index], dtype=np.float32)
+        else:
+            level = intensity_level_map(heights, cellsize=(dy, dx), z_factor=1.0, backend=backend,
+                                        params=params.replace(levels=scale))
         if stretches == "none":
             part, chosen = np.float32(1.0) - level, None
         else:

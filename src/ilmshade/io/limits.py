@@ -177,6 +177,60 @@ def usable_memory() -> tuple[int | None, int | None, str]:
     return max(0, int(available * USABLE_FRACTION) - PROCESS_BYTES), available, source
 
 
+#: GDAL's block cache for a streamed job, at most. GDAL's default is 5% of the machine's memory
+#: (1.2 GiB on 24 GiB), which a streamed run filled: every input block it read and every output
+#: block it wrote and read back stayed there. A streamed run reads each tile's window once and
+#: writes each block once, so a small cache costs it no time.
+STREAM_BLOCK_CACHE = 64 * 2**20
+
+#: The least block cache a streamed job is given.
+MIN_BLOCK_CACHE = 16 * 2**20
+
+
+def stream_block_cache(usable: int | None = None) -> int:
+    """Bytes of GDAL's block cache a streamed job plans for: :data:`STREAM_BLOCK_CACHE`, or 1/16
+    of the memory it may use (``usable``; default :func:`usable_memory`) where that is less, and
+    never below :data:`MIN_BLOCK_CACHE`.
+
+    Examples
+    --------
+    >>> stream_block_cache(2**34) // 2**20, stream_block_cache(512 * 2**20) // 2**20
+    (64, 32)
+    """
+    if usable is None:
+        usable = usable_memory()[0]
+    if usable is None:
+        return STREAM_BLOCK_CACHE
+    return max(MIN_BLOCK_CACHE, min(STREAM_BLOCK_CACHE, int(usable) // 16))
+
+
+#: Allocations of at least this many bytes are mapped apart and handed back to the system when
+#: freed, in a streamed job (:func:`return_freed_memory`).
+FREED_MAPPING_BYTES = 2**20
+
+
+def return_freed_memory() -> bool:
+    """Have large blocks (≥ :data:`FREED_MAPPING_BYTES`) go back to the system when freed; glibc only.
+
+    glibc raises its mapping threshold as large blocks are freed (up to 32 MiB),
+    so a streamed job's tile-sized temporaries then come from the heap of each
+    thread, which keeps them: on 8000² cells streamed on 2 threads the peak
+    grew by 70 MiB in the first pass and 100 MiB in the second. A fixed
+    threshold (``mallopt(M_MMAP_THRESHOLD)``) keeps it where it was. Returns
+    whether it was set (False off glibc).
+    """
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    m_mmap_threshold = -3  # malloc.h
+    return bool(mallopt(m_mmap_threshold, FREED_MAPPING_BYTES))
+
+
 def _memory_refusal(need: int, usable: int, available: int | None, source: str) -> tuple[str, str]:
     """``(have, hint)`` for a refusal: how much may be used, and how to change it."""
     if source == "env":

@@ -259,6 +259,7 @@ def _local_cluster(workers: int):
     from distributed import LocalCluster
 
     from ..io.atomic import signals_held
+    from ..io.limits import stream_block_cache
 
     cores = os.cpu_count() or 1
     kernel_threads = str(max(1, cores // workers))
@@ -277,7 +278,9 @@ def _local_cluster(workers: int):
                                        # CRITICAL: a worker losing its scheduler as a run stops logs an ERROR
                                        silence_logs=logging.CRITICAL,
                                        env={"NUMBA_NUM_THREADS": kernel_threads,
-                                            "OMP_NUM_THREADS": kernel_threads})
+                                            "OMP_NUM_THREADS": kernel_threads,
+                                            # each worker's GDAL block cache, in MiB, as the job plans it
+                                            "GDAL_CACHEMAX": str(stream_block_cache() // 2**20)})
     except BaseException:
         if cluster is not None:  # the Ctrl-C held while it started
             with contextlib.suppress(Exception):

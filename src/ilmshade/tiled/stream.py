@@ -12,6 +12,8 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -93,7 +95,10 @@ class _TileTask:
     tile: Tile
     dy: np.ndarray
     dx: np.ndarray
-    output_type: str = "byte"
+    output_type: str = "byte"  # or "float32", "histogram", "levels" (the ILMs kept, their histograms back)
+    passes: tuple = ()  # for "levels": the ILM products of the contrast's first pass (contrast_passes)
+    kept: str | None = None  # the folder of every tile's ILMs, kept by a "levels" pass
+    parts: tuple[int, int] = (0, 0)  # for "levels": the tiles of the second pass, whose ILMs each file keeps
 
 
 @dataclass
@@ -112,16 +117,68 @@ def _range(values: np.ndarray) -> tuple[float, float]:
     return float(finite.min()), float(finite.max())
 
 
+def _levels_file(folder: str, window, index: int) -> str:
+    return os.path.join(folder, f"r{window[0]}c{window[2]}.{index}.f32")
+
+
+def _keep_levels(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
+    """The first pass of ``"auto"`` on one tile: every pass's ILM of its cells kept in files (raw
+    float32, exact; one per tile of the second pass), their darkening histograms handed back (one
+    row per pass)."""
+    assert task.kept is not None
+    inner = task.tile.inner
+    r0, r1, c0, c1 = task.tile.window
+    counts = np.empty((len(task.passes), HISTOGRAM_BINS), dtype=np.int64)
+    for index, first in enumerate(task.passes):
+        with kernel_guard():
+            level = first(heights, task.dy, task.dx)[inner]
+        counts[index] = darkening_histogram(level)
+        for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0):
+            q0, q1, p0, p1 = part.window
+            with open(_levels_file(task.kept, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
+                np.ascontiguousarray(level[q0:q1, p0:p1]).tofile(fh)
+        del level
+    return _TileResult(task.tile, counts, valid, math.nan, math.nan)
+
+
+class _KeptLevels:
+    """A tile's kept ILMs, one at a time, on its read window (the halo, never read but by itself, NaN)."""
+
+    def __init__(self, task: _TileTask, shape):
+        self.task, self.shape = task, tuple(shape)
+
+    def __getitem__(self, index: int) -> np.ndarray:
+        task = self.task
+        assert task.kept is not None
+        r0, r1, c0, c1 = task.tile.window
+        stored = np.fromfile(_levels_file(task.kept, task.tile.window, index), dtype=np.float32)
+        level = np.full(self.shape, np.nan, dtype=np.float32)
+        level[task.tile.inner] = stored.reshape(r1 - r0, c1 - c0)
+        return level
+
+
+def _remove_levels(folder: str, tile: Tile, passes: int) -> None:
+    for index in range(passes):
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(_levels_file(folder, tile.window, index))
+
+
 def _run_tile(task: _TileTask) -> _TileResult:
     """Read one tile's window with its halo, compute, keep the inner part, encode."""
     heights = task.reader.read(task.tile.read_window)
     inner = task.tile.inner
     valid = int(np.count_nonzero(~np.isnan(heights[inner])))
-    if task.product is None:
+    if task.product is None and not task.passes:
         low, high = _range(heights[inner])
         return _TileResult(task.tile, None, valid, low, high)
+    if task.output_type == "levels":
+        return _keep_levels(task, heights, valid)
+    assert task.product is not None
     with kernel_guard():
-        values = task.product(heights, task.dy, task.dx)
+        if task.kept is not None:  # the ILMs of the first pass, not computed again
+            values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))
+        else:
+            values = task.product(heights, task.dy, task.dx)
     del heights
     values = values[inner]
     low, high = _range(values)
@@ -186,14 +243,55 @@ def check_tiles_fit(tiles, tile_shape, halo: int, scheduler: str | None, threads
     check_tile_fits(cells, at_once, tile=side, halo=halo, where=where, what=what)
 
 
-def _tasks(source: RasterSource, tiles, product, output_type="byte"):
+def _tasks(source: RasterSource, tiles, product, output_type="byte", *, passes=(), kept=None, parts=(0, 0)):
     reader = source.reader()
     out = []
     for tile in tiles:
         r0, r1 = tile.read_window[:2]
         out.append(_TileTask(reader, product, tile, source.dy[r0:r1].copy(), source.dx[r0:r1].copy(),
-                             output_type))
+                             output_type, tuple(passes), kept, tuple(parts)))
     return out
+
+
+def _second_pass_tiles(tile_shape, block) -> tuple[int, int]:
+    """The tiles of a second pass that reads kept ILMs: a quarter of the first's (halves of each
+    side that stay whole GeoTIFF blocks), as its windows need a halo of one cell only and so less
+    memory at a time.
+
+    Examples
+    --------
+    >>> _second_pass_tiles((2048, 2048), (256, 256)), _second_pass_tiles((768, 512), (256, 256))
+    ((1024, 1024), (768, 256))
+    """
+    rows, cols = (int(side) // 2 if (int(side) // int(b)) % 2 == 0 else int(side)
+                  for side, b in zip(tile_shape, block))
+    return rows, cols
+
+
+#: Bytes on disk a streamed ``"auto"`` keeps per cell and per ILM of its first pass (float32, exact).
+KEPT_BYTES_PER_CELL = 4
+
+
+@contextlib.contextmanager
+def _level_store(out: Path, shape, passes: int, product: WindowProduct, scheduler, threads):
+    """A temporary folder beside ``out`` for the first pass's ILMs, removed at the end; None where
+    they cannot be kept (tiles on a remote cluster, which cannot reach it; too little disk space):
+    the second pass then computes them again."""
+    rows, cols = (int(n) for n in shape)
+    need = rows * cols * KEPT_BYTES_PER_CELL * passes
+    written = rows * cols * product.bands * product.dtype.itemsize  # the output, at worst uncompressed
+    try:
+        free = shutil.disk_usage(out.parent).free
+    except OSError:
+        free = 0
+    if tiles_at_once(scheduler, threads) is None or need + written + 2**26 > free:
+        yield None
+        return
+    folder = tempfile.mkdtemp(prefix=f".{out.name}.levels-", dir=out.parent)
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def raster_statistics(source: RasterSource, *, chunks: int = DEFAULT_CHUNKS, runner=None,
@@ -324,7 +422,17 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     nodata = BYTE_NODATA if output_type == "byte" else math.nan
     totals = {"valid": 0, "low": math.inf, "high": -math.inf}
 
-    with runner_for(None, scheduler, threads) as runner:
+    import rasterio
+
+    from ..io.limits import return_freed_memory, stream_block_cache
+
+    return_freed_memory()  # tile-sized temporaries back to the system when freed
+
+    # GDAL's block cache bounded to the job's plan for the whole run (the tiles, then the read-back
+    # check); rasterio sets it for the process (GDALSetCacheMax) and restores it at the end.
+    with rasterio.Env(GDAL_CACHEMAX=stream_block_cache()), runner_for(None, scheduler, threads) as runner, \
+            contextlib.ExitStack() as stack:
+        kept = None
         if product.needs_height_range:
             _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
                                              progress=phase("statistics"))
@@ -334,9 +442,24 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             # A first pass over every tile's ILM (one per scale of a look with scale weights): their
             # histograms add up to the whole raster's, so the stretch is the one the whole raster in
             # memory gets.
+            # Each tile's ILMs are kept (exactly, float32) in a temporary folder beside OUT and read
+            # back by the second pass, which then walks no ray again (1 for Lambert's gradient).
             ranges = []
             passes = product.contrast_passes
             tick = phase("histogram")  # one phase over every pass
+            kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler, threads))
+            parts = _second_pass_tiles(tile_shape, block)
+            if kept is not None:
+                totals_counts = np.zeros((len(passes), HISTOGRAM_BINS), dtype=np.int64)
+
+                def count_all(result: _TileResult):
+                    assert result.data is not None  # "levels" tiles carry one histogram per pass
+                    totals_counts[:] += result.data
+
+                run_all(runner, _run_tile, _tasks(source, tiles, None, "levels", passes=passes, kept=kept,
+                                                  parts=parts), count_all, tick)
+                ranges = [range_from_histogram(counts) for counts in totals_counts]
+                passes = []  # every pass done
             for index, first in enumerate(passes):
                 counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
 
@@ -365,13 +488,18 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     def write(result: _TileResult):
                         assert result.data is not None  # tiles of a product carry data
                         geotiff.write_window(dst, *source.to_file(result.data, result.tile.window), final_name=str(out))
+                        if kept is not None:  # its ILMs are no longer needed
+                            _remove_levels(kept, result.tile, len(product.contrast_passes))
                         totals["valid"] += result.valid
                         if not math.isnan(result.low):
                             totals["low"] = min(totals["low"], result.low)
                             totals["high"] = max(totals["high"], result.high)
 
-                    run_all(runner, _run_tile, _tasks(source, tiles, product, output_type), write,
-                            progress if progress is not None else phase("tiles"))
+                    if kept is not None:  # the kept ILMs are read, not computed: Lambert's halo is enough
+                        tasks = _tasks(source, plan_tiles(source.shape, parts, 1), product, output_type, kept=kept)
+                    else:
+                        tasks = _tasks(source, tiles, product, output_type)
+                    run_all(runner, _run_tile, tasks, write, progress if progress is not None else phase("tiles"))
                 if not totals["valid"]:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
                 if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes

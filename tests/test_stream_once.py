@@ -1,0 +1,158 @@
+"""A streamed ``"auto"`` contrast walks the rays once: the first pass's ILMs are kept and read back (issue 24).
+
+The streamed picture equals the in-memory one cell for cell whether the ILMs
+are kept or computed again (too little disk, a remote cluster), the kept
+files leave nothing behind, and the second pass computes no ILM.
+"""
+
+from __future__ import annotations
+
+import collections
+import shutil
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+
+from ilmshade import ilm as ilm_module
+from ilmshade.color import hypsometric_ramp
+from ilmshade.datasets import mountains_and_valleys
+from ilmshade.io.source import open_raster
+from ilmshade.looks import LOOKS
+from ilmshade.params import IlmParams
+from ilmshade.tiled import WindowProduct, stream, stream_raster
+
+MAP = LOOKS["map"]
+
+
+def _dem(path, n=90):
+    z = mountains_and_valleys(n, seed=4).z.astype(np.float32)
+    z[30:41, 20:70] = np.nan  # nodata across tile borders
+    with rasterio.open(path, "w", driver="GTiff", width=n, height=n, count=1, dtype="float32",
+                       crs="EPSG:32633", transform=Affine(10, 0, 4e5, 0, -10, 5e6), nodata=np.nan) as dst:
+        dst.write(z, 1)
+    return path
+
+
+def _map_product(**changes):
+    levels = (3, 7, 12)
+    product = WindowProduct("shade", IlmParams(levels=levels), contrast="auto", strength=0.85,
+                            scale_weights=(0.5, 0.3, 0.2), ambient=MAP.ambient, lit_darkening=MAP.lit_darkening)
+    return product.validate() if not changes else WindowProduct(**{**product.__dict__, **changes}).validate()
+
+
+PRODUCTS = {
+    "map-like": _map_product(),
+    "one scale": WindowProduct("shade", IlmParams(levels=6), contrast="auto", strength=0.85),
+    "colour": WindowProduct("shade", IlmParams(levels=5), contrast="auto", ramp=hypsometric_ramp()
+                            ).with_height_range(0.0, 3000.0),
+    "ilm": WindowProduct("ilm", IlmParams(levels=5), contrast="auto"),
+    "ilm scales": WindowProduct("ilm", IlmParams(levels=(2, 6)), contrast="auto", scale_weights=(0.4, 0.6)),
+}
+
+
+@pytest.fixture(scope="module")
+def dem(tmp_path_factory):
+    return _dem(tmp_path_factory.mktemp("once") / "dem.tif")
+
+
+def _in_memory(dem, product):
+    """The whole raster in memory, through the same product with the whole raster's ranges."""
+    source = open_raster(dem)
+    heights = source.read((0, source.shape[0], 0, source.shape[1]))
+    levels = [first(heights, source.dy, source.dx) for first in product.contrast_passes]
+    from ilmshade.contrast import auto_range
+
+    ranges = [auto_range(level) for level in levels]
+    resolved = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
+    return resolved(heights, source.dy, source.dx)
+
+
+@pytest.mark.parametrize("name", sorted(PRODUCTS))
+def test_from_levels_equals_computing_them(dem, name):
+    product = PRODUCTS[name]
+    source = open_raster(dem)
+    heights = source.read((0, source.shape[0], 0, source.shape[1]))
+    levels = [first(heights, source.dy, source.dx) for first in product.contrast_passes]
+    resolved = product.with_contrast_range(
+        [(0.001, 0.05)] * len(levels) if product.scale_weights is not None else (0.001, 0.05))
+    np.testing.assert_array_equal(resolved.from_levels(heights, source.dy, source.dx, levels),
+                                  resolved(heights, source.dy, source.dx))
+
+
+def _streamed(dem, out, product, chunks=32, threads=2):
+    stream_raster(open_raster(dem), out, product, chunks=chunks, output_type="float32", threads=threads,
+                  overwrite=True)
+    with rasterio.open(out) as src:
+        data = src.read()
+    return data[0] if data.shape[0] == 1 else np.moveaxis(data, 0, -1)
+
+
+@pytest.mark.parametrize("name", sorted(PRODUCTS))
+def test_streamed_auto_equals_in_memory_and_leaves_nothing(dem, tmp_path, name):
+    product = PRODUCTS[name]
+    got = _streamed(dem, tmp_path / "out.tif", product)
+    np.testing.assert_array_equal(got, _in_memory(dem, product))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.tif"]
+
+
+def test_the_second_pass_walks_no_ray(dem, tmp_path, monkeypatch):
+    calls: collections.Counter = collections.Counter()
+    real = ilm_module.intensity_level_map
+
+    def counting(*args, **kwargs):
+        calls[kwargs["params"].levels] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ilm_module, "intensity_level_map", counting)
+    product = _map_product()
+    tiles = len(stream.plan_tiles((90, 90), (32, 32), 0))
+    _streamed(dem, tmp_path / "out.tif", product, threads=1)
+    assert calls == {3: tiles, 7: tiles, 12: tiles}  # one ILM per scale and tile: the first pass's
+
+
+def test_without_room_to_keep_them_the_ilms_are_computed_again(dem, tmp_path, monkeypatch):
+    product = _map_product()
+    kept = _streamed(dem, tmp_path / "kept.tif", product)
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(stream.shutil, "disk_usage", lambda path: usage._replace(free=1000))
+    again = _streamed(dem, tmp_path / "again.tif", product)
+    np.testing.assert_array_equal(kept, again)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["again.tif", "kept.tif"]
+
+
+def test_a_failing_second_pass_removes_the_kept_ilms(dem, tmp_path, monkeypatch):
+    real = stream._run_tile
+
+    def failing(task):
+        if task.kept is not None and task.output_type != "levels":
+            raise OSError("disk on fire")
+        return real(task)
+
+    monkeypatch.setattr(stream, "_run_tile", failing)
+    with pytest.raises(OSError, match="disk on fire"):
+        _streamed(dem, tmp_path / "out.tif", _map_product())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_second_pass_tiles_split_the_first(dem):
+    assert stream._second_pass_tiles((2048, 2048), (256, 256)) == (1024, 1024)
+    assert stream._second_pass_tiles((256, 512), (256, 256)) == (256, 256)
+
+
+def test_recomputing_walks_the_rays_twice(dem, tmp_path, monkeypatch):
+    """The count above is the kept path's: without it, the second pass computes every ILM again."""
+    calls: collections.Counter = collections.Counter()
+    real = ilm_module.intensity_level_map
+
+    def counting(*args, **kwargs):
+        calls[kwargs["params"].levels] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ilm_module, "intensity_level_map", counting)
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(stream.shutil, "disk_usage", lambda path: usage._replace(free=1000))
+    tiles = len(stream.plan_tiles((90, 90), (32, 32), 0))
+    _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
+    assert calls == {3: 2 * tiles, 7: 2 * tiles, 12: 2 * tiles}
