@@ -65,9 +65,18 @@ def _min_chunks(chunks: tuple[int, ...], size: int) -> tuple[int, ...]:
     return tuple(out)
 
 
-def _lazy_window(block, *, product, dy, dx, starts, depth, numblocks, block_id=None):
+_UNRESOLVED = object()
+
+
+def _lazy_window(block, *, product, dy, dx, starts, depth, numblocks, block_id=None, resolved=_UNRESOLVED):
     """One block of a map_overlap with its halo: its rows' cell sizes from its position, the
-    product, then the halo cut off (here, not by dask, so the product may add a band axis)."""
+    product, then the halo cut off (here, not by dask, so the product may add a band axis).
+
+    ``resolved``: the product with what it needs of the whole raster (the
+    ramp's height range, ``"auto"``'s stretch), found by dask before this
+    block is computed (:meth:`_LazyGrid.lazy_resolution`)."""
+    if resolved is not _UNRESOLVED:
+        product = resolved
     i, j = block_id[0], block_id[1]
     top = depth[0] if i > 0 else 0
     left = depth[1] if j > 0 else 0
@@ -79,11 +88,12 @@ def _lazy_window(block, *, product, dy, dx, starts, depth, numblocks, block_id=N
     return values[top:values.shape[0] - bottom, left:values.shape[1] - right]
 
 
-def _map_windows(data, product: WindowProduct, dy, dx):
+def _map_windows(data, product: WindowProduct, dy, dx, resolved=_UNRESOLVED):
     """The product of a 2-D dask array, lazily: map_overlap with the product's halo.
 
     Blocks keep their chunks; a product with a colour ramp adds a last axis of
-    three bands (one chunk).
+    three bands (one chunk). ``resolved``, a ``dask.delayed`` product,
+    replaces ``product`` in every block when dask computes it.
     """
     import dask.array as da
 
@@ -96,7 +106,9 @@ def _map_windows(data, product: WindowProduct, dy, dx):
     func = functools.partial(_lazy_window, product=product, dy=dy, dx=dx, starts=starts, depth=depth,
                              numblocks=tuple(len(c) for c in chunks))
     out_chunks = chunks + (((3,),) if product.bands == 3 else ())
-    extra = {"new_axis": [2]} if product.bands == 3 else {}
+    extra: dict[str, Any] = {"new_axis": [2]} if product.bands == 3 else {}
+    if resolved is not _UNRESOLVED:
+        extra["resolved"] = resolved
     out = da.map_overlap(func, data, depth={0: depth[0], 1: depth[1]}, boundary="none", trim=False,
                          dtype=product.dtype, chunks=out_chunks,
                          meta=np.empty((0,) * len(out_chunks), dtype=product.dtype), **extra)
@@ -211,6 +223,36 @@ class _LazyGrid:
                                    chunks=((HISTOGRAM_BINS,) * (ilm.numblocks[0] * ilm.numblocks[1]),))
         counts = dask.compute(per_block)[0]
         return counts.reshape(-1, HISTOGRAM_BINS).sum(axis=0)
+
+    def lazy_histogram(self, ilm):
+        """The darkening histogram of a dask ILM as a dask reduction: one (bins,) chunk, not computed."""
+        numblocks = ilm.numblocks
+        per_block = ilm.map_blocks(_block_histogram, dtype=np.int64, new_axis=[2],
+                                   chunks=((1,) * numblocks[0], (1,) * numblocks[1], (HISTOGRAM_BINS,)),
+                                   meta=np.empty((0, 0, 0), dtype=np.int64))
+        return per_block.sum(axis=(0, 1), dtype=np.int64)
+
+    def lazy_resolution(self, product: WindowProduct):
+        """``product`` with the ramp's height range and ``"auto"``'s stretch, as one ``dask.delayed`` value.
+
+        The height range is a reduction of every block's min and max; each of
+        :attr:`WindowProduct.contrast_passes` an ILM stage (map_overlap) whose
+        blocks' histograms dask adds up. Nothing is computed here: the
+        picture's blocks depend on it, so dask computes this first stage
+        before them, once, and frees each ILM block as soon as its histogram
+        is counted.
+        """
+        import dask
+
+        lows = highs = totals = None
+        if product.needs_height_range:
+            per_block = tuple((1,) * len(c) for c in self.data.chunks)
+            lows, highs = (self.data.map_blocks(_block_reduce, ufunc, dtype=self.data.dtype, chunks=per_block)
+                           for ufunc in (np.fmin, np.fmax))
+        if product.needs_contrast_range:
+            totals = [self.lazy_histogram(_map_windows(self.data, first.validate(), self.dy, self.dx))
+                      for first in product.contrast_passes]
+        return dask.delayed(_resolved, pure=True)(product, lows, highs, totals)
 
     def wrap(self, result, product: WindowProduct):
         """The result as the input was given: a dask array, or a DataArray with its coordinates.
@@ -372,11 +414,17 @@ def apply(z, cellsize, product: WindowProduct):
     product.validate()
     grid = _LazyGrid.of(z, cellsize)
     product = product.for_raster(grid.dy, grid.dx)  # a ground reach: the halo of its farthest rows
+    if grid.lazy and (product.needs_height_range or product.needs_contrast_range):
+        # Two lazy stages: what the product needs of the whole raster (dask reductions: the
+        # height range, every scale's ILM counted into histograms), then the picture, whose blocks
+        # take the product resolved from those.
+        result = _map_windows(grid.data, product, grid.dy, grid.dx, grid.lazy_resolution(product))
+        return grid.wrap(flip_grid(result, grid.flipped), product)
     if product.needs_height_range:
         height_range = grid.height_range()
         if height_range is not None:
             product = product.with_height_range(*height_range)
-    if product.needs_contrast_range:  # the whole raster's ILM first (every scale's): one pass over a dask array
+    if product.needs_contrast_range:  # numpy held by a DataArray: the whole ILM first (every scale's)
         ranges = [range_from_histogram(grid.histogram(grid.compute(first.validate())))
                   for first in product.contrast_passes]
         product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
@@ -402,7 +450,12 @@ def shade_with_ilm(z, ilm, cellsize, product: WindowProduct):
     if tuple(np.shape(level)) != shape:
         raise ValueError(f"ilm must have the heightmap's shape {shape}; got {tuple(np.shape(level))}")
     contrast = check_contrast(product.contrast)
-    if contrast == "auto":
+    if contrast == "auto" and is_dask(level):  # a dask reduction, resolved when the blocks are computed
+        import dask
+
+        level = _dask_array().asarray(level)
+        contrast = dask.delayed(_range_or_none, pure=True)(grid.lazy_histogram(level))
+    elif contrast == "auto":
         contrast = range_from_histogram(grid.histogram(level)) or "none"
     lazily = is_dask(light) or is_dask(level)
     if lazily:
@@ -426,6 +479,28 @@ def shade_with_ilm(z, ilm, cellsize, product: WindowProduct):
         else:
             result = colored(np.asarray(heights), result, ramp, height_range)
     return grid.wrap(result, product)
+
+
+def _block_histogram(block):
+    """One block's darkening histogram, as a (1, 1, bins) block."""
+    return darkening_histogram(block)[None, None, :]
+
+
+def _range_or_none(counts):
+    return range_from_histogram(counts) or "none"
+
+
+def _resolved(product: WindowProduct, lows, highs, totals) -> WindowProduct:
+    """``product`` with the whole grid's height range (from every block's min and max) and the
+    ``"auto"`` stretch of the summed histograms (:meth:`_LazyGrid.lazy_resolution`)."""
+    if lows is not None:
+        low, high = np.fmin.reduce(lows, axis=None), np.fmax.reduce(highs, axis=None)
+        if not np.isnan(high):
+            product = product.with_height_range(float(low), float(high))
+    if totals is not None:
+        ranges = [range_from_histogram(counts) for counts in totals]
+        product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
+    return product
 
 
 def _block_reduce(block, ufunc):
