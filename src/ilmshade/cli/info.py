@@ -36,7 +36,7 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
 
     if levels is not None:
         IlmParams(levels=levels).validate()  # a bad -L before the file is read
-    from ..io.limits import BYTES_PER_CELL, format_bytes, processing_mode
+    from ..io.limits import format_bytes, processing_mode, shade_peak
     from ..io.source import WHOLE_FILE_SUFFIXES, open_raster
     from ..tiled import DEFAULT_CHUNKS, raster_statistics
 
@@ -46,12 +46,14 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
     source = open_raster(input, **terrain, warn=False) if streamable else None
     mode, need, available = processing_mode(*source.shape) if source is not None else ("memory", 0, None)
     have = "" if available is None else f" of the {format_bytes(available)} available"
+    peak = None if source is None else shade_peak(*source.shape)  # shade's defaults, in memory
     if mode == "memory":
         hm = read_heightmap(input, **terrain)
         rows, cols = hm.shape
         nodata_cells = int(np.isnan(hm.z).sum())
         lo, hi = hm.height_range()
-        processing = (f"in memory (about {format_bytes(need)}{have}; --chunks N streams it in tiles)"
+        processing = (f"in memory (about {format_bytes(peak)} at the peak{have}; --chunks 2048 streams it "
+                      f"in {_streamed(source)})"
                       if source is not None else "in memory (PNG and .npy files are read whole)")
     elif mode == "stream":
         source.warn()  # RGB to luminance, heights converted between units
@@ -59,8 +61,8 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
         rows, cols = source.shape
         valid, lo, hi = raster_statistics(source)  # tile by tile, like the shading
         nodata_cells = rows * cols - valid
-        processing = (f"streamed in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles (in memory it would "
-                      f"need about {format_bytes(need)}, more than half{have})")
+        processing = (f"streamed in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles, {_streamed(source)} (in memory "
+                      f"it would need about {format_bytes(need)}, more than half{have})")
     else:
         hm = source
         rows, cols = source.shape
@@ -84,7 +86,8 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
         ("heights", ("not read" if lo is None else f"{lo:g} .. {hi:g}")
          + (f" (× z-factor {z_factor:g} when shading)" if z_factor != 1 else "")),
         ("ILM reach", _reach(levels, hm)),
-        ("in memory", f"about {rows * cols * BYTES_PER_CELL / 2**20:,.1f} MiB to shade"),
+        ("in memory", "not estimated (read whole)" if peak is None else
+         f"about {format_bytes(peak)} at the peak to shade with the defaults"),
         ("processing", processing),
     ]
     width = max(len(k) for k, _ in lines)
@@ -95,6 +98,21 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
 #: Reader findings shown on lines of their own (meta key → label), not in the file line.
 _OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
               "vertical_units": "vertical units", "infinite": "infinite"}
+
+
+def _streamed(source) -> str:
+    """``about 420.0 MiB at the peak on 2 threads``: shade's defaults streamed in 2048-cell tiles."""
+    from ..io.limits import format_bytes, streamed_peak
+    from ..looks import DEFAULT_LOOK, LOOKS
+    from ..tiled import DEFAULT_CHUNKS, WindowProduct
+    from ..tiled.runners import tiles_at_once
+
+    look = LOOKS[DEFAULT_LOOK]
+    params = look.ilm.in_cells(source.dy, source.dx)
+    halo = WindowProduct("ilm", params).halo_for(source.shape)
+    at_once, where = tiles_at_once(None, None)
+    peak = streamed_peak(DEFAULT_CHUNKS, halo, at_once, shape=source.shape, keeps_levels=look.contrast == "auto")
+    return f"about {format_bytes(peak)} at the peak {where}"
 
 
 def _reach(levels, hm) -> str:

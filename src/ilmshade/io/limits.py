@@ -177,6 +177,70 @@ def usable_memory() -> tuple[int | None, int | None, str]:
     return max(0, int(available * USABLE_FRACTION) - PROCESS_BYTES), available, source
 
 
+#: Peak resident memory per cell of ``ilmshade shade`` with its defaults (the ``map`` look) in
+#: memory, above :data:`SHADE_PROCESS_BYTES`. Measured with ``/usr/bin/time -v`` (max RSS) on
+#: synthetic float32 GeoTIFFs (benchmarks/bench_memory.py), 2026-12-20, 2 threads: 4000² 572 MiB,
+#: 8000² 1506 MiB, 12000² 2978 MiB — 20.4 bytes a cell above about 250 MiB.
+SHADE_PEAK_BYTES_PER_CELL = 20.4
+
+#: The same process before its cells (Python, numpy, numba's compiled kernels, GDAL): measured
+#: 245 MiB as the first tile starts.
+SHADE_PROCESS_BYTES = 250 * 2**20
+
+#: Peak memory per cell of a window shaded at once, streamed (heights, ILM, light, result and
+#: their temporaries, as in memory): 8000² with ``-L 5 --rule height --contrast none``, 2048-cell
+#: tiles (windows of 2058²) on 2 threads peaked at 415 MiB — 19.5 bytes a window cell.
+STREAM_WINDOW_BYTES = 20.0
+
+#: The same for the first pass of a streamed ``"auto"`` that keeps its ILMs (heights, one ILM at a
+#: time and the kernel's own; the picture pass after it reads them back in quarter tiles, with
+#: less at once): 8000² with the defaults, 2048-cell tiles and the ``map`` look's halo of 300
+#: (windows of 2648²) on 2 threads peaked at 420 MiB — 12.7 bytes a window cell.
+KEEP_WINDOW_BYTES = 13.0
+
+
+def shade_peak(rows: int, cols: int) -> int:
+    """Bytes ``ilmshade shade`` with its defaults is expected to peak at on rows × cols in memory.
+
+    :data:`SHADE_PROCESS_BYTES` plus :data:`SHADE_PEAK_BYTES_PER_CELL` a cell;
+    within 5% of the peaks measured from 4000² to 12000² (:func:`check_fits_in_memory`
+    refuses with the more cautious :data:`BYTES_PER_CELL`).
+
+    Examples
+    --------
+    >>> round(shade_peak(12000, 12000) / 2**30, 2)
+    2.98
+    """
+    return SHADE_PROCESS_BYTES + int(int(rows) * int(cols) * SHADE_PEAK_BYTES_PER_CELL)
+
+
+def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_levels: bool = True) -> int:
+    """Bytes a streamed ``shade`` is expected to peak at: its process, and ``at_once`` windows.
+
+    Parameters
+    ----------
+    tile, halo : int
+        The tile side and the halo (the rays' reach) in cells.
+    at_once : int
+        Windows computed at the same time (threads, or ``local:N`` workers: then per worker).
+    shape : (rows, cols), optional
+        The raster's, to clip the windows to.
+    keeps_levels : bool
+        Whether the run is an ``"auto"`` contrast keeping its first pass's ILMs
+        (:data:`KEEP_WINDOW_BYTES` a window cell; :data:`STREAM_WINDOW_BYTES` otherwise).
+
+    Examples
+    --------
+    >>> round(streamed_peak(2048, 300, 2) / 2**20)
+    424
+    """
+    rows, cols = (None, None) if shape is None else (int(shape[0]), int(shape[1]))
+    side = int(tile) + 2 * int(halo)
+    window = (side if rows is None else min(rows, side)) * (side if cols is None else min(cols, side))
+    per_cell = KEEP_WINDOW_BYTES if keeps_levels else STREAM_WINDOW_BYTES
+    return SHADE_PROCESS_BYTES + int(max(1, int(at_once)) * window * per_cell)
+
+
 #: GDAL's block cache for a streamed job, at most. GDAL's default is 5% of the machine's memory
 #: (1.2 GiB on 24 GiB), which a streamed run filled: every input block it read and every output
 #: block it wrote and read back stayed there. A streamed run reads each tile's window once and
