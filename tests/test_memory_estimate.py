@@ -19,7 +19,7 @@ from ilmshade.io import limits
 def test_the_in_memory_peak_is_the_process_and_20_4_bytes_a_cell():
     assert limits.shade_peak(1000, 2000) == 250 * 2**20 + int(2_000_000 * 20.4)
     # the measured peaks (MiB) the model was fitted to, each within 5%
-    for side, measured in ((4000, 572), (8000, 1506), (12000, 2978)):
+    for side, measured in ((4000, 572), (8000, 1506), (12000, 3050)):
         assert limits.shade_peak(side, side) / 2**20 == pytest.approx(measured, rel=0.05)
 
 

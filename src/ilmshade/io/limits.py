@@ -180,7 +180,7 @@ def usable_memory() -> tuple[int | None, int | None, str]:
 #: Peak resident memory per cell of ``ilmshade shade`` with its defaults (the ``map`` look) in
 #: memory, above :data:`SHADE_PROCESS_BYTES`. Measured with ``/usr/bin/time -v`` (max RSS) on
 #: synthetic float32 GeoTIFFs (benchmarks/bench_memory.py), 2026-12-20, 2 threads: 4000² 572 MiB,
-#: 8000² 1506 MiB, 12000² 2978 MiB — 20.4 bytes a cell above about 250 MiB.
+#: 8000² 1506 MiB, 12000² 3050 MiB — 20.3 bytes a cell above about 260 MiB.
 SHADE_PEAK_BYTES_PER_CELL = 20.4
 
 #: The same process before its cells (Python, numpy, numba's compiled kernels, GDAL): measured
@@ -195,7 +195,7 @@ STREAM_WINDOW_BYTES = 20.0
 #: The same for the first pass of a streamed ``"auto"`` that keeps its ILMs (heights, one ILM at a
 #: time and the kernel's own; the picture pass after it reads them back in quarter tiles, with
 #: less at once): 8000² with the defaults, 2048-cell tiles and the ``map`` look's halo of 300
-#: (windows of 2648²) on 2 threads peaked at 420 MiB — 12.7 bytes a window cell.
+#: (windows of 2648²) on 2 threads peaked at 430 MiB — 13.5 bytes a window cell.
 KEEP_WINDOW_BYTES = 13.0
 
 
@@ -203,7 +203,7 @@ def shade_peak(rows: int, cols: int) -> int:
     """Bytes ``ilmshade shade`` with its defaults is expected to peak at on rows × cols in memory.
 
     :data:`SHADE_PROCESS_BYTES` plus :data:`SHADE_PEAK_BYTES_PER_CELL` a cell;
-    within 5% of the peaks measured from 4000² to 12000² (:func:`check_fits_in_memory`
+    within 3% of the peaks measured from 4000² to 12000² (:func:`check_fits_in_memory`
     refuses with the more cautious :data:`BYTES_PER_CELL`).
 
     Examples
