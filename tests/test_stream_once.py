@@ -156,3 +156,15 @@ def test_recomputing_walks_the_rays_twice(dem, tmp_path, monkeypatch):
     tiles = len(stream.plan_tiles((90, 90), (32, 32), 0))
     _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
     assert calls == {3: 2 * tiles, 7: 2 * tiles, 12: 2 * tiles}
+
+
+def test_an_unwritable_folder_fails_as_before(dem, tmp_path, monkeypatch):
+    """Where the folder for the ILMs cannot be made, the run goes on without it (and OUT's own
+    checks report an unwritable folder, as before)."""
+
+    def refused(*args, **kwargs):
+        raise PermissionError("read-only")
+
+    monkeypatch.setattr(stream.tempfile, "mkdtemp", refused)
+    product = _map_product()
+    np.testing.assert_array_equal(_streamed(dem, tmp_path / "out.tif", product), _in_memory(dem, product))

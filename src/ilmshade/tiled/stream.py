@@ -287,7 +287,11 @@ def _level_store(out: Path, shape, passes: int, product: WindowProduct, schedule
     if tiles_at_once(scheduler, threads) is None or need + written + 2**26 > free:
         yield None
         return
-    folder = tempfile.mkdtemp(prefix=f".{out.name}.levels-", dir=out.parent)
+    try:
+        folder = tempfile.mkdtemp(prefix=f".{out.name}.levels-", dir=out.parent)
+    except OSError:  # OUT's folder not writable: the output's own checks say so, with one line
+        yield None
+        return
     try:
         yield folder
     finally:
