@@ -168,3 +168,26 @@ def test_an_unwritable_folder_fails_as_before(dem, tmp_path, monkeypatch):
     monkeypatch.setattr(stream.tempfile, "mkdtemp", refused)
     product = _map_product()
     np.testing.assert_array_equal(_streamed(dem, tmp_path / "out.tif", product), _in_memory(dem, product))
+
+
+def test_the_block_cache_is_bounded_while_streaming_unless_gdal_cachemax_is_set(dem, tmp_path, monkeypatch):
+    from rasterio._env import get_gdal_config
+
+    from ilmshade.io.limits import stream_block_cache
+
+    seen = []
+    real = stream._run_tile
+
+    def noting(task):
+        seen.append(get_gdal_config("GDAL_CACHEMAX"))
+        return real(task)
+
+    monkeypatch.setattr(stream, "_run_tile", noting)
+    monkeypatch.delenv("GDAL_CACHEMAX", raising=False)
+    before = get_gdal_config("GDAL_CACHEMAX")
+    _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
+    assert set(seen) == {stream_block_cache()} and get_gdal_config("GDAL_CACHEMAX") == before
+    seen.clear()
+    monkeypatch.setenv("GDAL_CACHEMAX", "200")
+    _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
+    assert stream_block_cache() not in seen

@@ -280,7 +280,8 @@ def _local_cluster(workers: int):
                                        env={"NUMBA_NUM_THREADS": kernel_threads,
                                             "OMP_NUM_THREADS": kernel_threads,
                                             # each worker's GDAL block cache, in MiB, as the job plans it
-                                            "GDAL_CACHEMAX": str(stream_block_cache() // 2**20)})
+                                            "GDAL_CACHEMAX": os.environ.get("GDAL_CACHEMAX")
+                                            or str(stream_block_cache() // 2**20)})
     except BaseException:
         if cluster is not None:  # the Ctrl-C held while it started
             with contextlib.suppress(Exception):

@@ -433,9 +433,10 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     return_freed_memory()  # tile-sized temporaries back to the system when freed
 
     # GDAL's block cache bounded to the job's plan for the whole run (the tiles, then the read-back
-    # check); rasterio sets it for the process (GDALSetCacheMax) and restores it at the end.
-    with rasterio.Env(GDAL_CACHEMAX=stream_block_cache()), runner_for(None, scheduler, threads) as runner, \
-            contextlib.ExitStack() as stack:
+    # check), unless GDAL_CACHEMAX says otherwise; rasterio sets it for the process (GDALSetCacheMax)
+    # and restores it at the end.
+    cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
+    with rasterio.Env(**cache), runner_for(None, scheduler, threads) as runner, contextlib.ExitStack() as stack:
         kept = None
         if product.needs_height_range:
             _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
