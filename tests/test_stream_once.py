@@ -191,3 +191,16 @@ def test_the_block_cache_is_bounded_while_streaming_unless_gdal_cachemax_is_set(
     monkeypatch.setenv("GDAL_CACHEMAX", "200")
     _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
     assert stream_block_cache() not in seen
+
+
+def test_no_room_for_the_kept_ilms_fails_naming_out(dem, tmp_path, monkeypatch):
+    from ilmshade.errors import OutputError
+
+    def full(path, mode="r", *args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(stream, "open", full, raising=False)  # the files of the kept ILMs
+    out = tmp_path / "out.tif"
+    with pytest.raises(OutputError, match=r"cannot write .*out\.tif: the ILMs .* disk full\? Nothing was written"):
+        _streamed(dem, out, _map_product())
+    assert list(tmp_path.iterdir()) == []

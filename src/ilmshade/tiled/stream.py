@@ -117,6 +117,10 @@ def _range(values: np.ndarray) -> tuple[float, float]:
     return float(finite.min()), float(finite.max())
 
 
+class LevelsNotKept(OSError):
+    """Writing a tile's kept ILMs failed (a full disk, a file size limit): OUT cannot be written."""
+
+
 def _levels_file(folder: str, window, index: int) -> str:
     return os.path.join(folder, f"r{window[0]}c{window[2]}.{index}.f32")
 
@@ -135,8 +139,11 @@ def _keep_levels(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResul
         counts[index] = darkening_histogram(level)
         for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0):
             q0, q1, p0, p1 = part.window
-            with open(_levels_file(task.kept, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
-                np.ascontiguousarray(level[q0:q1, p0:p1]).tofile(fh)
+            try:
+                with open(_levels_file(task.kept, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
+                    np.ascontiguousarray(level[q0:q1, p0:p1]).tofile(fh)
+            except OSError as err:
+                raise LevelsNotKept(str(err)) from None
         del level
     return _TileResult(task.tile, counts, valid, math.nan, math.nan)
 
@@ -461,8 +468,12 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     assert result.data is not None  # "levels" tiles carry one histogram per pass
                     totals_counts[:] += result.data
 
-                run_all(runner, _run_tile, _tasks(source, tiles, None, "levels", passes=passes, kept=kept,
-                                                  parts=parts), count_all, tick)
+                try:
+                    run_all(runner, _run_tile, _tasks(source, tiles, None, "levels", passes=passes, kept=kept,
+                                                      parts=parts), count_all, tick)
+                except LevelsNotKept as err:
+                    raise OutputError(f"cannot write {out}: the ILMs the first pass keeps beside it could not be "
+                                      f"written ({err}); is the disk full? Nothing was written") from None
                 ranges = [range_from_histogram(counts) for counts in totals_counts]
                 passes = []  # every pass done
             for index, first in enumerate(passes):
