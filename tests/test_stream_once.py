@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import collections
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -204,3 +205,20 @@ def test_no_room_for_the_kept_ilms_fails_naming_out(dem, tmp_path, monkeypatch):
     with pytest.raises(OutputError, match=r"cannot write .*out\.tif: the ILMs .* disk full\? Nothing was written"):
         _streamed(dem, out, _map_product())
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_kept_ilms_folder_is_one_the_next_run_sweeps(dem, tmp_path, monkeypatch):
+    """Named as atomic_output's temporary folders, so a SIGKILLed run's is removed by the next."""
+    from ilmshade.io import atomic
+
+    seen = []
+    real = stream._run_tile
+
+    def noting(task):
+        if task.kept is not None:
+            seen.append(Path(task.kept).name)
+        return real(task)
+
+    monkeypatch.setattr(stream, "_run_tile", noting)
+    _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
+    assert seen and all(atomic._is_temp_folder(name) for name in seen)

@@ -26,7 +26,7 @@ from ..contrast import HISTOGRAM_BINS, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff, output_crs
-from ..io.atomic import atomic_output
+from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, temp_prefix
 from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
@@ -295,7 +295,9 @@ def _level_store(out: Path, shape, passes: int, product: WindowProduct, schedule
         yield None
         return
     try:
-        folder = tempfile.mkdtemp(prefix=f".{out.name}.levels-", dir=out.parent)
+        # Named as atomic_output's temporary folders are, so that a run killed with SIGKILL leaves
+        # one the next run in this folder removes (io.atomic.remove_stale_temporaries).
+        folder = tempfile.mkdtemp(prefix=temp_prefix(out), suffix=TEMP_FOLDER_SUFFIX, dir=out.parent)
     except OSError:  # OUT's folder not writable: the output's own checks say so, with one line
         yield None
         return
