@@ -470,9 +470,15 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     assert result.data is not None  # "levels" tiles carry one histogram per pass
                     totals_counts[:] += result.data
 
+                scales = len(passes)
+
+                def report_all(done: int, total: int):
+                    if tick is not None:  # counted in ILMs, as when each scale was a pass of its own
+                        tick(done * scales, total * scales)
+
                 try:
                     run_all(runner, _run_tile, _tasks(source, tiles, None, "levels", passes=passes, kept=kept,
-                                                      parts=parts), count_all, tick)
+                                                      parts=parts), count_all, report_all)
                 except LevelsNotKept as err:
                     raise OutputError(f"cannot write {out}: the ILMs the first pass keeps beside it could not be "
                                       f"written ({err}); is the disk full? Nothing was written") from None
