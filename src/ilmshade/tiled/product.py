@@ -332,26 +332,14 @@ class WindowProduct:
         this (:func:`ilmshade.tiled.stream.stream_raster`). ``levels`` has the
         window's shape (a halo cell's value is never read but by itself).
         """
-        if self.contrast == "auto":
-            raise ValueError("contrast 'auto' must be resolved for the whole raster before tiles are "
-                             "computed (with_contrast_range)")
         if self.kind not in ("ilm", "shade") or (self.kind == "shade" and self.strength == 0.0):
             return self(heights, dy, dx)  # no ILM in it
         if self.scale_weights is not None:
             level = lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
                                           self.backend, levels=levels)[0]
-            contrast: Any = "none"
         else:
-            level, contrast = np.asarray(levels[0], dtype=np.float32), self.contrast
-        if self.kind == "ilm":
-            stretched = check_contrast(contrast)
-            return level if stretched == "none" else np.float32(1.0) - stretch(level, *stretched)
-        light = dict(params=self.ilm, strength=self.strength, contrast=contrast, ilm=level, cellsize=(dy, dx),
-                     z_factor=self.z_factor, mode=self.mode, algorithm=self.algorithm, edges=self.edges,
-                     ambient=self.ambient, lit_darkening=self.lit_darkening)
-        if self.ramp is None:
-            return lighting.shade(heights, self.azimuth, self.altitude, **light)
-        return lighting.shade_color(heights, self.ramp, self.azimuth, self.altitude, **light)
+            level = np.asarray(levels[0], dtype=np.float32)
+        return self(heights, dy, dx, level=level)
 
     def with_contrast_range(self, contrast_range) -> WindowProduct:
         """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch).
