@@ -304,7 +304,14 @@ def _level_store(out: Path, shape, passes: int, product: WindowProduct, schedule
     try:
         yield folder
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        # A run stopped early (Ctrl-C, SIGTERM) leaves its threads to finish the tile in hand; one may
+        # write into the folder while it is removed, so it is removed until it is gone (a thread that
+        # finishes later finds no folder: its write fails, and nobody waits for that tile).
+        for _ in range(50):
+            shutil.rmtree(folder, ignore_errors=True)
+            if not os.path.exists(folder):
+                break
+            time.sleep(0.05)
 
 
 def raster_statistics(source: RasterSource, *, chunks: int = DEFAULT_CHUNKS, runner=None,
@@ -445,7 +452,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     # check), unless GDAL_CACHEMAX says otherwise; rasterio sets it for the process (GDALSetCacheMax)
     # and restores it at the end.
     cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
-    with rasterio.Env(**cache), runner_for(None, scheduler, threads) as runner, contextlib.ExitStack() as stack:
+    # The kept ILMs' folder (in the stack) is removed after the runner is closed.
+    with rasterio.Env(**cache), contextlib.ExitStack() as stack, runner_for(None, scheduler, threads) as runner:
         kept = None
         if product.needs_height_range:
             _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
