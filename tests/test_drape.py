@@ -177,6 +177,7 @@ def test_rendered_drape_is_the_image_times_the_shading(lod):
 def test_exported_drape_is_the_image_times_the_baked_shading():
     from ilmshade.export.asset import srgb_to_linear, terrain_asset
     from ilmshade.ilm import intensity_level_map
+    from ilmshade.light import Light
     from ilmshade.lighting import shade_color
 
     z = np.add.outer(np.linspace(0, 8, 40), np.sin(np.linspace(0, 6, 40)) * 3)
@@ -184,7 +185,7 @@ def test_exported_drape_is_the_image_times_the_baked_shading():
     ilm = intensity_level_map(hm, 8, 5)
     colors = quadrants()
     colors[:5, :5] = np.nan  # no image there: the ramp's colour
-    asset = terrain_asset(hm, ilm, azimuth=300, altitude=35, drape=colors)
+    asset = terrain_asset(hm, ilm, light=Light(azimuth=300, altitude=35), drape=colors)
     gray = shade_color(hm, "gray", 300, 35, ilm=ilm)  # the intensity, in three channels
     expected = np.where(np.isfinite(colors), gray * colors, gray).reshape(-1, 3)
     np.testing.assert_allclose(asset.terrain.colors, srgb_to_linear(expected), atol=1e-6)

@@ -103,7 +103,7 @@ def export(input, output, light, color, texture, max_size,
     from pathlib import Path
 
     from ..color import resolve_color
-    from ..export.gltf import check_export_path, check_export_size, terrain_asset, write_asset
+    from ..export.gltf import check_export_path, check_export_size, export_asset
     from ..terrain import check_magnitudes
 
     prepare_output(input, output, overwrite, formats=EXPORT_FORMATS)
@@ -124,8 +124,6 @@ def export(input, output, light, color, texture, max_size,
         raise click.UsageError("--full-resolution keeps every grid point: leave out --max-vertices and --tolerance")
     if max_vertices is not None and tolerance is not None:
         raise click.UsageError("give --max-vertices or --tolerance, not both")
-    max_bytes = None if full_resolution or max_vertices is not None or tolerance is not None \
-        else round(max_size * 1e6)
     ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
@@ -148,13 +146,14 @@ def export(input, output, light, color, texture, max_size,
                               "z_factor_chosen": z_text},
                     text=f"{ilm_text}, light {light.azimuth:g}°/{light.altitude:g}°; {z_text}")
         return
-    asset = terrain_asset(hm, ilm, z_factor=z_factor, azimuth=light.azimuth, altitude=light.altitude,
-                          strength=strength, contrast=stretch, color=ramp, texture=texture,
-                          max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
-                          max_bytes=max_bytes, quantize=not floats, kind=kind, drape=colors,
-                          describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
-                                    "z_factor_chosen": z_text, **({"drape": str(drape)} if drape else {})})
-    write_asset(asset, output, overwrite=overwrite, title=hm.source or Path(input).name)
+    asset = export_asset(hm, output, light.replace(z_factor=z_factor), ilm=ilm, params=ilm_params,
+                         strength=strength, contrast="none" if stretch is None else stretch, color=ramp,
+                         texture=texture, max_vertices=max_vertices, base=base, base_depth=base_depth,
+                         tolerance=tolerance, max_bytes=round(max_size * 1e6), full_resolution=full_resolution,
+                         quantize=not floats, drape=colors,
+                         overwrite=overwrite, title=hm.source or Path(input).name,
+                         describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "z_factor_chosen": z_text,
+                                   **({"drape": str(drape)} if drape else {})})
     rows, cols = hm.shape
     terrain = asset.terrain
     made = asset.extras["ilmshade"]

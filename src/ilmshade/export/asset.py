@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from ..light import DEFAULT_LIGHT, Light
 from ..render3d.base import BASE_AMBIENT, BASE_GRAY
 from ..render3d.decimate import decimate
 from ..render3d.lod import LOD_POINTS
@@ -322,8 +323,8 @@ def _georeference(hm, mesh_shape, dy: np.ndarray, dx: np.ndarray, z_factor: floa
     return geo
 
 
-def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, azimuth: float = 315.0,
-                  altitude: float = 45.0, strength: float = 1.0, contrast: tuple[float, float] | None = None,
+def terrain_asset(hm, ilm: np.ndarray, *, light: Light = DEFAULT_LIGHT, cellsize=None,
+                  strength: float = 1.0, contrast: tuple[float, float] | None = None,
                   color="gray", texture: bool = False, max_vertices: int | None = None,
                   base: bool = False, base_depth: float | None = None, tile_size: int | None = None,
                   describe: dict | None = None, tolerance: float | None = None, max_bytes: int | None = None,
@@ -334,11 +335,14 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
     ----------
     hm : Heightmap or ndarray
     ilm : ndarray
-        Its ILM, computed with the same ``z_factor``.
-    z_factor, cellsize
+        Its ILM, computed with the light's z-factor.
+    light : Light
+        The light baked (its azimuth and altitude, :func:`ilmshade.shade`) and the
+        mesh's exaggeration (its z-factor, as :func:`ilmshade.render3d.mesh.terrain_mesh`'s).
+    cellsize
         As for :func:`ilmshade.render3d.mesh.terrain_mesh`.
-    azimuth, altitude, strength
-        The light and how much the ILM darkens (:func:`ilmshade.shade`).
+    strength
+        How much the ILM darkens (:func:`ilmshade.shade`).
     contrast : (low, high), optional
         The darkening's stretch, resolved (:func:`ilmshade.contrast.resolve_contrast`).
     color : str, path or ColorRamp
@@ -381,6 +385,7 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
     from ..terrain import as_grid
 
     ramp = resolve_color(color)
+    azimuth, altitude, z_factor = light.azimuth, light.altitude, light.z_factor
     _, dy, dx = as_grid(hm, cellsize, z_factor)
     if sum(v is not None for v in (max_vertices, tolerance, max_bytes)) > 1:
         raise ValueError("give at most one of max_vertices, tolerance and max_bytes")
@@ -437,8 +442,8 @@ def terrain_asset(hm, ilm: np.ndarray, *, z_factor: float = 1.0, cellsize=None, 
         depth = check_base_depth(base_depth)
         floor = default_floor(low, high, extent) if depth is None else low - depth
         solid = base_geometry(positions, indices, mesh.positions[grid_outline(mesh.shape)], floor=floor)
-        light = np.asarray(light_vector(azimuth, altitude), dtype=np.float64)
-        lambert = np.maximum(solid.normals.astype(np.float64) @ light, 0.0)
+        toward = np.asarray(light_vector(azimuth, altitude), dtype=np.float64)
+        lambert = np.maximum(solid.normals.astype(np.float64) @ toward, 0.0)
         lit = BASE_GRAY * (BASE_AMBIENT + (1.0 - BASE_AMBIENT) * lambert)
         base_part = Primitive(name="base", positions=_to_gltf(solid.positions), normals=_to_gltf(solid.normals),
                               ilm=np.ones(solid.vertex_count, dtype=np.float32), indices=solid.indices,

@@ -19,6 +19,7 @@ from urllib.parse import quote
 
 import numpy as np
 
+from ..light import Light
 from ..render3d.decimate import check_max_vertices
 from .asset import (
     DEFAULT_MAX_VERTICES,
@@ -40,9 +41,9 @@ from .quantize import Quantized, position_grid, primitive_attributes
 from .size import DEFAULT_MAX_BYTES, check_max_bytes
 
 # The asset's names stay importable from here, where they were first defined.
-__all__ = ["export_gltf", "write_asset", "FORMATS", "check_export_path", "gltf_document", "glb_bytes", "read_glb",
-           "terrain_asset", "TerrainAsset", "Primitive", "FULL_RESOLUTION_POINTS", "PAGE_POINTS",
-           "DEFAULT_MAX_VERTICES", "check_export_size", "check_base_depth", "check_tolerance",
+__all__ = ["export_gltf", "export_asset", "write_asset", "FORMATS", "check_export_path", "gltf_document",
+           "glb_bytes", "read_glb", "terrain_asset", "TerrainAsset", "Primitive", "FULL_RESOLUTION_POINTS",
+           "PAGE_POINTS", "DEFAULT_MAX_VERTICES", "check_export_size", "check_base_depth", "check_tolerance",
            "default_max_vertices", "srgb_to_linear", "linear_to_srgb", "GLTF_AXES"]
 
 #: What ``export`` writes, by OUT's extension.
@@ -359,18 +360,50 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
     (2, 1024)
     """
     from ..arrays import refuse_lazy
+
+    refuse_lazy(heightmap, "export_gltf")
+    path = Path(os.fspath(path))
+    check_export_path(path, overwrite)
+    light = Light(azimuth=azimuth, altitude=altitude, z_factor=z_factor)
+    export_asset(heightmap, path, light, ilm=ilm, cellsize=cellsize, strength=strength, contrast=contrast,
+                 color=color, params=params, texture=texture, lod=lod, max_vertices=max_vertices, base=base,
+                 base_depth=base_depth, overwrite=overwrite, title=title, max_bytes=max_bytes,
+                 tolerance=tolerance, full_resolution=full_resolution, quantize=quantize)
+    return path
+
+
+def export_asset(heightmap, path, light: Light, *, ilm=None, cellsize=None, strength: float = 1.0,
+                 contrast="none", color="gray", params=None, texture: bool = False, lod: bool = False,
+                 max_vertices: int | None = None, base: bool = False, base_depth: float | None = None,
+                 overwrite: bool = False, title: str | None = None, max_bytes: int | None = DEFAULT_MAX_BYTES,
+                 tolerance: float | None = None, full_resolution: bool = False, quantize: bool = True,
+                 drape: np.ndarray | None = None, describe: dict | None = None) -> TerrainAsset:
+    """:func:`export_gltf` with the light as one value: check, build, write, and return the asset written.
+
+    ``ilmshade export`` calls it, and reads its result line off the asset.
+    The light's azimuth and altitude are the light baked, its z-factor the
+    mesh's, the light's and the ILM's exaggeration. Beyond :func:`export_gltf`'s
+    keywords: ``drape``, colours on the grid baked in place of the ramp's
+    (:func:`~ilmshade.export.asset.terrain_asset`), and ``describe``, more to
+    record in ``asset.extras["ilmshade"]`` (its keys replace the ILM's
+    parameters and the source recorded by default).
+
+    Returns
+    -------
+    TerrainAsset
+        The asset written to ``path``.
+    """
+    from ..arrays import refuse_lazy
     from ..contrast import check_contrast, resolve_contrast
     from ..params import resolve_params
     from ..terrain import Heightmap, as_grid
-    from ..validation import check_altitude, check_azimuth, check_strength, check_z_factor
+    from ..validation import check_strength
 
     refuse_lazy(heightmap, "export_gltf")
     path = Path(os.fspath(path))
     kind = check_export_path(path, overwrite)
-    azimuth, altitude = check_azimuth(azimuth), check_altitude(altitude)
     strength = check_strength(strength)
     contrast = check_contrast(contrast)
-    z_factor = check_z_factor(z_factor)
     params = resolve_params(params)
     if max_vertices is not None:
         max_vertices = check_max_vertices(max_vertices)
@@ -385,27 +418,28 @@ def export_gltf(heightmap, path, *, ilm=None, z_factor: float = 1.0, cellsize=No
     elif max_bytes is not None:
         max_bytes = check_max_bytes(max_bytes)
     base_depth = check_base_depth(base_depth)
-    heights, _, _ = as_grid(heightmap, cellsize, z_factor)
+    heights, _, _ = as_grid(heightmap, cellsize, light.z_factor)
     check_export_size(heights.shape, kind, max_bytes is not None or max_vertices is not None or tolerance is not None,
                       max_vertices)
     if ilm is None:
         from ..ilm import intensity_level_map
 
         params.validate()
-        ilm = intensity_level_map(heightmap, cellsize=cellsize, z_factor=z_factor, params=params)
+        ilm = intensity_level_map(heightmap, cellsize=cellsize, z_factor=light.z_factor, params=params)
     else:
         ilm = np.asarray(ilm, dtype=np.float32)
         if ilm.shape != heights.shape:
             raise ValueError(f"ilm must have the heightmap's shape {heights.shape}; got {ilm.shape}")
     stretch = resolve_contrast(contrast, ilm)
-    asset = terrain_asset(heightmap, ilm, z_factor=z_factor, cellsize=cellsize, azimuth=azimuth,
-                          altitude=altitude, strength=strength, contrast=stretch, color=color, texture=texture,
-                          max_vertices=max_vertices, base=base, base_depth=base_depth, tolerance=tolerance,
-                          max_bytes=max_bytes, quantize=bool(quantize), kind=kind,
-                          describe={"ilm": params.describe(),
-                                    "source": heightmap.source if isinstance(heightmap, Heightmap) else None})
+    made = {"ilm": params.describe(), "source": heightmap.source if isinstance(heightmap, Heightmap) else None}
+    made.update(describe or {})
+    asset = terrain_asset(heightmap, ilm, light=light, cellsize=cellsize, strength=strength, contrast=stretch,
+                          color=color, texture=texture, max_vertices=max_vertices, base=base,
+                          base_depth=base_depth, tolerance=tolerance, max_bytes=max_bytes,
+                          quantize=bool(quantize), kind=kind, drape=drape, describe=made)
     name = title or (heightmap.source if isinstance(heightmap, Heightmap) and heightmap.source else path.stem)
-    return write_asset(asset, path, overwrite=overwrite, title=str(name))
+    write_asset(asset, path, overwrite=overwrite, title=str(name))
+    return asset
 
 
 def write_asset(asset: TerrainAsset, path, *, overwrite: bool = False, title: str | None = None) -> Path:
