@@ -20,10 +20,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "ilmshade"
 
 #: Bottom up. A module belongs to the first layer one of whose prefixes it matches.
 LAYERS = [
-    ("values", ["ilmshade.errors", "ilmshade.validation", "ilmshade.arrays", "ilmshade.progress"]),
+    ("values", ["ilmshade.errors", "ilmshade.validation", "ilmshade.arrays", "ilmshade.progress",
+                "ilmshade.light"]),
     ("kernels", ["ilmshade.kernels"]),
     ("terrain and parameters", ["ilmshade.terrain", "ilmshade.encoding", "ilmshade.rays", "ilmshade.params",
-                                "ilmshade.contrast", "ilmshade.light", "ilmshade.readopts", "ilmshade.looks",
+                                "ilmshade.contrast", "ilmshade.readopts", "ilmshade.looks",
                                 "ilmshade.color", "ilmshade.datasets"]),
     ("in-memory core", ["ilmshade.ilm", "ilmshade.lighting", "ilmshade.horizon"]),
     ("files", ["ilmshade.io"]),

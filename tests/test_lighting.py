@@ -21,6 +21,7 @@ from hypothesis.extra.numpy import arrays
 from ilmshade.color import ColorRamp, gray_ramp
 from ilmshade.datasets import jacksboro_dem, mountains_and_valleys
 from ilmshade.kernels.horn import horn_gradient, lambert_kernel, light_vector
+from ilmshade.light import Light
 from ilmshade.lighting import combine, lambert, shade, shade_color
 from ilmshade.terrain import Heightmap
 
@@ -324,7 +325,7 @@ def test_rotating_grid_and_light_together(z, az, alt, dy, dx, k):
 def test_public_function_equals_the_kernel(z, az, alt):
     np.testing.assert_array_equal(lambert(z, az, alt, cellsize=(2.0, 3.0)),
                                   lambert_kernel(z, np.full(z.shape[0], 2.0),
-                                                 np.full(z.shape[0], 3.0), az, alt))
+                                                 np.full(z.shape[0], 3.0), Light(az, alt)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -519,8 +520,8 @@ def test_numba_kernel_equals_numpy_reference(case):
     from ilmshade.kernels.horn import lambert_kernel, lambert_reference
 
     z, dy, dx, az, alt = case
-    fast = lambert_kernel(z, dy, dx, az, alt)
-    ref = lambert_reference(z, dy, dx, az, alt)
+    fast = lambert_kernel(z, dy, dx, Light(az, alt))
+    ref = lambert_reference(z, dy, dx, Light(az, alt))
     np.testing.assert_array_equal(np.isnan(fast), np.isnan(z))
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
 
@@ -568,9 +569,9 @@ def test_numba_kernels_equal_the_numpy_reference_in_every_mode(case):
     from ilmshade.kernels.horn import incomplete_windows, lambert_kernel, lambert_reference
 
     z, dy, dx, az, alt, mode, algorithm, edges = case
-    options = dict(mode=mode, algorithm=algorithm, edges=edges)
-    fast = lambert_kernel(z, dy, dx, az, alt, **options)
-    ref = lambert_reference(z, dy, dx, az, alt, **options)
+    light = Light(az, alt, mode=mode, algorithm=algorithm, edges=edges)
+    fast = lambert_kernel(z, dy, dx, light)
+    ref = lambert_reference(z, dy, dx, light)
     blank = np.isnan(z) | (incomplete_windows(z) if edges == "nodata" else False)
     np.testing.assert_array_equal(np.isnan(fast), blank)
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-6, equal_nan=True)
@@ -578,7 +579,7 @@ def test_numba_kernels_equal_the_numpy_reference_in_every_mode(case):
     # copy: they may round a value at a level's boundary apart, by one level.
     from ilmshade.encoding import intensity_to_byte
 
-    as_bytes = lambert_kernel(z, dy, dx, az, alt, np.uint8, **options)
+    as_bytes = lambert_kernel(z, dy, dx, light, np.uint8)
     np.testing.assert_array_equal(as_bytes == 0, blank)
     assert np.abs(as_bytes.astype(int) - intensity_to_byte(fast)).max(initial=0) <= 1
 
@@ -595,7 +596,7 @@ def test_default_kernel_equals_the_general_one_in_single_mode():
     general = np.empty(z.shape, dtype=np.float32)
     horn_numba.shade_rows(z, dy, dx, MODE_CODES["single"], 0, lx, ly, lz, math.cos(math.radians(33.0)),
                           igor_reference_angle(123.0), general, False)
-    np.testing.assert_allclose(lambert_kernel(z, dy, dx, 123.0, 33.0), general, atol=1e-7, equal_nan=True)
+    np.testing.assert_allclose(lambert_kernel(z, dy, dx, Light(123.0, 33.0)), general, atol=1e-7, equal_nan=True)
 
 
 def test_edge_cells_extrapolate_as_gdaldem_compute_edges():

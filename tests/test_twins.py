@@ -21,6 +21,7 @@ from ilmshade.kernels import Mode, choice, horn_numba, twins
 from ilmshade.kernels.bytes_numba import intensity_bytes
 from ilmshade.kernels.driver import kernel_call
 from ilmshade.kernels.horn import lambert_kernel, lambert_reference, light_vector
+from ilmshade.light import Light
 
 
 @st.composite
@@ -107,7 +108,7 @@ def test_the_lambert_twin_equals_the_compiled_kernel(terrain, azimuth, altitude,
     assert twin.dtype == compiled.dtype
     assert np.array_equal(twin, compiled, equal_nan=True)
     if not as_bytes:  # and both are Horn's shading: the reference agrees to rounding
-        reference = lambert_reference(z, dy, dx, azimuth, altitude)
+        reference = lambert_reference(z, dy, dx, Light(azimuth, altitude))
         assert np.allclose(twin, reference, atol=1e-6, equal_nan=True)
 
 
@@ -278,8 +279,8 @@ def test_the_public_functions_give_the_same_bytes_either_way():
     results = {}
     for which in ("twins", "compiled"):
         with choice.using(which):
-            results[which] = (lambert_kernel(z, dy, dx, 300.0, 40.0, np.uint8),
-                              lambert_kernel(z, dy, dx, 300.0, 40.0, edges="nodata"),
+            results[which] = (lambert_kernel(z, dy, dx, Light(300.0, 40.0), np.uint8),
+                              lambert_kernel(z, dy, dx, Light(300.0, 40.0, edges="nodata")),
                               intensity_to_byte(values))
     for twin, compiled in zip(results["twins"], results["compiled"]):
         assert np.array_equal(twin, compiled, equal_nan=True)

@@ -26,10 +26,11 @@ import numpy as np
 from .arrays import refuse_lazy
 from .color import ColorRamp, resolve_color
 from .contrast import auto_range, check_contrast, resolve_contrast, stretch
+from .light import Light
 from .looks import look_arguments
 from .params import IlmParams, resolve_params
 from .terrain import Heightmap, as_grid, float_heights
-from .validation import check_altitude, check_azimuth, check_shading, check_strength
+from .validation import check_altitude, check_azimuth, check_strength
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -129,13 +130,16 @@ def lambert(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 
 
     """
     refuse_lazy(z, "lambert")
-    azimuth = check_azimuth(azimuth)
-    altitude = check_altitude(altitude)
-    light = check_shading(mode, algorithm, edges)
+    light = _direction(azimuth, altitude, mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
-    return lambert_kernel(heights, dy, dx, azimuth, altitude, **light)
+    return lambert_kernel(heights, dy, dx, light)
+
+
+def _direction(azimuth, altitude, mode, algorithm, edges) -> Light:
+    """The light of the public functions' keywords for the kernels, whose heights carry the z-factor."""
+    return Light(azimuth=azimuth, altitude=altitude, mode=mode, algorithm=algorithm, edges=edges)
 
 
 def lambert_bytes(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
@@ -163,13 +167,11 @@ def lambert_bytes(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: fl
     [[255, 255]]
     """
     refuse_lazy(z, "lambert_bytes")
-    azimuth = check_azimuth(azimuth)
-    altitude = check_altitude(altitude)
-    light = check_shading(mode, algorithm, edges)
+    light = _direction(azimuth, altitude, mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
-    return lambert_kernel(heights, dy, dx, azimuth, altitude, dtype=np.uint8, **light)
+    return lambert_kernel(heights, dy, dx, light, dtype=np.uint8)
 
 
 def combine(lambert: ArrayLike, ilm: ArrayLike, strength: float = 1.0,
@@ -436,14 +438,14 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
     ambient, lit_darkening = check_lit(ambient, lit_darkening)
-    shading = check_shading(mode, algorithm, edges)
+    direction = _direction(azimuth, altitude, mode, algorithm, edges)
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     if scale_weights is not None and ilm is None:
         params.validate()
         level, _ = scaled_level(heights, dy, dx, params, scale_weights, contrast, backend)
         from .kernels.horn import lambert_kernel
 
-        light = lambert_kernel(heights, dy, dx, azimuth, altitude, **shading)
+        light = lambert_kernel(heights, dy, dx, direction)
         return _combine_lit(light, level, strength, None, ambient, lit_darkening)
     contrast = check_contrast(contrast)
     if ilm is not None:
@@ -467,7 +469,7 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
                                     params=params)
     from .kernels.horn import lambert_kernel
 
-    light = lambert_kernel(heights, dy, dx, azimuth, altitude, **shading)
+    light = lambert_kernel(heights, dy, dx, direction)
     level = np.asarray(level, dtype=np.float32)
     return _combine_lit(light, level, strength, resolve_contrast(contrast, level), ambient, lit_darkening)
 

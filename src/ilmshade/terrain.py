@@ -475,6 +475,7 @@ class Heightmap:
         from PIL import Image
 
         from .kernels.horn import lambert_reference
+        from .light import DEFAULT_LIGHT
 
         rows, cols = self.shape
         step = max(1, math.ceil(max(rows, cols) / 320))
@@ -483,7 +484,7 @@ class Heightmap:
         if z.shape[0] < 2 or z.shape[1] < 2:
             shaded = np.where(np.isnan(z), np.nan, 1.0)
         else:
-            shaded = lambert_reference(z, dy, dx, 315.0, 45.0)
+            shaded = lambert_reference(z, dy, dx, DEFAULT_LIGHT)
         gray = np.where(np.isnan(shaded), 0, np.rint(1 + 254 * np.nan_to_num(shaded))).astype(np.uint8)
         alpha = np.where(np.isnan(shaded), 0, 255).astype(np.uint8)
         out = io.BytesIO()

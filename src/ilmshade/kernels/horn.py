@@ -64,6 +64,7 @@ import math
 
 import numpy as np
 
+from ..light import Light
 from .windows import window_cells  # noqa: F401  (re-exported: part of the reference)
 
 
@@ -234,17 +235,18 @@ def igor_reference_angle(azimuth: float) -> float:
     return float(_normalized_angle(1.5 * math.pi - math.radians(azimuth)))
 
 
-def intensity_from_gradient(p: np.ndarray, q: np.ndarray, mode: str, azimuth: float, altitude: float,
+def intensity_from_gradient(p: np.ndarray, q: np.ndarray, light: Light,
                             aspect: np.ndarray | None = None) -> np.ndarray:
-    """The intensity of a light ``mode`` from the gradient (the module docstring's formulas).
+    """The intensity of the light's mode from the gradient (the module docstring's formulas).
 
     Parameters
     ----------
     p, q : ndarray of float
         dz/dx east and dz/dy north.
-    mode : {"single", "multidirectional", "combined", "igor"}
-    azimuth, altitude : float
-        Light direction in degrees (multidirectional takes the altitude only; igor the azimuth only).
+    light : Light
+        Its mode (``"single"``, ``"multidirectional"``, ``"combined"``, ``"igor"``) and
+        direction in degrees (multidirectional takes the altitude only; igor the azimuth
+        only); its z-factor is not used (``p`` and ``q`` carry it).
     aspect : ndarray of float, optional
         For ``"igor"``: ``atan2(−north, −east)`` of the raw differences (gdaldem's aspect).
 
@@ -257,10 +259,11 @@ def intensity_from_gradient(p: np.ndarray, q: np.ndarray, mode: str, azimuth: fl
     Flat ground: every mode but igor gives sin(altitude); igor gives 1.
 
     >>> zero = np.zeros(1)
-    >>> [round(float(intensity_from_gradient(zero, zero, m, 315, 30, zero)[0]), 6)
+    >>> [round(float(intensity_from_gradient(zero, zero, Light(315, 30, mode=m), zero)[0]), 6)
     ...  for m in ("single", "multidirectional", "combined", "igor")]
     [0.5, 0.5, 1.0, 1.0]
     """
+    mode, azimuth, altitude = light.mode, light.azimuth, light.altitude
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if mode == "single":
@@ -297,9 +300,8 @@ MODE_CODES = {"single": 0, "multidirectional": 1, "combined": 2, "igor": 3}
 ALGORITHM_CODES = {"horn": 0, "zevenbergen-thorne": 1}
 
 
-def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
-                   azimuth: float, altitude: float, dtype=np.float32, *, mode: str = "single",
-                   algorithm: str = "horn", edges: str = "compute") -> np.ndarray:
+def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray, light: Light,
+                   dtype=np.float32) -> np.ndarray:
     """Lambertian intensity ``max(0, N·L)`` of every cell, or another light mode (validated inputs).
 
     Parameters
@@ -308,19 +310,17 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
         Heights (z_factor already applied); NaN is nodata.
     dy, dx : ndarray of float, shape (rows,)
         Cell size of each row.
-    azimuth, altitude : float
-        Light direction in degrees (see :func:`light_vector`).
+    light : Light
+        The light's direction in degrees (see :func:`light_vector`), mode, gradient and
+        edge rule; its z-factor is not applied (``z`` carries it).
     dtype : float32 or uint8
         float32 intensities, or the bytes gdaldem writes (1 + 254·I rounded,
         0 = nodata), computed in the same pass.
-    mode : {"single", "multidirectional", "combined", "igor"}
-        The light mode (module docstring); "single" with Horn is the default
-        numba pass :func:`~.horn_numba.lambert_rows` (or its numpy twin where the grid is small,
-        :mod:`.choice`), the others :func:`~.horn_numba.shade_rows`.
-    algorithm : {"horn", "zevenbergen-thorne"}
-        The gradient's window.
-    edges : {"compute", "nodata"}
-        gdaldem's ``-compute_edges`` rule, or its default (incomplete windows blanked).
+        Its mode (module docstring): "single" with Horn is the default numba pass
+        :func:`~.horn_numba.lambert_rows` (or its numpy twin where the grid is small,
+        :mod:`.choice`), the others :func:`~.horn_numba.shade_rows`. Its ``algorithm``
+        is the gradient's window; its ``edges`` gdaldem's ``-compute_edges`` rule
+        (``"compute"``) or its default (``"nodata"``: incomplete windows blanked).
 
     Returns
     -------
@@ -329,11 +329,11 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     Examples
     --------
     >>> z = np.zeros((2, 2))
-    >>> lambert_kernel(z, np.ones(2), np.ones(2), 315.0, 90.0, dtype=np.uint8).tolist()
+    >>> lambert_kernel(z, np.ones(2), np.ones(2), Light(315.0, 90.0), dtype=np.uint8).tolist()
     [[255, 255], [255, 255]]
-    >>> lambert_kernel(z, np.ones(2), np.ones(2), 315.0, 90.0).tolist()
+    >>> lambert_kernel(z, np.ones(2), np.ones(2), Light(315.0, 90.0)).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
-    >>> lambert_kernel(np.zeros((3, 3)), np.ones(3), np.ones(3), 315.0, 90.0, np.uint8, edges="nodata").tolist()
+    >>> lambert_kernel(np.zeros((3, 3)), np.ones(3), np.ones(3), Light(315.0, 90.0, edges="nodata"), np.uint8).tolist()
     [[0, 0, 0], [0, 255, 0], [0, 0, 0]]
     """
     from . import choice
@@ -342,54 +342,55 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
     z = np.ascontiguousarray(z)
     dy = np.ascontiguousarray(dy, dtype=np.float64)
     dx = np.ascontiguousarray(dx, dtype=np.float64)
-    lx, ly, lz = light_vector(azimuth, altitude)
-    single = mode == "single" and algorithm == "horn"
+    single = light.mode == "single" and light.algorithm == "horn"
     kind = choice.choose("lambert", z.size, twin=single)
     if kind == "reference":
-        value = lambert_reference(z, dy, dx, azimuth, altitude, mode=mode, algorithm=algorithm)
+        value = lambert_reference(z, dy, dx, light.replace(edges="compute"))
         from .twins import intensity_bytes
 
         out = intensity_bytes(value) if as_bytes else value.astype(np.float32)
     elif single:
+        lx, ly, lz = light_vector(light.azimuth, light.altitude)
         out = choice.form("lambert", kind)(z, dy, dx, lx, ly, lz, as_bytes)  # twin: the same numbers
     else:
-        out = _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm)
-    if edges == "nodata":
+        out = _compiled(z, dy, dx, light, as_bytes)
+    if light.edges == "nodata":
         out[incomplete_windows(z)] = 0 if as_bytes else np.nan
     return out
 
 
-def _compiled(z, dy, dx, azimuth, altitude, lx, ly, lz, as_bytes, mode, algorithm):
+def _compiled(z, dy, dx, light: Light, as_bytes: bool):
     """:func:`lambert_kernel` of gdaldem's other light modes and gradients by the numba kernel."""
     from .jit import threads_for
 
+    azimuth, altitude = light.azimuth, light.altitude
+    lx, ly, lz = light_vector(azimuth, altitude)
     out = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
     kernels = _numba()
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
         cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
-        kernels.shade_rows(z, dy, dx, MODE_CODES[mode], ALGORITHM_CODES[algorithm], lx, ly, lz,
+        kernels.shade_rows(z, dy, dx, MODE_CODES[light.mode], ALGORITHM_CODES[light.algorithm], lx, ly, lz,
                            cos_alt, igor_reference_angle(azimuth), out, as_bytes)
     return out
 
 
-def lambert_reference(z: np.ndarray, dy: np.ndarray, dx: np.ndarray,
-                      azimuth: float, altitude: float, *, mode: str = "single", algorithm: str = "horn",
-                      edges: str = "compute") -> np.ndarray:
+def lambert_reference(z: np.ndarray, dy: np.ndarray, dx: np.ndarray, light: Light) -> np.ndarray:
     """:func:`lambert_kernel` by the plain numpy reference (the tests' oracle).
 
     Examples
     --------
     >>> z = np.tile(np.arange(4.0), (3, 1))
-    >>> k = lambert_kernel(z, np.ones(3), np.ones(3), 200.0, 30.0)
-    >>> bool(np.allclose(k, lambert_reference(z, np.ones(3), np.ones(3), 200.0, 30.0), atol=1e-6))
+    >>> k = lambert_kernel(z, np.ones(3), np.ones(3), Light(200.0, 30.0))
+    >>> bool(np.allclose(k, lambert_reference(z, np.ones(3), np.ones(3), Light(200.0, 30.0)), atol=1e-6))
     True
     """
+    mode, edges = light.mode, light.edges
     cells = window_cells(z, edges)
-    east, north, k = _differences(cells, algorithm)
+    east, north, k = _differences(cells, light.algorithm)
     p = east / (k * np.asarray(dx, dtype=np.float64)[:, None])
     q = north / (k * np.asarray(dy, dtype=np.float64)[:, None])
     aspect = np.arctan2(-north, -east) if mode == "igor" else None
-    out = intensity_from_gradient(p, q, mode, azimuth, altitude, aspect)
+    out = intensity_from_gradient(p, q, light, aspect)
     out[np.isnan(np.asarray(z, dtype=np.float64))] = np.nan
     if edges == "nodata":
         out[incomplete_windows(z)] = np.nan
