@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .light import Light
 from .terrain import Heightmap, as_grid
 from .validation import whole_number
 
@@ -256,10 +257,11 @@ def depth_contrast(brightness, relative) -> float:
 class Cue:
     """One panel of the comparison: its key, its title and the depth term Lambert is multiplied by.
 
-    ``factor(z, z_factor)`` returns the depth term in [0, 1] for heights
-    ``z`` (a Heightmap or array); ``None`` shows Lambert alone. ``picture(z,
-    azimuth, altitude, z_factor)``, where given, is the whole panel instead
-    (a look, whose light and darkening are not one product).
+    ``factor(z, light)`` returns the depth term in [0, 1] for heights ``z``
+    (a Heightmap or array) under the :class:`~ilmshade.light.Light`'s
+    z-factor; ``None`` shows Lambert alone. ``picture(z, light)``, where
+    given, is the whole panel instead (a look, whose light and darkening are
+    not one product).
     """
 
     key: str
@@ -285,35 +287,35 @@ class CueResult:
 
 
 def _openness_term(directions: int, radius: int):
-    def term(z, z_factor):
+    def term(z, light):
         from .horizon import positive_openness
 
         return np.minimum(np.float32(1.0),
-                          positive_openness(z, directions, radius, z_factor=z_factor) / np.float32(90.0))
+                          positive_openness(z, directions, radius, z_factor=light.z_factor) / np.float32(90.0))
     return term
 
 
-def _default_picture(z, azimuth, altitude, z_factor):
+def _default_picture(z, light):
     """The picture ``ilmshade shade`` makes by default: its default look (:data:`ilmshade.looks.DEFAULT_LOOK`)."""
     from .lighting import shade
     from .looks import DEFAULT_LOOK
 
-    return shade(z, azimuth, altitude, z_factor=z_factor, look=DEFAULT_LOOK)
+    return shade(z, light.azimuth, light.altitude, z_factor=light.z_factor, look=DEFAULT_LOOK)
 
 
 def _ilm_term(**params):
-    def term(z, z_factor):
+    def term(z, light):
         from .ilm import intensity_level_map
 
-        return intensity_level_map(z, z_factor=z_factor, **params)
+        return intensity_level_map(z, z_factor=light.z_factor, **params)
     return term
 
 
 def _svf_term(directions: int, radius: int):
-    def term(z, z_factor):
+    def term(z, light):
         from .horizon import sky_view_factor
 
-        return sky_view_factor(z, directions, radius, z_factor=z_factor)
+        return sky_view_factor(z, directions, radius, z_factor=light.z_factor)
     return term
 
 
@@ -381,25 +383,26 @@ def comparison_cues(*, directions: int = 8, levels: int = 5, sectors: int = 32,
     ]
 
 
-def check_light(azimuth, altitude, z_factor) -> tuple[float, float]:
-    """Validate the light and the vertical exaggeration; ``(azimuth, altitude)`` as floats.
+def check_light(azimuth, altitude, z_factor) -> Light:
+    """Validate the light and the vertical exaggeration: the :class:`~ilmshade.light.Light` of the panels.
 
     Examples
     --------
-    >>> check_light(315, 90, 1.0)
-    (315.0, 90.0)
+    >>> light = check_light(315, 90, 1.0)
+    >>> light.azimuth, light.altitude, light.z_factor
+    (315.0, 90.0, 1.0)
     >>> check_light(315, 95, 1.0)
     Traceback (most recent call last):
     ...
     ValueError: altitude must be in [0, 90] degrees above the horizon (90 = overhead); got 95
     """
-    from .validation import check_altitude, check_azimuth, check_z_factor
+    from .validation import check_z_factor
 
     check_z_factor(z_factor)
-    return check_azimuth(azimuth), check_altitude(altitude)
+    return Light(azimuth=azimuth, altitude=altitude, z_factor=z_factor)
 
 
-def _warm_up(hm, cues, azimuth, altitude, z_factor) -> None:
+def _warm_up(hm, cues, light: Light) -> None:
     """Compute every cue on a small corner first, so compiling kernels is not timed."""
     from .lighting import lambert
 
@@ -408,12 +411,12 @@ def _warm_up(hm, cues, azimuth, altitude, z_factor) -> None:
         patch: Heightmap | np.ndarray = Heightmap(hm.z[:side, :side], hm.dy[:side], hm.dx[:side])
     else:
         patch = np.asarray(hm)[:side, :side]
-    lambert(patch, azimuth, altitude, z_factor=z_factor)
+    lambert(patch, light.azimuth, light.altitude, z_factor=light.z_factor)
     for cue in cues:
         if cue.picture is not None:
-            cue.picture(patch, azimuth, altitude, z_factor)
+            cue.picture(patch, light)
         elif cue.factor is not None:
-            cue.factor(patch, z_factor)
+            cue.factor(patch, light)
 
 
 def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor: float = 1.0,
@@ -458,21 +461,21 @@ def compare_cues(hm, *, azimuth: float = 315.0, altitude: float = 90.0, z_factor
 
     cues = comparison_cues(directions=directions, levels=levels, sectors=sectors, scales=scales)
     reach = whole_number("reach", levels if reach is None else reach, 1)
-    azimuth, altitude = check_light(azimuth, altitude, z_factor)
+    light = check_light(azimuth, altitude, z_factor)
     heights = as_grid(hm)[0]
     relative = relative_height(heights, reach)
-    _warm_up(hm, cues, azimuth, altitude, z_factor)
+    _warm_up(hm, cues, light)
 
     start = time.perf_counter()
-    light = lambert(hm, azimuth, altitude, z_factor=z_factor)
+    lit = lambert(hm, light.azimuth, light.altitude, z_factor=light.z_factor)
     light_seconds = time.perf_counter() - start
     results = []
     for done, cue in enumerate(cues, 1):
         start = time.perf_counter()
         if cue.picture is not None:
-            image = cue.picture(hm, azimuth, altitude, z_factor)
+            image = cue.picture(hm, light)
         else:
-            image = light if cue.factor is None else combine(light, cue.factor(hm, z_factor))
+            image = lit if cue.factor is None else combine(lit, cue.factor(hm, light))
         seconds = light_seconds + time.perf_counter() - start
         image = np.asarray(image, dtype=np.float32)
         try:

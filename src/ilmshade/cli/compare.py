@@ -111,20 +111,20 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
         reach = levels
     elif reach < 1:
         raise ValueError(f"reach must be at least 1 cell; got {reach}")
-    azimuth, altitude = cues_module.check_light(azimuth, altitude, z_factor)
+    light = cues_module.check_light(azimuth, altitude, z_factor)
     outputs = planned_outputs(outdir, [cue.key for cue in cues])
     prepare_outdir(input, outdir, outputs, overwrite)
 
     hm = read_input(input, read)
     with progress_bar("cues", quiet) as progress:
-        results = cues_module.compare_cues(hm, azimuth=azimuth, altitude=altitude,
-                                           z_factor=z_factor, directions=directions, levels=levels,
+        results = cues_module.compare_cues(hm, azimuth=light.azimuth, altitude=light.altitude,
+                                           z_factor=light.z_factor, directions=directions, levels=levels,
                                            sectors=sectors, scales=scales, reach=reach,
                                            progress=progress)
     sheet, table_path, csv_path = outputs[len(results):]
     aspect = float(hm.dy.mean() / hm.dx.mean())
-    light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
-    caption = (f"{light}; score: Spearman correlation between brightness and height minus the "
+    phrase = light.describe()  # light azimuth 315°, altitude 90°
+    caption = (f"{phrase}; score: Spearman correlation between brightness and height minus the "
                f"mean height within {reach} cells (positive: dark means deep)")
     table = cues_module.scores_table(results)
     with created_folder(outdir), output_group():  # every file, or none
@@ -133,7 +133,7 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
         cues_module.contact_sheet(results, sheet, title=f"Depth cues — {hm.source}", caption=caption,
                                   aspect=aspect, overwrite=overwrite)
         with atomic_output(table_path, overwrite=overwrite) as tmp:
-            tmp.write_text(f"Depth cues of {hm.source}, {hm.shape[0]}×{hm.shape[1]} cells; {light}; "
+            tmp.write_text(f"Depth cues of {hm.source}, {hm.shape[0]}×{hm.shape[1]} cells; {phrase}; "
                            f"score reach {reach} cells.\n\n{table}\n", encoding="utf-8")
         with atomic_output(csv_path, overwrite=overwrite) as tmp:
             tmp.write_text(cues_module.scores_csv(results), encoding="utf-8")

@@ -74,18 +74,20 @@ def demo(outdir, size, seed, azimuth, altitude, contrast, strength, with_3d, ove
         create_context().release()  # no EGL: say so before drawing anything
 
     from ..contrast import default_strength
+    from ..light import Light
 
     strength = default_strength(contrast) if strength is None else strength
-    light = f"light azimuth {azimuth:g}°, altitude {altitude:g}°"
+    light = Light(azimuth, altitude)
     lines = []  # printed once every figure is written: all of them, or none (output_group)
     with output_group():
-        _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overwrite, lines)
+        _draw(terrains, planned, light, contrast, strength, overwrite, lines)
     for line in lines:
         say(quiet, line)
 
 
-def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overwrite, lines):
-    """Every figure of :func:`demo`; the result lines are added to ``lines``."""
+def _draw(terrains, planned, light, contrast, strength, overwrite, lines):
+    """Every figure of :func:`demo` in ``light`` (a :class:`~ilmshade.light.Light`); the result lines are
+    added to ``lines``."""
     import numpy as np
 
     from .. import figures
@@ -96,11 +98,11 @@ def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overw
     for name, make in terrains.items():
         hm = make()
         ilm = intensity_level_map(hm, 8, 5, "uniform")
-        lam = lambert(hm, azimuth, altitude)
+        lam = lambert(hm, light.azimuth, light.altitude)
         stretch = resolve_contrast(contrast, ilm)
         shaded = combine(lam, ilm, strength, stretch or "none")
         darkening = describe_contrast(stretch, contrast, strength)
-        figures.figure_lambert_vs_ilm(hm, lam, shaded, planned[name, 1], light=f"{light}; {darkening}",
+        figures.figure_lambert_vs_ilm(hm, lam, shaded, planned[name, 1], light=f"{light.describe()}; {darkening}",
                                       overwrite=overwrite)
         figures.figure_heightmap_vs_ilm(hm, ilm, planned[name, 3], params="D = 8, L = 5, uniform",
                                         overwrite=overwrite)
@@ -112,14 +114,13 @@ def _draw(terrains, planned, light, azimuth, altitude, contrast, strength, overw
                    f"brightness falls from {np.nanmean(lam[darkest]):.2f} (Lambert) to "
                    f"{np.nanmean(shaded[darkest]):.2f} (Lambert × ILM; {darkening})")
         if (name, 4) in planned:
-            _figure_4(hm, ilm, planned[name, 4], azimuth, altitude, stretch, strength, overwrite)
+            _figure_4(hm, ilm, planned[name, 4], light, stretch, strength, overwrite)
         for n in sorted(n for (terrain, n) in planned if terrain == name):
             lines.append(f"  figure {n}: {planned[name, n]}")
 
 
-def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
-    """Figure 4: the terrain in 3-D from the south, without and with the ILM."""
-    from ..light import Light
+def _figure_4(hm, ilm, path, light, stretch, strength, overwrite):
+    """Figure 4: the terrain in 3-D from the south, without and with the ILM, in ``light``."""
     from ..render3d.figure import figure_render_compare
     from ..render3d.lod import terrain_geometry
     from ..render3d.offscreen import OffscreenRenderer
@@ -127,8 +128,8 @@ def _figure_4(hm, ilm, path, azimuth, altitude, stretch, strength, overwrite):
 
     with OffscreenRenderer(terrain_geometry(hm, ilm, viewport=FIGURE_4_SIZE), FIGURE_4_SIZE) as renderer:
         camera = renderer.default_camera()
-        plain = renderer.render(camera, Shading(Light(azimuth, altitude), ilm=False))
-        deep = renderer.render(camera, Shading(Light(azimuth, altitude), ilm=True, strength=strength, contrast=stretch))
-    caption = (f"camera from the south, {camera.elevation:g}° up; light azimuth {azimuth:g}°, "
-               f"altitude {altitude:g}°; ILM D = 8, L = 5, uniform")
+        plain = renderer.render(camera, Shading(light, ilm=False))
+        deep = renderer.render(camera, Shading(light, ilm=True, strength=strength, contrast=stretch))
+    caption = (f"camera from the south, {camera.elevation:g}° up; {light.describe()}; "
+               f"ILM D = 8, L = 5, uniform")
     figure_render_compare(plain, deep, path, title=hm.source, caption=caption, overwrite=overwrite)
