@@ -126,7 +126,7 @@ def _mp4_writer(path, fps: float):
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
-def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light,
+def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, light,
           color, no_ilm, look, read, z_factor,
           size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
@@ -164,7 +164,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light,
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
-    check_camera(hm, z_factor, distance, azimuth, elevation, fov)
+    check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = look_ilm(hm, look, z_factor, quiet, needed=not no_ilm)
@@ -174,7 +174,7 @@ def orbit(input, output, frames, fps, azimuth, elevation, distance, fov, light,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
             renderer.scene.set_drape(colors)
-            start = renderer.orbit_camera(frames, azimuth, elevation, distance, fov)
+            start = renderer.orbit_camera(frames, camera_azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None
             with atomic_output(output, overwrite=overwrite, verify=check) as tmp, \
                     progress_bar("rendering", quiet) as progress:

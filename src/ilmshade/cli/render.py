@@ -70,7 +70,7 @@ from .scene_options import (
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 @quiet_option
 @reports_errors
-def render(input, output, azimuth, elevation, distance, fov, light,
+def render(input, output, camera_azimuth, elevation, distance, fov, light,
            color, no_ilm, compare, look, read, z_factor,
            size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
            drape, font, overwrite, quiet):
@@ -109,7 +109,7 @@ def render(input, output, azimuth, elevation, distance, fov, light,
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
-    check_camera(hm, z_factor, distance, azimuth, elevation, fov)
+    check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = look_ilm(hm, look, z_factor, quiet, needed=compare or not no_ilm)
@@ -119,7 +119,7 @@ def render(input, output, azimuth, elevation, distance, fov, light,
                                background=background) as renderer:
             add_base(renderer, hm, z_factor, base)
             renderer.scene.set_drape(colors)
-            camera = renderer.default_camera(azimuth, elevation, distance, fov)
+            camera = renderer.default_camera(camera_azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, look, replace(shading, ilm=True))
             if compare:
                 plain = renderer.render(camera, replace(shading, ilm=False))

@@ -26,7 +26,7 @@ from .options import (
 from .pipeline import describe_ilm, prepare_output, progress_bar
 
 camera_options = _compose(
-    click.option("--azimuth", type=FINITE, default=180.0, show_default=True,
+    click.option("--azimuth", "camera_azimuth", type=FINITE, default=180.0, show_default=True,
                  help="Camera direction seen from the terrain's centre, degrees clockwise from "
                       "north (180 = from the south, north at the top)."),
     click.option("--elevation", type=FiniteFloat(-89.0, 90.0), default=40.0, show_default=True,
@@ -205,7 +205,7 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
     return suffixes[output_path.suffix.lower()]
 
 
-def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float, fov: float) -> None:
+def check_camera(hm, z_factor: float, distance, camera_azimuth: float, elevation: float, fov: float) -> None:
     """Refuse camera options the picture cannot be made from, before the ILM and the mesh.
 
     Angles must be finite (click's ranges let NaN through); the distance is
@@ -219,7 +219,7 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     from ..render3d.look import terrain_extent
     from ..terrain import check_magnitudes
 
-    OrbitCamera(azimuth=azimuth, elevation=elevation, distance=1.0, fov_y=fov)
+    OrbitCamera(azimuth=camera_azimuth, elevation=elevation, distance=1.0, fov_y=fov)
     check_magnitudes(hm.z, z_factor)
     if distance is None:
         return
