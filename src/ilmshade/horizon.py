@@ -131,12 +131,16 @@ def _farthest_in_grid(shape) -> int | None:
     return max(rows, cols, 1) - 1
 
 
-def _horizon(product: str, z, directions, radius, cellsize, z_factor, sampling, backend, noise=0):
+def _checked(product: str, z, directions, radius, sampling, backend, noise) -> None:
+    """Refuse what the public functions' arguments other than the grid cannot be, before the grid is made."""
     names = {"svf": "sky_view_factor", "openness": "positive_openness", "both": "sky_view_and_openness"}
     refuse_lazy(z, names[product])
     horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=(1, 1))  # the checks, cheaply
     check_backend(backend)
-    heights, dy, dx = as_grid(z, cellsize, z_factor)
+
+
+def _horizon(product: str, heights, dy, dx, directions, radius, sampling, backend, noise):
+    """``product`` of heights already exaggerated (:func:`ilmshade.terrain.as_grid`'s grid)."""
     plan = horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=heights.shape)
     return run_plan(heights, plan, dy, dx, PRODUCTS.get(product, Mode.HORIZONS), backend=backend)
 
@@ -183,7 +187,8 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
     >>> round(float(sky_view_factor(z, 4, 1)[1, 1]), 4), round(1 - 2 ** -0.5, 4)
     (0.2929, 0.2929)
     """
-    return _horizon("svf", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
+    _checked("svf", z, directions, radius, sampling, backend, noise)
+    return _horizon("svf", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
 
 
 def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
@@ -204,7 +209,8 @@ def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: in
     >>> float(positive_openness(np.zeros((5, 5)), 8, 2)[2, 2])
     90.0
     """
-    return _horizon("openness", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
+    _checked("openness", z, directions, radius, sampling, backend, noise)
+    return _horizon("openness", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
 
 
 def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
@@ -226,5 +232,6 @@ def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius
     >>> round(float(svf[1, 1]), 4), float(opn[1, 1])
     (0.2929, 45.0)
     """
-    both = _horizon("both", z, directions, radius, cellsize, z_factor, sampling, backend, noise)
+    _checked("both", z, directions, radius, sampling, backend, noise)
+    both = _horizon("both", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
     return both[0], both[1]

@@ -130,16 +130,11 @@ def lambert(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 
 
     """
     refuse_lazy(z, "lambert")
-    light = _direction(azimuth, altitude, mode, algorithm, edges)
+    light = Light(azimuth, altitude, mode=mode, algorithm=algorithm, edges=edges)  # z: in the heights
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
     return lambert_kernel(heights, dy, dx, light)
-
-
-def _direction(azimuth, altitude, mode, algorithm, edges) -> Light:
-    """The light of the public functions' keywords for the kernels, whose heights carry the z-factor."""
-    return Light(azimuth=azimuth, altitude=altitude, mode=mode, algorithm=algorithm, edges=edges)
 
 
 def lambert_bytes(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45.0,
@@ -167,7 +162,7 @@ def lambert_bytes(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: fl
     [[255, 255]]
     """
     refuse_lazy(z, "lambert_bytes")
-    light = _direction(azimuth, altitude, mode, algorithm, edges)
+    light = Light(azimuth, altitude, mode=mode, algorithm=algorithm, edges=edges)  # z: in the heights
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     from .kernels.horn import lambert_kernel
 
@@ -438,7 +433,7 @@ def shade(z: ArrayLike | Heightmap, azimuth: float = 315.0, altitude: float = 45
     altitude = check_altitude(altitude)
     strength = check_strength(strength)
     ambient, lit_darkening = check_lit(ambient, lit_darkening)
-    direction = _direction(azimuth, altitude, mode, algorithm, edges)
+    direction = Light(azimuth, altitude, mode=mode, algorithm=algorithm, edges=edges)  # z: in the heights
     heights, dy, dx = as_grid(z, cellsize, z_factor)
     if scale_weights is not None and ilm is None:
         params.validate()

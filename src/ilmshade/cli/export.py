@@ -129,24 +129,25 @@ def export(input, output, light, color, texture, max_size,
     ramp = resolve_color(color)
     hm = read_input(input, read)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
+    light = light.replace(z_factor=z_factor)  # the terrain's: the mesh's, the ILM's, the baked light's
     colors = read_drape_colors(drape, hm)
     check_magnitudes(hm.z, z_factor)
     if not maps:
         check_export_size(hm.shape, kind, not full_resolution, max_vertices,
                           how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")
-    ilm = look_ilm(hm, look, z_factor, quiet)
+    ilm = look_ilm(hm, look, light, quiet)
     from ..render3d.scene import Shading
 
     shading = lit_by(Shading(light, ilm=True), ilm, look)
     strength, stretch = shading.strength, shading.contrast
     ilm_text = lit_text(hm, look, shading)
     if maps:
-        _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet,
+        _write_maps(hm, ilm, output, ramp, shading, overwrite, quiet,
                     describe={"ilm": describe_ilm(ilm_params, hm.dy, hm.dx), "source": hm.source,
                               "z_factor_chosen": z_text},
                     text=f"{ilm_text}, light {light.azimuth:g}°/{light.altitude:g}°; {z_text}")
         return
-    asset = export_asset(hm, output, light.replace(z_factor=z_factor), ilm=ilm, params=ilm_params,
+    asset = export_asset(hm, output, light, ilm=ilm, params=ilm_params,
                          strength=strength, contrast="none" if stretch is None else stretch, color=ramp,
                          texture=texture, max_vertices=max_vertices, base=base, base_depth=base_depth,
                          tolerance=tolerance, max_bytes=round(max_size * 1e6), full_resolution=full_resolution,
@@ -169,11 +170,13 @@ def export(input, output, light, color, texture, max_size,
                f"light {light.azimuth:g}°/{light.altitude:g}°; {z_text}")
 
 
-def _write_maps(hm, ilm, output, ramp, shading, z_factor, overwrite, quiet, *, describe, text):
-    """OUT.png's maps (:mod:`ilmshade.export.heightmap`), shaded as a mesh's colours are."""
+def _write_maps(hm, ilm, output, ramp, shading, overwrite, quiet, *, describe, text):
+    """OUT.png's maps (:mod:`ilmshade.export.heightmap`), shaded as a mesh's colours are, in ``shading``'s
+    light (its z-factor the terrain's)."""
     from ..export.heightmap import write_terrain_maps
     from ..lighting import shade_color
 
+    z_factor = shading.light.z_factor
     rgb = shade_color(hm, ramp, shading.light_azimuth, shading.light_altitude, None, z_factor, ilm=ilm,
                       strength=shading.strength, contrast="none" if shading.contrast is None else shading.contrast)
     doc = write_terrain_maps(hm, ilm, rgb, output, z_factor=z_factor, overwrite=overwrite, describe=describe)

@@ -60,8 +60,11 @@ def _horizon_options(other: str):
 
 
 def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, directions, radius, noise,
-         sampling, read, z_factor, overwrite, creation_options, chunks, cog, scheduler, quiet) -> None:
-    """Write ``kind`` (``"svf"`` or ``"openness"``) of IN to OUT, and the other product to ``other_output``."""
+         sampling, read, light, overwrite, creation_options, chunks, cog, scheduler, quiet) -> None:
+    """Write ``kind`` (``"svf"`` or ``"openness"``) of IN to OUT, and the other product to ``other_output``.
+
+    ``light``: a :class:`~ilmshade.light.Light` holding ``-z`` (the horizons take its z-factor only).
+    """
     from ..errors import OutputError
     from ..horizon import first_radius, horizon_plan
 
@@ -95,10 +98,7 @@ def _run(kind: str, input: Path, output: Path, other_output: Path | None, *, dir
         {"svf": sky_view_factor, "openness": positive_openness,
          "both": sky_view_and_openness}[mode](cells, directions, radius, **options)
 
-    from ..light import Light
     from ..tiled.product import WindowProduct
-
-    light = Light(z_factor=z_factor)
 
     def line_of(what, path):
         def line(result):
@@ -157,8 +157,11 @@ def svf(input, output, directions, radius, noise, sampling, other_output, read, 
       ilmshade svf dem.tif svf.tif --sampling rvt --noise 1 --openness opns.tif
       ilmshade svf big_dem.tif big_svf.tif --chunks 2048 --cog
     """
+    from ..light import Light
+
     _run("svf", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, read=read, z_factor=z_factor, overwrite=overwrite, creation_options=creation_options,
+         sampling=sampling, read=read, light=Light(z_factor=z_factor), overwrite=overwrite,
+         creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)
 
 
@@ -189,6 +192,9 @@ def openness(input, output, directions, radius, noise, sampling, other_output, r
       ilmshade openness dem.tif opns.tif --directions 32 --radius 20
       ilmshade openness dem.tif opns.tif --svf svf.tif
     """
+    from ..light import Light
+
     _run("openness", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, read=read, z_factor=z_factor, overwrite=overwrite, creation_options=creation_options,
+         sampling=sampling, read=read, light=Light(z_factor=z_factor), overwrite=overwrite,
+         creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)

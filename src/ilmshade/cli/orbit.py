@@ -164,10 +164,11 @@ def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, 
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
+    light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
     check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
     ctx = create_context()
     try:
-        ilm = look_ilm(hm, look, z_factor, quiet, needed=not no_ilm)
+        ilm = look_ilm(hm, look, light, quiet, needed=not no_ilm)
         shading = lit_by(shading, ilm, look)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,

@@ -109,10 +109,11 @@ def render(input, output, camera_azimuth, elevation, distance, fov, light,
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
+    light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
     check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
-        ilm = look_ilm(hm, look, z_factor, quiet, needed=compare or not no_ilm)
+        ilm = look_ilm(hm, look, light, quiet, needed=compare or not no_ilm)
         shading = lit_by(shading, ilm, look)
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,

@@ -255,8 +255,10 @@ def lit_text(hm, look, shading) -> str:
     return f"Lambert × ILM ({look.describe()}; {describe_ilm(look.ilm, hm.dy, hm.dx)}; {stretch})"
 
 
-def look_ilm(hm, look, z_factor, quiet, needed: bool = True):
+def look_ilm(hm, look, light, quiet, needed: bool = True):
     """The level map the renderer draws for ``look``, with a progress bar; None when not needed.
+
+    ``light``: the scene's :class:`~ilmshade.light.Light`, whose z-factor is the terrain's (``-z``).
 
     The ILM of the look's parameters, or, for a look with scale weights (``map``),
     its level map ``1 − Σ w_k·stretch(1 − ILM_k)`` (:func:`ilmshade.lighting.scaled_level`).
@@ -266,24 +268,24 @@ def look_ilm(hm, look, z_factor, quiet, needed: bool = True):
     if not needed:
         return None
     if look.scale_weights is None:
-        return terrain_ilm(hm, look.ilm, z_factor, quiet)
+        return terrain_ilm(hm, look.ilm, light, quiet)
     from ..lighting import scaled_level
     from ..terrain import as_grid
 
-    heights, dy, dx = as_grid(hm, None, z_factor)
+    heights, dy, dx = as_grid(hm, None, light.z_factor)
     with progress_bar("ilm", quiet) as progress:
         level, _ = scaled_level(heights, dy, dx, look.ilm, look.scale_weights, look.contrast, progress=progress)
     return level
 
 
-def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
-    """The ILM of a heightmap with a progress bar, or None when it is not needed."""
+def terrain_ilm(hm, ilm_params, light, quiet, needed: bool = True):
+    """The ILM of a heightmap under the light's z-factor with a progress bar, or None when it is not needed."""
     if not needed:
         return None
     from ..ilm import intensity_level_map
 
     with progress_bar("ilm", quiet) as progress:
-        return intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
+        return intensity_level_map(hm, z_factor=light.z_factor, progress=progress, params=ilm_params)
 
 
 def ground_units(hm) -> str:

@@ -114,9 +114,10 @@ def view(input, light, color, no_ilm, look,
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
     z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
-    settings = ViewerSettings(light=light.replace(z_factor=z_factor), ilm=not no_ilm, strength=look.strength,
+    light = light.replace(z_factor=z_factor)
+    settings = ViewerSettings(light=light, ilm=not no_ilm, strength=look.strength,
                               color=color, ilm_params=ilm_params, contrast=contrast)
-    ilm = terrain_ilm(hm, ilm_params, z_factor, quiet)
+    ilm = terrain_ilm(hm, ilm_params, light, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
     geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
     try:
