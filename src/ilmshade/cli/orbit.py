@@ -165,7 +165,7 @@ def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, 
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
-    check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
+    check_camera(hm, light, distance, camera_azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = look_ilm(hm, look, light, quiet, needed=not no_ilm)
@@ -173,7 +173,7 @@ def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, 
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
-            add_base(renderer, hm, z_factor, base)
+            add_base(renderer, hm, light, base)
             renderer.scene.set_drape(colors)
             start = renderer.orbit_camera(frames, camera_azimuth, elevation, distance, fov)
             check = _mp4_checker(frames, output) if kind == "MP4" else None

@@ -110,7 +110,7 @@ def render(input, output, camera_azimuth, elevation, distance, fov, light,
     colors = read_drape_colors(drape, hm)
     z_factor, z_text = resolve_exaggeration(hm, z_factor)
     light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
-    check_camera(hm, z_factor, distance, camera_azimuth, elevation, fov)
+    check_camera(hm, light, distance, camera_azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = look_ilm(hm, look, light, quiet, needed=compare or not no_ilm)
@@ -118,7 +118,7 @@ def render(input, output, camera_azimuth, elevation, distance, fov, light,
         geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
-            add_base(renderer, hm, z_factor, base)
+            add_base(renderer, hm, light, base)
             renderer.scene.set_drape(colors)
             camera = renderer.default_camera(camera_azimuth, elevation, distance, fov)
             ilm_text = lit_text(hm, look, replace(shading, ilm=True))

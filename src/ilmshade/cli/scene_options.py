@@ -175,13 +175,16 @@ def resolve_exaggeration(hm, z_factor):
     return z, f"z {z:g} (auto: {why})"
 
 
-def add_base(renderer, hm, z_factor, color) -> None:
-    """Put the solid base under the renderer's terrain, in ``color`` (None: no base)."""
+def add_base(renderer, hm, light, color) -> None:
+    """Put the solid base under the renderer's terrain, in ``color`` (None: no base).
+
+    ``light``: the scene's :class:`~ilmshade.light.Light`, whose z-factor is the terrain's (``-z``).
+    """
     if color is None:
         return
     from ..render3d.look import terrain_base
 
-    renderer.scene.set_base(terrain_base(hm, z_factor), color)
+    renderer.scene.set_base(terrain_base(hm, light.z_factor), color)
 
 
 def check_media_output(input_path: Path, output_path: Path, suffixes: dict, overwrite: bool) -> str:
@@ -205,13 +208,14 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
     return suffixes[output_path.suffix.lower()]
 
 
-def check_camera(hm, z_factor: float, distance, camera_azimuth: float, elevation: float, fov: float) -> None:
+def check_camera(hm, light, distance, camera_azimuth: float, elevation: float, fov: float) -> None:
     """Refuse camera options the picture cannot be made from, before the ILM and the mesh.
 
     Angles must be finite (click's ranges let NaN through); the distance is
     held to the terrain's radius, here that of the box around its cells (as
     the mesh's, up to rounding; :func:`ilmshade.render3d.camera.check_distance`).
-    Also checks z_factor against the heights (:func:`ilmshade.terrain.check_magnitudes`).
+    Also checks the light's z-factor (the terrain's, ``-z``) against the heights
+    (:func:`ilmshade.terrain.check_magnitudes`).
     """
     import numpy as np
 
@@ -220,11 +224,11 @@ def check_camera(hm, z_factor: float, distance, camera_azimuth: float, elevation
     from ..terrain import check_magnitudes
 
     OrbitCamera(azimuth=camera_azimuth, elevation=elevation, distance=1.0, fov_y=fov)
-    check_magnitudes(hm.z, z_factor)
+    check_magnitudes(hm.z, light.z_factor)
     if distance is None:
         return
     relief, width, depth = terrain_extent(hm)
-    check_distance(distance, max(float(np.linalg.norm([width, depth, relief * z_factor])) / 2.0, 1e-6))
+    check_distance(distance, max(float(np.linalg.norm([width, depth, relief * light.z_factor])) / 2.0, 1e-6))
 
 
 def lit_by(shading, ilm, look):

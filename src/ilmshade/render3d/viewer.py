@@ -412,14 +412,15 @@ class TerrainViewer:
     def _framing(self, geometry) -> OrbitCamera:
         return OrbitCamera.framing(geometry.bounds, self._frame_aspect, points=geometry.framing_points())
 
-    def _follow_terrain(self, z_factor: float, geometry) -> None:
-        """Move the camera with the terrain just built for ``z_factor`` (heights scale about 0).
+    def _follow_terrain(self, geometry) -> None:
+        """Move the camera with the terrain just built for its ``z_factor`` (heights scale about 0).
 
         The camera keeps its place relative to the terrain's framing: its target moves as the
         framing's target does (with the terrain's centre), its distance and scene radius scale as
         the framing's do, its direction stays. The first camera under the first z_factor is the
         framing, so Z, X keep the terrain in the picture and Z then X give back the same camera.
         """
+        z_factor = geometry.z_factor
         new = self._framings.get(z_factor)
         if new is None:
             new = self._framings[z_factor] = self._framing(geometry)
@@ -473,7 +474,7 @@ class TerrainViewer:
             self._failed_key = None
             z_same = key[0] == self._built_key[0]
             self.scene.set_geometry(geometry, fields=("ilm",) if z_same else None)
-            self._follow_terrain(key[0], geometry)
+            self._follow_terrain(geometry)  # built for key[0], its z_factor
             self.settings = replace(self.settings, stretch=stretch)
             self._built_key = key
             uploaded = True
