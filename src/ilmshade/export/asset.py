@@ -295,11 +295,13 @@ def _png(rgb: np.ndarray) -> bytes:
     return out.getvalue()
 
 
-def _georeference(hm, mesh_shape, dy: np.ndarray, dx: np.ndarray, z_factor: float) -> dict:
-    """Where the asset's origin is and how large its cells are, for ``asset.extras``."""
+def _georeference(hm, mesh, dy: np.ndarray, dx: np.ndarray) -> dict:
+    """Where the asset's origin is and how large its cells are, for ``asset.extras``; ``mesh``: the
+    :class:`~ilmshade.render3d.mesh.TerrainMesh` exported (its shape and z-factor)."""
     from ..terrain import Heightmap
 
-    rows, cols = mesh_shape
+    rows, cols = mesh.shape
+    z_factor = mesh.z_factor
     middle = rows // 2
     geo: dict[str, Any] = {"axes": GLTF_AXES, "crs": None, "epsg": None, "origin": None, "transform": None,
                            "cell_size": [float(dy[middle]), float(dx[middle])], "shape": [rows, cols],
@@ -468,7 +470,7 @@ def terrain_asset(hm, ilm: np.ndarray, *, light: Light = DEFAULT_LIGHT, cellsize
         "base": None if floor is None else {"floor": floor},
     }
     made.update(describe or {})
-    extras = {"georeference": _georeference(hm, (rows, cols), dy, dx, z_factor), "ilmshade": made}
+    extras = {"georeference": _georeference(hm, mesh, dy, dx), "ilmshade": made}
     page = {"height_range": heights, "ramp": ramp, "color": color, "light": (float(azimuth), float(altitude)),
             "strength": float(strength), "contrast": contrast, "bounds": mesh.bounds,
             "framing": mesh.framing_points()}
