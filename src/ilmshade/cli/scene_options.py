@@ -26,7 +26,7 @@ from .options import (
 from .pipeline import describe_ilm, prepare_output, progress_bar
 
 camera_options = _compose(
-    click.option("--azimuth", type=FINITE, default=180.0, show_default=True,
+    click.option("--azimuth", "camera_azimuth", type=FINITE, default=180.0, show_default=True,
                  help="Camera direction seen from the terrain's centre, degrees clockwise from "
                       "north (180 = from the south, north at the top)."),
     click.option("--elevation", type=FiniteFloat(-89.0, 90.0), default=40.0, show_default=True,
@@ -175,13 +175,16 @@ def resolve_exaggeration(hm, z_factor):
     return z, f"z {z:g} (auto: {why})"
 
 
-def add_base(renderer, hm, z_factor, color) -> None:
-    """Put the solid base under the renderer's terrain, in ``color`` (None: no base)."""
+def add_base(renderer, hm, light, color) -> None:
+    """Put the solid base under the renderer's terrain, in ``color`` (None: no base).
+
+    ``light``: the scene's :class:`~ilmshade.light.Light`, whose z-factor is the terrain's (``-z``).
+    """
     if color is None:
         return
     from ..render3d.look import terrain_base
 
-    renderer.scene.set_base(terrain_base(hm, z_factor), color)
+    renderer.scene.set_base(terrain_base(hm, light.z_factor), color)
 
 
 def check_media_output(input_path: Path, output_path: Path, suffixes: dict, overwrite: bool) -> str:
@@ -205,13 +208,14 @@ def check_media_output(input_path: Path, output_path: Path, suffixes: dict, over
     return suffixes[output_path.suffix.lower()]
 
 
-def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float, fov: float) -> None:
+def check_camera(hm, light, distance, camera_azimuth: float, elevation: float, fov: float) -> None:
     """Refuse camera options the picture cannot be made from, before the ILM and the mesh.
 
     Angles must be finite (click's ranges let NaN through); the distance is
     held to the terrain's radius, here that of the box around its cells (as
     the mesh's, up to rounding; :func:`ilmshade.render3d.camera.check_distance`).
-    Also checks z_factor against the heights (:func:`ilmshade.terrain.check_magnitudes`).
+    Also checks the light's z-factor (the terrain's, ``-z``) against the heights
+    (:func:`ilmshade.terrain.check_magnitudes`).
     """
     import numpy as np
 
@@ -219,12 +223,12 @@ def check_camera(hm, z_factor: float, distance, azimuth: float, elevation: float
     from ..render3d.look import terrain_extent
     from ..terrain import check_magnitudes
 
-    OrbitCamera(azimuth=azimuth, elevation=elevation, distance=1.0, fov_y=fov)
-    check_magnitudes(hm.z, z_factor)
+    OrbitCamera(azimuth=camera_azimuth, elevation=elevation, distance=1.0, fov_y=fov)
+    check_magnitudes(hm.z, light.z_factor)
     if distance is None:
         return
     relief, width, depth = terrain_extent(hm)
-    check_distance(distance, max(float(np.linalg.norm([width, depth, relief * z_factor])) / 2.0, 1e-6))
+    check_distance(distance, max(float(np.linalg.norm([width, depth, relief * light.z_factor])) / 2.0, 1e-6))
 
 
 def lit_by(shading, ilm, look):
@@ -255,8 +259,10 @@ def lit_text(hm, look, shading) -> str:
     return f"Lambert × ILM ({look.describe()}; {describe_ilm(look.ilm, hm.dy, hm.dx)}; {stretch})"
 
 
-def look_ilm(hm, look, z_factor, quiet, needed: bool = True):
+def look_ilm(hm, look, light, quiet, needed: bool = True):
     """The level map the renderer draws for ``look``, with a progress bar; None when not needed.
+
+    ``light``: the scene's :class:`~ilmshade.light.Light`, whose z-factor is the terrain's (``-z``).
 
     The ILM of the look's parameters, or, for a look with scale weights (``map``),
     its level map ``1 − Σ w_k·stretch(1 − ILM_k)`` (:func:`ilmshade.lighting.scaled_level`).
@@ -266,24 +272,24 @@ def look_ilm(hm, look, z_factor, quiet, needed: bool = True):
     if not needed:
         return None
     if look.scale_weights is None:
-        return terrain_ilm(hm, look.ilm, z_factor, quiet)
+        return terrain_ilm(hm, look.ilm, light, quiet)
     from ..lighting import scaled_level
     from ..terrain import as_grid
 
-    heights, dy, dx = as_grid(hm, None, z_factor)
+    heights, dy, dx = as_grid(hm, None, light.z_factor)
     with progress_bar("ilm", quiet) as progress:
         level, _ = scaled_level(heights, dy, dx, look.ilm, look.scale_weights, look.contrast, progress=progress)
     return level
 
 
-def terrain_ilm(hm, ilm_params, z_factor, quiet, needed: bool = True):
-    """The ILM of a heightmap with a progress bar, or None when it is not needed."""
+def terrain_ilm(hm, ilm_params, light, quiet, needed: bool = True):
+    """The ILM of a heightmap under the light's z-factor with a progress bar, or None when it is not needed."""
     if not needed:
         return None
     from ..ilm import intensity_level_map
 
     with progress_bar("ilm", quiet) as progress:
-        return intensity_level_map(hm, z_factor=z_factor, progress=progress, params=ilm_params)
+        return intensity_level_map(hm, z_factor=light.z_factor, progress=progress, params=ilm_params)
 
 
 def ground_units(hm) -> str:
