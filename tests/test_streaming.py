@@ -202,6 +202,22 @@ def test_rasters_above_the_stream_size_stream_unasked(geo_dem, tmp_path, monkeyp
     assert "streamed" not in run(command, geo_dem, tmp_path / "below.tif", *extra).stdout
 
 
+def test_info_says_a_raster_above_the_stream_size_streams_unasked(geo_dem, tmp_path, monkeypatch):
+    from ilmshade.cli.pipeline import STREAM_ABOVE_ENV
+
+    assert "processing: in memory" in run("info", geo_dem).stdout
+    monkeypatch.setenv(STREAM_ABOVE_ENV, "1M")
+    result = run("info", geo_dem)
+    assert result.exit_code == 0, result.output
+    processing = [ln for ln in result.stdout.splitlines() if ln.startswith("processing:")]
+    assert len(processing) == 1 and "streamed unasked into GeoTIFF outputs" in processing[0], result.stdout
+    assert "more than the 1.0 MiB of ILMSHADE_STREAM_ABOVE" in processing[0]
+    # the tile side info names is the one shade takes when it streams unasked
+    shaded = run("shade", geo_dem, tmp_path / "auto.tif")
+    side = processing[0].split("in ")[1].split(" ×")[0]
+    assert shaded.exit_code == 0 and f"tiles of {side}" in shaded.stdout + shaded.stderr, (processing, shaded.output)
+
+
 def test_the_stream_size_must_be_a_size(geo_dem, tmp_path, monkeypatch):
     from ilmshade.cli.pipeline import STREAM_ABOVE_ENV
 

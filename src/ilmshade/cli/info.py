@@ -4,23 +4,24 @@ from __future__ import annotations
 
 import click
 
-from .options import input_argument, terrain_options
-from .pipeline import reports_errors
+from .options import input_argument, read_options
+from .pipeline import auto_tile_side, reports_errors, stream_above_bytes
 
 
 @click.command("info")
 @input_argument
-@terrain_options
+@read_options
 @click.option("-L", "--levels", default=None, metavar="auto|L|30m",
               help="A reach to translate into cells for this file, as `shade -L` takes it (default: "
                    "the scales of shade's default look, map).")
 @reports_errors
-def info(input, band, z_factor, scale, cellsize, height_range, levels):
+def info(input, read, z_factor, levels):
     """Describe IN as ilmshade reads it: size, cell size and how it was derived, CRS, nodata, heights.
 
     Pass the same terrain options you would give `shade` to see their effect.
     The last line says whether `shade` and `ilm` will hold IN in memory or
-    stream it tile by tile (rasters too large to hold comfortably in memory;
+    stream it tile by tile (GeoTIFF outputs of rasters whose in-memory run
+    would pass 1 GiB, and rasters too large to hold comfortably in memory;
     the heights are then summarised tile by tile too).
 
     \b
@@ -41,10 +42,12 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
     from ..tiled import DEFAULT_CHUNKS, raster_statistics
 
     streamable = input.suffix.lower() not in WHOLE_FILE_SUFFIXES and input.is_file()
-    terrain = dict(band=band, height_range=height_range,
-                   cellsize=tuple(cellsize) if cellsize else None, scale=scale)
+    terrain = read.keywords
     source = open_raster(input, **terrain, warn=False) if streamable else None
     mode, need, available = processing_mode(*source.shape) if source is not None else ("memory", 0, None)
+    threshold = stream_above_bytes()
+    if mode == "memory" and source is not None and need > threshold:
+        mode = "stream unasked"  # as the raster commands do for GeoTIFF outputs (cli.pipeline.streaming_plan)
     have = "" if available is None else f" of the {format_bytes(available)} available"
     peak = None if source is None else shade_peak(*source.shape)  # shade's defaults, in memory
     if mode == "memory":
@@ -55,14 +58,21 @@ def info(input, band, z_factor, scale, cellsize, height_range, levels):
         processing = (f"in memory (about {format_bytes(peak)} at the peak{have}; --chunks 2048 streams it "
                       f"in {_streamed(source)})"
                       if source is not None else "in memory (PNG and .npy files are read whole)")
-    elif mode == "stream":
+    elif mode in ("stream", "stream unasked"):
         source.warn()  # RGB to luminance, heights converted between units
         hm = source
         rows, cols = source.shape
         valid, lo, hi = raster_statistics(source)  # tile by tile, like the shading
         nodata_cells = rows * cols - valid
-        processing = (f"streamed in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles, {_streamed(source)} (in memory "
-                      f"it would need about {format_bytes(need)}, more than half{have})")
+        if mode == "stream":
+            processing = (f"streamed in {DEFAULT_CHUNKS} × {DEFAULT_CHUNKS} tiles, {_streamed(source)} (in "
+                          f"memory it would need about {format_bytes(need)}, more than half{have})")
+        else:
+            side = _auto_side(source)
+            processing = (f"streamed unasked into GeoTIFF outputs, in {side} × {side} tiles, "
+                          f"{_streamed(source, side)} (its cells need about {format_bytes(need)} in memory, more "
+                          f"than the {format_bytes(threshold)} of ILMSHADE_STREAM_ABOVE; other outputs are "
+                          "computed in memory)")
     else:
         hm = source
         rows, cols = source.shape
@@ -100,18 +110,32 @@ _OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
               "vertical_units": "vertical units", "infinite": "infinite"}
 
 
-def _streamed(source) -> str:
-    """``about 420.0 MiB at the peak on 2 threads``: shade's defaults streamed in 2048-cell tiles."""
+def _default_halo(source) -> int:
+    """The halo of shade's default look on IN's cells."""
+    from ..looks import DEFAULT_LOOK, LOOKS
+    from ..tiled import WindowProduct
+
+    params = LOOKS[DEFAULT_LOOK].ilm.in_cells(source.dy, source.dx)
+    return WindowProduct("ilm", params).halo_for(source.shape)
+
+
+def _auto_side(source) -> int:
+    """The tile side the raster commands take when they stream IN unasked (:func:`.pipeline.auto_tile_side`)."""
+    return auto_tile_side(source.shape, _default_halo(source), None)
+
+
+def _streamed(source, side: int | None = None) -> str:
+    """``about 420.0 MiB at the peak on 2 threads``: shade's defaults streamed in ``side``-cell tiles
+    (default 2048)."""
     from ..io.limits import format_bytes, streamed_peak
     from ..looks import DEFAULT_LOOK, LOOKS
-    from ..tiled import DEFAULT_CHUNKS, WindowProduct
+    from ..tiled import DEFAULT_CHUNKS
     from ..tiled.runners import tiles_at_once
 
     look = LOOKS[DEFAULT_LOOK]
-    params = look.ilm.in_cells(source.dy, source.dx)
-    halo = WindowProduct("ilm", params).halo_for(source.shape)
     at_once, where = tiles_at_once(None, None)
-    peak = streamed_peak(DEFAULT_CHUNKS, halo, at_once, shape=source.shape, keeps_levels=look.contrast == "auto")
+    peak = streamed_peak(side or DEFAULT_CHUNKS, _default_halo(source), at_once, shape=source.shape,
+                         keeps_levels=look.contrast == "auto")
     return f"about {format_bytes(peak)} at the peak {where}"
 
 
