@@ -595,7 +595,7 @@ def test_default_kernel_equals_the_general_one_in_single_mode():
     lx, ly, lz = light_vector(123.0, 33.0)
     general = np.empty(z.shape, dtype=np.float32)
     horn_numba.shade_rows(z, dy, dx, MODE_CODES["single"], 0, lx, ly, lz, math.cos(math.radians(33.0)),
-                          igor_reference_angle(123.0), general, False)
+                          igor_reference_angle(Light(123.0, 33.0)), general, False)
     np.testing.assert_allclose(lambert_kernel(z, dy, dx, Light(123.0, 33.0)), general, atol=1e-7, equal_nan=True)
 
 

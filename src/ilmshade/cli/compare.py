@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .options import FINITE, input_argument, quiet_option, read_options
+from .options import input_argument, light_angle_options, quiet_option, read_options
 from .pipeline import prepare_output, progress_bar, read_input, reports_errors, say
 
 #: What every run writes into OUTDIR besides one PNG per panel.
@@ -54,12 +54,9 @@ def prepare_outdir(input_path: Path, outdir: Path, outputs, overwrite: bool) -> 
 @click.command("compare")
 @input_argument
 @click.argument("outdir", metavar="OUTDIR", type=click.Path(path_type=Path))
-@click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
-              help="Light azimuth, degrees clockwise from north (up the raster).")
-@click.option("-alt", "--altitude", type=FINITE, default=90.0, show_default=True,
-              help="Light altitude, degrees above the horizon. The default, overhead, lights every "
-                   "slope alike whatever way it faces, so the score measures the depth cue and "
-                   "not the aspect.")
+@light_angle_options("Light altitude, degrees above the horizon. The default, overhead, lights every "
+                     "slope alike whatever way it faces, so the score measures the depth cue and "
+                     "not the aspect.")
 @click.option("-D", "--directions", type=int, default=8, show_default=True,
               help="Directions of the paper's ILM, the horizon-rule and multi-scale ILMs, the "
                    "sky-view factor and openness (8 or 4 are the paper's grid directions).")
@@ -76,8 +73,7 @@ def prepare_outdir(input_path: Path, outdir: Path, outputs, overwrite: bool) -> 
 @click.option("--overwrite", is_flag=True, help="Replace files left in OUTDIR by an earlier run.")
 @quiet_option
 @reports_errors
-def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scales, reach, read,
-            z_factor, overwrite, quiet):
+def compare(input, outdir, light, directions, levels, sectors, scales, reach, read, overwrite, quiet):
     """Shade IN with every depth cue and score how well dark means deep, into OUTDIR.
 
     Seven panels, each Lambert times one depth cue: Lambert alone, the
@@ -111,7 +107,6 @@ def compare(input, outdir, azimuth, altitude, directions, levels, sectors, scale
         reach = levels
     elif reach < 1:
         raise ValueError(f"reach must be at least 1 cell; got {reach}")
-    light = cues_module.check_light(azimuth, altitude, z_factor)
     outputs = planned_outputs(outdir, [cue.key for cue in cues])
     prepare_outdir(input, outdir, outputs, overwrite)
 

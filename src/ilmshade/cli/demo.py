@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import FINITE, contrast_option, quiet_option, strength_option
+from .options import contrast_option, light_angle_options, quiet_option, strength_option
 from .pipeline import reports_errors, say
 
 #: Output files per terrain: figure number → file name suffix.
@@ -23,10 +23,8 @@ FIGURE_4_SIZE = (640, 480)
 @click.option("--size", type=click.IntRange(min=8), default=200, show_default=True,
               help="Side of the procedural terrain, in cells (200 = the paper's 40,000 points).")
 @click.option("--seed", type=int, default=None, help="Seed of the procedural terrain (default: fixed).")
-@click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
-              help="Light azimuth, degrees clockwise from north.")
-@click.option("-alt", "--altitude", type=FINITE, default=90.0, show_default=True,
-              help="Light altitude; 90 is the paper's light from above.")
+@light_angle_options("Light altitude; 90 is the paper's light from above.",
+                     "Light azimuth, degrees clockwise from north.")
 @contrast_option("auto")
 @strength_option
 @click.option("--3d", "with_3d", is_flag=True,
@@ -35,7 +33,7 @@ FIGURE_4_SIZE = (640, 480)
 @click.option("--overwrite", is_flag=True, help="Replace figures left by an earlier run.")
 @quiet_option
 @reports_errors
-def demo(outdir, size, seed, azimuth, altitude, contrast, strength, with_3d, overwrite, quiet):
+def demo(outdir, size, seed, light, contrast, strength, with_3d, overwrite, quiet):
     """Write the paper's figures for the default terrains into OUTDIR (default ./ilmshade-demo).
 
     Two terrains: a seeded procedural "mountains and valleys" heightmap of
@@ -74,10 +72,7 @@ def demo(outdir, size, seed, azimuth, altitude, contrast, strength, with_3d, ove
         create_context().release()  # no EGL: say so before drawing anything
 
     from ..contrast import default_strength
-    from ..light import Light
-
     strength = default_strength(contrast) if strength is None else strength
-    light = Light(azimuth, altitude)
     lines = []  # printed once every figure is written: all of them, or none (output_group)
     with output_group():
         _draw(terrains, planned, light, contrast, strength, overwrite, lines)

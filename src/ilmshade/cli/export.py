@@ -20,7 +20,6 @@ from .scene_options import (
     lit_text,
     look_ilm,
     read_drape_colors,
-    resolve_exaggeration,
     scene_light_options,
     scene_terrain_options,
 )
@@ -73,7 +72,7 @@ def _size_text(n: int) -> str:
 @reports_errors
 def export(input, output, light, color, texture, max_size,
            tolerance, max_vertices, full_resolution, floats, lod, base, base_depth, drape, look, read,
-           z_factor, overwrite, quiet):
+           overwrite, quiet):
     """Export IN as a 3-D asset with the ILM: OUT.glb, OUT.gltf (+ OUT.bin), OUT.html, or maps (OUT.png).
 
     The renderer's mesh (the same cell sizes, z-factor and nodata holes as
@@ -128,10 +127,9 @@ def export(input, output, light, color, texture, max_size,
     check_ilm_parameters(ilm_params)
     ramp = resolve_color(color)
     hm = read_input(input, read)
-    z_factor, z_text = resolve_exaggeration(hm, z_factor)
-    light = light.replace(z_factor=z_factor)  # the terrain's: the mesh's, the ILM's, the baked light's
+    light, z_text = light.for_terrain(hm)  # the terrain's: the mesh's, the ILM's, the baked light's
     colors = read_drape_colors(drape, hm)
-    check_magnitudes(hm.z, z_factor)
+    check_magnitudes(hm.z, light.z_factor)
     if not maps:
         check_export_size(hm.shape, kind, not full_resolution, max_vertices,
                           how="--max-size, --tolerance or --max-vertices (leave out --full-resolution)")

@@ -18,8 +18,8 @@ from .options import (
     output_argument,
     output_options,
     quiet_option,
-    read_options,
     streaming_options,
+    z_read_options,
 )
 from .pipeline import check_files_apart, prepare_output, reports_errors
 from .runner import Output, StreamOptions, WriteOptions, run_raster
@@ -132,12 +132,12 @@ def _output_type(path: Path) -> str:
 @input_argument
 @output_argument
 @_horizon_options("openness")
-@read_options
+@z_read_options
 @output_options
 @streaming_options
 @quiet_option
 @reports_errors
-def svf(input, output, directions, radius, noise, sampling, other_output, read, z_factor, overwrite,
+def svf(input, output, directions, radius, noise, sampling, other_output, read, light, overwrite,
         creation_options, chunks, cog, scheduler, quiet):
     """Compute the sky-view factor of IN and write it to OUT.
 
@@ -157,10 +157,8 @@ def svf(input, output, directions, radius, noise, sampling, other_output, read, 
       ilmshade svf dem.tif svf.tif --sampling rvt --noise 1 --openness opns.tif
       ilmshade svf big_dem.tif big_svf.tif --chunks 2048 --cog
     """
-    from ..light import Light
-
     _run("svf", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, read=read, light=Light(z_factor=z_factor), overwrite=overwrite,
+         sampling=sampling, read=read, light=light, overwrite=overwrite,
          creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)
 
@@ -169,12 +167,12 @@ def svf(input, output, directions, radius, noise, sampling, other_output, read, 
 @input_argument
 @output_argument
 @_horizon_options("svf")
-@read_options
+@z_read_options
 @output_options
 @streaming_options
 @quiet_option
 @reports_errors
-def openness(input, output, directions, radius, noise, sampling, other_output, read, z_factor, overwrite,
+def openness(input, output, directions, radius, noise, sampling, other_output, read, light, overwrite,
         creation_options, chunks, cog, scheduler, quiet):
     """Compute the positive openness of IN, in degrees, and write it to OUT.
 
@@ -192,9 +190,7 @@ def openness(input, output, directions, radius, noise, sampling, other_output, r
       ilmshade openness dem.tif opns.tif --directions 32 --radius 20
       ilmshade openness dem.tif opns.tif --svf svf.tif
     """
-    from ..light import Light
-
     _run("openness", input, output, other_output, directions=directions, radius=radius, noise=noise,
-         sampling=sampling, read=read, light=Light(z_factor=z_factor), overwrite=overwrite,
+         sampling=sampling, read=read, light=light, overwrite=overwrite,
          creation_options=creation_options,
          chunks=chunks, cog=cog, scheduler=scheduler, quiet=quiet)

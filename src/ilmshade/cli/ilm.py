@@ -13,8 +13,8 @@ from .options import (
     output_options,
     output_type_option,
     quiet_option,
-    read_options,
     streaming_options,
+    z_read_options,
 )
 from .pipeline import check_ilm_parameters, describe_ilm, prepare_output, reports_errors
 from .runner import Output, StreamOptions, WriteOptions, run_raster
@@ -25,14 +25,14 @@ from .runner import Output, StreamOptions, WriteOptions, run_raster
 @output_argument
 @ilm_options
 @contrast_option("none")
-@read_options
+@z_read_options
 @output_type_option("float32")
 @output_options
 @format_options
 @streaming_options
 @quiet_option
 @reports_errors
-def ilm(input, output, ilm_params, contrast, read, z_factor, output_type, overwrite, creation_options, driver,
+def ilm(input, output, ilm_params, contrast, read, light, output_type, overwrite, creation_options, driver,
         overviews, chunks, cog, scheduler, quiet):
     """Compute the Intensity Level Map of IN and write it to OUT.
 
@@ -55,7 +55,6 @@ def ilm(input, output, ilm_params, contrast, read, z_factor, output_type, overwr
     """
     from ..ilm import intensity_level_map
     from ..io import holds_float32
-    from ..light import Light
     from ..tiled.product import WindowProduct
 
     what = "ILM" if contrast == "none" else "stretched ILM"
@@ -73,7 +72,7 @@ def ilm(input, output, ilm_params, contrast, read, z_factor, output_type, overwr
     prepare_output(input, output, overwrite, creation_options=creation_options, cog=cog,
                    output_type=output_type, driver=driver)
     check_ilm_parameters(ilm_params)
-    product = WindowProduct("ilm", ilm_params, light=Light(z_factor=z_factor), contrast=contrast)
+    product = WindowProduct("ilm", ilm_params, light=light, contrast=contrast)
 
     def line(result):
         low, high = result.value_range()

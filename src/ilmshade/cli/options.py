@@ -151,15 +151,23 @@ quiet_option = _compose(click.option("-q", "--quiet", is_flag=True, help="Print 
                         progress_option)
 
 
+def _refused(err: ValueError) -> click.ClickException:
+    """A value the light refuses, as one ``Error:`` line and exit 1 (as the command reports it)."""
+    return click.ClickException(str(err))
+
+
 def read_options_for(z_default: float | None = 1.0,
                      z_help: str = "Vertical exaggeration: heights are multiplied by it first.", *,
-                     collected: bool = True):
+                     collected: bool = True, z_light: bool = False):
     """The terrain options, with ``-z``'s default (None: the command chooses one).
 
     The reading options (``-b``, ``-s``, ``--cellsize``, ``--height-range``)
     reach the command as one :class:`~ilmshade.readopts.ReadOptions`,
     ``read``; ``-z`` as ``z_factor`` (or inside the command's ``light``:
-    :func:`light_options`). ``collected`` False: each as its own keyword.
+    :func:`light_options`, :func:`light_angle_options`). ``z_light`` True:
+    ``-z`` as ``light``, a :class:`~ilmshade.light.Light` with that z-factor
+    (for the commands without a light of their own). ``collected`` False:
+    each as its own keyword.
     """
 
     def collect_for(fn):
@@ -167,6 +175,13 @@ def read_options_for(z_default: float | None = 1.0,
         def collect(*args, **kwargs):
             from ..readopts import ReadOptions
 
+            if z_light:
+                from ..light import Light
+
+                try:
+                    kwargs["light"] = Light(z_factor=kwargs.pop("z_factor"))
+                except ValueError as err:
+                    raise _refused(err) from None
             cellsize, height_range = kwargs.pop("cellsize"), kwargs.pop("height_range")
             kwargs["read"] = ReadOptions(band=kwargs.pop("band"), scale=kwargs.pop("scale"),
                                          cellsize=tuple(cellsize) if cellsize else None,
@@ -195,6 +210,9 @@ _TERRAIN_REST = (
 
 #: The raster commands' terrain options, ``read`` and ``z_factor``.
 read_options = read_options_for(1.0)
+
+#: The terrain options of the commands without a light of their own: ``read``, and ``-z`` as ``light``.
+z_read_options = read_options_for(1.0, z_light=True)
 
 #: The same options, each its own keyword (``band``, ``z_factor``, ``scale``, ``cellsize``,
 #: ``height_range``): for ``info``, which reports them one by one.
@@ -281,6 +299,39 @@ def light_options(fn):
         return fn(*args, **kwargs)
 
     return _light_option_list(collect)
+
+
+def light_angle_options(altitude_help: str,
+                        azimuth_help: str = "Light azimuth, degrees clockwise from north (up the raster)."):
+    """``-az`` and ``-alt`` (default 90: overhead), and ``-z`` where the command has it, as one
+    :class:`~ilmshade.light.Light`, ``light``: the one light of ``compare`` and ``demo`` (no light modes).
+
+    Must sit above :data:`read_options` where there is one (whose ``-z`` it
+    takes; the z-factor is checked first). A value the light refuses (``-alt
+    95``) is one ``Error:`` line and exit 1, before any work.
+    """
+
+    def decorate(fn):
+        @functools.wraps(fn)
+        def collect(*args, **kwargs):
+            from ..light import Light
+            from ..validation import check_z_factor
+
+            values = dict(azimuth=kwargs.pop("azimuth"), altitude=kwargs.pop("altitude"))
+            try:
+                if "z_factor" in kwargs:
+                    values["z_factor"] = check_z_factor(kwargs.pop("z_factor"))
+                kwargs["light"] = Light(**values)
+            except ValueError as err:
+                raise _refused(err) from None
+            return fn(*args, **kwargs)
+
+        return _compose(
+            click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True, help=azimuth_help),
+            click.option("-alt", "--altitude", type=FINITE, default=90.0, show_default=True, help=altitude_help),
+        )(collect)
+
+    return decorate
 
 
 _ilm_option_list = _compose(

@@ -23,7 +23,6 @@ from .scene_options import (
     look_options,
     look_text,
     read_drape_colors,
-    resolve_exaggeration,
     scene_light_options,
     scene_terrain_options,
     view_caption,
@@ -127,7 +126,7 @@ def _mp4_writer(path, fps: float):
 @quiet_option
 @reports_errors
 def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, light,
-          color, no_ilm, look, read, z_factor,
+          color, no_ilm, look, read,
           size, samples, lod, shadows, ambient, base, background, drape, overwrite, quiet):
     """Render a turntable animation of IN: the camera circles the terrain once.
 
@@ -159,18 +158,17 @@ def orbit(input, output, frames, fps, camera_azimuth, elevation, distance, fov, 
     if kind == "MP4":
         _require_ffmpeg()
     check_ilm_parameters(look.ilm)
-    shading = Shading(light, ilm=not no_ilm, shadows=shadows, ambient=ambient)
+    shading = Shading(light.angles, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     ramp = resolve_color(color)
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
-    z_factor, z_text = resolve_exaggeration(hm, z_factor)
-    light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
+    light, z_text = light.for_terrain(hm)  # the terrain's, as the ILM's
     check_camera(hm, light, distance, camera_azimuth, elevation, fov)
     ctx = create_context()
     try:
         ilm = look_ilm(hm, look, light, quiet, needed=not no_ilm)
         shading = lit_by(shading, ilm, look)
-        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
+        geometry = terrain_geometry(hm, ilm, light.z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, light, base)

@@ -39,7 +39,6 @@ from .scene_options import (
     look_text,
     picture_options,
     read_drape_colors,
-    resolve_exaggeration,
     scene_light_options,
     scene_terrain_options,
     view_caption,
@@ -71,7 +70,7 @@ from .scene_options import (
 @quiet_option
 @reports_errors
 def render(input, output, camera_azimuth, elevation, distance, fov, light,
-           color, no_ilm, compare, look, read, z_factor,
+           color, no_ilm, compare, look, read,
            size, samples, lod, shadows, ambient, base, background, scalebar, compass, title,
            drape, font, overwrite, quiet):
     """Render IN in 3-D as a PNG: a perspective view lit with Lambert × ILM.
@@ -102,20 +101,19 @@ def render(input, output, camera_azimuth, elevation, distance, fov, light,
     check_media_output(input, output, {".png": "PNG"}, overwrite)
     ilm_params = look.ilm
     check_ilm_parameters(ilm_params)
-    shading = Shading(light, ilm=not no_ilm, shadows=shadows, ambient=ambient)
+    shading = Shading(light.angles, ilm=not no_ilm, shadows=shadows, ambient=ambient)
     from ..color import resolve_color
 
     ramp = resolve_color(color)
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
-    z_factor, z_text = resolve_exaggeration(hm, z_factor)
-    light = light.replace(z_factor=z_factor)  # the terrain's, as the ILM's
+    light, z_text = light.for_terrain(hm)  # the terrain's, as the ILM's
     check_camera(hm, light, distance, camera_azimuth, elevation, fov)
     ctx = create_context()  # fail early, before the ILM, if there is no EGL
     try:
         ilm = look_ilm(hm, look, light, quiet, needed=compare or not no_ilm)
         shading = lit_by(shading, ilm, look)
-        geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
+        geometry = terrain_geometry(hm, ilm, light.z_factor, lod=LOD_CHOICE[lod], viewport=size)
         with OffscreenRenderer(geometry, size, color=ramp, samples=samples, ctx=ctx,
                                background=background) as renderer:
             add_base(renderer, hm, light, base)

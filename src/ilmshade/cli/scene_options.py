@@ -10,8 +10,9 @@ imported only when a command runs.
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -24,6 +25,9 @@ from .options import (
     strength_option,
 )
 from .pipeline import describe_ilm, prepare_output, progress_bar
+
+if TYPE_CHECKING:
+    from ..light import Light
 
 camera_options = _compose(
     click.option("--azimuth", "camera_azimuth", type=FINITE, default=180.0, show_default=True,
@@ -38,21 +42,52 @@ camera_options = _compose(
                  help="Vertical field of view, degrees."),
 )
 
+
+@dataclass(frozen=True)
+class SceneLight:
+    """The light of a 3-D command as asked, before the terrain is read: the angles, and ``-z``.
+
+    ``angles`` is a :class:`~ilmshade.light.Light` (its z-factor 1);
+    ``z_factor`` is ``-z`` as given (validated), or None: chosen from the
+    relief once the terrain is read (:meth:`for_terrain`).
+    """
+
+    angles: Light
+    z_factor: float | None = None
+
+    def for_terrain(self, hm):
+        """``(light, text)``: the light with ``-z``, or with
+        :func:`ilmshade.render3d.look.default_exaggeration`'s for ``hm``; the text for the result line."""
+        if self.z_factor is not None:
+            return self.angles.replace(z_factor=self.z_factor), f"z {self.z_factor:g}"
+        from ..render3d.look import default_exaggeration
+
+        z, why = default_exaggeration(hm)
+        return self.angles.replace(z_factor=z), f"z {z:g} (auto: {why})"
+
+
 def _light_collected(fn):
-    """``--light-azimuth`` and ``--light-altitude`` handed to the command as one
-    :class:`~ilmshade.light.Light`, ``light`` (the z-factor is the terrain's: ``-z``)."""
+    """``--light-azimuth``, ``--light-altitude`` and ``-z`` handed to the command as one
+    :class:`SceneLight`, ``light``: must sit above :data:`scene_terrain_options` (whose ``-z`` it
+    takes). A ``-z`` the light refuses (``-z 0``) is one ``Error:`` line and exit 1, before any work."""
 
     @functools.wraps(fn)
     def collect(*args, **kwargs):
         from ..light import Light
+        from ..validation import check_z_factor
 
-        kwargs["light"] = Light(azimuth=kwargs.pop("light_azimuth"), altitude=kwargs.pop("light_altitude"))
+        angles = Light(azimuth=kwargs.pop("light_azimuth"), altitude=kwargs.pop("light_altitude"))
+        asked = kwargs.pop("z_factor")
+        try:
+            kwargs["light"] = SceneLight(angles, None if asked is None else check_z_factor(asked))
+        except ValueError as err:
+            raise click.ClickException(str(err)) from None
         return fn(*args, **kwargs)
 
     return collect
 
 
-#: The scene's light, one :class:`~ilmshade.light.Light` (``light``): every 3-D command's.
+#: The scene's light, one :class:`SceneLight` (``light``, with ``-z``): every 3-D command's.
 scene_light_angle_options = _compose(
     click.option("--light-azimuth", type=FINITE, default=315.0, show_default=True,
                  help="Light azimuth, degrees clockwise from north."),
@@ -163,16 +198,6 @@ def read_drape_colors(path, hm):
     from ..io.drape import read_drape
 
     return read_drape(path, hm)
-
-
-def resolve_exaggeration(hm, z_factor):
-    """``(z_factor, text)``: the given one, or :func:`ilmshade.render3d.look.default_exaggeration`'s."""
-    if z_factor is not None:
-        return z_factor, f"z {z_factor:g}"
-    from ..render3d.look import default_exaggeration
-
-    z, why = default_exaggeration(hm)
-    return z, f"z {z:g} (auto: {why})"
 
 
 def add_base(renderer, hm, light, color) -> None:

@@ -19,7 +19,6 @@ from .scene_options import (
     LOD_CHOICE,
     drape_option,
     read_drape_colors,
-    resolve_exaggeration,
     scene_light_angle_options,
     scene_terrain_options,
     terrain_ilm,
@@ -89,7 +88,7 @@ Examples:
 @quiet_option
 @reports_errors
 def view(input, light, color, no_ilm, look,
-         read, z_factor, size, lod, window, frames, drape, quiet):
+         read, size, lod, window, frames, drape, quiet):
     from ..render3d.lod import terrain_geometry
     from ..render3d.viewer import NoDisplayError, ViewerSettings, check_display, run_viewer
 
@@ -113,13 +112,12 @@ def view(input, light, color, no_ilm, look,
 
     hm = read_input(input, read)
     colors = read_drape_colors(drape, hm)
-    z_factor, _ = resolve_exaggeration(hm, z_factor)  # -z, or chosen from the relief
-    light = light.replace(z_factor=z_factor)
+    light, _ = light.for_terrain(hm)  # -z, or chosen from the relief
     settings = ViewerSettings(light=light, ilm=not no_ilm, strength=look.strength,
                               color=color, ilm_params=ilm_params, contrast=contrast)
     ilm = terrain_ilm(hm, ilm_params, light, quiet)
     settings = replace(settings, stretch=resolve_contrast(contrast, ilm))
-    geometry = terrain_geometry(hm, ilm, z_factor, lod=LOD_CHOICE[lod], viewport=size)
+    geometry = terrain_geometry(hm, ilm, light.z_factor, lod=LOD_CHOICE[lod], viewport=size)
     try:
         viewer = run_viewer(hm, settings, geometry=geometry, window=window, size=size,
                             lod=LOD_CHOICE[lod], frames=frames, drape=colors)

@@ -224,15 +224,15 @@ def _normalized_angle(angle):
     return np.where(angle < 0, angle + 2.0 * math.pi, angle)
 
 
-def igor_reference_angle(azimuth: float) -> float:
+def igor_reference_angle(light: Light) -> float:
     """The angle gdaldem's igor shading compares aspects with: ``3π/2 − azimuth``, in [0, 2π).
 
     Examples
     --------
-    >>> round(igor_reference_angle(315.0), 6) == round(math.radians(315.0), 6)
+    >>> round(igor_reference_angle(Light(azimuth=315.0)), 6) == round(math.radians(315.0), 6)
     True
     """
-    return float(_normalized_angle(1.5 * math.pi - math.radians(azimuth)))
+    return float(_normalized_angle(1.5 * math.pi - math.radians(light.azimuth)))
 
 
 def intensity_from_gradient(p: np.ndarray, q: np.ndarray, light: Light,
@@ -286,7 +286,7 @@ def intensity_from_gradient(p: np.ndarray, q: np.ndarray, light: Light,
             value = 1.0 - np.arccos(cosine) * np.arctan(np.sqrt(s)) * (4.0 / (math.pi * math.pi))
         elif mode == "igor":
             slope = np.degrees(np.arctan(np.sqrt(s)))
-            difference = np.abs(_normalized_angle(aspect) - igor_reference_angle(azimuth))
+            difference = np.abs(_normalized_angle(aspect) - igor_reference_angle(light))
             difference = np.where(difference > math.pi, 2.0 * math.pi - difference, difference)
             shadowness = 1.0 - slope / 90.0 * (1.0 - difference / math.pi)
             value = (255.0 * shadowness - 1.0) / 254.0
@@ -370,7 +370,7 @@ def _compiled(z, dy, dx, light: Light, as_bytes: bool):
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps
         cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
         kernels.shade_rows(z, dy, dx, MODE_CODES[light.mode], ALGORITHM_CODES[light.algorithm], lx, ly, lz,
-                           cos_alt, igor_reference_angle(azimuth), out, as_bytes)
+                           cos_alt, igor_reference_angle(light), out, as_bytes)
     return out
 
 
