@@ -382,6 +382,33 @@ def test_bad_input_fails_cleanly(folder, argv, env, how):
     assert seconds < CASE_SECONDS, f"refused only after {seconds:.1f} s of work (CPU time)"
 
 
+_Z_ZERO = "Error: z_factor must be a positive number; got 0.0"
+_ALT_95 = "Error: altitude must be in [0, 90] degrees above the horizon (90 = overhead); got 95"
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["ilm", "{d}/dem.tif", "{d}/new.tif", "-z", "0"], _Z_ZERO),
+    (["svf", "{d}/dem.tif", "{d}/new.tif", "-z", "-1"], "Error: z_factor must be a positive number; got -1.0"),
+    (["openness", "{d}/dem.tif", "{d}/new.tif", "-z", "0"], _Z_ZERO),
+    (["render", "{d}/dem.tif", "{d}/new.png", "-z", "0"], _Z_ZERO),
+    (["orbit", "{d}/dem.tif", "{d}/new.gif", "-z", "0"], _Z_ZERO),
+    (["export", "{d}/dem.tif", "{d}/new.glb", "-z", "0"], _Z_ZERO),
+    (["view", "{d}/dem.tif", "-z", "0", "--window", "headless"], _Z_ZERO),
+    (["compare", "{d}/dem.tif", "{d}/cmp", "-alt", "95"], _ALT_95),
+    (["compare", "{d}/dem.tif", "{d}/cmp", "-alt", "95", "-z", "0"], _Z_ZERO),  # the z-factor first
+    (["demo", "{d}/figures", "-alt", "95"], _ALT_95),  # OUTDIR not created
+])
+def test_a_refused_light_or_z_factor_is_one_error_line_and_exit_1(folder, argv, line):
+    # The option decorators build the command's Light (or SceneLight): what they refuse is reported as
+    # the command reported it, before anything is read or written.
+    argv = [arg.replace("{d}", str(folder)) for arg in argv]
+    before = snapshot(folder)
+    code, stderr = run_in_process(argv, None)
+    assert_clean_failure(code, stderr, folder, before)
+    assert code == 1
+    assert stderr.strip().splitlines() == [line]
+
+
 def test_usage_error_is_one_line_naming_the_help():
     code, stderr = run_in_process(["shade", "--nonesuch"], None)
     assert code != 0
