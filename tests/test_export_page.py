@@ -114,8 +114,9 @@ def test_turning_the_ilm_off_brightens_the_pit(browser, page):
     flat = shot(browser, page, "?panel=off&ilm=off")
     assert window(flat, pit) > window(deep, pit) + 60  # the ILM darkens the pit
     from ilmshade.kernels.horn import light_vector
+    from ilmshade.light import Light
 
-    lambert = float(mesh.normals[48 * 96 + 48] @ np.array(light_vector(315, 45)))
+    lambert = float(mesh.normals[48 * 96 + 48] @ np.array(light_vector(Light(315, 45))))
     assert window(flat, pit, 1) == pytest.approx(255 * lambert, abs=4)  # Lambert alone
     assert abs(window(flat, plain) - window(deep, plain)) < 1.5  # nothing higher around the plain
 

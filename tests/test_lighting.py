@@ -147,7 +147,7 @@ def test_horn_window_by_hand():
     north = (1 + 2 * 2 + 4) - (0 + 2 * 5 + 6)     # -7
     assert p[1, 1] == pytest.approx(east / (8 * 4.0))
     assert q[1, 1] == pytest.approx(north / (8 * 2.0))
-    lx, ly, lz = light_vector(315.0, 45.0)
+    lx, ly, lz = light_vector(Light(315.0, 45.0))
     pp, qq = east / 32.0, north / 16.0
     expected = (lz - pp * lx - qq * ly) / math.sqrt(1 + pp * pp + qq * qq)
     got = lambert(z, 315, 45, cellsize=(2.0, 4.0))
@@ -155,11 +155,11 @@ def test_horn_window_by_hand():
 
 
 def test_light_vector_is_a_unit_vector_towards_the_light():
-    lx, ly, lz = light_vector(90.0, 0.0)  # from the east, on the horizon
+    lx, ly, lz = light_vector(Light(90.0, 0.0))  # from the east, on the horizon
     assert (lx, abs(ly), lz) == pytest.approx((1.0, 0.0, 0.0), abs=1e-15)
-    lx, ly, lz = light_vector(180.0, 30.0)  # from the south
+    lx, ly, lz = light_vector(Light(180.0, 30.0))  # from the south
     assert (lx, ly, lz) == pytest.approx((0.0, -math.cos(math.radians(30)), 0.5), abs=1e-15)
-    assert math.hypot(*light_vector(315.0, 45.0)) == pytest.approx(1.0)
+    assert math.hypot(*light_vector(Light(315.0, 45.0))) == pytest.approx(1.0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -592,7 +592,7 @@ def test_default_kernel_equals_the_general_one_in_single_mode():
     z = mountains_and_valleys(40, seed=2).z.copy()
     z[10:13, 5:9] = np.nan
     dy, dx = np.full(40, 30.0), np.full(40, 25.0)
-    lx, ly, lz = light_vector(123.0, 33.0)
+    lx, ly, lz = light_vector(Light(123.0, 33.0))
     general = np.empty(z.shape, dtype=np.float32)
     horn_numba.shade_rows(z, dy, dx, MODE_CODES["single"], 0, lx, ly, lz, math.cos(math.radians(33.0)),
                           igor_reference_angle(Light(123.0, 33.0)), general, False)
@@ -652,7 +652,7 @@ def test_an_extrapolation_from_nodata_takes_the_centre():
 
 
 def lambert_from_pq(p, q, azimuth, altitude):
-    lx, ly, lz = light_vector(azimuth, altitude)
+    lx, ly, lz = light_vector(Light(azimuth, altitude))
     return max(0.0, (lz - p * lx - q * ly) / math.sqrt(1 + p * p + q * q))
 
 

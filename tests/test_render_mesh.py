@@ -14,6 +14,7 @@ import pytest
 
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.kernels.horn import horn_gradient, lambert_from_gradient, light_vector
+from ilmshade.light import Light
 from ilmshade.lighting import lambert
 from ilmshade.render3d.camera import OrbitCamera
 from ilmshade.render3d.lod import (
@@ -123,14 +124,14 @@ def nearest_edge_lambert(z, dy, dx, az, alt):
     """Lambert with the mesh's edge rule (the nearest cell), which the 2-D shading had before
     it took gdaldem's -compute_edges extrapolation: the two differ on the outer ring only."""
     p, q = horn_gradient(z, np.broadcast_to(dy, z.shape[:1]), np.broadcast_to(dx, z.shape[:1]))
-    return lambert_from_gradient(p, q, light_vector(az, alt))
+    return lambert_from_gradient(p, q, light_vector(Light(az, alt)))
 
 
 def test_vertex_light_is_the_2d_lambert():
     hm = mountains_and_valleys(48)
     mesh = terrain_mesh(hm, z_factor=1.7)
     for az, alt in [(315, 45), (90, 20), (200, 70)]:
-        dot = np.clip(mesh.normals @ np.array(light_vector(az, alt)), 0, 1).reshape(hm.shape)
+        dot = np.clip(mesh.normals @ np.array(light_vector(Light(az, alt))), 0, 1).reshape(hm.shape)
         # Inside the outer ring, the 2-D shading's normals exactly.
         np.testing.assert_allclose(dot[1:-1, 1:-1], lambert(hm, az, alt, z_factor=1.7)[1:-1, 1:-1], atol=2e-6)
         # On it, the mesh keeps the nearest cell for the missing ones.
@@ -173,7 +174,7 @@ def test_nodata_leaves_no_spikes_and_no_shading_holes():
     assert mesh.valid.sum() == valid.sum()
     assert np.all(mesh.ilm[mesh.valid] == 0.5) and np.all(mesh.ilm[~mesh.valid] == 1.0)
     # Next to the hole the normals are Horn's with the centre height for missing neighbours.
-    dot = np.clip(mesh.normals @ np.array(light_vector(315, 45)), 0, 1)
+    dot = np.clip(mesh.normals @ np.array(light_vector(Light(315, 45))), 0, 1)
     inner = np.zeros(z.shape, dtype=bool)
     inner[1:-1, 1:-1] = True
     np.testing.assert_allclose(dot[(valid & inner).ravel()],

@@ -101,7 +101,7 @@ def test_the_ray_twin_refuses_the_horizon_modes():
 @given(terrains(), st.floats(0, 360), st.floats(0.5, 90), st.booleans())
 def test_the_lambert_twin_equals_the_compiled_kernel(terrain, azimuth, altitude, as_bytes):
     z, dy, dx = terrain
-    lx, ly, lz = light_vector(azimuth, altitude)
+    lx, ly, lz = light_vector(Light(azimuth, altitude))
     compiled = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
     horn_numba.lambert_rows(z, dy, dx, lx, ly, lz, compiled, as_bytes)
     twin = twins.lambert(z, dy, dx, lx, ly, lz, as_bytes)

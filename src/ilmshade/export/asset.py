@@ -444,7 +444,7 @@ def terrain_asset(hm, ilm: np.ndarray, *, light: Light = DEFAULT_LIGHT, cellsize
         depth = check_base_depth(base_depth)
         floor = default_floor(low, high, extent) if depth is None else low - depth
         solid = base_geometry(positions, indices, mesh.positions[grid_outline(mesh.shape)], floor=floor)
-        toward = np.asarray(light_vector(azimuth, altitude), dtype=np.float64)
+        toward = np.asarray(light_vector(light), dtype=np.float64)
         lambert = np.maximum(solid.normals.astype(np.float64) @ toward, 0.0)
         lit = BASE_GRAY * (BASE_AMBIENT + (1.0 - BASE_AMBIENT) * lambert)
         base_part = Primitive(name="base", positions=_to_gltf(solid.positions), normals=_to_gltf(solid.normals),

@@ -68,15 +68,14 @@ from ..light import Light
 from .windows import window_cells  # noqa: F401  (re-exported: part of the reference)
 
 
-def light_vector(azimuth: float, altitude: float) -> tuple[float, float, float]:
+def light_vector(light: Light) -> tuple[float, float, float]:
     """Unit vector towards the light, (east, north, up) components.
 
     Parameters
     ----------
-    azimuth : float
-        Degrees clockwise from north (up the raster).
-    altitude : float
-        Degrees above the horizon (90 = overhead).
+    light : Light
+        Its azimuth (degrees clockwise from north, up the raster) and altitude
+        (degrees above the horizon, 90 = overhead).
 
     Returns
     -------
@@ -84,15 +83,15 @@ def light_vector(azimuth: float, altitude: float) -> tuple[float, float, float]:
 
     Examples
     --------
-    >>> [round(v, 6) for v in light_vector(90.0, 0.0)]
+    >>> [round(v, 6) for v in light_vector(Light(90.0, 0.0))]
     [1.0, 0.0, 0.0]
-    >>> light_vector(0.0, 90.0)[2]
+    >>> light_vector(Light(0.0, 90.0))[2]
     1.0
     """
-    az = math.radians(azimuth)
-    alt = math.radians(altitude)
-    cos_alt = 0.0 if altitude == 90 else math.cos(alt)
-    lz = 1.0 if altitude == 90 else math.sin(alt)
+    az = math.radians(light.azimuth)
+    alt = math.radians(light.altitude)
+    cos_alt = 0.0 if light.altitude == 90 else math.cos(alt)
+    lz = 1.0 if light.altitude == 90 else math.sin(alt)
     return (math.sin(az) * cos_alt, math.cos(az) * cos_alt, lz)
 
 
@@ -263,16 +262,16 @@ def intensity_from_gradient(p: np.ndarray, q: np.ndarray, light: Light,
     ...  for m in ("single", "multidirectional", "combined", "igor")]
     [0.5, 0.5, 1.0, 1.0]
     """
-    mode, azimuth, altitude = light.mode, light.azimuth, light.altitude
+    mode, altitude = light.mode, light.altitude
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if mode == "single":
-        return lambert_from_gradient(p, q, light_vector(azimuth, altitude))
+        return lambert_from_gradient(p, q, light_vector(light))
     s = p * p + q * q
     root = np.sqrt(1.0 + s)
     with np.errstate(invalid="ignore", divide="ignore"):
         if mode == "multidirectional":
-            _, _, lz = light_vector(0.0, altitude)
+            _, _, lz = light_vector(light)  # the up component: the altitude's alone
             cos_alt = 0.0 if altitude == 90 else math.cos(math.radians(altitude))
             diagonal = -math.cos(math.radians(225.0)) * cos_alt
             lit = [np.maximum(0.0, lz + (p + q) * diagonal), np.maximum(0.0, lz + p * cos_alt),
@@ -281,7 +280,7 @@ def intensity_from_gradient(p: np.ndarray, q: np.ndarray, light: Light,
             total = sum(w * v for w, v in zip(weights, lit))
             value = np.where(s == 0.0, lz, total / (2.0 * s * root))
         elif mode == "combined":
-            lx, ly, lz = light_vector(azimuth, altitude)
+            lx, ly, lz = light_vector(light)
             cosine = np.clip((lz - p * lx - q * ly) / root, -1.0, 1.0)
             value = 1.0 - np.arccos(cosine) * np.arctan(np.sqrt(s)) * (4.0 / (math.pi * math.pi))
         elif mode == "igor":
@@ -350,7 +349,7 @@ def lambert_kernel(z: np.ndarray, dy: np.ndarray, dx: np.ndarray, light: Light,
 
         out = intensity_bytes(value) if as_bytes else value.astype(np.float32)
     elif single:
-        lx, ly, lz = light_vector(light.azimuth, light.altitude)
+        lx, ly, lz = light_vector(light)
         out = choice.form("lambert", kind)(z, dy, dx, lx, ly, lz, as_bytes)  # twin: the same numbers
     else:
         out = _compiled(z, dy, dx, light, as_bytes)
@@ -363,8 +362,8 @@ def _compiled(z, dy, dx, light: Light, as_bytes: bool):
     """:func:`lambert_kernel` of gdaldem's other light modes and gradients by the numba kernel."""
     from .jit import threads_for
 
-    azimuth, altitude = light.azimuth, light.altitude
-    lx, ly, lz = light_vector(azimuth, altitude)
+    altitude = light.altitude
+    lx, ly, lz = light_vector(light)
     out = np.empty(z.shape, dtype=np.uint8 if as_bytes else np.float32)
     kernels = _numba()
     with threads_for(z.size * 16):  # a window costs about as much as 16 ILM steps

@@ -169,7 +169,7 @@ class Shading:
         """Unit vector towards the light (east, north, up)."""
         from ..kernels.horn import light_vector
 
-        return light_vector(self.light.azimuth, self.light.altitude)
+        return light_vector(self.light)
 
 
 @dataclass
