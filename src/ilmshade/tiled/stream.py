@@ -26,7 +26,7 @@ from ..contrast import HISTOGRAM_BINS, darkening_histogram, range_from_histogram
 from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff, output_crs
-from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, temp_prefix
+from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, signals_held, temp_prefix
 from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
@@ -469,7 +469,8 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             ranges = []
             passes = product.contrast_passes
             tick = phase("histogram")  # one phase over every pass
-            kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler, threads))
+            with signals_held():  # the folder made and its removal registered, or neither (SIGTERM in between)
+                kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler, threads))
             parts = _second_pass_tiles(tile_shape, block)
             if kept is not None:
                 totals_counts = np.zeros((len(passes), HISTOGRAM_BINS), dtype=np.int64)
