@@ -397,6 +397,7 @@ _ALT_95 = "Error: altitude must be in [0, 90] degrees above the horizon (90 = ov
     (["compare", "{d}/dem.tif", "{d}/cmp", "-alt", "95"], _ALT_95),
     (["compare", "{d}/dem.tif", "{d}/cmp", "-alt", "95", "-z", "0"], _Z_ZERO),  # the z-factor first
     (["demo", "{d}/figures", "-alt", "95"], _ALT_95),  # OUTDIR not created
+    (["info", "{d}/dem.tif", "-z", "0"], _Z_ZERO),  # as every command that shades (info accepted it)
 ])
 def test_a_refused_light_or_z_factor_is_one_error_line_and_exit_1(folder, argv, line):
     # The option decorators build the command's Light (or SceneLight): what they refuse is reported as

@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import click
 
-from .options import input_argument, read_options
+from .options import input_argument, z_read_options
 from .pipeline import auto_tile_side, reports_errors, stream_above_bytes
 
 
 @click.command("info")
 @input_argument
-@read_options
+@z_read_options
 @click.option("-L", "--levels", default=None, metavar="auto|L|30m",
               help="A reach to translate into cells for this file, as `shade -L` takes it (default: "
                    "the scales of shade's default look, map).")
 @reports_errors
-def info(input, read, z_factor, levels):
+def info(input, read, light, levels):
     """Describe IN as ilmshade reads it: size, cell size and how it was derived, CRS, nodata, heights.
 
     Pass the same terrain options you would give `shade` to see their effect.
@@ -94,7 +94,7 @@ def info(input, read, z_factor, levels):
         ("nodata", ("none" if hm.nodata is None else f"{hm.nodata:g}")
          + (f" ({nodata_cells:,} cells)" if nodata_cells is not None else " (cells not counted)")),
         ("heights", ("not read" if lo is None else f"{lo:g} .. {hi:g}")
-         + (f" (× z-factor {z_factor:g} when shading)" if z_factor != 1 else "")),
+         + (f" (× z-factor {light.z_factor:g} when shading)" if light.z_factor != 1 else "")),
         ("ILM reach", _reach(levels, hm)),
         ("in memory", "not estimated (read whole)" if peak is None else
          f"about {format_bytes(peak)} at the peak to shade with the defaults"),

@@ -158,7 +158,7 @@ def _refused(err: ValueError) -> click.ClickException:
 
 def read_options_for(z_default: float | None = 1.0,
                      z_help: str = "Vertical exaggeration: heights are multiplied by it first.", *,
-                     collected: bool = True, z_light: bool = False):
+                     z_light: bool = False):
     """The terrain options, with ``-z``'s default (None: the command chooses one).
 
     The reading options (``-b``, ``-s``, ``--cellsize``, ``--height-range``)
@@ -166,8 +166,7 @@ def read_options_for(z_default: float | None = 1.0,
     ``read``; ``-z`` as ``z_factor`` (or inside the command's ``light``:
     :func:`light_options`, :func:`light_angle_options`). ``z_light`` True:
     ``-z`` as ``light``, a :class:`~ilmshade.light.Light` with that z-factor
-    (for the commands without a light of their own). ``collected`` False:
-    each as its own keyword.
+    (for the commands without a light of their own).
     """
 
     def collect_for(fn):
@@ -195,7 +194,7 @@ def read_options_for(z_default: float | None = 1.0,
                      help="Band holding the heights (1-based); needed for multi-band rasters."),
         click.option("-z", "--zfactor", "z_factor", type=FINITE, default=z_default,
                      show_default=z_default is not None, help=z_help),
-        *_TERRAIN_REST, *([collect_for] if collected else []))
+        *_TERRAIN_REST, collect_for)
 
 
 _TERRAIN_REST = (
@@ -213,10 +212,6 @@ read_options = read_options_for(1.0)
 
 #: The terrain options of the commands without a light of their own: ``read``, and ``-z`` as ``light``.
 z_read_options = read_options_for(1.0, z_light=True)
-
-#: The same options, each its own keyword (``band``, ``z_factor``, ``scale``, ``cellsize``,
-#: ``height_range``): for ``info``, which reports them one by one.
-terrain_options = read_options_for(1.0, collected=False)
 
 _light_angle_options = (
     click.option("-az", "--azimuth", type=FINITE, default=315.0, show_default=True,
@@ -265,7 +260,7 @@ def light_options(fn):
     """The light: angles, gdaldem's light mode, gradient and edges, and ``-z``, as one
     :class:`~ilmshade.light.Light`, ``light``.
 
-    Must sit above :func:`terrain_options` (whose ``-z`` it takes). The modes
+    Must sit above :data:`read_options` (whose ``-z`` it takes). The modes
     exclude each other, as in gdaldem, and so do ``-multidirectional`` with
     ``-az`` and ``-igor`` with ``-alt``; a value the light refuses (``-alt
     120``) is a usage error naming the option, before any work.
