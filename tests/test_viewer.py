@@ -89,12 +89,12 @@ def test_key_actions(viewer):
 
     viewer.act("light_left")
     viewer.act("light_down")
-    assert (viewer.settings.light_azimuth, viewer.settings.light_altitude) == (300, 85)
+    assert (viewer.settings.light.azimuth, viewer.settings.light.altitude) == (300, 85)
     for _ in range(20):
         viewer.act("light_up")
-    assert viewer.settings.light_altitude == 90
+    assert viewer.settings.light.altitude == 90
     viewer.act("light_right")
-    assert viewer.settings.light_azimuth == 315
+    assert viewer.settings.light.azimuth == 315
 
     viewer.act("toggle_color")
     coloured = frame(viewer).astype(int)
@@ -186,7 +186,7 @@ def test_key_callback_and_mouse(monkeypatch):
         wnd.key_event_func("I", "release", KeyModifiers())  # releases do nothing
         assert view.settings.ilm is False
         wnd.key_event_func("RIGHT", "press", KeyModifiers())
-        assert view.settings.light_azimuth == 330
+        assert view.settings.light.azimuth == 330
         wnd.key_event_func("Q", "press", KeyModifiers())  # not bound
 
         camera = view.camera

@@ -175,7 +175,7 @@ def _write_maps(hm, ilm, output, ramp, shading, overwrite, quiet, *, describe, t
     from ..lighting import shade_color
 
     z_factor = shading.light.z_factor
-    rgb = shade_color(hm, ramp, shading.light_azimuth, shading.light_altitude, None, z_factor, ilm=ilm,
+    rgb = shade_color(hm, ramp, shading.light.azimuth, shading.light.altitude, None, z_factor, ilm=ilm,
                       strength=shading.strength, contrast="none" if shading.contrast is None else shading.contrast)
     doc = write_terrain_maps(hm, ilm, rgb, output, z_factor=z_factor, overwrite=overwrite, describe=describe)
     height = doc["height"]

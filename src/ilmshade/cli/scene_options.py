@@ -337,7 +337,7 @@ def look_text(shading, base) -> str:
 def view_caption(camera, shading, ilm_text: str) -> str:
     """One line saying how a view was made."""
     return (f"camera {camera.azimuth:g}°/{camera.elevation:g}° at {camera.distance:,.0f}, "
-            f"light {shading.light_azimuth:g}°/{shading.light_altitude:g}°, {ilm_text}")
+            f"light {shading.light.azimuth:g}°/{shading.light.altitude:g}°, {ilm_text}")
 
 
 def write_png(path: Path, pixels, overwrite: bool) -> None:

@@ -125,5 +125,5 @@ def view(input, light, color, no_ilm, look,
         raise click.ClickException(str(exc)) from None
     s = viewer.settings
     say(quiet, f"viewed {hm.shape[0]}×{hm.shape[1]} points for {viewer.frames} frames; last settings: "
-               f"light {s.light_azimuth:g}°/{s.light_altitude:g}°, ILM {'on' if s.ilm else 'off'} "
+               f"light {s.light.azimuth:g}°/{s.light.altitude:g}°, ILM {'on' if s.ilm else 'off'} "
                f"({describe_ilm(s.ilm_params, hm.dy, hm.dx)}), z_factor {s.z_factor:.3g}")

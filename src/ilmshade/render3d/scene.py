@@ -125,7 +125,7 @@ class Shading:
     --------
     >>> Shading(ilm=False).ilm_strength, Shading(strength=0.5).ilm_strength
     (0.0, 0.5)
-    >>> Shading(Light(azimuth=270)).light_azimuth
+    >>> Shading(Light(azimuth=270)).light.azimuth
     270.0
     """
 
@@ -153,16 +153,6 @@ class Shading:
     def ilm_strength(self) -> float:
         """The shader's ``ilm_strength``: 0 when the ILM is off."""
         return float(self.strength) if self.ilm else 0.0
-
-    @property
-    def light_azimuth(self) -> float:
-        """The light's azimuth, degrees clockwise from north."""
-        return self.light.azimuth
-
-    @property
-    def light_altitude(self) -> float:
-        """The light's altitude, degrees above the horizon."""
-        return self.light.altitude
 
     @property
     def light_direction(self) -> tuple[float, float, float]:

@@ -112,14 +112,6 @@ class ViewerSettings:
     stretch: tuple[float, float] | None = None  # the contrast's two numbers for the current ILM
 
     @property
-    def light_azimuth(self) -> float:
-        return self.light.azimuth
-
-    @property
-    def light_altitude(self) -> float:
-        return self.light.altitude
-
-    @property
     def z_factor(self) -> float:
         return self.light.z_factor
 
@@ -321,7 +313,7 @@ class TerrainViewer:
             ilm += f" - {self.error}"
         fps = 1000.0 / self.frame_ms if self.frame_ms > 0 else 0.0
         # Plain ASCII besides the degree sign: Pillow's default font has few other symbols.
-        return (f"{ilm} | light {s.light_azimuth % 360:g}°/{s.light_altitude:g}° | z x{z:.3g} | "
+        return (f"{ilm} | light {s.light.azimuth % 360:g}°/{s.light.altitude:g}° | z x{z:.3g} | "
                 f"{s.color} | {self.scene.stats.triangles:,} triangles | "
                 f"frame {self.frame_ms:.1f} ms ({fps:.0f} fps), draw {self.draw_ms:.1f} ms")
 
@@ -350,16 +342,16 @@ class TerrainViewer:
         self._set(ilm=not self.settings.ilm)
 
     def _light_left(self):
-        self._set(azimuth=(self.settings.light_azimuth - 15.0) % 360.0)
+        self._set(azimuth=(self.settings.light.azimuth - 15.0) % 360.0)
 
     def _light_right(self):
-        self._set(azimuth=(self.settings.light_azimuth + 15.0) % 360.0)
+        self._set(azimuth=(self.settings.light.azimuth + 15.0) % 360.0)
 
     def _light_up(self):
-        self._set(altitude=min(90.0, self.settings.light_altitude + 5.0))
+        self._set(altitude=min(90.0, self.settings.light.altitude + 5.0))
 
     def _light_down(self):
-        self._set(altitude=max(0.0, self.settings.light_altitude - 5.0))
+        self._set(altitude=max(0.0, self.settings.light.altitude - 5.0))
 
     def _z_up(self):
         self._set(z_factor=self.settings.z_factor * 1.25)
