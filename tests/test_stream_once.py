@@ -98,7 +98,9 @@ def test_streamed_auto_equals_in_memory_and_leaves_nothing(dem, tmp_path, name):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.tif"]
 
 
-def test_the_second_pass_walks_no_ray(dem, tmp_path, monkeypatch):
+@pytest.fixture
+def ilm_calls(monkeypatch) -> collections.Counter:
+    """The ILMs computed from here on, counted by their levels."""
     calls: collections.Counter = collections.Counter()
     real = ilm_module.intensity_level_map
 
@@ -107,10 +109,14 @@ def test_the_second_pass_walks_no_ray(dem, tmp_path, monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(ilm_module, "intensity_level_map", counting)
+    return calls
+
+
+def test_the_second_pass_walks_no_ray(dem, tmp_path, ilm_calls):
     product = _map_product()
     tiles = len(stream.plan_tiles((90, 90), (32, 32), 0))
     _streamed(dem, tmp_path / "out.tif", product, threads=1)
-    assert calls == {3: tiles, 7: tiles, 12: tiles}  # one ILM per scale and tile: the first pass's
+    assert ilm_calls == {3: tiles, 7: tiles, 12: tiles}  # one ILM per scale and tile: the first pass's
 
 
 def test_without_room_to_keep_them_the_ilms_are_computed_again(dem, tmp_path, monkeypatch):
@@ -142,21 +148,13 @@ def test_the_second_pass_tiles_split_the_first(dem):
     assert stream._second_pass_tiles((256, 512), (256, 256)) == (256, 256)
 
 
-def test_recomputing_walks_the_rays_twice(dem, tmp_path, monkeypatch):
+def test_recomputing_walks_the_rays_twice(dem, tmp_path, monkeypatch, ilm_calls):
     """The count above is the kept path's: without it, the second pass computes every ILM again."""
-    calls: collections.Counter = collections.Counter()
-    real = ilm_module.intensity_level_map
-
-    def counting(*args, **kwargs):
-        calls[kwargs["params"].levels] += 1
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(ilm_module, "intensity_level_map", counting)
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(stream.shutil, "disk_usage", lambda path: usage._replace(free=1000))
     tiles = len(stream.plan_tiles((90, 90), (32, 32), 0))
     _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
-    assert calls == {3: 2 * tiles, 7: 2 * tiles, 12: 2 * tiles}
+    assert ilm_calls == {3: 2 * tiles, 7: 2 * tiles, 12: 2 * tiles}
 
 
 def test_an_unwritable_folder_fails_as_before(dem, tmp_path, monkeypatch):
