@@ -168,8 +168,8 @@ _CREATION = Spec("CREATION_OPTIONS", "--co", "creation", "Creation options",
 _OVERVIEWS = Spec("OVERVIEWS", "--overviews", "flag", "Overviews",
                   "Add averaged overviews to a GeoTIFF output.", advanced=True)
 _CHUNKS = Spec("CHUNKS", "--chunks", "int", "Tile side (cells)",
-               "Stream the raster tile by tile in N×N-cell windows (GeoTIFF output). Default: only "
-               "rasters too large for memory stream.", advanced=True)
+               "Stream the raster tile by tile in N×N-cell windows (GeoTIFF output). Default: rasters "
+               "whose in-memory run would pass 1 GiB stream unasked.", advanced=True)
 _COG = Spec("COG", "--cog", "flag", "Cloud-Optimized GeoTIFF",
             "Write a Cloud-Optimized GeoTIFF with overviews (streams).", advanced=True)
 
