@@ -195,18 +195,22 @@ def test_a_streamed_ground_reach_equals_in_memory_on_a_geographic_raster(tmp_pat
                                  st.just(0.0)), min_size=0, max_size=600),
        block=st.integers(1, 64))
 def test_darkening_histogram_by_blocks_counts_every_bin_as_one_pass(values, block):
-    """Counting a block at a time (issue 24: small temporaries) gives the bins of one pass in float64."""
-    import ilmshade.contrast as contrast_module
+    """Counting a block at a time (issue 24: small temporaries) gives the bins of one pass in float64,
+    and so does the compiled kernel, by rows of any shape."""
+    from ilmshade.kernels import overview_numba, twins
 
     level = np.array(values, dtype=np.float32)
     finite = level[~np.isnan(level)]
     darkening = (np.float32(1.0) - finite).astype(np.float64)  # 1 − ILM is float32, as the stretch has it
     index = np.clip(np.floor(darkening * HISTOGRAM_BINS), 0, HISTOGRAM_BINS - 1)
     expected = np.bincount(index.astype(np.int64), minlength=HISTOGRAM_BINS)
-    saved = contrast_module._HISTOGRAM_BLOCK
-    contrast_module._HISTOGRAM_BLOCK = block
+    saved = twins._HISTOGRAM_BLOCK
+    twins._HISTOGRAM_BLOCK = block
     try:
-        got = contrast_module.darkening_histogram(level.reshape(-1, 1) if level.size else level)
+        got = twins.darkening_histogram(level.reshape(-1, 1) if level.size else level, HISTOGRAM_BINS)
     finally:
-        contrast_module._HISTOGRAM_BLOCK = saved
+        twins._HISTOGRAM_BLOCK = saved
     np.testing.assert_array_equal(got, expected)
+    shaped = level.reshape(-1, 1) if level.size % 3 else level.reshape(3, -1)
+    np.testing.assert_array_equal(overview_numba.darkening_histogram(shaped, HISTOGRAM_BINS), expected)
+    np.testing.assert_array_equal(darkening_histogram(shaped), expected)

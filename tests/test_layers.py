@@ -25,7 +25,7 @@ LAYERS = [
     ("kernels", ["ilmshade.kernels"]),
     ("terrain and parameters", ["ilmshade.terrain", "ilmshade.encoding", "ilmshade.rays", "ilmshade.params",
                                 "ilmshade.contrast", "ilmshade.readopts", "ilmshade.looks",
-                                "ilmshade.color", "ilmshade.datasets"]),
+                                "ilmshade.overview", "ilmshade.color", "ilmshade.datasets"]),
     ("in-memory core", ["ilmshade.ilm", "ilmshade.lighting", "ilmshade.horizon"]),
     ("files", ["ilmshade.io"]),
     ("tiles", ["ilmshade.tiled"]),

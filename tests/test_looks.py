@@ -65,8 +65,12 @@ def test_a_look_is_its_values_and_explicit_keywords_override_them(hills):
                                   ilmshade.shade(hills, levels="auto", rule="angle", contrast="auto", strength=0.5))
     chosen = LOOKS["map"]
     want = ilmshade.shade(hills, params=chosen.ilm, contrast="auto", strength=0.9, scale_weights=chosen.scale_weights,
-                          ambient=0.2, lit_darkening=2.0)
+                          ambient=0.2, lit_darkening=2.0, overview=12)
     np.testing.assert_array_equal(ilmshade.shade(hills, look="map"), want)
+    exact = ilmshade.shade(hills, params=chosen.ilm, contrast="auto", strength=0.9, scale_weights=chosen.scale_weights,
+                           ambient=0.2, lit_darkening=2.0)  # no look: every scale on the grid
+    np.testing.assert_array_equal(ilmshade.shade(hills, look="map", overview=0), exact)
+    assert not np.array_equal(exact, want)
     arguments = look_arguments("map", {"levels": 7, "strength": 1.0, "params": None},
                                {"levels": 5, "strength": 1.0, "params": None})
     assert arguments["levels"] == 7 and arguments["strength"] == 0.9  # 7 was given, strength was not
@@ -190,10 +194,12 @@ def test_outputs_record_the_parameters(hills, tmp_path):
     assert tags["ILMSHADE_RULE"] == "angle" and tags["ILMSHADE_WEIGHTS"] == "uniform"
     assert tags["ILMSHADE_STRENGTH"] == "0.9" and tags["ILMSHADE_SCALE_WEIGHTS"] == "0.55,0.15,0.15,0.15"
     assert tags["ILMSHADE_ALTITUDE"] == "60" and tags["ILMSHADE_AZIMUTH"] == "315" and tags["ILMSHADE_Z_FACTOR"] == "2"
+    assert tags["ILMSHADE_OVERVIEW"] == "12"
     ranges = contrast_from_tags(tags, "s.tif", 4)
     hm = ilmshade.read_heightmap(dem)
     heights = hm.z * 2
-    _, want = scaled_level(heights, hm.dy, hm.dx, LOOKS["map"].ilm, LOOKS["map"].scale_weights, "auto")
+    _, want = scaled_level(heights, hm.dy, hm.dx, LOOKS["map"].ilm, LOOKS["map"].scale_weights, "auto",
+                           overview=12)
     assert len(ranges) == 4
     for got, expected in zip(ranges, want):
         assert got == pytest.approx(expected, abs=1e-12)

@@ -103,6 +103,8 @@ _LIGHT_FIELDS = frozenset(f.name for f in dataclasses.fields(Light))
 def _product(kind: str, arguments: dict, **fields) -> WindowProduct:
     """The WindowProduct of ``kind`` with every argument that names one of its fields, or of its light."""
     given = {name: value for name, value in arguments.items() if name in _PRODUCT_FIELDS}
+    if given.get("overview", 0) is None:  # no look's overview: every scale on the grid
+        given["overview"] = 0
     light = Light(**{name: value for name, value in arguments.items() if name in _LIGHT_FIELDS})
     return WindowProduct(kind, light=light, **given, **fields)
 

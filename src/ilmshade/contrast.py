@@ -102,22 +102,10 @@ def darkening_histogram(ilm) -> np.ndarray:
     >>> int(counts.sum()), int(counts[0]), int(counts[HISTOGRAM_BINS // 2]), int(counts[-1])
     (3, 1, 1, 1)
     """
+    from .kernels import choice
+
     level = np.asarray(ilm)
-    flat = level.reshape(-1)
-    counts = np.zeros(HISTOGRAM_BINS, dtype=np.int64)
-    for start in range(0, flat.size, _HISTOGRAM_BLOCK):  # a block at a time: small temporaries
-        block = flat[start:start + _HISTOGRAM_BLOCK].astype(np.float32)
-        block = block[~np.isnan(block)]
-        # In float32: 1 − ILM is float32, and times 2¹⁶ (a power of two) it is exact.
-        block = np.float32(1.0) - block
-        block *= np.float32(HISTOGRAM_BINS)
-        index = np.clip(block, np.float32(0.0), np.float32(HISTOGRAM_BINS - 1)).astype(np.int32)
-        counts += np.bincount(index, minlength=HISTOGRAM_BINS)
-    return counts
-
-
-#: Cells of the ILM counted at a time by :func:`darkening_histogram`.
-_HISTOGRAM_BLOCK = 1 << 18
+    return choice.form("histogram", choice.choose("histogram", level.size))(level, HISTOGRAM_BINS)
 
 
 def range_from_histogram(counts, percentiles=AUTO_PERCENTILES) -> tuple[float, float] | None:

@@ -14,7 +14,11 @@ Lambert's light — so that one word gives a picture measured on real DEMs
   are small; combined as ``I = (a + (1 − a)·I_L) × (1 − s·d·I_L²)`` with
   ambient ``a = 0.2`` and strength ``s = 0.9``: the darkening is weighted by
   the light a cell already has (``I_L²``), so slopes facing away from the sun
-  are not pushed to black, while lit valley floors darken fully.
+  are not pushed to black, while lit valley floors darken fully. The wide
+  scales read their far levels from overviews of the heights (block means
+  of 2, 8 and 16 cells, each at least 12 levels out), their near ones from
+  the 5-cell scale, cell by cell: a tenth of the time of walking every scale
+  on the grid, within a few grey levels of it (``--overview 0`` walks them all).
 - ``paper`` — exactly the paper's equation 6: D 8, L 5, the height rule,
   uniform weights, ``I = I_L × ILM`` (no stretch, strength 1).
 - ``depth`` — a strong depth picture (the commands' default before ``map``):
@@ -65,6 +69,10 @@ class Look:
     lit_darkening : float
         ``γ`` in ``1 − s·d·I_L^γ``: 0 darkens every cell alike (the paper's);
         2 darkens a cell by how much light it has, so shaded slopes keep their tone.
+    overview : int
+        With ``scale_weights``: scales of at least twice this many levels are
+        computed on overviews of the heights (:func:`ilmshade.lighting.scale_levels`);
+        0 computes every scale on the grid itself.
     """
 
     name: str
@@ -74,6 +82,7 @@ class Look:
     scale_weights: tuple[float, ...] | None = None
     ambient: float = 0.0
     lit_darkening: float = 0.0
+    overview: int = 0
 
     def describe(self) -> str:
         """``look map`` for result lines."""
@@ -84,7 +93,7 @@ class Look:
 LOOKS: dict[str, Look] = {
     "map": Look("map", IlmParams(levels=(5, 30, 100, 300), rule="angle", sampling="sparse"),
                 contrast="auto", strength=0.9, scale_weights=(0.55, 0.15, 0.15, 0.15), ambient=0.2,
-                lit_darkening=2.0),
+                lit_darkening=2.0, overview=12),
     "paper": Look("paper", IlmParams(), contrast="none", strength=1.0),
     "depth": Look("depth", IlmParams(levels="auto", rule="angle"), contrast="auto", strength=0.85),
 }
@@ -96,7 +105,7 @@ LOOK_NAMES = tuple(LOOKS)
 DEFAULT_LOOK = "map"
 
 #: The keywords of the shading functions a look fills (besides the ILM's parameters).
-LOOK_FIELDS = ("contrast", "strength", "scale_weights", "ambient", "lit_darkening")
+LOOK_FIELDS = ("contrast", "strength", "scale_weights", "ambient", "lit_darkening", "overview")
 
 
 def get_look(look: str | Look) -> Look:
@@ -193,6 +202,7 @@ def provenance(look: Look, *, contrast_ranges, light: Light = DEFAULT_LIGHT) -> 
             "CONTRAST": contrast, "STRENGTH": f"{look.strength:g}",
             "SCALE_WEIGHTS": "none" if look.scale_weights is None else ",".join(f"{w:g}" for w in look.scale_weights),
             "AMBIENT": f"{look.ambient:g}", "LIT_DARKENING": f"{look.lit_darkening:g}",
+            "OVERVIEW": str(look.overview),
             "AZIMUTH": f"{light.azimuth:g}", "ALTITUDE": f"{light.altitude:g}", "LIGHT_MODE": light.mode,
             "ALGORITHM": light.algorithm, "Z_FACTOR": f"{light.z_factor:g}"}
     return {TAG_PREFIX + key: value for key, value in tags.items()}

@@ -461,13 +461,21 @@ def _look_choice(default: str):
              "look's values.")
 
 
+_overview_option = click.option(
+    "--overview", "overview", type=click.IntRange(0, 1_000_000), default=None, metavar="N",
+    help="Compute each scale of the look that reaches at least 2·N cells on an overview of the DEM (block "
+         "means of 2, 4, 8… cells, at least N levels out), its near levels from the finest scale cell by "
+         "cell: far faster, within a few grey levels. 0 walks every scale on the full grid. [default: the "
+         "look's; 12 for map]")
+
+
 _contrast_from_option = click.option(
     "--contrast-from", "contrast_from", default=None, metavar="FILE",
     help="Take the contrast stretch recorded in FILE (an output of ilmshade shade), so neighbouring tiles "
          "shaded apart match at the seam.")
 
 
-def chosen_look(look, ilm_params, contrast, strength, contrast_from=None):
+def chosen_look(look, ilm_params, contrast, strength, contrast_from=None, overview=None):
     """The :class:`~ilmshade.looks.Look` a command computes with: ``look``'s values where an option was
     not given on the command line, the options' own where it was.
 
@@ -496,7 +504,8 @@ def chosen_look(look, ilm_params, contrast, strength, contrast_from=None):
         contrast = look.contrast
     if not given("strength"):  # --contrast none alone: the paper's strength
         strength = 1.0 if given("contrast") and contrast == "none" else look.strength
-    return dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength, scale_weights=scale_weights)
+    return dataclasses.replace(look, ilm=ilm, contrast=contrast, strength=strength, scale_weights=scale_weights,
+                               overview=look.overview if overview is None else overview)
 
 
 def look_option_for(default: str = "map"):
@@ -511,10 +520,10 @@ def look_option_for(default: str = "map"):
         @functools.wraps(fn)
         def collect(*args, **kwargs):
             kwargs["look"] = chosen_look(kwargs.pop("look"), kwargs.pop("ilm_params"), kwargs.pop("contrast"),
-                                         kwargs.pop("strength"), kwargs.pop("contrast_from"))
+                                         kwargs.pop("strength"), kwargs.pop("contrast_from"), kwargs.pop("overview"))
             return fn(*args, **kwargs)
 
-        return _compose(_look_choice(default), _contrast_from_option)(collect)
+        return _compose(_look_choice(default), _overview_option, _contrast_from_option)(collect)
 
     return decorate
 

@@ -303,7 +303,8 @@ def look_ilm(hm, look, light, quiet, needed: bool = True):
 
     heights, dy, dx = as_grid(hm, None, light.z_factor)
     with progress_bar("ilm", quiet) as progress:
-        level, _ = scaled_level(heights, dy, dx, look.ilm, look.scale_weights, look.contrast, progress=progress)
+        level, _ = scaled_level(heights, dy, dx, look.ilm, look.scale_weights, look.contrast, progress=progress,
+                                overview=look.overview)
     return level
 
 

@@ -114,7 +114,7 @@ def shade(input, output, light, look, color, color_range, read, output_type, ove
                warm_up=lambda cells: shade_function(cells, light.azimuth, light.altitude, params=look.ilm,
                                                     contrast=look.contrast, scale_weights=look.scale_weights,
                                                     ambient=look.ambient, lit_darkening=look.lit_darkening,
-                                                    **light.shading))
+                                                    overview=look.overview, **light.shading))
 
 
 def _describe_contrast(ranges, look) -> str:

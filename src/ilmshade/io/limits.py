@@ -269,8 +269,11 @@ def stream_block_cache(usable: int | None = None) -> int:
 
 
 #: Allocations of at least this many bytes are mapped apart and handed back to the system when
-#: freed, in a streamed job (:func:`return_freed_memory`).
-FREED_MAPPING_BYTES = 2**20
+#: freed, in a streamed job (:func:`return_freed_memory`). 32 MiB, glibc's own ceiling: a tile's
+#: temporaries (a 2720² float32 window is 28 MiB) are then reused from the heap, not mapped, faulted
+#: in and zeroed anew each time — at 1 MiB that cost the default 8000² shade 8.8 s of system time
+#: in 11.4 s (7.0 s and 2.4 s at 32 MiB, the peak 610 MiB against 631).
+FREED_MAPPING_BYTES = 2**25
 
 
 def return_freed_memory() -> bool:

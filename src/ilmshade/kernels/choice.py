@@ -2,7 +2,8 @@
 
 Every family of kernels — the rays (the ILM and the horizon products),
 Lambert (Horn's gradient and one light), the bytes (intensities to gdaldem's
-bytes) — comes in up to three forms that compute the same thing
+bytes), a look's scales on overviews (the far scale, the block means, the
+darkening's histogram) — comes in up to three forms that compute the same thing
 (:data:`FAMILIES`):
 
 - the **reference**: plain numpy, written to be read (the tests' oracle);
@@ -50,6 +51,7 @@ import threading
 from dataclasses import dataclass
 
 __all__ = ["POLICIES", "BACKENDS", "FAMILIES", "Family", "RAY_STEPS", "LAMBERT_CELLS", "BYTE_VALUES",
+           "OVERVIEW_CELLS", "BLOCK_CELLS", "HISTOGRAM_CELLS",
            "REPEATS", "choose", "form", "run", "using", "set_policy", "policy", "check_backend",
            "last_choice", "forget"]
 
@@ -72,6 +74,16 @@ LAMBERT_CELLS = 1 << 21
 
 #: Intensities up to which ``"auto"`` encodes bytes by the twin (about 15 ns a value).
 BYTE_VALUES = 1 << 24
+
+#: Cells up to which ``"auto"`` computes a look's far scale from its overview by the twin (about
+#: 0.2 µs a cell and 100 bytes of temporaries: 2^20 cells take about 0.2 s).
+OVERVIEW_CELLS = 1 << 20
+
+#: Cells up to which ``"auto"`` averages an overview's blocks by the twin (about 5 ns a cell).
+BLOCK_CELLS = 1 << 22
+
+#: Cells up to which ``"auto"`` counts a darkening histogram by the twin (about 10 ns a cell).
+HISTOGRAM_CELLS = 1 << 22
 
 #: A call that repeats an earlier twin call's work (the same grid and rays: a loop) is taken to be
 #: followed by this many more: the twin serves it only while its work so far and that of the next
@@ -114,6 +126,12 @@ FAMILIES = {family.name: family for family in (
            "cells"),
     Family("bytes", "twins:intensity_bytes", "twins:intensity_bytes", "bytes_numba:to_bytes", BYTE_VALUES,
            "values", least=1 << 16),
+    Family("overview", "twins:far_scale", "twins:far_scale", "overview_numba:far_scale", OVERVIEW_CELLS,
+           "cells", least=1 << 14),
+    Family("blocks", "twins:block_mean", "twins:block_mean", "overview_numba:block_mean", BLOCK_CELLS,
+           "cells", least=1 << 14),
+    Family("histogram", "twins:darkening_histogram", "twins:darkening_histogram",
+           "overview_numba:darkening_histogram", HISTOGRAM_CELLS, "cells", least=1 << 16),
 )}
 
 _process = {"policy": "auto"}

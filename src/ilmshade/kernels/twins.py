@@ -16,7 +16,10 @@ which of the two ran (``tests/test_twins.py`` holds them to equality):
   :func:`~ilmshade.kernels.ilm_numba.paired_rows`) for the two ILM modes;
 - :func:`lambert`: :func:`~ilmshade.kernels.horn_numba.lambert_rows`, one
   light and Horn's gradient, gdaldem's edges;
-- :func:`intensity_bytes`: :func:`~ilmshade.kernels.bytes_numba.intensity_bytes`.
+- :func:`intensity_bytes`: :func:`~ilmshade.kernels.bytes_numba.intensity_bytes`;
+- :func:`far_scale`: :func:`~ilmshade.kernels.overview_numba.far_scale_rows`;
+- :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_sums` (the sums in the same order);
+- :func:`darkening_histogram`: :func:`~ilmshade.kernels.overview_numba.histogram_rows` (the same counts).
 
 The plain reference (:mod:`ilmshade.kernels.reference`) stays what it was:
 the definition, in float64, written to be read rather than to match.
@@ -30,7 +33,7 @@ import numpy as np
 
 from . import HORIZON_TOLERANCE, Mode
 
-__all__ = ["TWIN_MODES", "rays", "lambert", "intensity_bytes"]
+__all__ = ["TWIN_MODES", "rays", "lambert", "intensity_bytes", "far_scale", "block_mean", "darkening_histogram"]
 
 #: The ray modes :func:`rays` computes (the horizon products need ``atan``,
 #: whose float32 rounding numpy and the compiled code do not share).
@@ -250,3 +253,63 @@ def intensity_bytes(values: np.ndarray) -> np.ndarray:
         out = np.rint(1.0 + 254.0 * v)
     out[np.isnan(v)] = 0
     return out.astype(np.uint8)
+
+
+def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) -> np.ndarray:
+    """Twin of :func:`~ilmshade.kernels.overview_numba.far_scale`: the same arguments, the same numbers."""
+    rows_near, rows_far, rows_t = rows
+    cols_near, cols_far, cols_t = cols
+    t = rows_t[:, None]
+    u = 1.0 - t
+    v0 = far[rows_near].astype(np.float64)
+    v1 = far[rows_far].astype(np.float64)
+    ok0, ok1 = v0 == v0, v1 == v1
+    sums = np.where(ok0, u * v0, 0.0) + np.where(ok1, t * v1, 0.0)  # (rows, blocks)
+    weights = np.where(ok0, u, 0.0) + np.where(ok1, t, 0.0)
+    s = cols_t[None, :]
+    q = 1.0 - s
+    num = q * sums[:, cols_near] + s * sums[:, cols_far]
+    den = q * weights[:, cols_near] + s * weights[:, cols_far]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        total = num / den + float(near_levels) * (1.0 - near.astype(np.float64))
+    level = 1.0 - total * (1.0 / float(scale))
+    level = np.where(level < 0.0, 0.0, np.where(level > 1.0, 1.0, level))
+    out = level.astype(np.float32)
+    out[np.isnan(heights) | ~(den > 0.0)] = np.nan
+    return out
+
+
+def block_mean(heights, block: int) -> np.ndarray:
+    """Twin of :func:`~ilmshade.kernels.overview_numba.block_mean`: each block's cells added row by row."""
+    heights = np.asarray(heights)
+    rows, cols = heights.shape
+    sums = np.zeros((-(-rows // block), -(-cols // block)), dtype=np.float64)
+    counts = np.zeros(sums.shape, dtype=np.float64)
+    for a in range(block):
+        for b in range(block):
+            part = heights[a::block, b::block].astype(np.float64)
+            ok = part == part
+            sums[:part.shape[0], :part.shape[1]] += np.where(ok, part, 0.0)
+            counts[:part.shape[0], :part.shape[1]] += ok
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = sums / counts
+    return np.where(counts > 0, mean, np.nan).astype(np.float32)
+
+
+#: Cells of a level counted at a time by :func:`darkening_histogram` (small temporaries).
+_HISTOGRAM_BLOCK = 1 << 18
+
+
+def darkening_histogram(level, bins: int) -> np.ndarray:
+    """Twin of :func:`~ilmshade.kernels.overview_numba.darkening_histogram`: counts of ``1 − level`` in
+    ``bins`` equal bins of [0, 1], NaN left out (float32, exact: ``bins`` a power of two)."""
+    flat = np.asarray(level).reshape(-1)
+    counts = np.zeros(bins, dtype=np.int64)
+    for start in range(0, flat.size, _HISTOGRAM_BLOCK):
+        part = flat[start:start + _HISTOGRAM_BLOCK].astype(np.float32)
+        part = part[~np.isnan(part)]
+        part = np.float32(1.0) - part
+        part *= np.float32(bins)
+        index = np.clip(part, np.float32(0.0), np.float32(bins - 1)).astype(np.int32)
+        counts += np.bincount(index, minlength=bins)
+    return counts

@@ -65,6 +65,25 @@ def _min_chunks(chunks: tuple[int, ...], size: int) -> tuple[int, ...]:
     return tuple(out)
 
 
+def _aligned_chunks(chunks: tuple[int, ...], alignment: int) -> tuple[int, ...]:
+    """Chunks whose starts are multiples of ``alignment`` (a look's overview blocks), none smaller than
+    before but the last: every block then has the whole raster's blocks.
+
+    Examples
+    --------
+    >>> _aligned_chunks((6, 9), 4), _aligned_chunks((6, 9), 1), _aligned_chunks((3,), 16)
+    ((8, 7), (6, 9), (3,))
+    """
+    if alignment <= 1 or len(chunks) == 1:
+        return tuple(chunks)
+    total = sum(chunks)
+    side = -(-max(chunks[:-1]) // alignment) * alignment
+    out = [side] * (total // side)
+    if total % side:
+        out.append(total % side)
+    return tuple(out)
+
+
 _UNRESOLVED = object()
 
 
@@ -98,7 +117,7 @@ def _map_windows(data, product: WindowProduct, dy, dx, resolved=_UNRESOLVED):
     import dask.array as da
 
     halo = product.halo_for(data.shape)
-    chunks = tuple(_min_chunks(c, halo) for c in data.chunks)
+    chunks = tuple(_aligned_chunks(_min_chunks(c, halo), product.alignment) for c in data.chunks)
     if chunks != data.chunks:
         data = data.rechunk(chunks)
     depth = tuple(halo if len(chunks[axis]) > 1 else 0 for axis in (0, 1))

@@ -23,6 +23,7 @@ from ..color import ColorRamp
 from ..contrast import check_contrast, stretch
 from ..kernels.driver import check_backend
 from ..light import DEFAULT_LIGHT, Light
+from ..overview import check_overview
 from ..params import IlmParams
 from ..validation import check_strength
 
@@ -104,6 +105,8 @@ class WindowProduct:
     scale_weights: tuple | None = None  # a look's weights of every scale's stretched darkening
     ambient: float = 0.0
     lit_darkening: float = 0.0
+    overview: int = 0  # a look's scales on overviews of at least this many levels (0: on the grid itself)
+    scale: int | None = None  # a contrast pass of one scale of a look (its index in ilm.levels)
 
     #: What a window can compute: the in-memory function each kind runs.
     KINDS: ClassVar[dict[str, Callable[..., np.ndarray]]] = {
@@ -121,7 +124,7 @@ class WindowProduct:
         """
         return cls(kind, look.ilm, light=light, strength=look.strength, contrast=look.contrast,
                    scale_weights=look.scale_weights, ambient=look.ambient, lit_darkening=look.lit_darkening,
-                   **fields)
+                   overview=look.overview, **fields)
 
     def replace(self, **changes) -> WindowProduct:
         """A copy with some fields changed."""
@@ -157,7 +160,32 @@ class WindowProduct:
                 raise ValueError("a reach in ground units needs the raster's cell sizes for the tiles' halo: "
                                  "use WindowProduct.for_raster(dy, dx)")
             params = self.widest
+        if self.scale is not None and not self.on_overviews:  # one scale of a look, on the grid itself
+            from ..rays import resolve_levels
+
+            params = params.replace(levels=resolve_levels(params.levels)[self.scale])
+        if self.on_overviews:
+            halo, _ = lighting.scale_reach(params, self.overview, self.scale)
+            if shape is not None:  # never beyond the grid, in whole blocks
+                halo = min(halo, -(-max(int(n) for n in shape) // self.alignment) * self.alignment)
+            return halo
         return max(1, params.plan(shape=shape).reach)
+
+    @property
+    def on_overviews(self) -> bool:
+        """Whether some scale of a look is computed on an overview (:func:`ilmshade.lighting.scale_levels`)."""
+        if self.kind not in ("ilm", "shade") or (self.scale_weights is None and self.scale is None) \
+                or not self.overview or self.ilm.ground:
+            return False
+        return max(lighting.scale_blocks(self.ilm, self.overview)) > 1
+
+    @property
+    def alignment(self) -> int:
+        """The side a window's first row and column must be a multiple of (1: any): the largest
+        overview block, so a tile's blocks are the whole raster's (:mod:`ilmshade.overview`)."""
+        if not self.on_overviews:
+            return 1
+        return lighting.scale_reach(self.ilm, self.overview, self.scale)[1]
 
     def for_raster(self, dy, dx) -> WindowProduct:
         """This product on a raster of these per-row cell sizes: a ground reach's widest levels, for the halo.
@@ -218,6 +246,7 @@ class WindowProduct:
             check_contrast(self.contrast)
         lighting.check_lit(self.ambient, self.lit_darkening)
         lighting.check_scale_weights(self.scale_weights, self.ilm)
+        check_overview(self.overview)
         check_backend(self.backend)
         if self.kind in ("ilm", "shade"):
             self.ilm.validate()
@@ -261,7 +290,8 @@ class WindowProduct:
             given["contrast"] = "none"  # every scale was stretched apart in the level map
         arguments = dict(params=self.ilm, strength=self.strength, contrast=self.contrast, backend=self.backend,
                          cellsize=cellsize, z_factor=light.z_factor, scale_weights=self.scale_weights,
-                         ambient=self.ambient, lit_darkening=self.lit_darkening, **light.shading)
+                         ambient=self.ambient, lit_darkening=self.lit_darkening, overview=self.overview,
+                         **light.shading)
         arguments.update(given)
         if self.ramp is None:
             return lighting.shade(heights, light.azimuth, light.altitude, **arguments)
@@ -281,7 +311,9 @@ class WindowProduct:
 
             grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
             return lighting.scaled_level(grid, dy, dx, self.ilm, self.scale_weights, self.contrast,
-                                         self.backend, progress=progress)
+                                         self.backend, progress=progress, overview=self.overview)
+        if self.scale is not None:
+            return next(self.pass_levels(heights, dy, dx)), None
         level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm, cellsize=(dy, dx),
                                                z_factor=self.light.z_factor, progress=progress)
         return level, None
@@ -320,8 +352,28 @@ class WindowProduct:
             return [self.ilm_product]
         from ..rays import resolve_levels
 
-        return [dataclasses.replace(self.ilm_product, ilm=self.ilm.replace(levels=scale))
-                for scale in resolve_levels(self.ilm.levels)]
+        return [dataclasses.replace(self.ilm_product, scale=index)
+                for index in range(len(resolve_levels(self.ilm.levels)))]
+
+    def pass_levels(self, heights, dy, dx, keep=None):
+        """The ILM of every :attr:`contrast_passes` of one window, one at a time (a generator).
+
+        ``keep``: ``(rows, cols)`` slices of the window's cells that are
+        wanted (a tile's, without its halo); each scale is then computed on
+        them and its own halo only, and the arrays have their shape. The
+        scales share what they can: the far scales of a look take their near
+        levels from the longest scale on the grid
+        (:func:`ilmshade.lighting.scale_levels`).
+        """
+        if self.scale_weights is None and self.scale is None:
+            level = self.ilm_product(heights, dy, dx)
+            yield level if keep is None else level[keep]
+            return
+        from ..terrain import as_grid
+
+        grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
+        yield from lighting.scale_levels(grid, dy, dx, self.ilm, self.overview, self.backend, keep=keep,
+                                         only=self.scale)
 
     def from_levels(self, heights, dy, dx, levels) -> np.ndarray:
         """The product of one window whose ILMs are known: ``levels[k]`` is ``contrast_passes[k]`` of it.
@@ -336,7 +388,7 @@ class WindowProduct:
             return self(heights, dy, dx)  # no ILM in it
         if self.scale_weights is not None:
             level = lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
-                                          self.backend, levels=levels)[0]
+                                          self.backend, levels=levels, overview=self.overview)[0]
         else:
             level = np.asarray(levels[0], dtype=np.float32)
         return self(heights, dy, dx, level=level)

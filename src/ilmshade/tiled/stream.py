@@ -127,17 +127,18 @@ def _levels_file(folder: str, window, index: int) -> str:
 
 def _keep_levels(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
     """The first pass of ``"auto"`` on one tile: every pass's ILM of its cells kept in files (raw
-    float32, exact; one per tile of the second pass), their darkening histograms handed back (one
-    row per pass)."""
-    assert task.kept is not None
+    float32, exact; one per tile of the second pass) unless there is no folder for them, their
+    darkening histograms handed back (one row per pass)."""
+    assert task.product is not None
     inner = task.tile.inner
     r0, r1, c0, c1 = task.tile.window
     counts = np.empty((len(task.passes), HISTOGRAM_BINS), dtype=np.int64)
-    for index, first in enumerate(task.passes):
+    levels = task.product.pass_levels(heights, task.dy, task.dx, keep=inner)  # each on its own halo
+    for index in range(len(task.passes)):
         with kernel_guard():
-            level = first(heights, task.dy, task.dx)[inner]
+            level = next(levels)
         counts[index] = darkening_histogram(level)
-        for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0):
+        for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0) if task.kept is not None else ():
             q0, q1, p0, p1 = part.window
             try:
                 with open(_levels_file(task.kept, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
@@ -170,12 +171,30 @@ def _remove_levels(folder: str, tile: Tile, passes: int) -> None:
             os.unlink(_levels_file(folder, tile.window, index))
 
 
+def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
+    """A tile's product (its cells only) with each scale of its look computed on the tile and that
+    scale's own halo (:meth:`WindowProduct.pass_levels`): the near scale a few cells around the
+    tile, the far ones, on their overviews, the whole window; then the light on one cell around."""
+    inner = task.tile.inner
+    rows, cols = heights.shape
+    r0, r1 = max(0, inner[0].start - 1), min(rows, inner[0].stop + 1)
+    c0, c1 = max(0, inner[1].start - 1), min(cols, inner[1].stop + 1)
+    inside = (slice(inner[0].start - r0, inner[0].stop - r0), slice(inner[1].start - c0, inner[1].stop - c0))
+    levels = []
+    for level in task.product.pass_levels(heights, task.dy, task.dx, keep=inner):
+        around = np.full((r1 - r0, c1 - c0), np.nan, dtype=np.float32)  # the ring is never read but by itself
+        around[inside] = level
+        levels.append(around)
+    values = task.product.from_levels(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], levels)
+    return values[inside]
+
+
 def _run_tile(task: _TileTask) -> _TileResult:
     """Read one tile's window with its halo, compute, keep the inner part, encode."""
     heights = task.reader.read(task.tile.read_window)
     inner = task.tile.inner
     valid = int(np.count_nonzero(~np.isnan(heights[inner])))
-    if task.product is None and not task.passes:
+    if task.product is None:
         low, high = _range(heights[inner])
         return _TileResult(task.tile, None, valid, low, high)
     if task.output_type == "levels":
@@ -183,11 +202,12 @@ def _run_tile(task: _TileTask) -> _TileResult:
     assert task.product is not None
     with kernel_guard():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
-            values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))
+            values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
+        elif task.product.on_overviews:
+            values = _on_own_halos(task, heights)
         else:
-            values = task.product(heights, task.dy, task.dx)
+            values = task.product(heights, task.dy, task.dx)[inner]
     del heights
-    values = values[inner]
     low, high = _range(values)
     if task.output_type == "histogram":  # the darkening's histogram of an ILM tile ("auto" contrast)
         return _TileResult(task.tile, darkening_histogram(values), valid, low, high)
@@ -360,8 +380,10 @@ class StreamSummary:
                 f"{self.tile_shape[0]} × {self.tile_shape[1]} {self.where}")
 
 
-def _tile_shape(chunks: int, block) -> tuple[int, int]:
-    return tuple(-(-int(chunks) // b) * b for b in block)
+def _tile_shape(chunks: int, block, alignment: int = 1) -> tuple[int, int]:
+    """``chunks`` rounded up to whole GeoTIFF blocks, and to a multiple of ``alignment`` (a look's
+    overview blocks: a tile's blocks are then the whole raster's)."""
+    return tuple(-(-int(chunks) // step) * step for step in (math.lcm(int(b), int(alignment)) for b in block))
 
 
 def stream_raster(source: RasterSource, output, product: WindowProduct, *,
@@ -431,9 +453,9 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
         raise ValueError(f"chunks must be a positive whole number of cells; got {chunks!r}")
     user_options = geotiff.creation_options(creation_options)  # refuses bad --co before any work
     block = geotiff.stream_block_shape(creation_options, int(chunks))
-    tile_shape = _tile_shape(int(chunks), block)
     product = product.for_raster(source.dy, source.dx)  # a ground reach: the halo of its farthest rows
     product.validate()
+    tile_shape = _tile_shape(int(chunks), block, product.alignment)
     halo = product.halo_for(source.shape)
     tiles = plan_tiles(source.shape, tile_shape, halo)
     check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
@@ -469,10 +491,15 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             ranges = []
             passes = product.contrast_passes
             tick = phase("histogram")  # one phase over every pass
-            with signals_held():  # the folder made and its removal registered, or neither (SIGTERM in between)
-                kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler, threads))
+            # A look on overviews computes its ILMs again in the second pass, each scale on its own halo:
+            # cheaper than writing and reading them back.
+            recompute = product.on_overviews
+            if not recompute:
+                with signals_held():  # the folder made and its removal registered, or neither (SIGTERM in between)
+                    kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler,
+                                                            threads))
             parts = _second_pass_tiles(tile_shape, block)
-            if kept is not None:
+            if kept is not None or recompute:
                 totals_counts = np.zeros((len(passes), HISTOGRAM_BINS), dtype=np.int64)
 
                 def count_all(result: _TileResult):
@@ -486,7 +513,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                         tick(done * scales, total * scales)
 
                 try:
-                    run_all(runner, _run_tile, _tasks(source, tiles, None, "levels", passes=passes, kept=kept,
+                    run_all(runner, _run_tile, _tasks(source, tiles, product, "levels", passes=passes, kept=kept,
                                                       parts=parts), count_all, report_all)
                 except LevelsNotKept as err:
                     raise OutputError(f"cannot write {out}: the ILMs the first pass keeps beside it could not be "

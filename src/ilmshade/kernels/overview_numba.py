@@ -1,0 +1,148 @@
+"""A look's scales on overviews, compiled: block means, the far scale from its overview, the histogram.
+
+The far scale (see :func:`ilmshade.lighting.scale_levels`), one parallel pass:
+
+For every wanted cell: the overview's far sum interpolated bilinearly between
+the four block centres around it (blocks without data take no part), plus
+the near levels' sum of the cell itself, as the scale's ILM
+``clip(1 − (K·(1 − near) + far) / L, 0, 1)``; NaN where the heights are.
+Its twin, :func:`ilmshade.kernels.twins.far_scale`, does the same arithmetic
+in the same order; so do :func:`ilmshade.overview.block_mean`'s sums (the twin
+of :func:`block_sums`), and the darkening's histogram
+(:func:`ilmshade.contrast.darkening_histogram`) counts the same cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from . import jit
+from .jit import threads_for
+
+
+@jit.parallel
+def far_scale_rows(far, rows_near, rows_far, rows_t, cols_near, cols_far, cols_t, near, heights,
+                   near_levels, inv_scale, out):
+    """``out[r, c]``: the far scale's ILM of cell ``(r, c)`` (see the module docstring).
+
+    Bilinear in two steps: for each row, every block column's sum between the
+    row's two block rows, ``a_j = u·v_0j + t·v_1j``, and the weight of those
+    with data, ``b_j``; then for each cell ``(q·a_j0 + s·a_j1) / (q·b_j0 +
+    s·b_j1)``. A block without data (NaN) adds ``0.0``: no branch.
+    """
+    rows, cols = out.shape
+    blocks = far.shape[1]
+    for r in prange(rows):
+        i0 = rows_near[r]
+        i1 = rows_far[r]
+        t = rows_t[r]
+        u = 1.0 - t
+        sums = np.empty(blocks, dtype=np.float64)
+        weights = np.empty(blocks, dtype=np.float64)
+        for j in range(blocks):
+            v0 = np.float64(far[i0, j])
+            v1 = np.float64(far[i1, j])
+            sums[j] = (u * v0 if v0 == v0 else 0.0) + (t * v1 if v1 == v1 else 0.0)
+            weights[j] = (u if v0 == v0 else 0.0) + (t if v1 == v1 else 0.0)
+        for c in range(cols):
+            s = cols_t[c]
+            q = 1.0 - s
+            j0 = cols_near[c]
+            j1 = cols_far[c]
+            num = q * sums[j0] + s * sums[j1]
+            den = q * weights[j0] + s * weights[j1]
+            total = num / den + near_levels * (1.0 - np.float64(near[r, c]))
+            level = 1.0 - total * inv_scale
+            level = 0.0 if level < 0.0 else (1.0 if level > 1.0 else level)
+            h = heights[r, c]
+            out[r, c] = np.float32(np.nan) if (h != h or not den > 0.0) else np.float32(level)
+
+
+@jit.parallel
+def block_sums(heights, block, sums, counts):
+    """``sums[i, j]``, ``counts[i, j]``: the heights with data of block ``(i, j)`` added up row by row,
+    left to right (float64), and how many there are; the last blocks hold what cells they have."""
+    rows, cols = heights.shape
+    out_rows, out_cols = sums.shape
+    for i in prange(out_rows):
+        total = np.zeros(out_cols, dtype=np.float64)
+        count = np.zeros(out_cols, dtype=np.float64)
+        if block < 8:  # a few cells a row: block by block
+            for j in range(out_cols):
+                add = 0.0
+                have = 0.0
+                for r in range(i * block, min(rows, (i + 1) * block)):
+                    for c in range(j * block, min(cols, (j + 1) * block)):
+                        v = np.float64(heights[r, c])
+                        add += v if v == v else 0.0
+                        have += 1.0 if v == v else 0.0
+                total[j] = add
+                count[j] = have
+        else:  # row by row, every block's cell at one offset after another (the same order per block)
+            for r in range(i * block, min(rows, (i + 1) * block)):
+                for offset in range(block):
+                    for j in range((cols - offset + block - 1) // block):
+                        v = np.float64(heights[r, j * block + offset])
+                        total[j] += v if v == v else 0.0
+                        count[j] += 1.0 if v == v else 0.0
+        sums[i] = total
+        counts[i] = count
+
+
+def block_mean(heights, block: int) -> np.ndarray:
+    """:func:`block_sums` as means, float32, NaN where a block has no data: the registry's compiled form."""
+    rows, cols = heights.shape
+    shape = (-(-rows // block), -(-cols // block))
+    sums = np.empty(shape, dtype=np.float64)
+    counts = np.empty(shape, dtype=np.float64)
+    with threads_for(heights.size * 4):
+        block_sums(heights, int(block), sums, counts)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = sums / counts
+    return np.where(counts > 0, mean, np.nan).astype(np.float32)
+
+
+@jit.parallel
+def histogram_rows(level, bins, counts):
+    """``counts[k, b]``: cells of row block ``k`` whose darkening ``1 − level`` falls in bin ``b``."""
+    rows, cols = level.shape
+    blocks = counts.shape[0]
+    per = -(-rows // blocks)
+    top = np.float32(bins - 1)
+    for k in prange(blocks):
+        for r in range(k * per, min(rows, (k + 1) * per)):
+            for c in range(cols):
+                v = np.float32(level[r, c])
+                if v != v:
+                    continue
+                d = (np.float32(1.0) - v) * np.float32(bins)
+                d = np.float32(0.0) if d < np.float32(0.0) else (top if d > top else d)
+                counts[k, np.int32(d)] += 1
+
+
+def darkening_histogram(level, bins: int) -> np.ndarray:
+    """:func:`histogram_rows` added up: the registry's compiled form of :func:`ilmshade.contrast.darkening_histogram`."""
+    level = np.asarray(level)
+    if level.ndim != 2:
+        level = level.reshape(1, -1)
+    blocks = max(1, min(64, level.shape[0]))
+    counts = np.zeros((blocks, bins), dtype=np.int64)
+    with threads_for(level.size * 4):
+        histogram_rows(level, int(bins), counts)
+    return counts.sum(axis=0)
+
+
+def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) -> np.ndarray:
+    """:func:`far_scale_rows` into a new float32 array: the registry's compiled form (:mod:`.choice`).
+
+    ``rows``, ``cols``: ``(near, far, weight)`` of every wanted row and column
+    (:func:`ilmshade.overview.axis_weights`); ``near``, ``heights``: the wanted
+    cells' near ILM (any array where ``near_levels`` is 0) and heights.
+    """
+    out = np.empty(heights.shape, dtype=np.float32)
+    near = near if near_levels > 0 else heights
+    with threads_for(out.size * 40):
+        far_scale_rows(np.ascontiguousarray(far), *rows, *cols, near, heights, float(near_levels),
+                       1.0 / float(scale), out)
+    return out
