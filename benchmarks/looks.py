@@ -12,8 +12,8 @@ For each DEM every picture is measured as docs/compare.md ("Looks") sets the goa
   in levels, between a cell and the mean of its 3×3 neighbours.
 
 Pictures: hillshade; the looks ``map``, ``paper`` and ``depth`` (``ilmshade.shade(hm, look=…)``,
-the command's bytes); RVT's sky-view factor (16 directions, radius 10, its 0.6375..1 stretch)
-and positive openness (the same rays, its 60..95° stretch). DEMs: the shared 1 m lidar tile,
+the command's bytes), and ``map`` with every scale walked on the grid (``overview=0``); RVT's
+sky-view factor (16 directions, radius 10, its 0.6375..1 stretch) and positive openness (the same rays, its 60..95° stretch). DEMs: the shared 1 m lidar tile,
 the USGS Jacksboro DEM (3″, about 90 m), matplotlib's topography/bathymetry grid (2′, about
 2.4 km × 3.7 km, sea floor included) and a synthetic 30 m terrain.
 
@@ -58,6 +58,8 @@ def pictures(hm, altitude: float) -> dict[str, np.ndarray]:
     out = {"hillshade": ilmshade.lambert(hm, **light)}
     for look in ("map", "paper", "depth"):
         out[f"look {look}"] = ilmshade.shade(hm, **light, look=look)
+    # The map look with every scale walked on the grid (--overview 0), against its overviews.
+    out["look map, overview 0"] = ilmshade.shade(hm, **light, look="map", overview=0)
     return out
 
 

@@ -157,7 +157,8 @@ def test_without_an_overview_every_scale_is_its_own_ilm_bit_for_bit(hills):
     params = IlmParams(levels=(3, 9, 20), rule="angle", sampling="sparse")
     z, dy, dx = hills.z, hills.dy, hills.dx
     for scale, level in zip((3, 9, 20), lighting.scale_levels(z, dy, dx, params, 0)):
-        np.testing.assert_array_equal(level, intensity_level_map(z, cellsize=(dy, dx), params=params.replace(levels=scale)))
+        want = intensity_level_map(z, cellsize=(dy, dx), params=params.replace(levels=scale))
+        np.testing.assert_array_equal(level, want)
 
 
 def test_a_far_scale_is_its_near_levels_plus_the_overviews_far_ones(hills):
@@ -170,10 +171,11 @@ def test_a_far_scale_is_its_near_levels_plus_the_overviews_far_ones(hills):
     block = ov.factor(32, 8)
     assert block == 4
     coarse = ov.block_mean(z, block)
-    coarse_ilm = {n: intensity_level_map(coarse, cellsize=(40.0, 40.0), backend="numpy", params=params.replace(levels=n))
-                  for n in (8, 1)}
+    coarse_ilm = {n: intensity_level_map(coarse, cellsize=(40.0, 40.0), backend="numpy",
+                                         params=params.replace(levels=n)) for n in (8, 1)}
     far = np.maximum(8 * (1 - coarse_ilm[8]) - 1 * (1 - coarse_ilm[1]), 0) * block
-    rows, cols = ov.axis_weights(z.shape[0], coarse.shape[0], block), ov.axis_weights(z.shape[1], coarse.shape[1], block)
+    rows = ov.axis_weights(z.shape[0], coarse.shape[0], block)
+    cols = ov.axis_weights(z.shape[1], coarse.shape[1], block)
     want = _far_reference(far, rows, cols, near, z, 4.0, 32.0)
     np.testing.assert_allclose(far_level, want, atol=1e-5)
     np.testing.assert_array_equal(near, intensity_level_map(z, cellsize=(dy, dx), params=params.replace(levels=4)))

@@ -377,7 +377,8 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     ``keep``: ``(rows, cols)`` slices of the cells wanted (default every
     cell); each scale is then computed on those cells and its own halo only
     (a streamed tile's first pass), and the arrays yielded have their shape.
-    ``only``: yield scale ``only`` alone.
+    ``only``: yield scale ``only`` alone. The arrays are read-only where a
+    far scale reads them.
     """
     from . import overview as overviews
     from .ilm import intensity_level_map
@@ -412,9 +413,13 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
         if only is not None and index != only:
             continue
         if block == 1:
-            yield exact(scale)
+            level = exact(scale)
+            if scale == near_scale:  # the far scales' near levels: computed once, not to be changed
+                near_level = level
+                level.flags.writeable = False
+            yield level
             continue
-        if near_scale and near_level is None:
+        if near_scale and near_level is None:  # only=: the near scale was not yielded
             near_level = exact(near_scale)
         far_levels = overviews.coarse_levels(scale, block)
         first_levels = near_scale // block
@@ -423,8 +428,8 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
         coarse = overviews.block_mean(heights[window], block)
         coarse_dy, coarse_dx = overviews.block_cells(dy[window[0]], dx[window[0]], block)
 
-        def on_overview(levels: int) -> np.ndarray:
-            return intensity_level_map(coarse, cellsize=(coarse_dy, coarse_dx), z_factor=1.0, backend=backend,
+        def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx)) -> np.ndarray:
+            return intensity_level_map(coarse, cellsize=cells, z_factor=1.0, backend=backend,
                                        params=params.replace(levels=levels))
 
         far = np.float32(far_levels) * (np.float32(1.0) - on_overview(far_levels))

@@ -117,8 +117,8 @@ def block_mean(heights: np.ndarray, block: int) -> np.ndarray:
     --------
     >>> z = np.arange(20, dtype=np.float32).reshape(4, 5)
     >>> z[0, 0] = np.nan
-    >>> block_mean(z, 2).tolist()
-    [[4.0, 4.5, 9.0], [13.5, 15.5, 19.0]]
+    >>> block_mean(z, 2).tolist()  # (1 + 5 + 6) / 3, (2 + 3 + 7 + 8) / 4, (4 + 9) / 2, …
+    [[4.0, 5.0, 6.5], [13.0, 15.0, 16.5]]
     """
     from .kernels import choice
 
@@ -182,8 +182,8 @@ def upsample(values: np.ndarray, shape, block: int) -> np.ndarray:
     --------
     >>> upsample(np.array([[0.0, 1.0]], dtype=np.float32), (1, 4), 2).tolist()
     [[0.0, 0.25, 0.75, 1.0]]
-    >>> upsample(np.array([[0.0, np.nan]], dtype=np.float32), (1, 4), 2).tolist()
-    [[0.0, 0.0, 0.0, 0.0]]
+    >>> upsample(np.array([[0.0, np.nan]], dtype=np.float32), (1, 4), 2).tolist()  # the last cell: its block's alone
+    [[0.0, 0.0, 0.0, nan]]
     """
     values = np.asarray(values, dtype=np.float32)
     if block == 1:

@@ -112,11 +112,14 @@ _OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
 
 def _default_halo(source) -> int:
     """The halo of shade's default look on IN's cells."""
+    import dataclasses
+
     from ..looks import DEFAULT_LOOK, LOOKS
     from ..tiled import WindowProduct
 
-    params = LOOKS[DEFAULT_LOOK].ilm.in_cells(source.dy, source.dx)
-    return WindowProduct("ilm", params).halo_for(source.shape)
+    look = LOOKS[DEFAULT_LOOK]
+    look = dataclasses.replace(look, ilm=look.ilm.in_cells(source.dy, source.dx))
+    return WindowProduct.of_look("shade", look).halo_for(source.shape)
 
 
 def _auto_side(source) -> int:

@@ -275,9 +275,15 @@ def stream_block_cache(usable: int | None = None) -> int:
 #: in 11.4 s (7.0 s and 2.4 s at 32 MiB, the peak 610 MiB against 631).
 FREED_MAPPING_BYTES = 2**25
 
+#: Free memory at the top of a heap kept for the next tile's temporaries rather than handed back
+#: (glibc's ``M_TRIM_THRESHOLD``): 8000² streamed spent 1.1 s less in the system (3.8 against 2.7 s),
+#: its peak the same (689 and 701 MiB, medians of 5).
+KEPT_HEAP_BYTES = 2**27
+
 
 def return_freed_memory() -> bool:
-    """Have large blocks (≥ :data:`FREED_MAPPING_BYTES`) go back to the system when freed; glibc only.
+    """Have large blocks (≥ :data:`FREED_MAPPING_BYTES`) go back to the system when freed, smaller ones
+    reused (up to :data:`KEPT_HEAP_BYTES` kept free); glibc only.
 
     glibc raises its mapping threshold as large blocks are freed (up to 32 MiB),
     so a streamed job's tile-sized temporaries then come from the heap of each
@@ -294,7 +300,10 @@ def return_freed_memory() -> bool:
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
-    m_mmap_threshold = -3  # malloc.h
+    m_mmap_threshold, m_trim_threshold = -3, -1  # malloc.h
+    # Fixing the mapping threshold fixes the trim threshold too (128 KiB): the heap's free top would
+    # then go back to the system after every tile and be faulted in again by the next one.
+    mallopt(m_trim_threshold, KEPT_HEAP_BYTES)
     return bool(mallopt(m_mmap_threshold, FREED_MAPPING_BYTES))
 
 

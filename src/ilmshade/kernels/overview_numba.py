@@ -122,7 +122,8 @@ def histogram_rows(level, bins, counts):
 
 
 def darkening_histogram(level, bins: int) -> np.ndarray:
-    """:func:`histogram_rows` added up: the registry's compiled form of :func:`ilmshade.contrast.darkening_histogram`."""
+    """:func:`histogram_rows` added up: the registry's compiled form of
+    :func:`ilmshade.contrast.darkening_histogram`."""
     level = np.asarray(level)
     if level.ndim != 2:
         level = level.reshape(1, -1)

@@ -138,10 +138,13 @@ def _keep_levels(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResul
         with kernel_guard():
             level = next(levels)
         counts[index] = darkening_histogram(level)
-        for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0) if task.kept is not None else ():
+        if task.kept is None:  # computed again in the second pass
+            continue
+        folder = task.kept
+        for part in plan_tiles((r1 - r0, c1 - c0), task.parts, 0):
             q0, q1, p0, p1 = part.window
             try:
-                with open(_levels_file(task.kept, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
+                with open(_levels_file(folder, (r0 + q0, 0, c0 + p0), index), "wb") as fh:
                     np.ascontiguousarray(level[q0:q1, p0:p1]).tofile(fh)
             except OSError as err:
                 raise LevelsNotKept(str(err)) from None
@@ -175,18 +178,32 @@ def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
     """A tile's product (its cells only) with each scale of its look computed on the tile and that
     scale's own halo (:meth:`WindowProduct.pass_levels`): the near scale a few cells around the
     tile, the far ones, on their overviews, the whole window; then the light on one cell around."""
+    assert task.product is not None
     inner = task.tile.inner
     rows, cols = heights.shape
     r0, r1 = max(0, inner[0].start - 1), min(rows, inner[0].stop + 1)
     c0, c1 = max(0, inner[1].start - 1), min(cols, inner[1].stop + 1)
     inside = (slice(inner[0].start - r0, inner[0].stop - r0), slice(inner[1].start - c0, inner[1].stop - c0))
-    levels = []
-    for level in task.product.pass_levels(heights, task.dy, task.dx, keep=inner):
-        around = np.full((r1 - r0, c1 - c0), np.nan, dtype=np.float32)  # the ring is never read but by itself
-        around[inside] = level
-        levels.append(around)
+    levels = _RingedLevels(task.product.pass_levels(heights, task.dy, task.dx, keep=inner), (r1 - r0, c1 - c0),
+                           inside)
     values = task.product.from_levels(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], levels)
     return values[inside]
+
+
+class _RingedLevels:
+    """A tile's ILMs as they are computed, one at a time and in order, each on the tile and a ring of
+    one cell (NaN: the ring is never read but by itself); only the one in hand is held."""
+
+    def __init__(self, levels, shape, inside):
+        self.levels, self.shape, self.inside, self.taken = levels, tuple(shape), inside, 0
+
+    def __getitem__(self, index: int) -> np.ndarray:
+        if index != self.taken:
+            raise IndexError(f"the ILMs of a tile are taken in order: asked for {index}, next is {self.taken}")
+        self.taken += 1
+        around = np.full(self.shape, np.nan, dtype=np.float32)
+        around[self.inside] = next(self.levels)
+        return around
 
 
 def _run_tile(task: _TileTask) -> _TileResult:
@@ -383,7 +400,8 @@ class StreamSummary:
 def _tile_shape(chunks: int, block, alignment: int = 1) -> tuple[int, int]:
     """``chunks`` rounded up to whole GeoTIFF blocks, and to a multiple of ``alignment`` (a look's
     overview blocks: a tile's blocks are then the whole raster's)."""
-    return tuple(-(-int(chunks) // step) * step for step in (math.lcm(int(b), int(alignment)) for b in block))
+    rows, cols = (-(-int(chunks) // step) * step for step in (math.lcm(int(b), int(alignment)) for b in block))
+    return rows, cols
 
 
 def stream_raster(source: RasterSource, output, product: WindowProduct, *,
