@@ -13,9 +13,10 @@ For each DEM every picture is measured as docs/compare.md ("Looks") sets the goa
 
 Pictures: hillshade; the looks ``map``, ``paper`` and ``depth`` (``ilmshade.shade(hm, look=…)``,
 the command's bytes), and ``map`` with every scale walked on the grid (``overview=0``); RVT's
-sky-view factor (16 directions, radius 10, its 0.6375..1 stretch) and positive openness (the same rays, its 60..95° stretch). DEMs: the shared 1 m lidar tile,
-the USGS Jacksboro DEM (3″, about 90 m), matplotlib's topography/bathymetry grid (2′, about
-2.4 km × 3.7 km, sea floor included) and a synthetic 30 m terrain.
+sky-view factor (16 directions, radius 10, its 0.6375..1 stretch) and positive openness (the same
+rays, its 60..95° stretch). DEMs: the shared 1 m lidar tile, the USGS Jacksboro DEM (3″, about
+90 m), matplotlib's topography/bathymetry grid (2′, about 2.4 km × 3.7 km, sea floor included) and
+a synthetic 30 m terrain.
 
 Run from the repository root::
 
