@@ -16,10 +16,10 @@ from ilmshade.cli import main
 from ilmshade.io import limits
 
 
-def test_the_in_memory_peak_is_the_process_and_20_4_bytes_a_cell():
-    assert limits.shade_peak(1000, 2000) == 250 * 2**20 + int(2_000_000 * 20.4)
+def test_the_in_memory_peak_is_the_process_and_24_5_bytes_a_cell():
+    assert limits.shade_peak(1000, 2000) == 250 * 2**20 + int(2_000_000 * 24.5)
     # the measured peaks (MiB) the model was fitted to, each within 5%
-    for side, measured in ((4000, 572), (8000, 1506), (12000, 3050)):
+    for side, measured in ((4000, 630), (6000, 1097), (8000, 1791)):
         assert limits.shade_peak(side, side) / 2**20 == pytest.approx(measured, rel=0.05)
 
 
@@ -28,6 +28,10 @@ def test_the_streamed_peak_counts_the_windows_computed_at_once():
     assert limits.streamed_peak(2048, 300, 2) == 250 * 2**20 + int(2 * 2648**2 * 13.0)
     assert limits.streamed_peak(2048, 300, 1, shape=(1000, 5000)) == 250 * 2**20 + int(1000 * 2648 * 13.0)
     assert limits.streamed_peak(2048, 5, 2, keeps_levels=False) == 250 * 2**20 + int(2 * 2058**2 * 20.0)
+    # a look on overviews computes its ILMs in both passes: 27 bytes a cell of its windows of 2720²
+    assert limits.streamed_peak(2048, 336, 2, recomputes=True) == 250 * 2**20 + int(2 * 2720**2 * 27.0)
+    for measured in (609, 676):  # 8000² and 12000² streamed with the defaults, MiB: within 10%
+        assert limits.streamed_peak(2048, 336, 2, recomputes=True) / 2**20 == pytest.approx(measured, rel=0.1)
 
 
 def test_the_block_cache_is_bounded_by_the_plan():
@@ -54,9 +58,9 @@ def test_info_prints_the_peaks(tmp_path):
     assert result.exit_code == 0, result.output
     peak = limits.format_bytes(limits.shade_peak(200, 300))
     assert f"in memory:  about {peak} at the peak to shade with the defaults" in result.output
-    # streamed: windows clipped to the raster (the map look's halo of 300 is wider than it)
+    # streamed: windows clipped to the raster (the map look's halo of 336 is wider than it)
     from ilmshade.tiled.runners import tiles_at_once
 
     at_once = tiles_at_once(None, None)[0]
-    streamed = limits.format_bytes(limits.streamed_peak(2048, 300, at_once, shape=(200, 300)))
+    streamed = limits.format_bytes(limits.streamed_peak(2048, 336, at_once, shape=(200, 300), recomputes=True))
     assert f"streams it in about {streamed} at the peak on" in result.output

@@ -110,16 +110,20 @@ _OWN_LINES = {"orientation": "orientation", "height_scale": "height values",
               "vertical_units": "vertical units", "infinite": "infinite"}
 
 
-def _default_halo(source) -> int:
-    """The halo of shade's default look on IN's cells."""
+def _default_product(source):
+    """What shade computes with its default look on IN's cells."""
     import dataclasses
 
     from ..looks import DEFAULT_LOOK, LOOKS
     from ..tiled import WindowProduct
 
     look = LOOKS[DEFAULT_LOOK]
-    look = dataclasses.replace(look, ilm=look.ilm.in_cells(source.dy, source.dx))
-    return WindowProduct.of_look("shade", look).halo_for(source.shape)
+    return WindowProduct.of_look("shade", dataclasses.replace(look, ilm=look.ilm.in_cells(source.dy, source.dx)))
+
+
+def _default_halo(source) -> int:
+    """The halo of shade's default look on IN's cells."""
+    return _default_product(source).halo_for(source.shape)
 
 
 def _auto_side(source) -> int:
@@ -131,14 +135,13 @@ def _streamed(source, side: int | None = None) -> str:
     """``about 420.0 MiB at the peak on 2 threads``: shade's defaults streamed in ``side``-cell tiles
     (default 2048)."""
     from ..io.limits import format_bytes, streamed_peak
-    from ..looks import DEFAULT_LOOK, LOOKS
     from ..tiled import DEFAULT_CHUNKS
     from ..tiled.runners import tiles_at_once
 
-    look = LOOKS[DEFAULT_LOOK]
+    product = _default_product(source)
     at_once, where = tiles_at_once(None, None)
-    peak = streamed_peak(side or DEFAULT_CHUNKS, _default_halo(source), at_once, shape=source.shape,
-                         keeps_levels=look.contrast == "auto")
+    peak = streamed_peak(side or DEFAULT_CHUNKS, product.halo_for(source.shape), at_once, shape=source.shape,
+                         keeps_levels=product.needs_contrast_range, recomputes=product.on_overviews)
     return f"about {format_bytes(peak)} at the peak {where}"
 
 

@@ -21,7 +21,9 @@ from ..errors import IlmshadeError, RasterTooLargeError
 #: float32 GeoTIFF to Byte, 16.2 to float32, 17.0 for a float64 ``.npy``, 13.3
 #: for a 16-bit PNG (its decoded buffer included); 24 leaves 40% over the largest.
 #: ``--color`` (RGB output) measured about 30 per cell on 3000 × 3000 (206 before it coloured
-#: the grid in blocks), above this estimate: its refusals come a little late.
+#: the grid in blocks), above this estimate: its refusals come a little late. The default look
+#: (``map``) measures 24.2 bytes a cell above its process since its wide scales are computed on
+#: overviews (:data:`SHADE_PEAK_BYTES_PER_CELL`, 2026-12-20): about this estimate, with no margin.
 BYTES_PER_CELL = 24
 
 #: Peak memory of an ``ilmshade`` process on a tiny raster (measured 160–216 MiB:
@@ -177,11 +179,12 @@ def usable_memory() -> tuple[int | None, int | None, str]:
     return max(0, int(available * USABLE_FRACTION) - PROCESS_BYTES), available, source
 
 
-#: Peak resident memory per cell of ``ilmshade shade`` with its defaults (the ``map`` look) in
-#: memory, above :data:`SHADE_PROCESS_BYTES`. Measured with ``/usr/bin/time -v`` (max RSS) on
-#: synthetic float32 GeoTIFFs (benchmarks/bench_memory.py), 2026-12-20, 2 threads: 4000² 572 MiB,
-#: 8000² 1506 MiB, 12000² 3050 MiB — 20.3 bytes a cell above about 260 MiB.
-SHADE_PEAK_BYTES_PER_CELL = 20.4
+#: Peak resident memory per cell of ``ilmshade shade`` with its defaults (the ``map`` look, its
+#: wide scales on overviews) in memory, above :data:`SHADE_PROCESS_BYTES`. Measured with
+#: ``/usr/bin/time`` (max RSS) on synthetic float32 GeoTIFFs (benchmarks/synthetic_dem.py),
+#: 2026-12-20, 2 threads: 4000² 630 MiB, 6000² 1097 MiB, 8000² (``ILMSHADE_STREAM_ABOVE=10G``)
+#: 1791 MiB — 24.2 bytes a cell above about 260 MiB.
+SHADE_PEAK_BYTES_PER_CELL = 24.5
 
 #: The same process before its cells (Python, numpy, numba's compiled kernels, GDAL): measured
 #: 245 MiB as the first tile starts.
@@ -198,23 +201,31 @@ STREAM_WINDOW_BYTES = 20.0
 #: (windows of 2648²) on 2 threads peaked at 430 MiB — 13.5 bytes a window cell.
 KEEP_WINDOW_BYTES = 13.0
 
+#: The same for a streamed ``"auto"`` whose look has scales on overviews (the ``map`` look): both
+#: passes compute every scale's ILM, each on its own halo (the near scale a few cells around the
+#: tile, the far ones on the whole window, on overviews), the second one ILM at a time. 2048-cell
+#: tiles with the look's halo of 336 (windows of 2720²) on 2 threads: 8000² 609 MiB, 12000² 676 MiB
+#: — 24–29 bytes a window cell.
+RECOMPUTE_WINDOW_BYTES = 27.0
+
 
 def shade_peak(rows: int, cols: int) -> int:
     """Bytes ``ilmshade shade`` with its defaults is expected to peak at on rows × cols in memory.
 
     :data:`SHADE_PROCESS_BYTES` plus :data:`SHADE_PEAK_BYTES_PER_CELL` a cell;
-    within 3% of the peaks measured from 4000² to 12000² (:func:`check_fits_in_memory`
+    within 3% of the peaks measured from 4000² to 8000² (:func:`check_fits_in_memory`
     refuses with the more cautious :data:`BYTES_PER_CELL`).
 
     Examples
     --------
     >>> round(shade_peak(12000, 12000) / 2**30, 2)
-    2.98
+    3.53
     """
     return SHADE_PROCESS_BYTES + int(int(rows) * int(cols) * SHADE_PEAK_BYTES_PER_CELL)
 
 
-def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_levels: bool = True) -> int:
+def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_levels: bool = True,
+                  recomputes: bool = False) -> int:
     """Bytes a streamed ``shade`` is expected to peak at: its process, and ``at_once`` windows.
 
     Parameters
@@ -228,16 +239,21 @@ def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_level
     keeps_levels : bool
         Whether the run is an ``"auto"`` contrast keeping its first pass's ILMs
         (:data:`KEEP_WINDOW_BYTES` a window cell; :data:`STREAM_WINDOW_BYTES` otherwise).
+    recomputes : bool
+        Whether its look has scales on overviews, computed again in the
+        second pass (:data:`RECOMPUTE_WINDOW_BYTES`; ``keeps_levels`` is then not read).
 
     Examples
     --------
     >>> round(streamed_peak(2048, 300, 2) / 2**20)
     424
+    >>> round(streamed_peak(2048, 336, 2, recomputes=True) / 2**20)
+    631
     """
     rows, cols = (None, None) if shape is None else (int(shape[0]), int(shape[1]))
     side = int(tile) + 2 * int(halo)
     window = (side if rows is None else min(rows, side)) * (side if cols is None else min(cols, side))
-    per_cell = KEEP_WINDOW_BYTES if keeps_levels else STREAM_WINDOW_BYTES
+    per_cell = RECOMPUTE_WINDOW_BYTES if recomputes else KEEP_WINDOW_BYTES if keeps_levels else STREAM_WINDOW_BYTES
     return SHADE_PROCESS_BYTES + int(max(1, int(at_once)) * window * per_cell)
 
 
