@@ -14,6 +14,7 @@ of :func:`block_sums`), and the darkening's histogram
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import prange
 
@@ -127,11 +128,12 @@ def darkening_histogram(level, bins: int) -> np.ndarray:
     level = np.asarray(level)
     if level.ndim != 2:
         level = level.reshape(1, -1)
-    blocks = max(1, min(64, level.shape[0]))
-    counts = np.zeros((blocks, bins), dtype=np.int64)
     with threads_for(level.size * 4):
+        # One partial histogram a thread (each 8·bins bytes: 512 KiB at 2^16 bins), not one a row block.
+        blocks = max(1, min(numba.get_num_threads(), level.shape[0]))
+        counts = np.zeros((blocks, bins), dtype=np.int64)
         histogram_rows(level, int(bins), counts)
-    return counts.sum(axis=0)
+    return counts.sum(axis=0) if blocks > 1 else counts[0]
 
 
 def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) -> np.ndarray:
