@@ -26,7 +26,7 @@ LAYERS = [
     ("terrain and parameters", ["ilmshade.terrain", "ilmshade.encoding", "ilmshade.rays", "ilmshade.params",
                                 "ilmshade.contrast", "ilmshade.readopts", "ilmshade.looks",
                                 "ilmshade.overview", "ilmshade.color", "ilmshade.datasets"]),
-    ("in-memory core", ["ilmshade.ilm", "ilmshade.lighting", "ilmshade.horizon"]),
+    ("in-memory core", ["ilmshade.ilm", "ilmshade.scales", "ilmshade.lighting", "ilmshade.horizon"]),
     ("files", ["ilmshade.io"]),
     ("tiles", ["ilmshade.tiled"]),
     ("dispatch", ["ilmshade.api"]),

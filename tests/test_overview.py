@@ -17,8 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ilmshade
-from ilmshade import lighting
 from ilmshade import overview as ov
+from ilmshade import scales
 from ilmshade.cli import main
 from ilmshade.datasets import jacksboro_dem, mountains_and_valleys
 from ilmshade.encoding import intensity_to_byte
@@ -39,10 +39,10 @@ def test_factors_levels_and_halo_by_hand():
     assert [ov.factor(scale, 12) for scale in (5, 23, 24, 30, 100, 300)] == [1, 1, 2, 2, 8, 16]
     assert [ov.coarse_levels(scale, block) for scale, block in ((30, 2), (100, 8), (300, 16))] == [15, 13, 19]
     assert ov.halo(19, 16) == 16 * 21 and ov.halo(7, 1) == 7
-    assert lighting.scale_blocks(IlmParams(levels=(5, 30, 100, 300)), 12) == [1, 2, 8, 16]
-    assert lighting.scale_blocks(IlmParams(levels=(5, 30, 100, 300), weights="linear"), 12) == [1, 1, 1, 1]
-    assert lighting.scale_blocks(IlmParams(levels=(5, 30, 100, 300)), 0) == [1, 1, 1, 1]
-    halo, align = lighting.scale_reach(IlmParams(levels=(5, 30, 100, 300), rule="angle", sampling="sparse"), 12)
+    assert scales.scale_blocks(IlmParams(levels=(5, 30, 100, 300)), 12) == [1, 2, 8, 16]
+    assert scales.scale_blocks(IlmParams(levels=(5, 30, 100, 300), weights="linear"), 12) == [1, 1, 1, 1]
+    assert scales.scale_blocks(IlmParams(levels=(5, 30, 100, 300)), 0) == [1, 1, 1, 1]
+    halo, align = scales.scale_reach(IlmParams(levels=(5, 30, 100, 300), rule="angle", sampling="sparse"), 12)
     assert align == 16 and halo % 16 == 0 and halo >= 300
 
 
@@ -156,7 +156,7 @@ def hills():
 def test_without_an_overview_every_scale_is_its_own_ilm_bit_for_bit(hills):
     params = IlmParams(levels=(3, 9, 20), rule="angle", sampling="sparse")
     z, dy, dx = hills.z, hills.dy, hills.dx
-    for scale, level in zip((3, 9, 20), lighting.scale_levels(z, dy, dx, params, 0)):
+    for scale, level in zip((3, 9, 20), scales.scale_levels(z, dy, dx, params, 0)):
         want = intensity_level_map(z, cellsize=(dy, dx), params=params.replace(levels=scale))
         np.testing.assert_array_equal(level, want)
 
@@ -167,7 +167,7 @@ def test_a_far_scale_is_its_near_levels_plus_the_overviews_far_ones(hills):
     z = hills.z.astype(np.float32)
     z[10:20, 30:60] = np.nan
     dy, dx = np.full(z.shape[0], 10.0), np.full(z.shape[0], 10.0)
-    near, far_level = lighting.scale_levels(z, dy, dx, params, overview=8)
+    near, far_level = scales.scale_levels(z, dy, dx, params, overview=8)
     block = ov.factor(32, 8)
     assert block == 4
     coarse = ov.block_mean(z, block)
@@ -185,11 +185,11 @@ def test_a_far_scale_is_its_near_levels_plus_the_overviews_far_ones(hills):
 def test_keeping_some_cells_computes_them_as_the_whole(hills):
     params = MAP.ilm.replace(levels=(3, 24, 40))
     z, dy, dx = hills.z, hills.dy, hills.dx
-    whole = list(lighting.scale_levels(z, dy, dx, params, 6))
+    whole = list(scales.scale_levels(z, dy, dx, params, 6))
     keep = (slice(32, 64), slice(16, 48))  # starts on the largest block (8)
-    for full, part in zip(whole, lighting.scale_levels(z, dy, dx, params, 6, keep=keep)):
+    for full, part in zip(whole, scales.scale_levels(z, dy, dx, params, 6, keep=keep)):
         np.testing.assert_array_equal(part, full[keep])
-    only = next(lighting.scale_levels(z, dy, dx, params, 6, only=2))
+    only = next(scales.scale_levels(z, dy, dx, params, 6, only=2))
     np.testing.assert_array_equal(only, whole[2])
 
 

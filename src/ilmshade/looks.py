@@ -71,7 +71,7 @@ class Look:
         2 darkens a cell by how much light it has, so shaded slopes keep their tone.
     overview : int
         With ``scale_weights``: scales of at least twice this many levels are
-        computed on overviews of the heights (:func:`ilmshade.lighting.scale_levels`);
+        computed on overviews of the heights (:func:`ilmshade.scales.scale_levels`);
         0 computes every scale on the grid itself.
     """
 

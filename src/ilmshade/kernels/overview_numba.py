@@ -1,6 +1,6 @@
 """A look's scales on overviews, compiled: block means, the far scale from its overview, the histogram.
 
-The far scale (see :func:`ilmshade.lighting.scale_levels`), one parallel pass:
+The far scale (see :func:`ilmshade.scales.scale_levels`), one parallel pass:
 
 For every wanted cell: the overview's far sum interpolated bilinearly between
 the four block centres around it (blocks without data take no part), plus

@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import horizon as horizon_module
 from .. import ilm as ilm_module
-from .. import lighting
+from .. import lighting, scales
 from ..color import ColorRamp
 from ..contrast import check_contrast, stretch
 from ..kernels.driver import check_backend
@@ -165,7 +165,7 @@ class WindowProduct:
 
             params = params.replace(levels=resolve_levels(params.levels)[self.scale])
         if self.on_overviews:
-            halo, _ = lighting.scale_reach(params, self.overview, self.scale)
+            halo, _ = scales.scale_reach(params, self.overview, self.scale)
             if shape is not None:  # never beyond the grid, in whole blocks
                 halo = min(halo, -(-max(int(n) for n in shape) // self.alignment) * self.alignment)
             return halo
@@ -173,11 +173,11 @@ class WindowProduct:
 
     @property
     def on_overviews(self) -> bool:
-        """Whether some scale of a look is computed on an overview (:func:`ilmshade.lighting.scale_levels`)."""
+        """Whether some scale of a look is computed on an overview (:func:`ilmshade.scales.scale_levels`)."""
         if self.kind not in ("ilm", "shade") or (self.scale_weights is None and self.scale is None) \
                 or not self.overview or self.ilm.ground:
             return False
-        return max(lighting.scale_blocks(self.ilm, self.overview)) > 1
+        return max(scales.scale_blocks(self.ilm, self.overview)) > 1
 
     @property
     def alignment(self) -> int:
@@ -185,7 +185,7 @@ class WindowProduct:
         overview block, so a tile's blocks are the whole raster's (:mod:`ilmshade.overview`)."""
         if not self.on_overviews:
             return 1
-        return lighting.scale_reach(self.ilm, self.overview, self.scale)[1]
+        return scales.scale_reach(self.ilm, self.overview, self.scale)[1]
 
     def for_raster(self, dy, dx) -> WindowProduct:
         """This product on a raster of these per-row cell sizes: a ground reach's widest levels, for the halo.
@@ -363,7 +363,7 @@ class WindowProduct:
         them and its own halo only, and the arrays have their shape. The
         scales share what they can: the far scales of a look take their near
         levels from the longest scale on the grid
-        (:func:`ilmshade.lighting.scale_levels`).
+        (:func:`ilmshade.scales.scale_levels`).
         """
         if self.scale_weights is None and self.scale is None:
             level = self.ilm_product(heights, dy, dx)
@@ -372,7 +372,7 @@ class WindowProduct:
         from ..terrain import as_grid
 
         grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
-        yield from lighting.scale_levels(grid, dy, dx, self.ilm, self.overview, self.backend, keep=keep,
+        yield from scales.scale_levels(grid, dy, dx, self.ilm, self.overview, self.backend, keep=keep,
                                          only=self.scale)
 
     def from_levels(self, heights, dy, dx, levels) -> np.ndarray:

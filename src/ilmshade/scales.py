@@ -1,0 +1,157 @@
+"""A look's scales, each one's ILM on the grid or on its overview (:mod:`ilmshade.overview`).
+
+A look with scale weights (``map``) stretches each scale's darkening apart
+(:func:`ilmshade.lighting.scaled_level`); this module computes those scales'
+ILMs. A scale shorter than twice the look's ``overview`` levels is its ILM,
+exactly; a longer one takes its near levels from the longest of those, cell
+by cell, and its far levels from the ILM of block means, interpolated back
+(:func:`scale_levels`). :func:`scale_reach` is the halo and alignment the
+tiles need for it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import IlmParams
+
+__all__ = ["scale_blocks", "scale_reach", "scale_levels"]
+
+
+def scale_blocks(params: IlmParams, overview: int = 0) -> list[int]:
+    """The block side each scale of ``params.levels`` is computed on (1: the grid itself).
+
+    :func:`ilmshade.overview.factor` of every scale with ``overview`` levels;
+    all 1 without an overview, or with weights other than ``uniform`` (the
+    far part of a scale is added up from the levels of its overview, which
+    holds for equal weights only).
+
+    >>> scale_blocks(IlmParams(levels=(5, 30, 100, 300)), 12)
+    [1, 2, 8, 16]
+    """
+    from .overview import factor
+    from .rays import resolve_levels
+
+    scales = resolve_levels(params.levels)
+    uniform = isinstance(params.weights, str) and params.weights.strip().lower() == "uniform"
+    return [factor(scale, overview) if uniform else 1 for scale in scales]
+
+
+def scale_reach(params: IlmParams, overview: int = 0, only: int | None = None) -> tuple[int, int]:
+    """``(halo, alignment)`` of a look's scales (or of scale ``only`` alone) on their overviews.
+
+    ``halo``: cells a window needs around the cells it keeps (a multiple of
+    ``alignment``); ``alignment``: the block side a window's first row and
+    column must be a multiple of, so that its blocks are the whole raster's
+    (:mod:`ilmshade.overview`). ``(L, 1)`` for scales on the grid itself.
+    """
+    from . import overview as overviews
+    from .rays import resolve_levels
+
+    scales = resolve_levels(params.levels)
+    blocks = scale_blocks(params, overview)
+    align = overviews.alignment(blocks)
+    near = _near_scale(scales, blocks)
+    reach = 0
+    for index, (scale, block) in enumerate(zip(scales, blocks)):
+        if only is not None and index != only:
+            continue
+        if block == 1:
+            reach = max(reach, params.replace(levels=scale).plan().reach)
+        else:
+            far = params.replace(levels=overviews.coarse_levels(scale, block)).plan().reach
+            reach = max(reach, overviews.halo(far, block), near)
+    return -(-reach // align) * align, align
+
+
+def _near_scale(scales, blocks) -> int:
+    """The longest scale computed on the grid itself, whose levels the far scales take as their near ones (0: none)."""
+    return max((scale for scale, block in zip(scales, blocks) if block == 1), default=0)
+
+
+def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int = 0, backend: str = "numba",
+                 keep=None, only: int | None = None):
+    """Each scale's ILM of a look's levels, one at a time (a generator), on its overview.
+
+    A scale on the grid itself (:func:`scale_blocks` 1) is its ILM, exactly.
+    A scale of ``L`` levels on an overview of blocks of ``f`` cells is
+    ``1 − (K·(1 − ILM_K) + F) / L``: ``ILM_K`` the exact ILM of the longest
+    scale on the grid (its ``K`` levels: the near ones, cell by cell), ``F``
+    the far levels' sum ``f·(l·(1 − ILM_l) − k·(1 − ILM_k))`` of the
+    overview (its ``l = ceil(L / f)`` levels beyond its first ``k = K // f``;
+    :func:`ilmshade.overview.block_mean`), interpolated back to every cell
+    (:func:`ilmshade.overview.upsample`). With uniform weights (the only
+    ones overviews take), ``L·(1 − ILM_L)`` is the levels' sum, so this is
+    the ILM with the far levels read from the overview; NaN where the heights
+    are, clipped to [0, 1]. Heights already carry the z-factor.
+
+    ``keep``: ``(rows, cols)`` slices of the cells wanted (default every
+    cell); each scale is then computed on those cells and its own halo only
+    (a streamed tile's first pass), and the arrays yielded have their shape.
+    ``only``: yield scale ``only`` alone. The arrays are read-only where a
+    far scale reads them.
+    """
+    from . import overview as overviews
+    from .ilm import intensity_level_map
+    from .kernels import choice
+    from .rays import resolve_levels
+
+    scales = resolve_levels(params.levels)
+    blocks = scale_blocks(params, overview)
+    near_scale = _near_scale(scales, blocks)
+    rows, cols = heights.shape
+    wanted = keep if keep is not None else (slice(0, rows), slice(0, cols))
+    r_lo, r_hi = wanted[0].start or 0, rows if wanted[0].stop is None else wanted[0].stop
+    c_lo, c_hi = wanted[1].start or 0, cols if wanted[1].stop is None else wanted[1].stop
+    dy, dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (rows,)), np.broadcast_to(
+        np.asarray(dx, dtype=np.float64), (rows,))
+
+    def around(reach: int):
+        """The heights' window of the wanted cells and ``reach`` around them, and the wanted cells in it."""
+        r0, r1 = max(0, r_lo - reach), min(rows, r_hi + reach)
+        c0, c1 = max(0, c_lo - reach), min(cols, c_hi + reach)
+        inside = (slice(r_lo - r0, r_hi - r0), slice(c_lo - c0, c_hi - c0))
+        return (slice(r0, r1), slice(c0, c1)), inside
+
+    def exact(scale: int) -> np.ndarray:
+        window, inside = around(params.replace(levels=scale).plan().reach)
+        level = intensity_level_map(heights[window], cellsize=(dy[window[0]], dx[window[0]]), z_factor=1.0,
+                                    backend=backend, params=params.replace(levels=scale))
+        return level[inside]
+
+    near_level = None
+    for index, (scale, block) in enumerate(zip(scales, blocks)):
+        if only is not None and index != only:
+            continue
+        if block == 1:
+            level = exact(scale)
+            if scale == near_scale:  # the far scales' near levels: computed once, not to be changed
+                near_level = level
+                level.flags.writeable = False
+            yield level
+            continue
+        if near_scale and near_level is None:  # only=: the near scale was not yielded
+            near_level = exact(near_scale)
+        far_levels = overviews.coarse_levels(scale, block)
+        first_levels = near_scale // block
+        # The wanted cells and this scale's halo (whole blocks: the window starts where a block does).
+        window, inside = around(overviews.halo(params.replace(levels=far_levels).plan().reach, block))
+        coarse = overviews.block_mean(heights[window], block)
+        coarse_dy, coarse_dx = overviews.block_cells(dy[window[0]], dx[window[0]], block)
+
+        def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx)) -> np.ndarray:
+            return intensity_level_map(coarse, cellsize=cells, z_factor=1.0, backend=backend,
+                                       params=params.replace(levels=levels))
+
+        far = np.float32(far_levels) * (np.float32(1.0) - on_overview(far_levels))
+        if first_levels:
+            far -= np.float32(first_levels) * (np.float32(1.0) - on_overview(first_levels))
+        far = np.maximum(far, np.float32(0.0), out=far)  # NaN (blocks without data) stays NaN
+        far *= np.float32(block)
+        # The wanted cells' rows and columns of the window, between the blocks' centres.
+        rows_of = [a[inside[0]] for a in overviews.axis_weights(window[0].stop - window[0].start, far.shape[0], block)]
+        cols_of = [a[inside[1]] for a in overviews.axis_weights(window[1].stop - window[1].start, far.shape[1], block)]
+        cells = heights[wanted]
+        kernel = choice.form("overview", choice.choose("overview", cells.size, backend=backend))
+        yield kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
+                     float(scale))
