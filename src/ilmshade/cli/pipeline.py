@@ -603,3 +603,25 @@ def stream(plan, output: Path, product, *, label: str, output_type: str, creatio
                                 creation_options=creation_options, cog=cog, overwrite=overwrite,
                                 scheduler=scheduler, overviews=overviews, tags=tags)
     return source.shape, summary
+
+
+def stream_several(plan, outputs, *, label: str, creation_options, cog: bool, overwrite: bool, scheduler,
+                   overviews: bool = False, tags=None):
+    """Stream IN once into several outputs of the same rays (``[(path, product), ...]``: the sky-view
+    factor and openness), with a progress bar. Returns ``((rows, cols), [summary, ...])``."""
+    from ..tiled import stream_together
+
+    source, tile = plan
+    for path, _ in outputs:
+        _check_streamable(path, None, False)
+    products = [product.for_raster(source.dy, source.dx).validate() for _, product in outputs]
+    if tile is None:
+        tile = auto_tile_side(source.shape, max(p.halo_for(source.shape) for p in products), scheduler)
+    run = reporter()
+    if isinstance(run, RunProgress):
+        run.labels["tiles"] = label
+    with interruptible_by_sigterm():
+        summaries = stream_together(source, [(path, product) for (path, _), product in zip(outputs, products)],
+                                    chunks=tile, creation_options=creation_options, cog=cog,
+                                    overwrite=overwrite, scheduler=scheduler, overviews=overviews, tags=tags)
+    return source.shape, summaries

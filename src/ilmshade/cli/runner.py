@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .pipeline import open_input, progress_bar, say, steps, stream
+from .pipeline import open_input, progress_bar, say, steps, stream, stream_several
 
 __all__ = ["WriteOptions", "StreamOptions", "Output", "Result", "run_raster"]
 
@@ -133,9 +133,12 @@ def run_raster(input_path: Path, outputs: list[Output], *, read, streaming: Stre
                 raise OutputError(f"{input_path} is streamed tile by tile, and only GeoTIFF output can be: "
                                   f"{output.path} must end in .tif or .tiff")
         results = []
-        with output_group():  # one pass per output, all published or none
-            for output in outputs:
-                results.append(_streamed(plan, output, streaming, quiet))
+        with output_group():  # all published or none
+            if _walk_together(outputs):  # the sky-view factor and openness: one pass, one walk of the rays
+                results = _streamed_together(plan, outputs, streaming)
+            else:  # one pass per output
+                for output in outputs:
+                    results.append(_streamed(plan, output, streaming, quiet))
     else:
         results = _in_memory(hm, outputs, quiet)
     for output, result in zip(outputs, results):
@@ -150,6 +153,32 @@ def _streamable(output: Output) -> bool:
     write = output.write
     return (output.path.suffix.lower() in (".tif", ".tiff") and not write.alpha
             and (write.driver is None or output_format(output.path, write.driver) == "GeoTIFF"))
+
+
+def _walk_together(outputs: list[Output]) -> bool:
+    """Whether the outputs are the sky-view factor and openness of the same rays, written alike as float32
+    GeoTIFFs: streamed in one pass that walks the rays once (:func:`ilmshade.tiled.stream_together`)."""
+    if len(outputs) != 2:
+        return False
+    first, second = (output.product for output in outputs)
+    writes = [output.write for output in outputs]
+    return (sorted((first.kind, second.kind)) == ["openness", "svf"] and first.horizon == second.horizon
+            and first.light == second.light and first.backend == second.backend
+            and all(o.encode is None and o.tags is None for o in outputs)
+            and all(w.output_type == "float32" and w.driver is None and not w.alpha for w in writes)
+            and writes[0].creation_options == writes[1].creation_options
+            and writes[0].overviews == writes[1].overviews and writes[0].overwrite == writes[1].overwrite)
+
+
+def _streamed_together(plan, outputs: list[Output], streaming: StreamOptions) -> list[Result]:
+    write = outputs[0].write
+    (rows, cols), summaries = stream_several(
+        plan, [(output.path, output.product) for output in outputs], label=" and ".join(o.label for o in outputs),
+        creation_options=write.creation_options, cog=streaming.cog, overwrite=write.overwrite,
+        scheduler=streaming.scheduler, overviews=write.overviews)
+    source = plan[0]
+    return [Result(output.path, (rows, cols), source.dy, source.dx, summary.product, summary.how, summary.low,
+                   summary.high) for output, summary in zip(outputs, summaries)]
 
 
 def _streamed(plan, output: Output, streaming: StreamOptions, quiet: bool) -> Result:

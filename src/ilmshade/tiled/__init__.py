@@ -40,7 +40,7 @@ _EXPORTS = {
     "open_runner": "runners", "parse_scheduler": "runners", "LOCAL_THREADS": "runners",
     "DEFAULT_CHUNKS": "stream", "StreamSummary": "stream", "Tile": "stream", "check_tiles_fit": "stream",
     "fitting_chunks": "stream", "plan_tiles": "stream", "raster_statistics": "stream",
-    "stream_raster": "stream",
+    "stream_raster": "stream", "stream_together": "stream",
 }
 
 __all__ = sorted(_EXPORTS)

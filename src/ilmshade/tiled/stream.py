@@ -30,11 +30,11 @@ from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, signals_held, temp_pr
 from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
-from .product import WindowProduct, kernel_guard
+from .product import WindowProduct, compute_together, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once
 
-__all__ = ["Tile", "plan_tiles", "stream_raster", "raster_statistics", "StreamSummary", "fitting_chunks",
-           "check_tiles_fit", "DEFAULT_CHUNKS"]
+__all__ = ["Tile", "plan_tiles", "stream_raster", "stream_together", "raster_statistics", "StreamSummary",
+           "fitting_chunks", "check_tiles_fit", "DEFAULT_CHUNKS"]
 
 #: Tile side of streamed rasters when ``--chunks`` is not given.
 DEFAULT_CHUNKS = 2048
@@ -99,15 +99,16 @@ class _TileTask:
     passes: tuple = ()  # for "levels": the ILM products of the contrast's first pass (contrast_passes)
     kept: str | None = None  # the folder of every tile's ILMs, kept by a "levels" pass
     parts: tuple[int, int] = (0, 0)  # for "levels": the tiles of the second pass, whose ILMs each file keeps
+    together: tuple = ()  # several products of the same rays, computed in one walk (stream_together)
 
 
 @dataclass
 class _TileResult:
     tile: Tile
-    data: np.ndarray | None  # (bands, rows, cols) in the output's type
+    data: Any  # (bands, rows, cols) in the output's type; a list of them for products together
     valid: int  # cells with data in the window
-    low: float  # min / max of the values (heights for statistics), NaN if none
-    high: float
+    low: Any  # min / max of the values (heights for statistics), NaN if none; lists for products together
+    high: Any
 
 
 def _range(values: np.ndarray) -> tuple[float, float]:
@@ -216,6 +217,12 @@ def _run_tile(task: _TileTask) -> _TileResult:
         return _TileResult(task.tile, None, valid, low, high)
     if task.output_type == "levels":
         return _keep_levels(task, heights, valid)
+    if task.together:  # the sky-view factor and openness from one walk of the rays
+        with kernel_guard():
+            parts = [np.asarray(v)[inner] for v in compute_together(task.together, heights, task.dy, task.dx)]
+        ranges = [_range(v) for v in parts]
+        return _TileResult(task.tile, [np.ascontiguousarray(v[None], dtype=np.float32) for v in parts], valid,
+                           [r[0] for r in ranges], [r[1] for r in ranges])
     assert task.product is not None
     with kernel_guard():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
@@ -287,13 +294,14 @@ def check_tiles_fit(tiles, tile_shape, halo: int, scheduler: str | None, threads
     check_tile_fits(cells, at_once, tile=side, halo=halo, where=where, what=what)
 
 
-def _tasks(source: RasterSource, tiles, product, output_type="byte", *, passes=(), kept=None, parts=(0, 0)):
+def _tasks(source: RasterSource, tiles, product, output_type="byte", *, passes=(), kept=None, parts=(0, 0),
+           together=()):
     reader = source.reader()
     out = []
     for tile in tiles:
         r0, r1 = tile.read_window[:2]
         out.append(_TileTask(reader, product, tile, source.dy[r0:r1].copy(), source.dx[r0:r1].copy(),
-                             output_type, tuple(passes), kept, tuple(parts)))
+                             output_type, tuple(passes), kept, tuple(parts), tuple(together)))
     return out
 
 
@@ -596,3 +604,94 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     high = totals["high"] if totals["high"] != -math.inf else math.nan
     return StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, low, high,
                          time.perf_counter() - started, product)
+
+
+def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUNKS, creation_options=None,
+                    cog: bool = False, overwrite: bool = False, scheduler: str | None = None,
+                    threads: int | None = None, progress=None, overviews: bool = False,
+                    tags=None) -> list[StreamSummary]:
+    """Several products of the same rays streamed in one pass, each into its float32 GeoTIFF.
+
+    ``outputs``: ``[(path, product), ...]``, products that need nothing of the
+    whole raster first (the sky-view factor and positive openness: no
+    contrast, no ramp). Each tile is read once and its rays walked once
+    (:func:`~ilmshade.tiled.product.compute_together`), and every output
+    is written as its tiles finish, each exactly what :func:`stream_raster`
+    writes of its product alone. Options as :func:`stream_raster`;
+    ``tags(product)`` the metadata of each. Returns one summary an output.
+    """
+    started = time.perf_counter()
+    paths = [check_output_path(path, overwrite) for path, _ in outputs]
+    for out in paths:
+        if out.suffix.lower() not in (".tif", ".tiff"):
+            raise OutputError(f"{out}: streaming (tile by tile) writes GeoTIFF only; the output must end "
+                              "in .tif or .tiff")
+    products = [product.for_raster(source.dy, source.dx).validate() for _, product in outputs]
+    if any(p.needs_contrast_range or p.needs_height_range for p in products):
+        raise ValueError("stream_together takes products that need nothing of the whole raster first")
+    if isinstance(chunks, bool) or not isinstance(chunks, (int, np.integer)) or chunks < 1:
+        raise ValueError(f"chunks must be a positive whole number of cells; got {chunks!r}")
+    user_options = geotiff.creation_options(creation_options)
+    block = geotiff.stream_block_shape(creation_options, int(chunks))
+    tile_shape = _tile_shape(int(chunks), block, max(p.alignment for p in products))
+    halo = max(p.halo_for(source.shape) for p in products)
+    tiles = plan_tiles(source.shape, tile_shape, halo)
+    check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
+    rows, cols = source.shape
+    totals = [{"valid": 0, "low": math.inf, "high": -math.inf} for _ in products]
+
+    import rasterio
+
+    from ..io.limits import return_freed_memory, stream_block_cache
+
+    return_freed_memory()
+    cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
+    with rasterio.Env(**cache), contextlib.ExitStack() as published, \
+            runner_for(None, scheduler, threads) as runner:
+        temporaries = [published.enter_context(atomic_output(out, overwrite=overwrite, reads=files_read_with))
+                       for out in paths]
+        targets = [tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
+                   for tmp in temporaries]
+        try:
+            with contextlib.ExitStack() as open_files:
+                datasets = [open_files.enter_context(geotiff.open_for_windows(
+                    target, rows=rows, cols=cols, count=product.bands, dtype="float32", nodata=math.nan,
+                    transform=source.file_transform, crs=output_crs(source.crs, str(out)),
+                    options=user_options if not cog else None, block=block, final_name=str(out)))
+                    for target, product, out in zip(targets, products, paths)]
+                if tags is not None:
+                    for dst, product in zip(datasets, products):
+                        dst.update_tags(**tags(product))
+
+                def write(result: _TileResult):
+                    for index, (dst, data, out) in enumerate(zip(datasets, result.data, paths)):
+                        geotiff.write_window(dst, *source.to_file(data, result.tile.window), final_name=str(out))
+                        total = totals[index]
+                        total["valid"] += result.valid
+                        if not math.isnan(result.low[index]):
+                            total["low"] = min(total["low"], result.low[index])
+                            total["high"] = max(total["high"], result.high[index])
+
+                run_all(runner, _run_tile, _tasks(source, tiles, products[0], "float32", together=products), write,
+                        progress if progress is not None else phase("tiles"))
+            if not totals[0]["valid"]:
+                raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
+            for target, tmp, out in zip(targets, temporaries, paths):
+                if cog:
+                    geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
+                else:
+                    if overviews:
+                        geotiff.add_overviews(tmp, final_name=str(out))
+                    geotiff.verify(tmp, final_name=str(out))
+        finally:
+            if cog:
+                for target in targets:
+                    for leftover in (target, Path(str(target) + ".aux.xml")):
+                        with contextlib.suppress(FileNotFoundError):
+                            os.unlink(leftover)
+        where = runner.description
+    seconds = time.perf_counter() - started
+    return [StreamSummary(out, (rows, cols), tile_shape, len(tiles), where,
+                          total["low"] if total["low"] != math.inf else math.nan,
+                          total["high"] if total["high"] != -math.inf else math.nan, seconds, product)
+            for out, total, product in zip(paths, totals, products)]
