@@ -140,6 +140,10 @@ _LOOK = Spec("LOOK", "--look", "enum", "Look",
              "L 5, height rule, Lambert × ILM) or depth (ten cells out, stretched, strong). Levels, rule, "
              "contrast and strength given here override the look's. Default map.",
              choices=("map", "paper", "depth"))
+_OVERVIEW = Spec("OVERVIEW", "--overview", "int", "Overview levels",
+                 "The look's scales of at least 2·N cells are computed on overviews of the DEM (block means of "
+                 "2, 4, 8… cells, at least N levels out): far faster, within a few grey levels. 0 walks every "
+                 "scale on the full grid. Default: the look's (12 for map).", advanced=True)
 _CONTRAST_FROM = Spec("CONTRAST_FROM", "--contrast-from", "file", "Contrast from another output",
                       "An earlier output of ilmshade shade: its recorded contrast stretch is used, so "
                       "neighbouring tiles shaded apart match at the seam.", advanced=True)
@@ -208,7 +212,8 @@ COMMANDS: dict[str, Command] = {command.name: command for command in (
             "gdaldem's (1..255, 0 = nodata), float32, or RGB with a colour ramp. Runs `ilmshade shade`.",
             (_BAND, _LOOK, _AZIMUTH, _ALTITUDE, _MODE, _DIRECTIONS_ILM, _LEVELS_SHADE, _RULE, _CONTRAST_SHADE,
              _STRENGTH, _COLOR, _COLOR_FILE, _COLOR_RANGE, _output_type("byte"), _WEIGHTS, _STEP, _SAMPLING_ILM,
-             _GRADIENT, _EDGES, _ZFACTOR, _SCALE, _CONTRAST_FROM, _CREATION, _ALPHA, _OVERVIEWS, _CHUNKS, _COG)),
+             _GRADIENT, _EDGES, _ZFACTOR, _SCALE, _OVERVIEW, _CONTRAST_FROM, _CREATION, _ALPHA, _OVERVIEWS, _CHUNKS,
+             _COG)),
     Command("ilm", "Intensity Level Map", "Intensity Level Map",
             "The Intensity Level Map of the DEM: 1 where nothing within reach is higher, darker the more "
             "higher terrain encloses a cell. It depends only on the heights: multiply any shading by it. "
