@@ -214,10 +214,25 @@ def _dem(path, n=100):
     return path
 
 
-def _overview_product(contrast="auto"):
-    return WindowProduct("shade", IlmParams(levels=(3, 12, 40), rule="angle", sampling="sparse"), contrast=contrast,
-                         strength=0.9, scale_weights=(0.5, 0.3, 0.2), ambient=0.2, lit_darkening=2.0,
-                         overview=4).validate()
+def _overview_product(contrast="auto", ramp=None):
+    product = WindowProduct("shade", IlmParams(levels=(3, 12, 40), rule="angle", sampling="sparse"),
+                            contrast=contrast, strength=0.9, scale_weights=(0.5, 0.3, 0.2), ambient=0.2,
+                            lit_darkening=2.0, overview=4, ramp=ramp)
+    return (product if ramp is None else product.with_height_range(-500.0, 2500.0)).validate()
+
+
+def test_a_colour_ramp_streams_on_overviews_as_in_memory(tmp_path):
+    from ilmshade.color import hypsometric_ramp
+
+    product = _overview_product(ramp=hypsometric_ramp())
+    dem = _dem(tmp_path / "dem.tif")
+    source = open_raster(dem)
+    heights = source.read((0, source.shape[0], 0, source.shape[1]))
+    level, ranges = product.level_of(heights, source.dy, source.dx)
+    want = product.resolved_on(level, ranges)(heights, source.dy, source.dx, level=level)
+    stream_raster(source, tmp_path / "out.tif", product, chunks=32, output_type="float32", threads=2)
+    with rasterio.open(tmp_path / "out.tif") as src:
+        np.testing.assert_array_equal(np.moveaxis(src.read(), 0, -1), want)
 
 
 @pytest.mark.parametrize("contrast", ["auto", ((0.0, 0.05), (0.0, 0.03), (0.0, 0.02))])

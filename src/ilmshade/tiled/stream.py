@@ -112,10 +112,13 @@ class _TileResult:
 
 
 def _range(values: np.ndarray) -> tuple[float, float]:
-    finite = values[~np.isnan(values)]
-    if finite.size == 0:
+    """The least and greatest value with data (NaN, NaN where none): one pass each, no copy."""
+    flat = np.asarray(values).reshape(-1)
+    if flat.size == 0:
         return math.nan, math.nan
-    return float(finite.min()), float(finite.max())
+    if flat.dtype.kind != "f":  # bytes: no NaN
+        return float(flat.min()), float(flat.max())
+    return float(np.fmin.reduce(flat)), float(np.fmax.reduce(flat))  # fmin/fmax pass NaN by
 
 
 class LevelsNotKept(OSError):
