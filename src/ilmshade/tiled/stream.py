@@ -591,22 +591,33 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     run_all(runner, _run_tile, tasks, write, progress if progress is not None else phase("tiles"))
                 if not totals["valid"]:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
-                if cog:  # copy_to_cog reads the tiles back and verifies the COG it writes
-                    geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
-                else:
-                    if overviews:
-                        geotiff.add_overviews(tmp, final_name=str(out))
-                    geotiff.verify(tmp, final_name=str(out))
+                _finish(target, tmp, out, cog=cog, overviews=overviews, creation_options=creation_options)
             finally:
                 if cog:
-                    for leftover in (target, Path(str(target) + ".aux.xml")):
-                        with contextlib.suppress(FileNotFoundError):
-                            os.unlink(leftover)
+                    _remove_tiles_file(target)
         where = runner.description
     low = totals["low"] if totals["low"] != math.inf else math.nan
     high = totals["high"] if totals["high"] != -math.inf else math.nan
     return StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, low, high,
                          time.perf_counter() - started, product)
+
+
+def _finish(target: Path, tmp: Path, out: Path, *, cog: bool, overviews: bool, creation_options) -> None:
+    """A written output's last steps: copied to a COG (which reads the tiles back and verifies the
+    COG it writes), or its overviews added and the file verified."""
+    if cog:
+        geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
+        return
+    if overviews:
+        geotiff.add_overviews(tmp, final_name=str(out))
+    geotiff.verify(tmp, final_name=str(out))
+
+
+def _remove_tiles_file(target: Path) -> None:
+    """A COG's tiled first copy and its side file, once the COG is written (or the run failed)."""
+    for leftover in (target, Path(str(target) + ".aux.xml")):
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(leftover)
 
 
 def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUNKS, creation_options=None,
@@ -680,18 +691,11 @@ def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUN
             if not totals[0]["valid"]:
                 raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
             for target, tmp, out in zip(targets, temporaries, paths):
-                if cog:
-                    geotiff.copy_to_cog(target, tmp, options=creation_options, final_name=str(out))
-                else:
-                    if overviews:
-                        geotiff.add_overviews(tmp, final_name=str(out))
-                    geotiff.verify(tmp, final_name=str(out))
+                _finish(target, tmp, out, cog=cog, overviews=overviews, creation_options=creation_options)
         finally:
             if cog:
                 for target in targets:
-                    for leftover in (target, Path(str(target) + ".aux.xml")):
-                        with contextlib.suppress(FileNotFoundError):
-                            os.unlink(leftover)
+                    _remove_tiles_file(target)
         where = runner.description
     seconds = time.perf_counter() - started
     return [StreamSummary(out, (rows, cols), tile_shape, len(tiles), where,
