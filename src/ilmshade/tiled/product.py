@@ -373,7 +373,7 @@ class WindowProduct:
 
         grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
         yield from scales.scale_levels(grid, dy, dx, self.ilm, self.overview, self.backend, keep=keep,
-                                         only=self.scale)
+                                       only=self.scale)
 
     def from_levels(self, heights, dy, dx, levels) -> np.ndarray:
         """The product of one window whose ILMs are known: ``levels[k]`` is ``contrast_passes[k]`` of it.
