@@ -292,3 +292,11 @@ def test_library_calls_keep_compiled_and_twin_forms_in_step(hills):
     with choice.using("compiled"):
         compiled = ilmshade.shade(z, look="map", levels=(3, 12, 40), scale_weights=(0.5, 0.3, 0.2), overview=4)
     np.testing.assert_array_equal(twin, compiled)
+
+
+def test_info_says_which_scales_are_on_overviews(tmp_path):
+    dem = _dem(tmp_path / "dem.tif")
+    result = CliRunner().invoke(main, ["info", str(dem)])
+    assert result.exit_code == 0, result.output
+    assert "of the map look → L=5,30,100,300 cells" in result.output
+    assert "the 3 wide ones on overviews of 2, 8, 16-cell blocks (--overview 12)" in result.output

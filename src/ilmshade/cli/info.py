@@ -150,11 +150,18 @@ def _reach(levels, hm) -> str:
     from ..params import IlmParams
     from ..rays import representative_cell, resolve_levels
 
+    overview = ""
     if levels is None:
         from ..looks import DEFAULT_LOOK, LOOKS
+        from ..scales import scale_blocks
 
-        asked = LOOKS[DEFAULT_LOOK].ilm
+        look = LOOKS[DEFAULT_LOOK]
+        asked = look.ilm
         levels = f"of the {DEFAULT_LOOK} look"
+        blocks = [b for b in scale_blocks(asked, look.overview) if b > 1] if look.scale_weights else []
+        if blocks:
+            overview = (f"; the {len(blocks)} wide ones on overviews of {', '.join(map(str, blocks))}-cell "
+                        f"blocks (--overview {look.overview})")
     else:
         asked = IlmParams(levels=levels).validate()
     resolved = asked.in_cells(hm.dy, hm.dx).validate()
@@ -163,7 +170,7 @@ def _reach(levels, hm) -> str:
     cells = ",".join(map(str, scales))
     ground = ", ".join(f"{n * cell:.3g} m" for n in scales)
     prefix = levels if levels.startswith("of the") else f"-L {levels}"
-    return f"{prefix} → L={cells} cell{'s' * (scales != (1,))} ({ground} along a row or column)"
+    return f"{prefix} → L={cells} cell{'s' * (scales != (1,))} ({ground} along a row or column){overview}"
 
 
 def _cellsize(hm) -> str:
