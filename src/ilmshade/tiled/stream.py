@@ -118,7 +118,7 @@ def _range(values: np.ndarray) -> tuple[float, float]:
         return math.nan, math.nan
     if flat.dtype.kind != "f":  # bytes: no NaN
         return float(flat.min()), float(flat.max())
-    return float(np.fmin.reduce(flat)), float(np.fmax.reduce(flat))  # fmin/fmax pass NaN by
+    return float(np.fmin.reduce(flat)), float(np.fmax.reduce(flat))  # fmin and fmax skip NaN
 
 
 class LevelsNotKept(OSError):
