@@ -48,6 +48,7 @@ from ..light import DEFAULT_LIGHT, Light
 from ..render3d.base import BASE_AMBIENT, BASE_GRAY
 from ..render3d.decimate import decimate
 from ..render3d.lod import LOD_POINTS
+from ..render3d.mesh import IndexedMesh
 from .quantize import EXTENSION as QUANTIZATION
 from .quantize import bytes_per_vertex, position_grid
 
@@ -121,7 +122,7 @@ def _to_gltf(xyz: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 @dataclass
-class Primitive:
+class Primitive(IndexedMesh):
     """One glTF primitive's arrays, in glTF's axes.
 
     Attributes
@@ -143,14 +144,6 @@ class Primitive:
     indices: np.ndarray
     colors: np.ndarray | None = None
     uvs: np.ndarray | None = None
-
-    @property
-    def vertex_count(self) -> int:
-        return int(self.positions.shape[0])
-
-    @property
-    def triangle_count(self) -> int:
-        return int(self.indices.shape[0])
 
 
 @dataclass

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .mesh import IndexedMesh
+
 #: Gray of the base's walls and floor (sRGB), and the share of it lit whatever the light:
 #: ``BASE_GRAY × (BASE_AMBIENT + (1 − BASE_AMBIENT) · max(0, N·L))``, so no wall is black.
 BASE_GRAY = 0.6
@@ -32,7 +34,7 @@ __all__ = ["BaseGeometry", "base_geometry", "outline_base", "open_edges", "grid_
 
 
 @dataclass
-class BaseGeometry:
+class BaseGeometry(IndexedMesh):
     """The base's own vertex and index arrays.
 
     Attributes
@@ -57,14 +59,6 @@ class BaseGeometry:
     indices: np.ndarray
     top: np.ndarray
     floor: float
-
-    @property
-    def vertex_count(self) -> int:
-        return int(self.positions.shape[0])
-
-    @property
-    def triangle_count(self) -> int:
-        return int(self.indices.shape[0])
 
 
 def open_edges(indices: np.ndarray) -> np.ndarray:

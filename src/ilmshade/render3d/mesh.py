@@ -35,8 +35,25 @@ from ..terrain import Heightmap
 __all__ = ["TerrainMesh", "terrain_mesh", "grid_positions", "vertex_normals", "grid_triangles"]
 
 
+class IndexedMesh:
+    """What every indexed triangle mesh here counts from its ``positions`` (n, 3) and ``indices`` (m, 3)."""
+
+    positions: np.ndarray
+    indices: np.ndarray
+
+    @property
+    def vertex_count(self) -> int:
+        """Number of vertices."""
+        return int(self.positions.shape[0])
+
+    @property
+    def triangle_count(self) -> int:
+        """Number of triangles drawn."""
+        return int(self.indices.shape[0])
+
+
 @dataclass
-class TerrainMesh:
+class TerrainMesh(IndexedMesh):
     """Vertex and index arrays of a terrain, ready to upload.
 
     Attributes
@@ -67,16 +84,6 @@ class TerrainMesh:
     indices: np.ndarray
     shape: tuple[int, int]
     z_factor: float = 1.0
-
-    @property
-    def vertex_count(self) -> int:
-        """Number of vertices (every grid point)."""
-        return int(self.positions.shape[0])
-
-    @property
-    def triangle_count(self) -> int:
-        """Number of triangles drawn."""
-        return int(self.indices.shape[0])
 
     @property
     def bounds(self) -> np.ndarray:
