@@ -97,14 +97,20 @@ def test_a_window_starting_on_a_block_has_the_whole_grids_blocks(z, block, split
 
 
 @settings(max_examples=40, deadline=None)
-@given(value=st.floats(0, 10), rows=st.integers(1, 40), cols=st.integers(1, 40), block=st.sampled_from([2, 4, 8]))
-def test_upsampling_keeps_a_constant_and_a_ramp_between_centres(value, rows, cols, block):
-    coarse = np.full((-(-rows // block), -(-cols // block)), value, dtype=np.float32)
-    np.testing.assert_allclose(ov.upsample(coarse, (rows, cols), block), np.float32(value), rtol=1e-6)
-    ramp = np.arange(coarse.shape[1], dtype=np.float32)[None, :].repeat(coarse.shape[0], 0)
-    fine = ov.upsample(ramp, (rows, cols), block)
-    centres = (np.arange(cols) - (block - 1) / 2) / block  # a ramp is linear in the block coordinate
-    np.testing.assert_allclose(fine[0], np.clip(centres, 0, coarse.shape[1] - 1), atol=1e-5)
+@given(value=st.floats(0, 1), rows=st.integers(1, 40), cols=st.integers(1, 40), block=st.sampled_from([2, 4, 8]))
+def test_the_far_scale_keeps_a_constant_and_a_ramp_between_centres(value, rows, cols, block):
+    """Scale 1 and no near levels: the level is 1 − the far sums interpolated back, in both forms."""
+    shape = (-(-rows // block), -(-cols // block))
+    axes = ov.axis_weights(rows, shape[0], block), ov.axis_weights(cols, shape[1], block)
+    heights = np.ones((rows, cols), dtype=np.float32)
+    constant = np.full(shape, value, dtype=np.float32)
+    ramp = (np.arange(shape[1], dtype=np.float32) / max(1, shape[1] - 1))[None, :].repeat(shape[0], 0)
+    centres = np.clip((np.arange(cols) - (block - 1) / 2) / block, 0, shape[1] - 1) / max(1, shape[1] - 1)
+    for form in (twins.far_scale, overview_numba.far_scale):
+        np.testing.assert_allclose(form(constant, *axes, heights, heights, 0.0, 1.0), 1 - np.float32(value),
+                                   atol=1e-6)
+        level = form(ramp, *axes, heights, heights, 0.0, 1.0)
+        np.testing.assert_allclose(level[0], 1 - centres, atol=1e-6)  # linear in the block coordinate
 
 
 def _far_reference(far, rows, cols, near, heights, near_levels, scale):

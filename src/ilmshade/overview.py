@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 __all__ = ["check_overview", "factor", "coarse_levels", "halo", "alignment", "block_mean", "block_cells",
-           "axis_weights", "upsample", "MAX_OVERVIEW_LEVELS"]
+           "axis_weights", "MAX_OVERVIEW_LEVELS"]
 
 #: Most levels an overview may ask for (beyond it every scale of any look is on the grid itself).
 MAX_OVERVIEW_LEVELS = 1_000_000
@@ -155,46 +155,3 @@ def axis_weights(size: int, coarse: int, block: int):
     far = np.minimum(near + 1, coarse - 1)
     weight = np.where(far > near, np.clip(where - near, 0.0, 1.0), 0.0)  # past the last centre: that block alone
     return near, far, weight
-
-
-def _interpolate(values: np.ndarray, shape, block: int) -> np.ndarray:
-    """Separable bilinear interpolation of block values to ``shape`` cells (no NaN in ``values``)."""
-    rows, cols = shape
-    near, far, weight = axis_weights(cols, values.shape[1], block)
-    weight = weight.astype(np.float32)
-    across = values[:, near] * (np.float32(1.0) - weight) + values[:, far] * weight  # (blocks, cols)
-    near, far, weight = axis_weights(rows, values.shape[0], block)
-    weight = weight.astype(np.float32)
-    out = across[near]
-    out *= (np.float32(1.0) - weight)[:, None]
-    out += across[far] * weight[:, None]
-    return out
-
-
-def upsample(values: np.ndarray, shape, block: int) -> np.ndarray:
-    """Block values back on the grid of ``shape`` cells: bilinear between block centres, float32.
-
-    Blocks without data (NaN) take no part: a cell between blocks with and
-    without data is interpolated from those with data (NaN only where none of
-    the blocks around it has any).
-
-    Examples
-    --------
-    >>> upsample(np.array([[0.0, 1.0]], dtype=np.float32), (1, 4), 2).tolist()
-    [[0.0, 0.25, 0.75, 1.0]]
-    >>> upsample(np.array([[0.0, np.nan]], dtype=np.float32), (1, 4), 2).tolist()  # the last cell: its block's alone
-    [[0.0, 0.0, 0.0, nan]]
-    """
-    values = np.asarray(values, dtype=np.float32)
-    if block == 1:
-        return values.copy()
-    missing = np.isnan(values)
-    if not missing.any():
-        return _interpolate(values, shape, block)
-    have = (~missing).astype(np.float32)
-    total = _interpolate(np.where(missing, np.float32(0.0), values), shape, block)
-    weight = _interpolate(have, shape, block)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        total /= weight
-    total[weight <= 1e-6] = np.nan
-    return total

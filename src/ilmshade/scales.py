@@ -80,7 +80,8 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     the far levels' sum ``f·(l·(1 − ILM_l) − k·(1 − ILM_k))`` of the
     overview (its ``l = ceil(L / f)`` levels beyond its first ``k = K // f``;
     :func:`ilmshade.overview.block_mean`), interpolated back to every cell
-    (:func:`ilmshade.overview.upsample`). With uniform weights (the only
+    bilinearly between the blocks' centres (:func:`ilmshade.overview.axis_weights`;
+    blocks without data take no part). With uniform weights (the only
     ones overviews take), ``L·(1 − ILM_L)`` is the levels' sum, so this is
     the ILM with the far levels read from the overview; NaN where the heights
     are, clipped to [0, 1]. Heights already carry the z-factor.
