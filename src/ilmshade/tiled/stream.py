@@ -167,9 +167,14 @@ class _KeptLevels:
         assert task.kept is not None
         r0, r1, c0, c1 = task.tile.window
         stored = np.fromfile(_levels_file(task.kept, task.tile.window, index), dtype=np.float32)
-        level = np.full(self.shape, np.nan, dtype=np.float32)
-        level[task.tile.inner] = stored.reshape(r1 - r0, c1 - c0)
-        return level
+        return _in_window(self.shape, task.tile.inner, stored.reshape(r1 - r0, c1 - c0))
+
+
+def _in_window(shape, inside, level: np.ndarray) -> np.ndarray:
+    """A tile's ILM on a window of ``shape`` around it, NaN outside (never read but by itself)."""
+    out = np.full(shape, np.nan, dtype=np.float32)
+    out[inside] = level
+    return out
 
 
 def _remove_levels(folder: str, tile: Tile, passes: int) -> None:
@@ -205,9 +210,7 @@ class _RingedLevels:
         if index != self.taken:
             raise IndexError(f"the ILMs of a tile are taken in order: asked for {index}, next is {self.taken}")
         self.taken += 1
-        around = np.full(self.shape, np.nan, dtype=np.float32)
-        around[self.inside] = next(self.levels)
-        return around
+        return _in_window(self.shape, self.inside, next(self.levels))
 
 
 def _run_tile(task: _TileTask) -> _TileResult:
