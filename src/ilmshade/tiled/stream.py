@@ -418,6 +418,51 @@ def _tile_shape(chunks: int, block, alignment: int = 1) -> tuple[int, int]:
     return rows, cols
 
 
+def _geotiff_path(output, overwrite: bool) -> Path:
+    """OUT checked (:func:`ilmshade.io.check_output_path`), and a GeoTIFF: all that streaming writes."""
+    out = check_output_path(output, overwrite)
+    if out.suffix.lower() not in (".tif", ".tiff"):
+        raise OutputError(f"{out}: streaming (tile by tile) writes GeoTIFF only; the output must end "
+                          "in .tif or .tiff")
+    return out
+
+
+def _check_chunks(chunks) -> None:
+    if isinstance(chunks, bool) or not isinstance(chunks, (int, np.integer)) or chunks < 1:
+        raise ValueError(f"chunks must be a positive whole number of cells; got {chunks!r}")
+
+
+def _tile_plan(source: RasterSource, chunks: int, block, products, scheduler, threads):
+    """``(tile_shape, halo, tiles)`` for ``products`` (validated) on ``source``, refused before any tile
+    is read where the tiles computed at once would not fit in memory (:func:`check_tiles_fit`)."""
+    tile_shape = _tile_shape(int(chunks), block, max(p.alignment for p in products))
+    halo = max(p.halo_for(source.shape) for p in products)
+    tiles = plan_tiles(source.shape, tile_shape, halo)
+    check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
+    return tile_shape, halo, tiles
+
+
+@contextlib.contextmanager
+def _stream_memory():
+    """A streamed job's memory: freed temporaries reused or handed back (:func:`ilmshade.io.limits.
+    return_freed_memory`), and GDAL's block cache bounded to the job's plan for the whole run (the
+    tiles, then the read-back check) unless ``GDAL_CACHEMAX`` says otherwise; rasterio sets it for the
+    process (GDALSetCacheMax) and restores it at the end."""
+    import rasterio
+
+    from ..io.limits import return_freed_memory, stream_block_cache
+
+    return_freed_memory()
+    cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
+    with rasterio.Env(**cache):
+        yield
+
+
+def _tiles_name(tmp: Path) -> Path:
+    """The tiled first copy of a COG, beside its temporary name."""
+    return tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix)
+
+
 def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                   chunks: int = DEFAULT_CHUNKS, output_type: str = "byte", creation_options=None,
                   cog: bool = False, overwrite: bool = False, scheduler: str | None = None,
@@ -475,39 +520,22 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
         Every cell of the input is nodata (found at the end; nothing is written).
     """
     started = time.perf_counter()
-    out = check_output_path(output, overwrite)
-    if out.suffix.lower() not in (".tif", ".tiff"):
-        raise OutputError(f"{out}: streaming (tile by tile) writes GeoTIFF only; the output must end "
-                          "in .tif or .tiff")
+    out = _geotiff_path(output, overwrite)
     if output_type not in ("byte", "float32"):
         raise ValueError(f"output_type must be byte or float32; got {output_type!r}")
-    if isinstance(chunks, bool) or not isinstance(chunks, (int, np.integer)) or chunks < 1:
-        raise ValueError(f"chunks must be a positive whole number of cells; got {chunks!r}")
+    _check_chunks(chunks)
     user_options = geotiff.creation_options(creation_options)  # refuses bad --co before any work
     block = geotiff.stream_block_shape(creation_options, int(chunks))
     product = product.for_raster(source.dy, source.dx)  # a ground reach: the halo of its farthest rows
     product.validate()
-    tile_shape = _tile_shape(int(chunks), block, product.alignment)
-    halo = product.halo_for(source.shape)
-    tiles = plan_tiles(source.shape, tile_shape, halo)
-    check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
+    tile_shape, halo, tiles = _tile_plan(source, chunks, block, [product], scheduler, threads)
     rows, cols = source.shape
     dtype = "uint8" if output_type == "byte" else "float32"
     nodata = BYTE_NODATA if output_type == "byte" else math.nan
     totals = {"valid": 0, "low": math.inf, "high": -math.inf}
 
-    import rasterio
-
-    from ..io.limits import return_freed_memory, stream_block_cache
-
-    return_freed_memory()  # tile-sized temporaries back to the system when freed
-
-    # GDAL's block cache bounded to the job's plan for the whole run (the tiles, then the read-back
-    # check), unless GDAL_CACHEMAX says otherwise; rasterio sets it for the process (GDALSetCacheMax)
-    # and restores it at the end.
-    cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
     # The kept ILMs' folder (in the stack) is removed after the runner is closed.
-    with rasterio.Env(**cache), contextlib.ExitStack() as stack, runner_for(None, scheduler, threads) as runner:
+    with _stream_memory(), contextlib.ExitStack() as stack, runner_for(None, scheduler, threads) as runner:
         kept = None
         if product.needs_height_range:
             _, low, high = raster_statistics(source, chunks=max(tile_shape), runner=runner,
@@ -567,7 +595,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                 ranges.append(range_from_histogram(counts))
             product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
         with atomic_output(out, overwrite=overwrite, reads=files_read_with) as tmp:
-            target = tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
+            target = _tiles_name(tmp) if cog else tmp
             try:
                 with geotiff.open_for_windows(target, rows=rows, cols=cols, count=product.bands,
                                               dtype=dtype, nodata=nodata, transform=source.file_transform,
@@ -638,37 +666,21 @@ def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUN
     ``tags(product)`` the metadata of each. Returns one summary an output.
     """
     started = time.perf_counter()
-    paths = [check_output_path(path, overwrite) for path, _ in outputs]
-    for out in paths:
-        if out.suffix.lower() not in (".tif", ".tiff"):
-            raise OutputError(f"{out}: streaming (tile by tile) writes GeoTIFF only; the output must end "
-                              "in .tif or .tiff")
+    paths = [_geotiff_path(path, overwrite) for path, _ in outputs]
     products = [product.for_raster(source.dy, source.dx).validate() for _, product in outputs]
     if any(p.needs_contrast_range or p.needs_height_range for p in products):
         raise ValueError("stream_together takes products that need nothing of the whole raster first")
-    if isinstance(chunks, bool) or not isinstance(chunks, (int, np.integer)) or chunks < 1:
-        raise ValueError(f"chunks must be a positive whole number of cells; got {chunks!r}")
+    _check_chunks(chunks)
     user_options = geotiff.creation_options(creation_options)
     block = geotiff.stream_block_shape(creation_options, int(chunks))
-    tile_shape = _tile_shape(int(chunks), block, max(p.alignment for p in products))
-    halo = max(p.halo_for(source.shape) for p in products)
-    tiles = plan_tiles(source.shape, tile_shape, halo)
-    check_tiles_fit(tiles, tile_shape, halo, scheduler, threads, what=str(source.path))
+    tile_shape, halo, tiles = _tile_plan(source, chunks, block, products, scheduler, threads)
     rows, cols = source.shape
     totals = [{"valid": 0, "low": math.inf, "high": -math.inf} for _ in products]
 
-    import rasterio
-
-    from ..io.limits import return_freed_memory, stream_block_cache
-
-    return_freed_memory()
-    cache = {} if os.environ.get("GDAL_CACHEMAX") else {"GDAL_CACHEMAX": stream_block_cache()}
-    with rasterio.Env(**cache), contextlib.ExitStack() as published, \
-            runner_for(None, scheduler, threads) as runner:
+    with _stream_memory(), contextlib.ExitStack() as published, runner_for(None, scheduler, threads) as runner:
         temporaries = [published.enter_context(atomic_output(out, overwrite=overwrite, reads=files_read_with))
                        for out in paths]
-        targets = [tmp.with_name(tmp.name[:-len(tmp.suffix)] + ".tiles" + tmp.suffix) if cog else tmp
-                   for tmp in temporaries]
+        targets = [_tiles_name(tmp) if cog else tmp for tmp in temporaries]
         try:
             with contextlib.ExitStack() as open_files:
                 datasets = [open_files.enter_context(geotiff.open_for_windows(
