@@ -59,7 +59,7 @@ def pictures(hm, altitude: float) -> dict[str, np.ndarray]:
     out = {"hillshade": ilmshade.lambert(hm, **light)}
     for look in ("map", "paper", "depth"):
         out[f"look {look}"] = ilmshade.shade(hm, **light, look=look)
-    # The map look with every scale walked on the grid (--overview 0), against its overviews.
+    # The map look with every scale walked on the grid (--overview-levels 0), against its overviews.
     out["look map, overview 0"] = ilmshade.shade(hm, **light, look="map", overview=0)
     return out
 

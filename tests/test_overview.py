@@ -273,7 +273,7 @@ def test_the_command_takes_overview_and_records_it(tmp_path):
     dem = _dem(tmp_path / "dem.tif")
     runner = CliRunner()
     for value in ("0", "12"):
-        result = runner.invoke(main, ["shade", str(dem), str(tmp_path / f"s{value}.tif"), "--overview", value])
+        result = runner.invoke(main, ["shade", str(dem), str(tmp_path / f"s{value}.tif"), "--overview-levels", value])
         assert result.exit_code == 0, result.output
         with rasterio.open(tmp_path / f"s{value}.tif") as src:
             assert src.tags()["ILMSHADE_OVERVIEW"] == value
@@ -285,8 +285,8 @@ def test_the_command_takes_overview_and_records_it(tmp_path):
 @pytest.mark.parametrize("bad", ["-1", "abc", "1.5"])
 def test_a_bad_overview_is_refused_with_one_line_and_nothing_written(tmp_path, bad):
     dem = _dem(tmp_path / "dem.tif")
-    result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "s.tif"), "--overview", bad])
-    assert result.exit_code == 2 and "--overview" in result.output
+    result = CliRunner().invoke(main, ["shade", str(dem), str(tmp_path / "s.tif"), "--overview-levels", bad])
+    assert result.exit_code == 2 and "--overview-levels" in result.output
     assert not (tmp_path / "s.tif").exists()
 
 
@@ -305,4 +305,4 @@ def test_info_says_which_scales_are_on_overviews(tmp_path):
     result = CliRunner().invoke(main, ["info", str(dem)])
     assert result.exit_code == 0, result.output
     assert "of the map look → L=5,30,100,300 cells" in result.output
-    assert "the 3 wide ones on overviews of 2, 8, 16-cell blocks (--overview 12)" in result.output
+    assert "the 3 wide ones on overviews of 2, 8, 16-cell blocks (--overview-levels 12)" in result.output

@@ -140,7 +140,7 @@ _LOOK = Spec("LOOK", "--look", "enum", "Look",
              "L 5, height rule, Lambert × ILM) or depth (ten cells out, stretched, strong). Levels, rule, "
              "contrast and strength given here override the look's. Default map.",
              choices=("map", "paper", "depth"))
-_OVERVIEW = Spec("OVERVIEW", "--overview", "int", "Overview levels",
+_OVERVIEW = Spec("OVERVIEW", "--overview-levels", "int", "Overview levels",
                  "The look's scales of at least 2·N cells are computed on overviews of the DEM (block means of "
                  "2, 4, 8… cells, at least N levels out): far faster, within a few grey levels. 0 walks every "
                  "scale on the full grid. Default: the look's (12 for map).", advanced=True)

@@ -18,7 +18,7 @@ Lambert's light — so that one word gives a picture measured on real DEMs
   scales read their far levels from overviews of the heights (block means
   of 2, 8 and 16 cells, each at least 12 levels out), their near ones from
   the 5-cell scale, cell by cell: a tenth of the time of walking every
-  scale on the grid, within a few grey levels of it (``--overview 0`` walks
+  scale on the grid, within a few grey levels of it (``--overview-levels 0`` walks
   them all).
 - ``paper`` — exactly the paper's equation 6: D 8, L 5, the height rule,
   uniform weights, ``I = I_L × ILM`` (no stretch, strength 1).

@@ -161,7 +161,7 @@ def _reach(levels, hm) -> str:
         blocks = [b for b in scale_blocks(asked, look.overview) if b > 1] if look.scale_weights else []
         if blocks:
             overview = (f"; the {len(blocks)} wide ones on overviews of {', '.join(map(str, blocks))}-cell "
-                        f"blocks (--overview {look.overview})")
+                        f"blocks (--overview-levels {look.overview})")
     else:
         asked = IlmParams(levels=levels).validate()
     resolved = asked.in_cells(hm.dy, hm.dx).validate()

@@ -462,7 +462,7 @@ def _look_choice(default: str):
 
 
 _overview_option = click.option(
-    "--overview", "overview", type=click.IntRange(0, 1_000_000), default=None, metavar="N",
+    "--overview-levels", "overview", type=click.IntRange(0, 1_000_000), default=None, metavar="N",
     help="Compute each scale of the look that reaches at least 2·N cells on an overview of the DEM (block "
          "means of 2, 4, 8… cells, at least N levels out), its near levels from the finest scale cell by "
          "cell: far faster, within a few grey levels. 0 walks every scale on the full grid. [default: the "
