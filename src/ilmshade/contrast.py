@@ -16,7 +16,11 @@ the Relief Visualization Toolbox applies to its sky-view factor:
   counts), so a raster streamed tile by tile or held as a dask array gets the
   same two numbers, and so the same picture, as the whole raster in memory. A
   percentile is the centre of the bin where the cumulative count reaches it:
-  within half a bin (1/131,072) of the exact quantile.
+  within half a bin (1/131,072) of the exact quantile. A raster of more than
+  2·:data:`SAMPLE_CELLS` cells counts every ``s``-th row only (rows 0, s,
+  2s, … of the whole raster, :func:`sample_step`), still at least
+  :data:`SAMPLE_CELLS` cells: the percentiles barely move, and a streamed
+  raster's first pass computes the ILM of those rows alone.
 
 :func:`stretch` is the one place the stretch is written; the 3-D shader
 applies the same two numbers (``render3d/shaders/terrain.glsl``).
@@ -31,7 +35,8 @@ import numpy as np
 
 from .validation import real_number
 
-__all__ = ["AUTO_PERCENTILES", "HISTOGRAM_BINS", "check_contrast", "darkening_histogram",
+__all__ = ["AUTO_PERCENTILES", "HISTOGRAM_BINS", "SAMPLE_CELLS", "check_contrast", "darkening_histogram",
+           "sample_step", "sample_rows", "sampled_histogram",
            "range_from_histogram", "auto_range", "resolve_contrast", "stretch", "describe_contrast",
            "default_strength", "STRETCHED_STRENGTH"]
 
@@ -53,6 +58,13 @@ def default_strength(contrast) -> float:
 
 #: Bins of the darkening histogram over [0, 1].
 HISTOGRAM_BINS = 1 << 16
+
+#: Cells the ``"auto"`` histogram counts at least: a raster of more than twice this many
+#: counts every ``s``-th row (:func:`sample_step`). 2^22 (a 2048² raster counts every row).
+SAMPLE_CELLS = 1 << 22
+
+#: Rows the ``"auto"`` histogram counts at least (a short, wide raster counts every row).
+SAMPLE_ROWS = 256
 
 #: What ``contrast`` may be besides two numbers.
 CONTRAST_NAMES = ("none", "auto")
@@ -108,6 +120,55 @@ def darkening_histogram(ilm) -> np.ndarray:
     return choice.form("histogram", choice.choose("histogram", level.size))(level, HISTOGRAM_BINS)
 
 
+def sample_step(shape) -> int:
+    """``s``: the ``"auto"`` histogram of a raster of ``shape`` counts its rows ``0, s, 2s, …``.
+
+    The largest power of two that leaves at least :data:`SAMPLE_CELLS` cells
+    and :data:`SAMPLE_ROWS` rows counted; 1 (every row) for a raster of up
+    to ``2·SAMPLE_CELLS`` cells, and for anything but a 2-D grid. It depends
+    on the whole raster's shape only, so the raster in memory, streamed or
+    as a dask array counts the same rows.
+
+    Examples
+    --------
+    >>> [sample_step((n, n)) for n in (2048, 4000, 8000, 12000, 20000)]
+    [1, 2, 8, 32, 64]
+    >>> sample_step((300, 100_000)), sample_step((10**8,))
+    (1, 1)
+    """
+    if len(shape) != 2:
+        return 1
+    rows, cols = (int(n) for n in shape)
+    step = 1
+    while rows * cols // (2 * step) >= SAMPLE_CELLS and rows // (2 * step) >= SAMPLE_ROWS:
+        step *= 2
+    return step
+
+
+def sample_rows(first: int, count: int, step: int) -> np.ndarray:
+    """Which of ``count`` rows from the raster's row ``first`` the ``"auto"`` histogram counts
+    (raster rows that are multiples of ``step``), as indices from ``first``.
+
+    >>> sample_rows(0, 10, 4).tolist(), sample_rows(5, 10, 4).tolist(), sample_rows(5, 10, 1).size
+    ([0, 4, 8], [3, 7], 10)
+    """
+    return np.arange((-int(first)) % int(step), int(count), int(step), dtype=np.intp)
+
+
+def sampled_histogram(ilm, first: int = 0, step: int = 1) -> np.ndarray:
+    """:func:`darkening_histogram` of the rows of ``ilm`` the ``"auto"`` stretch counts
+    (:func:`sample_rows`; ``ilm``'s first row is the raster's row ``first``).
+
+    >>> level = np.tile(np.float32([[1.0], [0.0]]), (3, 1))  # rows alternate 1 and 0
+    >>> [int(sampled_histogram(level, 0, 2).sum()), int(sampled_histogram(level, 0, 2)[0])]
+    [3, 3]
+    """
+    level = np.asarray(ilm)
+    if step == 1 or level.ndim != 2:
+        return darkening_histogram(level)
+    return darkening_histogram(level[sample_rows(first, level.shape[0], step)])
+
+
 def range_from_histogram(counts, percentiles=AUTO_PERCENTILES) -> tuple[float, float] | None:
     """``(low, high)`` at ``percentiles`` of a darkening histogram, or None without data.
 
@@ -136,8 +197,10 @@ def range_from_histogram(counts, percentiles=AUTO_PERCENTILES) -> tuple[float, f
 
 
 def auto_range(ilm) -> tuple[float, float] | None:
-    """The ``"auto"`` stretch of an ILM held in memory: :func:`range_from_histogram` of its histogram."""
-    return range_from_histogram(darkening_histogram(ilm))
+    """The ``"auto"`` stretch of a whole raster's ILM held in memory: :func:`range_from_histogram`
+    of the histogram of its rows :func:`sample_step` apart (every row up to ``2·SAMPLE_CELLS`` cells)."""
+    level = np.asarray(ilm)
+    return range_from_histogram(sampled_histogram(level, 0, sample_step(level.shape)))
 
 
 def resolve_contrast(contrast, ilm=None) -> tuple[float, float] | None:

@@ -49,7 +49,7 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
                         step: float = 1.0, sampling: str = "auto", backend: str = "numba",
                         skip="auto",
                         progress: Callable[[int, int], None] | None = None,
-                        params: IlmParams | None = None) -> np.ndarray:
+                        params: IlmParams | None = None, rows=None) -> np.ndarray:
     """The Intensity Level Map of a heightmap (SPEC §2, equations 2–5, and §6).
 
     Parameters
@@ -98,6 +98,10 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     params : IlmParams, optional
         All six ILM parameters as one value (:class:`ilmshade.params.IlmParams`),
         instead of ``directions`` … ``sampling``; giving both is an error.
+    rows : sequence of int, optional
+        Compute these rows only (increasing indices): the result has
+        ``len(rows)`` rows, those of the whole map, bit for bit; the rays
+        still read the rows around them (:func:`ilmshade.kernels.driver.run_rows`).
 
     Returns
     -------
@@ -132,9 +136,9 @@ def intensity_level_map(z, directions: int = 8, levels=5, weights="uniform",
     if plan is None:
         bands = [(a, b, p.plan(shape=heights.shape)) for a, b, p in params.row_bands(dy, dx)]
         return run_bands(heights, bands, dy, dx, RULE_MODES[params.rule], backend=backend, skip=skip,
-                         progress=progress)
+                         progress=progress, rows=rows)
     return run_plan(heights, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip=skip,
-                    progress=progress)
+                    progress=progress, rows=rows)
 
 
 #: Kernel modes (:class:`ilmshade.kernels.Mode`) of the two rules.

@@ -70,7 +70,7 @@ def _near_scale(scales, blocks) -> int:
 
 
 def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int = 0, backend: str = "numba",
-                 keep=None, only: int | None = None):
+                 keep=None, only: int | None = None, rows=None):
     """Each scale's ILM of a look's levels, one at a time (a generator), on its overview.
 
     A scale on the grid itself (:func:`scale_blocks` 1) is its ILM, exactly.
@@ -89,14 +89,20 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     ``keep``: ``(rows, cols)`` slices of the cells wanted (default every
     cell); each scale is then computed on those cells and its own halo only
     (a streamed tile's first pass), and the arrays yielded have their shape.
-    ``only``: yield scale ``only`` alone. The arrays are read-only where a
-    far scale reads them.
+    ``only``: yield scale ``only`` alone. ``rows``: of the wanted cells,
+    these rows only (increasing indices from the first wanted row), each
+    yielded array ``(len(rows), wanted columns)``, those rows of the whole
+    scale bit for bit: the rays walk from those rows alone, and each overview
+    from the block rows they are interpolated between (a streamed
+    ``"auto"`` contrast's first pass, :func:`ilmshade.contrast.sample_step`).
+    The arrays are read-only where a far scale reads them.
     """
     from . import overview as overviews
     from .ilm import intensity_level_map
     from .kernels import choice
     from .rays import resolve_levels
 
+    picked = None if rows is None else np.asarray(rows, dtype=np.intp)
     scales = resolve_levels(params.levels)
     blocks = scale_blocks(params, overview)
     near_scale = _near_scale(scales, blocks)
@@ -117,8 +123,9 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     def exact(scale: int) -> np.ndarray:
         window, inside = around(params.replace(levels=scale).plan().reach)
         level = intensity_level_map(heights[window], cellsize=(dy[window[0]], dx[window[0]]), z_factor=1.0,
-                                    backend=backend, params=params.replace(levels=scale))
-        return level[inside]
+                                    backend=backend, params=params.replace(levels=scale),
+                                    rows=None if picked is None else inside[0].start + picked)
+        return level[inside] if picked is None else level[:, inside[1]]
 
     near_level = None
     for index, (scale, block) in enumerate(zip(scales, blocks)):
@@ -139,20 +146,30 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
         window, inside = around(overviews.halo(params.replace(levels=far_levels).plan().reach, block))
         coarse = overviews.block_mean(heights[window], block)
         coarse_dy, coarse_dx = overviews.block_cells(dy[window[0]], dx[window[0]], block)
+        # The wanted cells' rows and columns of the window, between the blocks' centres.
+        sides = [(part.stop - part.start, count) for part, count in zip(window, coarse.shape)]
+        rows_of = [a[inside[0]] for a in overviews.axis_weights(*sides[0], block)]
+        cols_of = [a[inside[1]] for a in overviews.axis_weights(*sides[1], block)]
+        read = None  # the overview's rows the wanted rows are interpolated between (None: all)
+        if picked is not None:
+            rows_of = [a[picked] for a in rows_of]
+            read = np.union1d(rows_of[0], rows_of[1])
 
-        def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx)) -> np.ndarray:
-            return intensity_level_map(coarse, cellsize=cells, z_factor=1.0, backend=backend,
-                                       params=params.replace(levels=levels))
+        def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx), read=read) -> np.ndarray:
+            level = intensity_level_map(coarse, cellsize=cells, z_factor=1.0, backend=backend,
+                                        params=params.replace(levels=levels), rows=read)
+            if read is None:
+                return level
+            whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN
+            whole[read] = level
+            return whole
 
         far = np.float32(far_levels) * (np.float32(1.0) - on_overview(far_levels))
         if first_levels:
             far -= np.float32(first_levels) * (np.float32(1.0) - on_overview(first_levels))
         far = np.maximum(far, np.float32(0.0), out=far)  # NaN (blocks without data) stays NaN
         far *= np.float32(block)
-        # The wanted cells' rows and columns of the window, between the blocks' centres.
-        rows_of = [a[inside[0]] for a in overviews.axis_weights(window[0].stop - window[0].start, far.shape[0], block)]
-        cols_of = [a[inside[1]] for a in overviews.axis_weights(window[1].stop - window[1].start, far.shape[1], block)]
-        cells = heights[wanted]
+        cells = heights[wanted] if picked is None else heights[wanted][picked]
         kernel = choice.form("overview", choice.choose("overview", cells.size, backend=backend))
         yield kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
                      float(scale))

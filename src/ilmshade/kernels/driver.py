@@ -19,7 +19,7 @@ import numpy as np
 from . import Mode
 from .choice import BACKENDS, check_backend, choose, form
 
-__all__ = ["RayPlan", "BACKENDS", "check_backend", "run_plan", "kernel_call", "kernel_work",
+__all__ = ["RayPlan", "BACKENDS", "check_backend", "run_plan", "run_rows", "kernel_call", "kernel_work",
            "grid_pairs", "unoccluded_bound", "form_for"]
 
 #: With ``skip="auto"``, cells that nothing can occlude are skipped when at
@@ -86,13 +86,16 @@ class RayPlan:
 
 
 def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend: str = "numba",
-             skip=False, progress=None) -> np.ndarray:
+             skip=False, progress=None, rows=None) -> np.ndarray:
     """Validated heights and rays → the kernel's product.
 
     ``mode``: what the rays measure (:class:`~ilmshade.kernels.Mode`): the ILM
     by the height or the angle rule, the sky-view factor or positive openness.
     The numba kernel runs in blocks of rows when reporting progress.
+    ``rows``: only these rows (:func:`run_rows`).
     """
+    if rows is not None:
+        return run_rows(heights, plan, dy, dx, mode, rows, backend=backend)
     rows = heights.shape[0]
     kind = form_for(heights, plan, mode, backend)
     if kind != "compiled":
@@ -114,13 +117,22 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend:
 
 
 def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = "numba", skip=False,
-              progress=None) -> np.ndarray:
+              progress=None, rows=None) -> np.ndarray:
     """:func:`run_plan` where bands of rows have plans of their own: ``bands`` of ``(start, stop, plan)``.
 
     Each band's rows are computed with its plan over the whole grid (so a ray
     reads the rows above and below the band as it would without bands) and
-    copied into one result. One band is :func:`run_plan` itself.
+    copied into one result. One band is :func:`run_plan` itself. ``rows``:
+    only these rows (:func:`run_rows`), each with its band's plan.
     """
+    if rows is not None:
+        rows = _check_rows(rows, heights.shape[0])
+        out = np.empty((rows.size, heights.shape[1]), dtype=np.float32)
+        for start, stop, plan in bands:
+            inside = (rows >= start) & (rows < stop)
+            if inside.any():
+                out[inside] = run_rows(heights, plan, dy, dx, mode, rows[inside], backend=backend)
+        return out
     if len(bands) == 1:
         return run_plan(heights, bands[0][2], dy, dx, mode, backend=backend, skip=skip, progress=progress)
     rows = heights.shape[0]
@@ -148,6 +160,57 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
                 if progress is not None:
                     progress(last, rows)
         out[start:stop] = whole[start:stop]
+    return out
+
+
+def _check_rows(rows, count: int) -> np.ndarray:
+    """``rows`` as increasing row indices of a grid of ``count`` rows (intp), or an error naming them."""
+    rows = np.asarray(rows)
+    if rows.ndim != 1 or (rows.size and (rows.dtype.kind not in "iu" or rows.min() < 0 or rows.max() >= count
+                                         or np.any(np.diff(rows) <= 0))):
+        raise ValueError(f"rows must be increasing row indices of the grid's {count} rows; got {rows!r}")
+    return rows.astype(np.intp, copy=False)
+
+
+def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, backend: str = "numba") -> np.ndarray:
+    """:func:`run_plan` of some rows only: ``(len(rows), cols)``, those rows of the whole product, bit for bit.
+
+    The rays still read every row within reach. The compiled kernel runs each
+    run of consecutive rows (every cell's sums are its own, whichever rows
+    run with it); the twin and the reference run on the run and the rows
+    within reach of it. A streamed ``"auto"`` contrast's first pass computes
+    the rows its histogram counts this way (:func:`ilmshade.contrast.sample_step`).
+    Not for :attr:`Mode.HORIZONS`.
+    """
+    mode = Mode(mode)
+    if mode is Mode.HORIZONS:
+        raise ValueError("run_rows computes one product a cell, not Mode.HORIZONS")
+    rows = _check_rows(rows, heights.shape[0])
+    count, cols = heights.shape
+    out = np.empty((rows.size, cols), dtype=np.float32)
+    if rows.size == 0:
+        return out
+    breaks = np.flatnonzero(np.diff(rows) > 1) + 1
+    runs = [(int(run[0]), int(run[-1]) + 1, int(k)) for run, k in
+            zip(np.split(rows, breaks), np.concatenate(([0], breaks)))]
+    work = rows.size * cols * plan.directions * plan.samples
+    from .twins import TWIN_MODES
+
+    kind = choose("rays", work, backend=backend, twin=mode in TWIN_MODES)
+    if kind != "compiled":
+        for first, stop, k in runs:
+            top, bottom = max(0, first - plan.reach), min(count, stop + plan.reach)
+            part = form("rays", kind)(np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off,
+                                      plan.weights, dy[top:bottom], dx[top:bottom], mode)
+            out[k:k + stop - first] = part[first - top:stop - top]
+        return out
+    from .jit import threads_for
+
+    with threads_for(work):
+        run, whole = kernel_call(heights, plan, dy, dx, mode, skip=False, paired=False)
+        for first, stop, k in runs:
+            run(first, stop)
+            out[k:k + stop - first] = whole[first:stop]
     return out
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..arrays import is_dask, is_dataarray
-from ..contrast import HISTOGRAM_BINS, check_contrast, darkening_histogram, range_from_histogram
+from ..contrast import HISTOGRAM_BINS, check_contrast, range_from_histogram, sample_step, sampled_histogram
 from ..encoding import BYTE_NODATA
 from ..lighting import colored, combine
 from ..params import IlmParams  # noqa: F401  (the examples' namespace)
@@ -233,20 +233,19 @@ class _LazyGrid:
         return None if np.isnan(high) else (float(low), float(high))
 
     def histogram(self, ilm) -> np.ndarray:
-        """The darkening histogram of an ILM of this grid (:func:`ilmshade.contrast.darkening_histogram`)."""
+        """The ``"auto"`` darkening histogram of an ILM of this grid: of the rows
+        :func:`ilmshade.contrast.sample_step` apart, as the grid in memory counts them."""
         if not is_dask(ilm):
-            return darkening_histogram(np.asarray(ilm))
+            level = np.asarray(ilm)
+            return sampled_histogram(level, 0, sample_step(level.shape))
         import dask
 
-        per_block = ilm.map_blocks(darkening_histogram, dtype=np.int64, drop_axis=[0, 1], new_axis=[0],
-                                   chunks=((HISTOGRAM_BINS,) * (ilm.numblocks[0] * ilm.numblocks[1]),))
-        counts = dask.compute(per_block)[0]
-        return counts.reshape(-1, HISTOGRAM_BINS).sum(axis=0)
+        return dask.compute(self.lazy_histogram(ilm))[0]
 
     def lazy_histogram(self, ilm):
-        """The darkening histogram of a dask ILM as a dask reduction: one (bins,) chunk, not computed."""
+        """:meth:`histogram` of a dask ILM as a dask reduction: one (bins,) chunk, not computed."""
         numblocks = ilm.numblocks
-        per_block = ilm.map_blocks(_block_histogram, dtype=np.int64, new_axis=[2],
+        per_block = ilm.map_blocks(_block_histogram, sample_step(ilm.shape), dtype=np.int64, new_axis=[2],
                                    chunks=((1,) * numblocks[0], (1,) * numblocks[1], (HISTOGRAM_BINS,)),
                                    meta=np.empty((0, 0, 0), dtype=np.int64))
         return per_block.sum(axis=(0, 1), dtype=np.int64)
@@ -500,9 +499,11 @@ def shade_with_ilm(z, ilm, cellsize, product: WindowProduct):
     return grid.wrap(result, product)
 
 
-def _block_histogram(block):
-    """One block's darkening histogram, as a (1, 1, bins) block."""
-    return darkening_histogram(block)[None, None, :]
+def _block_histogram(block, step, block_info=None):
+    """One block's darkening histogram of the rows ``"auto"`` counts (the raster's rows that are
+    multiples of ``step``), as a (1, 1, bins) block."""
+    first = 0 if block_info is None else block_info[0]["array-location"][0][0]
+    return sampled_histogram(block, first, step)[None, None, :]
 
 
 def _range_or_none(counts):

@@ -355,7 +355,7 @@ class WindowProduct:
         return [dataclasses.replace(self.ilm_product, scale=index)
                 for index in range(len(resolve_levels(self.ilm.levels)))]
 
-    def pass_levels(self, heights, dy, dx, keep=None):
+    def pass_levels(self, heights, dy, dx, keep=None, rows=None):
         """The ILM of every :attr:`contrast_passes` of one window, one at a time (a generator).
 
         ``keep``: ``(rows, cols)`` slices of the window's cells that are
@@ -363,17 +363,27 @@ class WindowProduct:
         them and its own halo only, and the arrays have their shape. The
         scales share what they can: the far scales of a look take their near
         levels from the longest scale on the grid
-        (:func:`ilmshade.scales.scale_levels`).
+        (:func:`ilmshade.scales.scale_levels`). ``rows``: of the wanted
+        cells, these rows only (increasing, from the first wanted row): the
+        rows a streamed ``"auto"`` contrast counts (:func:`ilmshade.contrast.sample_rows`).
         """
-        if self.scale_weights is None and self.scale is None:
-            level = self.ilm_product(heights, dy, dx)
-            yield level if keep is None else level[keep]
-            return
         from ..terrain import as_grid
 
+        if self.scale_weights is None and self.scale is None:
+            if rows is None:
+                level = self.ilm_product(heights, dy, dx)
+                yield level if keep is None else level[keep]
+                return
+            wanted = keep if keep is not None else (slice(0, heights.shape[0]), slice(0, heights.shape[1]))
+            first = wanted[0].start or 0
+            level = ilm_module.intensity_level_map(heights, backend=self.backend, params=self.ilm,
+                                                   cellsize=(dy, dx), z_factor=self.light.z_factor,
+                                                   rows=first + np.asarray(rows, dtype=np.intp))
+            yield level[:, wanted[1]]
+            return
         grid, dy, dx = as_grid(heights, (dy, dx), self.light.z_factor)
         yield from scales.scale_levels(grid, dy, dx, self.ilm, self.overview, self.backend, keep=keep,
-                                       only=self.scale)
+                                       only=self.scale, rows=rows)
 
     def from_levels(self, heights, dy, dx, levels) -> np.ndarray:
         """The product of one window whose ILMs are known: ``levels[k]`` is ``contrast_passes[k]`` of it.

@@ -22,7 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from ..contrast import HISTOGRAM_BINS, darkening_histogram, range_from_histogram
+from ..contrast import (
+    HISTOGRAM_BINS,
+    darkening_histogram,
+    range_from_histogram,
+    sample_rows,
+    sample_step,
+    sampled_histogram,
+)
 from ..encoding import BYTE_NODATA, intensity_to_byte
 from ..errors import OutputError, RasterReadError
 from ..io import check_output_path, geotiff, output_crs
@@ -100,6 +107,7 @@ class _TileTask:
     kept: str | None = None  # the folder of every tile's ILMs, kept by a "levels" pass
     parts: tuple[int, int] = (0, 0)  # for "levels": the tiles of the second pass, whose ILMs each file keeps
     together: tuple = ()  # several products of the same rays, computed in one walk (stream_together)
+    step: int = 1  # the "auto" histogram counts the raster's rows that are multiples of this (sample_step)
 
 
 @dataclass
@@ -132,12 +140,16 @@ def _levels_file(folder: str, window, index: int) -> str:
 def _keep_levels(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
     """The first pass of ``"auto"`` on one tile: every pass's ILM of its cells kept in files (raw
     float32, exact; one per tile of the second pass) unless there is no folder for them, their
-    darkening histograms handed back (one row per pass)."""
+    darkening histograms handed back (one row per pass). Without a folder, only the rows the
+    histograms count are computed (:func:`ilmshade.contrast.sample_rows`)."""
     assert task.product is not None
     inner = task.tile.inner
     r0, r1, c0, c1 = task.tile.window
-    counts = np.empty((len(task.passes), HISTOGRAM_BINS), dtype=np.int64)
-    levels = task.product.pass_levels(heights, task.dy, task.dx, keep=inner)  # each on its own halo
+    counts = np.zeros((len(task.passes), HISTOGRAM_BINS), dtype=np.int64)
+    rows = None if task.kept is not None or task.step == 1 else sample_rows(r0, r1 - r0, task.step)
+    if rows is not None and rows.size == 0:  # none of the tile's rows is counted
+        return _TileResult(task.tile, counts, valid, math.nan, math.nan)
+    levels = task.product.pass_levels(heights, task.dy, task.dx, keep=inner, rows=rows)  # each on its own halo
     for index in range(len(task.passes)):
         with kernel_guard():
             level = next(levels)
@@ -240,7 +252,7 @@ def _run_tile(task: _TileTask) -> _TileResult:
     del heights
     low, high = _range(values)
     if task.output_type == "histogram":  # the darkening's histogram of an ILM tile ("auto" contrast)
-        return _TileResult(task.tile, darkening_histogram(values), valid, low, high)
+        return _TileResult(task.tile, sampled_histogram(values, task.tile.window[0], task.step), valid, low, high)
     bands = np.moveaxis(values, -1, 0) if values.ndim == 3 else values[None]
     if task.output_type == "byte" and bands.dtype == np.uint8:  # a product of bytes (lambert_bytes)
         data = np.ascontiguousarray(bands)
@@ -301,13 +313,13 @@ def check_tiles_fit(tiles, tile_shape, halo: int, scheduler: str | None, threads
 
 
 def _tasks(source: RasterSource, tiles, product, output_type="byte", *, passes=(), kept=None, parts=(0, 0),
-           together=()):
+           together=(), step=1):
     reader = source.reader()
     out = []
     for tile in tiles:
         r0, r1 = tile.read_window[:2]
         out.append(_TileTask(reader, product, tile, source.dy[r0:r1].copy(), source.dx[r0:r1].copy(),
-                             output_type, tuple(passes), kept, tuple(parts), tuple(together)))
+                             output_type, tuple(passes), kept, tuple(parts), tuple(together), int(step)))
     return out
 
 
@@ -551,9 +563,11 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
             ranges = []
             passes = product.contrast_passes
             tick = phase("histogram")  # one phase over every pass
-            # A look on overviews computes its ILMs again in the second pass, each scale on its own halo:
-            # cheaper than writing and reading them back.
-            recompute = product.on_overviews
+            # A large raster's histograms count every step-th row only (contrast.sample_step): the first
+            # pass computes those rows' ILMs alone, and the second computes every ILM again. So does a look
+            # on overviews, each scale on its own halo: cheaper than writing and reading them back.
+            step = sample_step(source.shape)
+            recompute = product.on_overviews or step > 1
             if not recompute:
                 with signals_held():  # the folder made and its removal registered, or neither (SIGTERM in between)
                     kept = stack.enter_context(_level_store(out, source.shape, len(passes), product, scheduler,
@@ -574,7 +588,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
 
                 try:
                     run_all(runner, _run_tile, _tasks(source, tiles, product, "levels", passes=passes, kept=kept,
-                                                      parts=parts), count_all, report_all)
+                                                      parts=parts, step=step), count_all, report_all)
                 except LevelsNotKept as err:
                     raise OutputError(f"cannot write {out}: the ILMs the first pass keeps beside it could not be "
                                       f"written ({err}); is the disk full? Nothing was written") from None
@@ -591,7 +605,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                     if tick is not None:
                         tick(index * total + done, len(passes) * total)
 
-                run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram"), count, report)
+                run_all(runner, _run_tile, _tasks(source, tiles, first, "histogram", step=step), count, report)
                 ranges.append(range_from_histogram(counts))
             product = product.with_contrast_range(ranges if product.scale_weights is not None else ranges[0])
         with atomic_output(out, overwrite=overwrite, reads=files_read_with) as tmp:
