@@ -87,6 +87,19 @@ def test_block_means_are_nanmeans_of_each_block_and_twin_equals_kernel(z, block)
 
 
 @settings(max_examples=40, deadline=None)
+@given(z=grids(), block=st.sampled_from([2, 8, 16]), top=st.integers(0, 9), left=st.integers(0, 9))
+def test_block_means_of_a_view_equal_those_of_its_copy(z, block, top, left):
+    """The kernel reads a window's rows in place (no copy): a window, a transposed or strided grid
+    gives what its contiguous copy gives."""
+    for view in (z[top:, left:], z.T, z[::2, ::-1], z[top:top + 1, left:]):
+        if view.size == 0:
+            continue
+        copy = np.ascontiguousarray(view)
+        np.testing.assert_array_equal(overview_numba.block_mean(view, block), overview_numba.block_mean(copy, block))
+        np.testing.assert_array_equal(overview_numba.block_mean(view, block), twins.block_mean(view, block))
+
+
+@settings(max_examples=40, deadline=None)
 @given(z=grids(), block=st.sampled_from([2, 4, 8]), split=st.integers(1, 8))
 def test_a_window_starting_on_a_block_has_the_whole_grids_blocks(z, block, split):
     start = split * block

@@ -108,7 +108,8 @@ def block_mean(heights: np.ndarray, block: int) -> np.ndarray:
     """The mean height of every ``block × block`` block, from the first row and column; NaN where none has data.
 
     The last blocks of a side that is not a multiple of ``block`` average the
-    cells they hold. Each block's cells are added row by row in float64, in
+    cells they hold. Each block's cells are added in float64, column by column
+    (down the block's rows, then across), in
     an order that does not depend on the grid's size: a block's mean is the
     same in a tile as in the whole raster, bit for bit (by the compiled
     kernel or its twin, :mod:`ilmshade.kernels.choice`). float32.

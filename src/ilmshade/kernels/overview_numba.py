@@ -8,7 +8,7 @@ the near levels' sum of the cell itself, as the scale's ILM
 ``clip(1 − (K·(1 − near) + far) / L, 0, 1)``; NaN where the heights are.
 Its twin, :func:`ilmshade.kernels.twins.far_scale`, does the same arithmetic
 in the same order; so do :func:`ilmshade.overview.block_mean`'s sums (the twin
-of :func:`block_sums`), and the darkening's histogram
+of :func:`block_sums`: column by column, down then across), and the darkening's histogram
 (:func:`ilmshade.contrast.darkening_histogram`) counts the same cells.
 """
 
@@ -61,34 +61,50 @@ def far_scale_rows(far, rows_near, rows_far, rows_t, cols_near, cols_far, cols_t
 
 
 @jit.parallel
-def block_sums(heights, block, sums, counts):
-    """``sums[i, j]``, ``counts[i, j]``: the heights with data of block ``(i, j)`` added up row by row,
-    left to right (float64), and how many there are; the last blocks hold what cells they have."""
-    rows, cols = heights.shape
+def block_sums(flat, stride, rows, cols, block, sums, counts):
+    """``sums[i, j]``, ``counts[i, j]``: the heights with data of block ``(i, j)`` added up (float64),
+    and how many there are; the last blocks hold what cells they have.
+
+    The heights are ``rows × cols`` cells, cell ``(r, c)`` at ``flat[r·stride + c]``
+    (a window of a larger grid, without a copy). Each block is added column
+    by column: every column's cells down the block's rows, then those
+    columns left to right. The first loop runs along whole rows, so it
+    vectorises.
+    """
     out_rows, out_cols = sums.shape
     for i in prange(out_rows):
-        total = np.zeros(out_cols, dtype=np.float64)
-        count = np.zeros(out_cols, dtype=np.float64)
-        if block < 8:  # a few cells a row: block by block
-            for j in range(out_cols):
-                add = 0.0
-                have = 0.0
-                for r in range(i * block, min(rows, (i + 1) * block)):
-                    for c in range(j * block, min(cols, (j + 1) * block)):
-                        v = np.float64(heights[r, c])
-                        add += v if v == v else 0.0
-                        have += 1.0 if v == v else 0.0
-                total[j] = add
-                count[j] = have
-        else:  # row by row, every block's cell at one offset after another (the same order per block)
-            for r in range(i * block, min(rows, (i + 1) * block)):
-                for offset in range(block):
-                    for j in range((cols - offset + block - 1) // block):
-                        v = np.float64(heights[r, j * block + offset])
-                        total[j] += v if v == v else 0.0
-                        count[j] += 1.0 if v == v else 0.0
-        sums[i] = total
-        counts[i] = count
+        down = np.zeros(cols, dtype=np.float64)
+        have = np.zeros(cols, dtype=np.float64)
+        for r in range(i * block, min(rows, (i + 1) * block)):
+            line = flat[r * stride:r * stride + cols]
+            for c in range(cols):
+                v = np.float64(line[c])
+                ok = v == v
+                down[c] += v if ok else 0.0
+                have[c] += 1.0 if ok else 0.0
+        for j in range(out_cols):
+            add = 0.0
+            count = 0.0
+            for c in range(j * block, min(cols, (j + 1) * block)):
+                add += down[c]
+                count += have[c]
+            sums[i, j] = add
+            counts[i, j] = count
+
+
+def _flat_rows(heights):
+    """``(flat, stride)``: a 1-D view of a 2-D array's memory, row ``r`` at ``flat[r·stride:]``.
+
+    No copy where each row is contiguous (a window of a C-ordered grid, as
+    a tile's scales read them); otherwise of a contiguous copy.
+    """
+    a = np.asarray(heights)
+    size = a.itemsize
+    if a.ndim != 2 or a.strides[1] != size or a.strides[0] < size * a.shape[1] or a.strides[0] % size:
+        a = np.ascontiguousarray(a)
+    stride = a.strides[0] // size if a.shape[0] > 1 else a.shape[1]
+    cells = (a.shape[0] - 1) * stride + a.shape[1] if a.size else 0
+    return np.lib.stride_tricks.as_strided(a, shape=(cells,), strides=(size,), writeable=False), stride
 
 
 def block_mean(heights, block: int) -> np.ndarray:
@@ -97,8 +113,9 @@ def block_mean(heights, block: int) -> np.ndarray:
     shape = (-(-rows // block), -(-cols // block))
     sums = np.empty(shape, dtype=np.float64)
     counts = np.empty(shape, dtype=np.float64)
+    flat, stride = _flat_rows(heights)
     with threads_for(heights.size * 4):
-        block_sums(heights, int(block), sums, counts)
+        block_sums(flat, int(stride), int(rows), int(cols), int(block), sums, counts)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = sums / counts
     return np.where(counts > 0, mean, np.nan).astype(np.float32)

@@ -18,7 +18,7 @@ which of the two ran (``tests/test_twins.py`` holds them to equality):
   light and Horn's gradient, gdaldem's edges;
 - :func:`intensity_bytes`: :func:`~ilmshade.kernels.bytes_numba.intensity_bytes`;
 - :func:`far_scale`: :func:`~ilmshade.kernels.overview_numba.far_scale_rows`;
-- :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_sums` (the sums in the same order);
+- :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_sums` (the same sums: down, then across);
 - :func:`darkening_histogram`: :func:`~ilmshade.kernels.overview_numba.histogram_rows` (the same counts).
 
 The plain reference (:mod:`ilmshade.kernels.reference`) stays what it was:
@@ -280,17 +280,22 @@ def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) 
 
 
 def block_mean(heights, block: int) -> np.ndarray:
-    """Twin of :func:`~ilmshade.kernels.overview_numba.block_mean`: each block's cells added row by row."""
+    """Twin of :func:`~ilmshade.kernels.overview_numba.block_mean`: each block's cells added column
+    by column, down the block's rows, then those columns left to right."""
     heights = np.asarray(heights)
     rows, cols = heights.shape
-    sums = np.zeros((-(-rows // block), -(-cols // block)), dtype=np.float64)
-    counts = np.zeros(sums.shape, dtype=np.float64)
+    down = np.zeros((-(-rows // block), cols), dtype=np.float64)
+    have = np.zeros(down.shape, dtype=np.float64)
     for a in range(block):
-        for b in range(block):
-            part = heights[a::block, b::block].astype(np.float64)
-            ok = part == part
-            sums[:part.shape[0], :part.shape[1]] += np.where(ok, part, 0.0)
-            counts[:part.shape[0], :part.shape[1]] += ok
+        part = heights[a::block].astype(np.float64)
+        ok = part == part
+        down[:part.shape[0]] += np.where(ok, part, 0.0)
+        have[:part.shape[0]] += ok
+    sums = np.zeros((down.shape[0], -(-cols // block)), dtype=np.float64)
+    counts = np.zeros(sums.shape, dtype=np.float64)
+    for b in range(block):
+        sums[:, :-(-(cols - b) // block)] += down[:, b::block]
+        counts[:, :-(-(cols - b) // block)] += have[:, b::block]
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = sums / counts
     return np.where(counts > 0, mean, np.nan).astype(np.float32)
