@@ -30,7 +30,7 @@ from ilmshade.contrast import (
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.ilm import intensity_level_map
 from ilmshade.io.source import open_raster
-from ilmshade.kernels import choice
+from ilmshade.kernels import choice, driver
 from ilmshade.params import IlmParams
 from ilmshade.scales import scale_levels
 from ilmshade.tiled import WindowProduct, stream, stream_raster
@@ -162,14 +162,15 @@ def test_streamed_sampled_auto_equals_in_memory_and_computes_the_counted_rows_fi
     assert sample_step((90, 90)) == 16
     product = PRODUCTS[name].validate()
     first_pass = collections.Counter()
-    real = ilm_module.intensity_level_map
+    real = driver.run_plan
 
     def noting(*args, rows=None, **kwargs):
         if rows is not None:
             first_pass[len(rows)] += 1
         return real(*args, rows=rows, **kwargs)
 
-    monkeypatch.setattr(ilm_module, "intensity_level_map", noting)
+    monkeypatch.setattr(driver, "run_plan", noting)  # whether called by intensity_level_map or a look's scales
+    monkeypatch.setattr(ilm_module, "run_plan", noting)
     stream_raster(open_raster(path), tmp_path / "out.tif", product, chunks=32, output_type="float32", threads=2)
     with rasterio.open(tmp_path / "out.tif") as src:
         got = src.read(1)

@@ -20,6 +20,7 @@ from ilmshade import ilm as ilm_module
 from ilmshade.color import hypsometric_ramp
 from ilmshade.datasets import mountains_and_valleys
 from ilmshade.io.source import open_raster
+from ilmshade.kernels import driver
 from ilmshade.looks import LOOKS
 from ilmshade.params import IlmParams
 from ilmshade.tiled import WindowProduct, stream, stream_raster
@@ -100,15 +101,17 @@ def test_streamed_auto_equals_in_memory_and_leaves_nothing(dem, tmp_path, name):
 
 @pytest.fixture
 def ilm_calls(monkeypatch) -> collections.Counter:
-    """The ILMs computed from here on, counted by their levels."""
+    """The ILMs computed from here on, counted by their reach (their levels: the grid's eight
+    directions, one level a cell), wherever they are computed from (the kernels' driver)."""
     calls: collections.Counter = collections.Counter()
-    real = ilm_module.intensity_level_map
+    real = driver.run_plan
 
-    def counting(*args, **kwargs):
-        calls[kwargs["params"].levels] += 1
-        return real(*args, **kwargs)
+    def counting(heights, plan, *args, **kwargs):
+        calls[plan.reach] += 1
+        return real(heights, plan, *args, **kwargs)
 
-    monkeypatch.setattr(ilm_module, "intensity_level_map", counting)
+    monkeypatch.setattr(driver, "run_plan", counting)
+    monkeypatch.setattr(ilm_module, "run_plan", counting)
     return calls
 
 

@@ -69,6 +69,19 @@ def _near_scale(scales, blocks) -> int:
     return max((scale for scale, block in zip(scales, blocks) if block == 1), default=0)
 
 
+def _checked_ilm(heights: np.ndarray, dy, dx, params: IlmParams, backend: str, rows=None) -> np.ndarray:
+    """:func:`ilmshade.ilm.intensity_level_map` of heights already checked and scaled (by
+    :func:`ilmshade.terrain.as_grid`, on the whole window) or averaged from them, levels in cells:
+    the kernels' driver directly, without checking them again for every scale."""
+    from .ilm import RULE_MODES
+    from .kernels.driver import run_plan
+
+    grid = np.ascontiguousarray(heights)
+    dy, dx = np.ascontiguousarray(dy, dtype=np.float64), np.ascontiguousarray(dx, dtype=np.float64)
+    plan = params.plan(shape=grid.shape)
+    return run_plan(grid, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip="auto", rows=rows)
+
+
 def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int = 0, backend: str = "numba",
                  keep=None, only: int | None = None, rows=None):
     """Each scale's ILM of a look's levels, one at a time (a generator), on its overview.
@@ -84,7 +97,8 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     blocks without data take no part). With uniform weights (the only
     ones overviews take), ``L·(1 − ILM_L)`` is the levels' sum, so this is
     the ILM with the far levels read from the overview; NaN where the heights
-    are, clipped to [0, 1]. Heights already carry the z-factor.
+    are, clipped to [0, 1]. Heights already carry the z-factor and have been
+    checked (:func:`ilmshade.terrain.as_grid`).
 
     ``keep``: ``(rows, cols)`` slices of the cells wanted (default every
     cell); each scale is then computed on those cells and its own halo only
@@ -98,7 +112,6 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     The arrays are read-only where a far scale reads them.
     """
     from . import overview as overviews
-    from .ilm import intensity_level_map
     from .kernels import choice
     from .rays import resolve_levels
 
@@ -122,9 +135,8 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
 
     def exact(scale: int) -> np.ndarray:
         window, inside = around(params.replace(levels=scale).plan().reach)
-        level = intensity_level_map(heights[window], cellsize=(dy[window[0]], dx[window[0]]), z_factor=1.0,
-                                    backend=backend, params=params.replace(levels=scale),
-                                    rows=None if picked is None else inside[0].start + picked)
+        level = _checked_ilm(heights[window], dy[window[0]], dx[window[0]], params.replace(levels=scale), backend,
+                             rows=None if picked is None else inside[0].start + picked)
         return level[inside] if picked is None else level[:, inside[1]]
 
     near_level = None
@@ -156,8 +168,7 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
             read = np.union1d(rows_of[0], rows_of[1])
 
         def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx), read=read) -> np.ndarray:
-            level = intensity_level_map(coarse, cellsize=cells, z_factor=1.0, backend=backend,
-                                        params=params.replace(levels=levels), rows=read)
+            level = _checked_ilm(coarse, *cells, params.replace(levels=levels), backend, rows=read)
             if read is None:
                 return level
             whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN
