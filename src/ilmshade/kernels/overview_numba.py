@@ -72,6 +72,7 @@ def block_sums(flat, stride, rows, cols, block, sums, counts):
     vectorises.
     """
     out_rows, out_cols = sums.shape
+    whole = cols // block
     for i in prange(out_rows):
         down = np.zeros(cols, dtype=np.float64)
         have = np.zeros(cols, dtype=np.float64)
@@ -82,14 +83,25 @@ def block_sums(flat, stride, rows, cols, block, sums, counts):
                 ok = v == v
                 down[c] += v if ok else 0.0
                 have[c] += 1.0 if ok else 0.0
-        for j in range(out_cols):
+        # Across: each whole block's columns one offset after another (so the loops over the blocks
+        # vectorise), then the last block's, if it is cut short.
+        srow = sums[i]
+        crow = counts[i]
+        for j in range(whole):
+            srow[j] = 0.0 + down[j * block]  # from 0.0, as the twin adds (-0.0 comes out as 0.0)
+            crow[j] = have[j * block]
+        for offset in range(1, block):
+            for j in range(whole):
+                srow[j] += down[j * block + offset]
+                crow[j] += have[j * block + offset]
+        if whole < out_cols:
             add = 0.0
             count = 0.0
-            for c in range(j * block, min(cols, (j + 1) * block)):
+            for c in range(whole * block, cols):
                 add += down[c]
                 count += have[c]
-            sums[i, j] = add
-            counts[i, j] = count
+            srow[whole] = add
+            crow[whole] = count
 
 
 def _flat_rows(heights):
