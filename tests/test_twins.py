@@ -122,6 +122,51 @@ def test_the_byte_twin_equals_the_compiled_kernel(values, dtype):
     assert np.array_equal(twins.intensity_bytes(values), compiled)
 
 
+@st.composite
+def darkenings(draw, most=3000):
+    """A level map and a light of one shape (float32, NaN here and there), and a scale's stretch."""
+    shape = (draw(st.integers(1, most // 50)), draw(st.integers(1, 50)))
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    level = (rng.random(shape, dtype=np.float32) * np.float32(1.2) - np.float32(0.1))
+    level[rng.random(shape) < 0.1] = np.nan
+    light = rng.random(shape, dtype=np.float32)
+    light[rng.random(shape) < 0.05] = np.nan
+    low = draw(st.floats(0.0, 0.5))
+    stretched = draw(st.one_of(st.none(), st.just((low, low + draw(st.floats(1e-4, 0.5))))))
+    return level, light, stretched
+
+
+@given(darkenings(), st.floats(0.0, 1.0))
+def test_the_darkening_twins_equal_the_compiled_kernels(case, weight):
+    """A look's scales added up (``add_stretched``) and combined with the light (``combine_lit``):
+    one pass over the cells compiled, the numpy array operations in the twins."""
+    from ilmshade.kernels import combine_numba
+
+    level, light, stretched = case
+    start = np.random.default_rng(1).random(level.shape, dtype=np.float32)
+    twin = twins.add_stretched(start.copy(), level, stretched, weight)
+    compiled = combine_numba.add_stretched(start.copy(), level, stretched, weight)
+    assert np.array_equal(twin, compiled, equal_nan=True)
+    for lit in (0.0, 1.0, 2.0, 1.5):  # 1.5: the compiled form hands it to the twin
+        for ambient in (0.0, 0.2):
+            twin = twins.combine_lit(light.copy(), level, 0.9, stretched, ambient, lit)
+            compiled = combine_numba.combine_lit(light.copy(), level, 0.9, stretched, ambient, lit)
+            assert np.array_equal(twin, compiled, equal_nan=True), (lit, ambient)
+
+
+def test_the_map_look_is_the_same_picture_by_the_twins_and_the_kernels():
+    from ilmshade.datasets import mountains_and_valleys
+    from ilmshade.lighting import shade
+
+    z = mountains_and_valleys(150, seed=2).z.astype(np.float32)
+    z[60:70, 20:90] = np.nan
+    with choice.using("twins"):
+        twin = shade(z, look="map", overview=6)
+    with choice.using("compiled"):
+        compiled = shade(z, look="map", overview=6)
+    assert np.array_equal(twin, compiled, equal_nan=True)
+
+
 @pytest.fixture
 def fresh_auto(monkeypatch):
     """``"auto"`` as in a fresh process: no compiled module loaded, no twin work counted yet.

@@ -254,16 +254,12 @@ def _combine_lit(light: np.ndarray, level: np.ndarray, strength: float,
     """
     if ambient == 0.0 and lit_darkening == 0.0:
         return _combine_into(light, level, strength, stretched)
-    darkening = stretch(level, *stretched) if stretched is not None else np.float32(1.0) - level
-    darkening *= np.float32(strength)
-    if lit_darkening != 0.0:
-        darkening *= np.power(light, np.float32(lit_darkening), dtype=np.float32)
-    factor = np.float32(1.0) - darkening
-    np.maximum(factor, np.float32(0.0), out=factor)
-    light *= np.float32(1.0 - ambient)
-    light += np.float32(ambient)
-    light *= factor
-    return light
+    from .kernels import choice
+
+    # One pass over the cells where compiled (kernels.combine_numba), the same numbers as the twin's
+    # array operations (kernels.twins.combine_lit).
+    combined = choice.run("lit", light.size, light, level, strength, stretched, ambient, lit_darkening)
+    return combined
 
 
 def check_scale_weights(scale_weights, params: IlmParams):
@@ -336,8 +332,10 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
     stretches = _scale_ranges(contrast, len(scales))
     darkening = np.zeros(heights.shape, dtype=np.float32)
     ranges: list[tuple[float, float] | None] = []
+    from .kernels import choice
     from .scales import scale_levels
 
+    add = choice.form("darkening", choice.choose("darkening", darkening.size, backend=backend))
     computed = None if levels is not None else scale_levels(heights, dy, dx, params, overview, backend)
     for index, weight in enumerate(weights):
         if computed is None:
@@ -345,13 +343,12 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
         else:
             level = next(computed)
         if stretches == "none":
-            part, chosen = np.float32(1.0) - level, None
+            chosen = None
         else:
             chosen = auto_range(level) if stretches == "auto" else stretches[index]
-            part = np.float32(1.0) - level if chosen is None else stretch(level, *chosen)
         ranges.append(chosen)
-        part *= np.float32(weight)
-        darkening += part
+        # darkening += weight · (1 − level), stretched by chosen: one pass where compiled.
+        add(darkening, level, chosen, weight)
         if progress is not None:
             progress(index + 1, len(scales))
     level = np.float32(1.0) - darkening

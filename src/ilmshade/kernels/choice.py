@@ -85,6 +85,10 @@ BLOCK_CELLS = 1 << 22
 #: Cells up to which ``"auto"`` counts a darkening histogram by the twin (about 10 ns a cell).
 HISTOGRAM_CELLS = 1 << 22
 
+#: Cells up to which ``"auto"`` adds a look's scales up and combines them with the light by the
+#: twins (about 2 ns a cell for each of their ten or so array operations).
+DARKENING_CELLS = 1 << 23
+
 #: A call that repeats an earlier twin call's work (the same grid and rays: a loop) is taken to be
 #: followed by this many more: the twin serves it only while its work so far and that of the next
 #: :data:`REPEATS` such calls stay within the limit (a notebook loop or a baking script moves to
@@ -132,6 +136,10 @@ FAMILIES = {family.name: family for family in (
            "cells", least=1 << 14),
     Family("histogram", "twins:darkening_histogram", "twins:darkening_histogram",
            "overview_numba:darkening_histogram", HISTOGRAM_CELLS, "cells", least=1 << 16),
+    Family("darkening", "twins:add_stretched", "twins:add_stretched", "combine_numba:add_stretched",
+           DARKENING_CELLS, "cells", least=1 << 16),
+    Family("lit", "twins:combine_lit", "twins:combine_lit", "combine_numba:combine_lit", DARKENING_CELLS,
+           "cells", least=1 << 16),
 )}
 
 _process = {"policy": "auto"}

@@ -19,7 +19,9 @@ which of the two ran (``tests/test_twins.py`` holds them to equality):
 - :func:`intensity_bytes`: :func:`~ilmshade.kernels.bytes_numba.intensity_bytes`;
 - :func:`far_scale`: :func:`~ilmshade.kernels.overview_numba.far_scale_rows`;
 - :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_sums` (the same sums: down, then across);
-- :func:`darkening_histogram`: :func:`~ilmshade.kernels.overview_numba.histogram_rows` (the same counts).
+- :func:`darkening_histogram`: :func:`~ilmshade.kernels.overview_numba.histogram_rows` (the same counts);
+- :func:`add_stretched` and :func:`combine_lit`: :mod:`~ilmshade.kernels.combine_numba`, a look's
+  scales added up and combined with the light.
 
 The plain reference (:mod:`ilmshade.kernels.reference`) stays what it was:
 the definition, in float64, written to be read rather than to match.
@@ -33,7 +35,8 @@ import numpy as np
 
 from . import HORIZON_TOLERANCE, Mode
 
-__all__ = ["TWIN_MODES", "rays", "lambert", "intensity_bytes", "far_scale", "block_mean", "darkening_histogram"]
+__all__ = ["TWIN_MODES", "rays", "lambert", "intensity_bytes", "far_scale", "block_mean", "darkening_histogram",
+           "add_stretched", "combine_lit"]
 
 #: The ray modes :func:`rays` computes (the horizon products need ``atan``,
 #: whose float32 rounding numpy and the compiled code do not share).
@@ -318,3 +321,41 @@ def darkening_histogram(level, bins: int) -> np.ndarray:
         index = np.clip(part, np.float32(0.0), np.float32(bins - 1)).astype(np.int32)
         counts += np.bincount(index, minlength=bins)
     return counts
+
+
+def _darkening(level: np.ndarray, stretched) -> np.ndarray:
+    """``1 − level``, or stretched between ``(low, high)``: ``clip((1 − level − low) / (high − low), 0, 1)``,
+    as :func:`ilmshade.contrast.stretch` computes it, operation for operation (float32, a new array)."""
+    darkening = np.float32(1.0) - np.asarray(level, dtype=np.float32)
+    if stretched is None:
+        return darkening
+    low, high = stretched
+    darkening -= np.float32(low)
+    darkening *= np.float32(1.0 / (high - low))
+    return np.clip(darkening, np.float32(0.0), np.float32(1.0), out=darkening)
+
+
+def add_stretched(darkening: np.ndarray, level: np.ndarray, stretched, weight: float) -> np.ndarray:
+    """``darkening += weight · d`` in place (float32), ``d`` a scale's darkening ``1 − level``, or
+    :func:`ilmshade.contrast.stretch` of it between the two numbers of ``stretched``: the twin of
+    :func:`~ilmshade.kernels.combine_numba.add_stretched` (a look's scales, added up)."""
+    part = _darkening(level, stretched)
+    part *= np.float32(weight)
+    darkening += part
+    return darkening
+
+
+def combine_lit(light: np.ndarray, level: np.ndarray, strength: float, stretched, ambient: float,
+                lit_darkening: float) -> np.ndarray:
+    """``I = (a + (1 − a)·I_L) × max(0, 1 − s·d·I_L^γ)`` in place on ``light`` (float32): the twin of
+    :func:`~ilmshade.kernels.combine_numba.combine_lit`; ``d`` as in :func:`add_stretched`."""
+    darkening = _darkening(level, stretched)
+    darkening *= np.float32(strength)
+    if lit_darkening != 0.0:
+        darkening *= np.power(light, np.float32(lit_darkening), dtype=np.float32)
+    factor = np.float32(1.0) - darkening
+    np.maximum(factor, np.float32(0.0), out=factor)
+    light *= np.float32(1.0 - ambient)
+    light += np.float32(ambient)
+    light *= factor
+    return light
