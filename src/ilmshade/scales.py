@@ -168,7 +168,7 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
             read = np.union1d(rows_of[0], rows_of[1])
 
         def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx), read=read) -> np.ndarray:
-            level = _checked_ilm(coarse, *cells, params.replace(levels=levels), backend, rows=read)
+            level = _checked_ilm(coarse, cells[0], cells[1], params.replace(levels=levels), backend, rows=read)
             if read is None:
                 return level
             whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN

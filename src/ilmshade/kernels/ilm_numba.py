@@ -267,6 +267,9 @@ def _ray_rows_for(mode: int):
                         dist = math.hypot(ro * dy[r0], co * dx[r0])
                         dist2 = ftype(dist * dist)
                         fdist = ftype(dist)
+                        # The ILM's angle rule multiplies by the inverse distance (a division a
+                        # step is a quarter of its time); the horizon products divide, as RVT does.
+                        finv = ftype(1.0 / dist)
                         shift = ir * W + ic
                         for s in range(nseg):
                             j0 = max(starts[s], lo)
@@ -294,9 +297,14 @@ def _ray_rows_for(mode: int):
                                     zi = zi_row[j]
                                     top = top_row[j]
                                     top_row[j] = zi if zi > top else top
-                            elif mode >= 2 or w == zero:
+                            elif mode >= 2:
                                 for j in range(n):
                                     tangent = (zi_row[j] - z0_row[j]) / fdist
+                                    top = top_row[j]
+                                    top_row[j] = tangent if tangent > top else top
+                            elif w == zero:
+                                for j in range(n):
+                                    tangent = (zi_row[j] - z0_row[j]) * finv
                                     top = top_row[j]
                                     top_row[j] = tangent if tangent > top else top
                             elif mode == 0:
@@ -316,7 +324,7 @@ def _ray_rows_for(mode: int):
                                     h0 = z0_row[j]
                                     top = top_row[j]
                                     dh = zi - h0
-                                    tangent = dh / fdist
+                                    tangent = dh * finv
                                     contribution = w * dh / np.sqrt(dh * dh + dist2)
                                     # ... or (b) zi below the horizon of the earlier levels (a level
                                     # within the tolerance is on it: rounding must not cut up a slope).

@@ -116,13 +116,13 @@ def rays(z: np.ndarray, row_off: np.ndarray, col_off: np.ndarray, weights, dy, d
                 ro, co = float(row_off[d, i]), float(col_off[d, i])
                 w = ftype(weights[i])
                 dist = np.hypot(ro * dy, co * dx)[:, None]  # each row's own cell size
-                fdist = dist.astype(z.dtype)
                 zi = _sample(padded, pad, z.shape, ro, co)
                 if mode is Mode.HEIGHT and w == zero:
                     np.copyto(highest, zi, where=zi > highest)
                     continue
                 dh = zi - z
-                tangent = dh / fdist if mode is Mode.ANGLE else None
+                # The angle rule multiplies by the inverse distance, as the kernel does.
+                tangent = dh * (1.0 / dist).astype(z.dtype) if mode is Mode.ANGLE else None
                 if w == zero:
                     np.copyto(highest, tangent, where=tangent > highest)
                     continue
