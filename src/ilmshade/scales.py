@@ -69,16 +69,29 @@ def _near_scale(scales, blocks) -> int:
     return max((scale for scale, block in zip(scales, blocks) if block == 1), default=0)
 
 
-def _checked_ilm(heights: np.ndarray, dy, dx, params: IlmParams, backend: str, rows=None) -> np.ndarray:
+def _checked_ilm(heights: np.ndarray, dy, dx, params: IlmParams, backend: str, rows=None,
+                 unweighted: int = 0) -> np.ndarray:
     """:func:`ilmshade.ilm.intensity_level_map` of heights already checked and scaled (by
     :func:`ilmshade.terrain.as_grid`, on the whole window) or averaged from them, levels in cells:
-    the kernels' driver directly, without checking them again for every scale."""
+    the kernels' driver directly, without checking them again for every scale.
+
+    ``unweighted``: the first levels weigh nothing (they only hide later ones), so that
+    ``L·(1 − ILM)`` is the sum of the levels beyond them, from the same walk.
+    """
     from .ilm import RULE_MODES
-    from .kernels.driver import run_plan
+    from .kernels.driver import RayPlan, run_plan
+    from .rays import SPARSE_DENSE
 
     grid = np.ascontiguousarray(heights)
     dy, dx = np.ascontiguousarray(dy, dtype=np.float64), np.ascontiguousarray(dx, dtype=np.float64)
     plan = params.plan(shape=grid.shape)
+    if unweighted:
+        # The first SPARSE_DENSE samples of a ray are its first levels, one each, in order.
+        assert 0 < unweighted <= SPARSE_DENSE, unweighted
+        weights = plan.weights.copy()
+        weights[:unweighted] = 0.0
+        weights.flags.writeable = False  # as every plan's (one compiled kernel for both)
+        plan = RayPlan(plan.row_off, plan.col_off, weights, plan.rule)
     return run_plan(grid, plan, dy, dx, RULE_MODES[plan.rule], backend=backend, skip="auto", rows=rows)
 
 
@@ -90,9 +103,11 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     A scale of ``L`` levels on an overview of blocks of ``f`` cells is
     ``1 − (K·(1 − ILM_K) + F) / L``: ``ILM_K`` the exact ILM of the longest
     scale on the grid (its ``K`` levels: the near ones, cell by cell), ``F``
-    the far levels' sum ``f·(l·(1 − ILM_l) − k·(1 − ILM_k))`` of the
-    overview (its ``l = ceil(L / f)`` levels beyond its first ``k = K // f``;
-    :func:`ilmshade.overview.block_mean`), interpolated back to every cell
+    the far levels' sum ``f·l·(1 − ILM')`` of the overview
+    (:func:`ilmshade.overview.block_mean`): ``ILM'`` walks its
+    ``l = ceil(L / f)`` levels, the first ``k = K // f`` of them weighing
+    nothing (they only hide later ones), so ``l·(1 − ILM')`` is the sum of
+    the levels beyond them; interpolated back to every cell
     bilinearly between the blocks' centres (:func:`ilmshade.overview.axis_weights`;
     blocks without data take no part). With uniform weights (the only
     ones overviews take), ``L·(1 − ILM_L)`` is the levels' sum, so this is
@@ -167,19 +182,16 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
             rows_of = [a[picked] for a in rows_of]
             read = np.union1d(rows_of[0], rows_of[1])
 
-        def on_overview(levels: int, coarse=coarse, cells=(coarse_dy, coarse_dx), read=read) -> np.ndarray:
-            level = _checked_ilm(coarse, cells[0], cells[1], params.replace(levels=levels), backend, rows=read)
-            if read is None:
-                return level
+        # The far levels' sum on the overview, l·(1 − ILM_l) less its first k levels' (the near scale's,
+        # taken from the grid): one walk of l levels whose first k weigh nothing.
+        level = _checked_ilm(coarse, coarse_dy, coarse_dx, params.replace(levels=far_levels), backend, rows=read,
+                             unweighted=first_levels)
+        if read is not None:
             whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN
             whole[read] = level
-            return whole
-
-        far = np.float32(far_levels) * (np.float32(1.0) - on_overview(far_levels))
-        if first_levels:
-            far -= np.float32(first_levels) * (np.float32(1.0) - on_overview(first_levels))
-        far = np.maximum(far, np.float32(0.0), out=far)  # NaN (blocks without data) stays NaN
-        far *= np.float32(block)
+            level = whole
+        far = np.float32(1.0) - level
+        far *= np.float32(far_levels * block)  # NaN (blocks without data) stays NaN
         cells = heights[wanted] if picked is None else heights[wanted][picked]
         kernel = choice.form("overview", choice.choose("overview", cells.size, backend=backend))
         yield kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
