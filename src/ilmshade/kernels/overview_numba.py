@@ -8,7 +8,7 @@ the near levels' sum of the cell itself, as the scale's ILM
 ``clip(1 − (K·(1 − near) + far) / L, 0, 1)``; NaN where the heights are.
 Its twin, :func:`ilmshade.kernels.twins.far_scale`, does the same arithmetic
 in the same order; so do :func:`ilmshade.overview.block_mean`'s sums (the twin
-of :func:`block_sums`: column by column, down then across), and the darkening's histogram
+of :func:`block_means`: column by column, down then across), and the darkening's histogram
 (:func:`ilmshade.contrast.darkening_histogram`) counts the same cells.
 """
 
@@ -61,9 +61,9 @@ def far_scale_rows(far, rows_near, rows_far, rows_t, cols_near, cols_far, cols_t
 
 
 @jit.parallel
-def block_sums(flat, stride, rows, cols, block, sums, counts):
-    """``sums[i, j]``, ``counts[i, j]``: the heights with data of block ``(i, j)`` added up (float64),
-    and how many there are; the last blocks hold what cells they have.
+def block_means(flat, stride, rows, cols, block, means):
+    """``means[i, j]``: the mean of block ``(i, j)``'s heights with data (float32; NaN where it has
+    none), its sum in float64 divided by its count; the last blocks average what cells they have.
 
     The heights are ``rows × cols`` cells, cell ``(r, c)`` at ``flat[r·stride + c]``
     (a window of a larger grid, without a copy). Each block is added column
@@ -71,8 +71,9 @@ def block_sums(flat, stride, rows, cols, block, sums, counts):
     columns left to right. The first loop runs along whole rows, so it
     vectorises.
     """
-    out_rows, out_cols = sums.shape
+    out_rows, out_cols = means.shape
     whole = cols // block
+    nan = np.float32(np.nan)
     for i in prange(out_rows):
         down = np.zeros(cols, dtype=np.float64)
         have = np.zeros(cols, dtype=np.float64)
@@ -85,23 +86,26 @@ def block_sums(flat, stride, rows, cols, block, sums, counts):
                 have[c] += 1.0 if ok else 0.0
         # Across: each whole block's columns one offset after another (so the loops over the blocks
         # vectorise), then the last block's, if it is cut short.
-        srow = sums[i]
-        crow = counts[i]
+        sums = np.empty(out_cols, dtype=np.float64)
+        counts = np.empty(out_cols, dtype=np.float64)
         for j in range(whole):
-            srow[j] = 0.0 + down[j * block]  # from 0.0, as the twin adds (-0.0 comes out as 0.0)
-            crow[j] = have[j * block]
+            sums[j] = 0.0 + down[j * block]  # from 0.0, as the twin adds (-0.0 comes out as 0.0)
+            counts[j] = have[j * block]
         for offset in range(1, block):
             for j in range(whole):
-                srow[j] += down[j * block + offset]
-                crow[j] += have[j * block + offset]
+                sums[j] += down[j * block + offset]
+                counts[j] += have[j * block + offset]
         if whole < out_cols:
             add = 0.0
             count = 0.0
             for c in range(whole * block, cols):
                 add += down[c]
                 count += have[c]
-            srow[whole] = add
-            crow[whole] = count
+            sums[whole] = add
+            counts[whole] = count
+        line_out = means[i]
+        for j in range(out_cols):
+            line_out[j] = np.float32(sums[j] / counts[j]) if counts[j] > 0.0 else nan
 
 
 def _flat_rows(heights):
@@ -120,17 +124,13 @@ def _flat_rows(heights):
 
 
 def block_mean(heights, block: int) -> np.ndarray:
-    """:func:`block_sums` as means, float32, NaN where a block has no data: the registry's compiled form."""
+    """:func:`block_means` of ``heights``, float32, NaN where a block has no data: the registry's compiled form."""
     rows, cols = heights.shape
-    shape = (-(-rows // block), -(-cols // block))
-    sums = np.empty(shape, dtype=np.float64)
-    counts = np.empty(shape, dtype=np.float64)
+    means = np.empty((-(-rows // block), -(-cols // block)), dtype=np.float32)
     flat, stride = _flat_rows(heights)
     with threads_for(heights.size * 4):
-        block_sums(flat, int(stride), int(rows), int(cols), int(block), sums, counts)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = sums / counts
-    return np.where(counts > 0, mean, np.nan).astype(np.float32)
+        block_means(flat, int(stride), int(rows), int(cols), int(block), means)
+    return means
 
 
 @jit.parallel

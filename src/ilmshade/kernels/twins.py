@@ -18,7 +18,7 @@ which of the two ran (``tests/test_twins.py`` holds them to equality):
   light and Horn's gradient, gdaldem's edges;
 - :func:`intensity_bytes`: :func:`~ilmshade.kernels.bytes_numba.intensity_bytes`;
 - :func:`far_scale`: :func:`~ilmshade.kernels.overview_numba.far_scale_rows`;
-- :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_sums` (the same sums: down, then across);
+- :func:`block_mean`: :func:`~ilmshade.kernels.overview_numba.block_means` (the same sums: down, then across);
 - :func:`darkening_histogram`: :func:`~ilmshade.kernels.overview_numba.histogram_rows` (the same counts);
 - :func:`add_stretched` and :func:`combine_lit`: :mod:`~ilmshade.kernels.combine_numba`, a look's
   scales added up and combined with the light.
