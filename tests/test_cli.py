@@ -512,3 +512,17 @@ def test_a_small_first_run_compiles_nothing(tmp_path):
         result = CliRunner().invoke(main, [command, str(dem), str(tmp_path / f"compiled-{command}.tif"), "-q"])
         assert result.exit_code == 0, result.output
         assert np.array_equal(twin, read_heightmap(tmp_path / f"compiled-{command}.tif").z, equal_nan=True)
+
+
+def test_the_script_hides_scipy_from_numbas_blas_check_only_until_the_kernels_load():
+    """The ``ilmshade`` script hides scipy from numba's BLAS check (0.1 s a command where scipy is
+    installed); scipy imports as usual once the kernels have loaded numba, and a library user's
+    process keeps numba's BLAS (``np.dot`` in the user's own compiled code)."""
+    code = ("import sys\nfrom ilmshade.cli import hide_scipy_from_numba\n{hide}"
+            "import ilmshade.kernels.jit\nimport numba.np.arraymath as m\n"
+            "print('scipy.linalg' in sys.modules, m._HAVE_BLAS)\n"
+            "import scipy.linalg\nprint(scipy.linalg.norm([3.0, 4.0]))\n")
+    for hide, expected in (("hide_scipy_from_numba()\n", "False False"), ("", "True True")):
+        run = subprocess.run([sys.executable, "-c", code.format(hide=hide)], capture_output=True, text=True,
+                             check=True)
+        assert run.stdout.split("\n")[:2] == [expected, "5.0"], run.stdout + run.stderr

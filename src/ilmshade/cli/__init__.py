@@ -202,4 +202,24 @@ def run() -> None:
     from . import pipeline
 
     pipeline.IGNORE_LATE_SIGNALS = True
+    hide_scipy_from_numba()
     main(prog_name="ilmshade")
+
+
+def hide_scipy_from_numba() -> None:
+    """Hide scipy from numba's BLAS check until the kernels load numba (the script's first step).
+
+    numba checks whether scipy's BLAS is there when it lays out its numpy
+    functions (``numba.np.arraymath``, for ``np.dot`` and ``np.linalg`` in
+    compiled code, which no kernel here calls); with scipy installed that
+    imports ``scipy.linalg``, 0.1 s of every command's start, a quarter of
+    loading the kernels. The script's process compiles nothing but the
+    kernels, so ``import scipy`` fails in it until the kernels' JIT module
+    (:mod:`ilmshade.kernels.jit`, which every compiled kernel imports) has
+    loaded numba, and works as usual from then on. A library user's process,
+    which may compile its own ``np.dot``, is left as it is.
+    """
+    import sys
+
+    if "scipy" not in sys.modules and "numba" not in sys.modules:
+        sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" raises ImportError

@@ -19,8 +19,16 @@ file, not on these options: clear ``__pycache__/*.nbi`` after changing them.
 
 from __future__ import annotations
 
+import sys
+
 import numba
+import numba.np.arraymath  # noqa: F401  (numba's BLAS check, now: see below)
 from numba.core import event as _event
+
+# The ``ilmshade`` script hides scipy from numba's BLAS check (``ilmshade.cli.hide_scipy_from_numba``):
+# numba has checked now, so scipy imports as usual from here on.
+if sys.modules.get("scipy", 0) is None:
+    del sys.modules["scipy"]
 
 #: Options of every serial kernel (no fast-math: see the module docstring).
 SERIAL = dict(cache=True, nogil=True, error_model="numpy")
