@@ -203,7 +203,39 @@ def run() -> None:
 
     pipeline.IGNORE_LATE_SIGNALS = True
     hide_scipy_from_numba()
-    main(prog_name="ilmshade")
+    try:
+        main(prog_name="ilmshade")
+    except SystemExit as done:
+        exit_now(done.code)
+    exit_now(0)
+
+
+def exit_now(code) -> None:
+    """End the script's process with ``code`` as ``sys.exit`` would, without the interpreter's teardown.
+
+    Every output is written and closed by then, the result lines printed;
+    the exit handlers run (:mod:`atexit`), the standard streams are flushed,
+    and the process ends (:func:`os._exit`). Python's own teardown, freeing
+    every module's objects one by one, took 0.2–0.3 s once numba had loaded
+    a kernel (its typing tables), a sixth of a large ``hillshade``'s time,
+    and did nothing a finished run needs.
+    """
+    import atexit
+    import os
+    import sys
+
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):  # sys.exit("message"): the message on stderr, status 1
+        print(code, file=sys.stderr)
+        code = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (| head): nothing more can be said there
+            pass
+    os._exit(code)
 
 
 def hide_scipy_from_numba() -> None:
