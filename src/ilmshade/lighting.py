@@ -351,7 +351,7 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
         add(darkening, level, chosen, weight)
         if progress is not None:
             progress(index + 1, len(scales))
-    level = np.float32(1.0) - darkening
+    level = np.subtract(np.float32(1.0), darkening, out=darkening)  # in place: one tile-sized array fewer
     return level, (None if stretches == "none" else ranges)
 
 

@@ -400,8 +400,16 @@ class WindowProduct:
             level = lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
                                           self.backend, levels=levels, overview=self.overview)[0]
         else:
-            level = np.asarray(levels[0], dtype=np.float32)
-        return self(heights, dy, dx, level=level)
+            level = levels[0]
+        return self.from_level(heights, dy, dx, level)
+
+    def from_level(self, heights, dy, dx, level) -> np.ndarray:
+        """The product of one window whose level map is known (a look's scales already weighted,
+        :func:`ilmshade.lighting.scaled_level`; or its one ILM), of the window's shape: what
+        :meth:`from_levels` does once it has it."""
+        if self.kind not in ("ilm", "shade") or (self.kind == "shade" and self.strength == 0.0):
+            return self(heights, dy, dx)  # no ILM in it
+        return self(heights, dy, dx, level=np.asarray(level, dtype=np.float32))
 
     def with_contrast_range(self, contrast_range) -> WindowProduct:
         """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch).

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import lighting
 from ..contrast import (
     HISTOGRAM_BINS,
     darkening_histogram,
@@ -198,31 +199,46 @@ def _remove_levels(folder: str, tile: Tile, passes: int) -> None:
 def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
     """A tile's product (its cells only) with each scale of its look computed on the tile and that
     scale's own halo (:meth:`WindowProduct.pass_levels`): the near scale a few cells around the
-    tile, the far ones, on their overviews, the whole window; then the light on one cell around."""
+    tile, the far ones, on their overviews, the whole window; then the light on one cell around.
+
+    The scales are weighted into one level map on the tile's cells as they come (only the one in
+    hand is held, and the near scale until the last far one is done), which is then set on the
+    light's window (NaN on its ring of one cell, never read but by itself).
+    """
     assert task.product is not None
+    product = task.product
     inner = task.tile.inner
     rows, cols = heights.shape
     r0, r1 = max(0, inner[0].start - 1), min(rows, inner[0].stop + 1)
     c0, c1 = max(0, inner[1].start - 1), min(cols, inner[1].stop + 1)
     inside = (slice(inner[0].start - r0, inner[0].stop - r0), slice(inner[1].start - c0, inner[1].stop - c0))
-    levels = _RingedLevels(task.product.pass_levels(heights, task.dy, task.dx, keep=inner), (r1 - r0, c1 - c0),
-                           inside)
-    values = task.product.from_levels(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], levels)
-    return values[inside]
+    levels = _InOrder(product.pass_levels(heights, task.dy, task.dx, keep=inner), len(product.contrast_passes))
+    if product.scale_weights is not None:
+        level = lighting.scaled_level(heights[inner], task.dy[inner[0]], task.dx[inner[0]], product.ilm,
+                                      product.scale_weights, product.contrast, product.backend, levels=levels,
+                                      overview=product.overview)[0]
+    else:  # one scale of a look alone
+        level = levels[0]
+    del levels
+    return product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1],
+                              _in_window((r1 - r0, c1 - c0), inside, level))[inside]
 
 
-class _RingedLevels:
-    """A tile's ILMs as they are computed, one at a time and in order, each on the tile and a ring of
-    one cell (NaN: the ring is never read but by itself); only the one in hand is held."""
+class _InOrder:
+    """A tile's ILMs as they are computed, taken one at a time and in order; the generator is
+    closed when the last is taken, so what it held for the far scales (the near scale) goes too."""
 
-    def __init__(self, levels, shape, inside):
-        self.levels, self.shape, self.inside, self.taken = levels, tuple(shape), inside, 0
+    def __init__(self, levels, count: int):
+        self.levels, self.count, self.taken = levels, count, 0
 
     def __getitem__(self, index: int) -> np.ndarray:
         if index != self.taken:
             raise IndexError(f"the ILMs of a tile are taken in order: asked for {index}, next is {self.taken}")
         self.taken += 1
-        return _in_window(self.shape, self.inside, next(self.levels))
+        level = next(self.levels)
+        if self.taken == self.count:
+            self.levels.close()
+        return level
 
 
 def _run_tile(task: _TileTask) -> _TileResult:
