@@ -28,21 +28,21 @@ def test_the_streamed_peak_counts_the_windows_computed_at_once():
     assert limits.streamed_peak(2048, 300, 2) == 250 * 2**20 + int(2 * 2648**2 * 13.0)
     assert limits.streamed_peak(2048, 300, 1, shape=(1000, 5000)) == 250 * 2**20 + int(1000 * 2648 * 13.0)
     assert limits.streamed_peak(2048, 5, 2, keeps_levels=False) == 250 * 2**20 + int(2 * 2058**2 * 20.0)
-    # a look on overviews computes its ILMs in both passes: 27 bytes a cell of its windows of 2720²
-    assert limits.streamed_peak(2048, 336, 2, recomputes=True) == 250 * 2**20 + int(2 * 2720**2 * 27.0)
-    for measured in (609, 676):  # 8000² and 12000² streamed with the defaults, MiB: within 10%
+    # a look on overviews computes its ILMs in both passes: 17 bytes a cell of its windows of 2720²
+    assert limits.streamed_peak(2048, 336, 2, recomputes=True) == 250 * 2**20 + int(2 * 2720**2 * 17.0)
+    for measured in (457, 470, 502, 528):  # 8000² and 12000² streamed with the defaults, MiB: within 10%
         assert limits.streamed_peak(2048, 336, 2, recomputes=True) / 2**20 == pytest.approx(measured, rel=0.1)
 
 
 def test_the_block_cache_is_bounded_by_the_plan():
-    assert limits.stream_block_cache(2**34) == 64 * 2**20
-    assert limits.stream_block_cache(2**29) == 2**29 // 16
-    assert limits.stream_block_cache(2**20) == 16 * 2**20  # never below the floor
+    assert limits.stream_block_cache(2**34) == 16 * 2**20
+    assert limits.stream_block_cache(2**27 + 2**26) == (2**27 + 2**26) // 16  # 12 MiB of 192
+    assert limits.stream_block_cache(2**20) == 8 * 2**20  # never below the floor
 
 
 def test_the_block_cache_follows_the_memory_limit(monkeypatch):
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "256M")
-    assert limits.stream_block_cache() == 16 * 2**20
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "160M")
+    assert limits.stream_block_cache() == 10 * 2**20
 
 
 def test_freed_memory_goes_back_on_glibc():

@@ -203,10 +203,11 @@ KEEP_WINDOW_BYTES = 13.0
 
 #: The same for a streamed ``"auto"`` whose look has scales on overviews (the ``map`` look): both
 #: passes compute every scale's ILM, each on its own halo (the near scale a few cells around the
-#: tile, the far ones on the whole window, on overviews), the second one ILM at a time. 2048-cell
-#: tiles with the look's halo of 336 (windows of 2720²) on 2 threads: 8000² 609 MiB, 12000² 676 MiB
-#: — 24–29 bytes a window cell.
-RECOMPUTE_WINDOW_BYTES = 27.0
+#: tile, the far ones on the whole window, on overviews; the first pass only the rows its
+#: histograms count), the second one ILM at a time, weighed on the tile's cells as they come.
+#: 2048-cell tiles with the look's halo of 336 (windows of 2720²) on 2 threads, a 16 MiB block
+#: cache, 2026-12-20: 8000² 446–468 MiB, 12000² 490–541 MiB — 14–20 bytes a window cell.
+RECOMPUTE_WINDOW_BYTES = 17.0
 
 
 def shade_peak(rows: int, cols: int) -> int:
@@ -248,7 +249,7 @@ def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_level
     >>> round(streamed_peak(2048, 300, 2) / 2**20)
     424
     >>> round(streamed_peak(2048, 336, 2, recomputes=True) / 2**20)
-    631
+    490
     """
     rows, cols = (None, None) if shape is None else (int(shape[0]), int(shape[1]))
     side = int(tile) + 2 * int(halo)
@@ -260,11 +261,13 @@ def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_level
 #: GDAL's block cache for a streamed job, at most. GDAL's default is 5% of the machine's memory
 #: (1.2 GiB on 24 GiB), which a streamed run filled: every input block it read and every output
 #: block it wrote and read back stayed there. A streamed run reads each tile's window once and
-#: writes each block once, so a small cache costs it no time.
-STREAM_BLOCK_CACHE = 64 * 2**20
+#: writes each block once, so a small cache costs it no time: the default ``shade`` streamed in
+#: the same time with 16 MiB as with 64 (20000², a pair: 14.8 s each), and peaked 45–50 MiB lower
+#: (8000²: 455 against 500 MiB; 20000²: 492 against 544).
+STREAM_BLOCK_CACHE = 16 * 2**20
 
 #: The least block cache a streamed job is given.
-MIN_BLOCK_CACHE = 16 * 2**20
+MIN_BLOCK_CACHE = 8 * 2**20
 
 
 def stream_block_cache(usable: int | None = None) -> int:
@@ -274,8 +277,8 @@ def stream_block_cache(usable: int | None = None) -> int:
 
     Examples
     --------
-    >>> stream_block_cache(2**34) // 2**20, stream_block_cache(512 * 2**20) // 2**20
-    (64, 32)
+    >>> stream_block_cache(2**34) // 2**20, stream_block_cache(128 * 2**20) // 2**20
+    (16, 8)
     """
     if usable is None:
         usable = usable_memory()[0]
