@@ -116,7 +116,8 @@ def verify(path, *, final_name=None) -> None:
             levels = len(factors)
             for level in range(levels + 1):  # 0: the full resolution, then each overview
                 overview = {"overview_level": level - 1} if level else {}
-                with rasterio.open(path, **overview) as src:
+                # Blocks decoded on every core (GDAL's NUM_THREADS): 0.54 -> 0.35 s at 12000² of DEFLATE bytes.
+                with rasterio.open(path, NUM_THREADS="ALL_CPUS", **overview) as src:
                     block_rows = src.block_shapes[0][0] if src.block_shapes else 1
                     strip = max(block_rows, (_VERIFY_CELLS // max(1, src.width * src.count))
                                 // block_rows * block_rows)
