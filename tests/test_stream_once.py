@@ -223,3 +223,19 @@ def test_the_kept_ilms_folder_is_one_the_next_run_sweeps(dem, tmp_path, monkeypa
     monkeypatch.setattr(stream, "_run_tile", noting)
     _streamed(dem, tmp_path / "out.tif", _map_product(), threads=1)
     assert seen and all(atomic._is_temp_folder(name) for name in seen)
+
+
+@pytest.mark.parametrize("row, col", [(0, 0), (45, 31), (89, 64)])
+def test_a_height_beyond_the_kernels_range_fails_the_streamed_run_wherever_it_is(tmp_path, row, col):
+    """Each tile checks its own cells once, and its functions trust its window after that (the
+    halo is other tiles' own): one bad cell anywhere still fails the run, as in memory, with the
+    same message, and nothing is written."""
+    dem = _dem(tmp_path / "dem.tif")
+    with rasterio.open(dem, "r+") as dst:
+        z = dst.read(1)
+        z[row, col] = 1e16  # beyond ±1e15 (ilmshade.terrain.MAX_HEIGHT)
+        dst.write(z, 1)
+    for product in (_map_product(), PRODUCTS["one scale"]):
+        with pytest.raises(ValueError, match=r"heights must be within ±1e\+15 ground units; found 1e\+16"):
+            _streamed(dem, tmp_path / "out.tif", product)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif"]

@@ -12,7 +12,9 @@ ellipsoid, so ``dx`` shrinks with ``cos(latitude)``.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -542,13 +544,33 @@ MIN_CELLSIZE = 1e-12
 MAX_CELLSIZE = 1e12
 
 
+_checked = threading.local()
+
+
+@contextlib.contextmanager
+def heights_checked():
+    """Within it, in this thread, :func:`check_magnitudes` trusts the heights it is given.
+
+    For a streamed tile: its own cells are checked once as it is read, and
+    every cell of its halo is another tile's own, checked there (a bad cell
+    anywhere fails the run, which then writes nothing), so the functions it
+    runs on its window need not check the window again, scale by scale.
+    """
+    saved = getattr(_checked, "on", False)
+    _checked.on = True
+    try:
+        yield
+    finally:
+        _checked.on = saved
+
+
 def check_magnitudes(heights: np.ndarray, z_factor: float = 1.0) -> None:
     """Refuse heights (times ``z_factor``) the kernels' arithmetic would overflow.
 
     Heights must be finite (NaN is nodata) and, after ``z_factor``, within
     ±:data:`MAX_HEIGHT` (cell sizes are held within :data:`MIN_CELLSIZE` ..
     :data:`MAX_CELLSIZE` by :func:`resolve_cellsize`). Two reductions over the
-    heights, no copy.
+    heights, no copy; none within :func:`heights_checked`.
 
     Raises
     ------
@@ -562,7 +584,7 @@ def check_magnitudes(heights: np.ndarray, z_factor: float = 1.0) -> None:
     ...
     ValueError: z_factor (-z) 1e+308 makes heights overflow: the largest height, 250, times 1e+308 is beyond ...
     """
-    if heights.size == 0:
+    if heights.size == 0 or getattr(_checked, "on", False):
         return
     # fmin/fmax skip NaN (nodata) without a warning; NaN only where every cell is nodata.
     low, high = float(np.fmin.reduce(heights, axis=None)), float(np.fmax.reduce(heights, axis=None))

@@ -38,6 +38,7 @@ from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, signals_held, temp_pr
 from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
+from ..terrain import check_magnitudes, heights_checked
 from .product import WindowProduct, compute_together, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once
 
@@ -242,23 +243,28 @@ class _InOrder:
 
 
 def _run_tile(task: _TileTask) -> _TileResult:
-    """Read one tile's window with its halo, compute, keep the inner part, encode."""
+    """Read one tile's window with its halo, compute, keep the inner part, encode.
+
+    The tile's own cells are checked once (:func:`ilmshade.terrain.check_magnitudes`; its halo is
+    other tiles' own), not again by every function its product runs on the window.
+    """
     heights = task.reader.read(task.tile.read_window)
     inner = task.tile.inner
     valid = int(np.count_nonzero(~np.isnan(heights[inner])))
     if task.product is None:
         low, high = _range(heights[inner])
         return _TileResult(task.tile, None, valid, low, high)
+    check_magnitudes(heights[inner], task.product.light.z_factor)
     if task.output_type == "levels":
-        return _keep_levels(task, heights, valid)
+        with heights_checked():
+            return _keep_levels(task, heights, valid)
     if task.together:  # the sky-view factor and openness from one walk of the rays
-        with kernel_guard():
+        with kernel_guard(), heights_checked():
             parts = [np.asarray(v)[inner] for v in compute_together(task.together, heights, task.dy, task.dx)]
         ranges = [_range(v) for v in parts]
         return _TileResult(task.tile, [np.ascontiguousarray(v[None], dtype=np.float32) for v in parts], valid,
                            [r[0] for r in ranges], [r[1] for r in ranges])
-    assert task.product is not None
-    with kernel_guard():
+    with kernel_guard(), heights_checked():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
             values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
         elif task.product.on_overviews:
