@@ -21,43 +21,74 @@ from numba import prange
 from . import jit
 from .jit import threads_for
 
+#: Rows of a far scale's output per parallel task: each task interpolates the overview's rows
+#: along the columns once for its rows (:func:`far_scale_rows`).
+FAR_ROWS = 64
+
+
+@jit.serial
+def _along_columns(far, i, cols_near, cols_far, cols_t, sums, weights):
+    """Overview row ``i`` interpolated along the columns: ``sums[c] = q·v_j0 + s·v_j1`` of the
+    blocks with data, ``weights[c]`` their weights (``s`` the column's weight, ``q = 1 − s``)."""
+    for c in range(cols_t.shape[0]):
+        s = cols_t[c]
+        q = 1.0 - s
+        v0 = np.float64(far[i, cols_near[c]])
+        v1 = np.float64(far[i, cols_far[c]])
+        sums[c] = (q * v0 if v0 == v0 else 0.0) + (s * v1 if v1 == v1 else 0.0)
+        weights[c] = (q if v0 == v0 else 0.0) + (s if v1 == v1 else 0.0)
+
 
 @jit.parallel
-def far_scale_rows(far, rows_near, rows_far, rows_t, cols_near, cols_far, cols_t, near, heights,
-                   near_levels, inv_scale, out):
+def far_scale_rows(far, rows_near, rows_far, rows_t, cols_near, cols_far, cols_t, near, near_stride, heights,
+                   heights_stride, near_levels, inv_scale, out):
     """``out[r, c]``: the far scale's ILM of cell ``(r, c)`` (see the module docstring).
 
-    Bilinear in two steps: for each row, every block column's sum between the
-    row's two block rows, ``a_j = u·v_0j + t·v_1j``, and the weight of those
-    with data, ``b_j``; then for each cell ``(q·a_j0 + s·a_j1) / (q·b_j0 +
-    s·b_j1)``. A block without data (NaN) adds ``0.0``: no branch.
+    ``near`` and ``heights`` are flat (:func:`_flat_rows`: row ``r`` from ``r·stride``), so a
+    window of a larger grid is read in place and its rows as whole runs.
+
+    Bilinear in two steps: every overview row a cell row lies between,
+    interpolated along the columns (:func:`_along_columns`: each column's
+    sum of the blocks with data, ``a_i``, and their weight, ``b_i``), once
+    for a run of :data:`FAR_ROWS` rows; then for each cell ``(u·a_i0 + t·a_i1)
+    / (u·b_i0 + t·b_i1)``. A block without data (NaN) adds ``0.0``: no branch,
+    and the per-cell loop reads whole rows, so it vectorises.
     """
     rows, cols = out.shape
-    blocks = far.shape[1]
-    for r in prange(rows):
-        i0 = rows_near[r]
-        i1 = rows_far[r]
-        t = rows_t[r]
-        u = 1.0 - t
-        sums = np.empty(blocks, dtype=np.float64)
-        weights = np.empty(blocks, dtype=np.float64)
-        for j in range(blocks):
-            v0 = np.float64(far[i0, j])
-            v1 = np.float64(far[i1, j])
-            sums[j] = (u * v0 if v0 == v0 else 0.0) + (t * v1 if v1 == v1 else 0.0)
-            weights[j] = (u if v0 == v0 else 0.0) + (t if v1 == v1 else 0.0)
-        for c in range(cols):
-            s = cols_t[c]
-            q = 1.0 - s
-            j0 = cols_near[c]
-            j1 = cols_far[c]
-            num = q * sums[j0] + s * sums[j1]
-            den = q * weights[j0] + s * weights[j1]
-            total = num / den + near_levels * (1.0 - np.float64(near[r, c]))
-            level = 1.0 - total * inv_scale
-            level = 0.0 if level < 0.0 else (1.0 if level > 1.0 else level)
-            h = heights[r, c]
-            out[r, c] = np.float32(np.nan) if (h != h or not den > 0.0) else np.float32(level)
+    for task in prange((rows + FAR_ROWS - 1) // FAR_ROWS):
+        sums0 = np.empty(cols, dtype=np.float64)
+        weights0 = np.empty(cols, dtype=np.float64)
+        sums1 = np.empty(cols, dtype=np.float64)
+        weights1 = np.empty(cols, dtype=np.float64)
+        at0 = -1
+        at1 = -1
+        for r in range(task * FAR_ROWS, min(rows, (task + 1) * FAR_ROWS)):
+            i0 = rows_near[r]
+            i1 = rows_far[r]
+            if i0 != at0:
+                if i0 == at1:  # the row below becomes the row above
+                    sums0, sums1 = sums1, sums0
+                    weights0, weights1 = weights1, weights0
+                    at0, at1 = at1, at0
+                else:
+                    _along_columns(far, i0, cols_near, cols_far, cols_t, sums0, weights0)
+                    at0 = i0
+            if i1 != at1:
+                _along_columns(far, i1, cols_near, cols_far, cols_t, sums1, weights1)
+                at1 = i1
+            t = rows_t[r]
+            u = 1.0 - t
+            line = out[r]
+            near_row = near[r * near_stride:r * near_stride + cols]
+            height_row = heights[r * heights_stride:r * heights_stride + cols]
+            for c in range(cols):
+                num = u * sums0[c] + t * sums1[c]
+                den = u * weights0[c] + t * weights1[c]
+                total = num / den + near_levels * (1.0 - np.float64(near_row[c]))
+                level = 1.0 - total * inv_scale
+                level = 0.0 if level < 0.0 else (1.0 if level > 1.0 else level)
+                h = height_row[c]
+                line[c] = np.float32(np.nan) if (h != h or not den > 0.0) else np.float32(level)
 
 
 @jit.parallel
@@ -174,7 +205,9 @@ def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) 
     """
     out = np.empty(heights.shape, dtype=np.float32)
     near = near if near_levels > 0 else heights
+    near_flat, near_stride = _flat_rows(near)
+    heights_flat, heights_stride = _flat_rows(heights)
     with threads_for(out.size * 40):
-        far_scale_rows(np.ascontiguousarray(far), *rows, *cols, near, heights, float(near_levels),
-                       1.0 / float(scale), out)
+        far_scale_rows(np.ascontiguousarray(far), *rows, *cols, near_flat, int(near_stride), heights_flat,
+                       int(heights_stride), float(near_levels), 1.0 / float(scale), out)
     return out

@@ -259,20 +259,23 @@ def intensity_bytes(values: np.ndarray) -> np.ndarray:
 
 
 def far_scale(far, rows, cols, near, heights, near_levels: float, scale: float) -> np.ndarray:
-    """Twin of :func:`~ilmshade.kernels.overview_numba.far_scale`: the same arguments, the same numbers."""
+    """Twin of :func:`~ilmshade.kernels.overview_numba.far_scale`: the same arguments, the same numbers
+    (the overview's rows interpolated along the columns first, then between the rows)."""
     rows_near, rows_far, rows_t = rows
     cols_near, cols_far, cols_t = cols
-    t = rows_t[:, None]
-    u = 1.0 - t
-    v0 = far[rows_near].astype(np.float64)
-    v1 = far[rows_far].astype(np.float64)
-    ok0, ok1 = v0 == v0, v1 == v1
-    sums = np.where(ok0, u * v0, 0.0) + np.where(ok1, t * v1, 0.0)  # (rows, blocks)
-    weights = np.where(ok0, u, 0.0) + np.where(ok1, t, 0.0)
+    used = np.union1d(rows_near, rows_far)  # the overview rows the cells lie between
     s = cols_t[None, :]
     q = 1.0 - s
-    num = q * sums[:, cols_near] + s * sums[:, cols_far]
-    den = q * weights[:, cols_near] + s * weights[:, cols_far]
+    v0 = far[used][:, cols_near].astype(np.float64)
+    v1 = far[used][:, cols_far].astype(np.float64)
+    ok0, ok1 = v0 == v0, v1 == v1
+    sums = np.where(ok0, q * v0, 0.0) + np.where(ok1, s * v1, 0.0)  # (used rows, cols)
+    weights = np.where(ok0, q, 0.0) + np.where(ok1, s, 0.0)
+    above, below = np.searchsorted(used, rows_near), np.searchsorted(used, rows_far)
+    t = rows_t[:, None]
+    u = 1.0 - t
+    num = u * sums[above] + t * sums[below]
+    den = u * weights[above] + t * weights[below]
     with np.errstate(invalid="ignore", divide="ignore"):
         total = num / den + float(near_levels) * (1.0 - near.astype(np.float64))
     level = 1.0 - total * (1.0 / float(scale))
