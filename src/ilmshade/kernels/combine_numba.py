@@ -22,24 +22,31 @@ from .jit import threads_for
 CHUNK = 1 << 16
 
 
+@jit.serial
+def _darkening(level, stretched, low, scale):
+    """A cell's darkening ``1 − level``, stretched to ``clip((d − low)·scale, 0, 1)`` if ``stretched``
+    (float32; NaN stays NaN, as ``np.clip``'s)."""
+    zero = np.float32(0.0)
+    one = np.float32(1.0)
+    d = one - level
+    if stretched:
+        d = (d - low) * scale
+        d = zero if d < zero else (one if d > one else d)
+    return d
+
+
 @jit.parallel
 def add_stretched_cells(darkening, level, stretched, low, scale, weight):
     """``darkening[k] += weight · d_k``: ``d = 1 − level``, then ``clip((d − low)·scale, 0, 1)``
     if ``stretched`` (1-D float32 arrays, float32 numbers)."""
     n = darkening.shape[0]
-    zero = np.float32(0.0)
-    one = np.float32(1.0)
     for k in prange((n + CHUNK - 1) // CHUNK):
         start = k * CHUNK
         stop = min(n, start + CHUNK)
         acc = darkening[start:stop]
         src = level[start:stop]
         for j in range(stop - start):
-            d = one - src[j]
-            if stretched:
-                d = (d - low) * scale
-                d = zero if d < zero else (one if d > one else d)  # NaN stays NaN, as np.clip's
-            acc[j] = acc[j] + d * weight
+            acc[j] = acc[j] + _darkening(src[j], stretched, low, scale) * weight
 
 
 @jit.parallel
@@ -55,11 +62,7 @@ def combine_lit_cells(light, level, strength, stretched, low, scale, lit, keep, 
         out = light[start:stop]
         src = level[start:stop]
         for j in range(stop - start):
-            d = one - src[j]
-            if stretched:
-                d = (d - low) * scale
-                d = zero if d < zero else (one if d > one else d)
-            d = d * strength
+            d = _darkening(src[j], stretched, low, scale) * strength
             value = out[j]
             if lit == 2:
                 d = d * (value * value)
