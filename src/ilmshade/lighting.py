@@ -349,6 +349,7 @@ def scaled_level(heights: np.ndarray, dy, dx, params: IlmParams, scale_weights, 
         ranges.append(chosen)
         # darkening += weight · (1 − level), stretched by chosen: one pass where compiled.
         add(darkening, level, chosen, weight)
+        del level  # not held while the next scale is computed
         if progress is not None:
             progress(index + 1, len(scales))
     level = np.subtract(np.float32(1.0), darkening, out=darkening)  # in place: one tile-sized array fewer

@@ -190,9 +190,13 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
             whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN
             whole[read] = level
             level = whole
-        far = np.float32(1.0) - level
+        far = np.subtract(np.float32(1.0), level, out=level)  # in place
         far *= np.float32(far_levels * block)  # NaN (blocks without data) stays NaN
+        del coarse, level
         cells = heights[wanted] if picked is None else heights[wanted][picked]
         kernel = choice.form("overview", choice.choose("overview", cells.size, backend=backend))
-        yield kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
-                     float(scale))
+        scaled = kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
+                        float(scale))
+        del far  # none of the overview held while the caller uses the scale, nor while the next one is computed
+        yield scaled
+        del scaled

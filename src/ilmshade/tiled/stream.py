@@ -221,8 +221,9 @@ def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
     else:  # one scale of a look alone
         level = levels[0]
     del levels
-    return product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1],
-                              _in_window((r1 - r0, c1 - c0), inside, level))[inside]
+    ringed = _in_window((r1 - r0, c1 - c0), inside, level)
+    del level  # the ringed copy is all the light needs
+    return product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
 
 
 class _InOrder:
