@@ -300,9 +300,16 @@ FREED_MAPPING_BYTES = 2**25
 KEPT_HEAP_BYTES = 2**27
 
 
+#: glibc heaps (``M_ARENA_MAX``) the threads a streamed job starts share: one. With an arena a tile
+#: thread (glibc's default), each kept its own free memory: the default 8000² shade peaked at
+#: 453–481 MiB, with one 414–432 MiB, in the same time.
+STREAM_ARENAS = 1
+
+
 def return_freed_memory() -> bool:
     """Have large blocks (≥ :data:`FREED_MAPPING_BYTES`) go back to the system when freed, smaller ones
-    reused (up to :data:`KEPT_HEAP_BYTES` kept free); glibc only.
+    reused (up to :data:`KEPT_HEAP_BYTES` kept free), and the threads to come share one heap
+    (:data:`STREAM_ARENAS`); glibc only.
 
     glibc raises its mapping threshold as large blocks are freed (up to 32 MiB),
     so a streamed job's tile-sized temporaries then come from the heap of each
@@ -319,10 +326,12 @@ def return_freed_memory() -> bool:
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
-    m_mmap_threshold, m_trim_threshold = -3, -1  # malloc.h
+    m_mmap_threshold, m_trim_threshold, m_arena_max = -3, -1, -8  # malloc.h
     # Fixing the mapping threshold fixes the trim threshold too (128 KiB): the heap's free top would
     # then go back to the system after every tile and be faulted in again by the next one.
     mallopt(m_trim_threshold, KEPT_HEAP_BYTES)
+    # One heap for the threads to come: each tile thread's own arena kept its free top apart.
+    mallopt(m_arena_max, STREAM_ARENAS)
     return bool(mallopt(m_mmap_threshold, FREED_MAPPING_BYTES))
 
 
