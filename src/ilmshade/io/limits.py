@@ -206,8 +206,9 @@ KEEP_WINDOW_BYTES = 13.0
 #: tile, the far ones on the whole window, on overviews; the first pass only the rows its
 #: histograms count), the second one ILM at a time, weighed on the tile's cells as they come.
 #: 2048-cell tiles with the look's halo of 336 (windows of 2720²) on 2 threads, a 16 MiB block
-#: cache, 2026-12-20: 8000² 446–468 MiB, 12000² 490–541 MiB — 14–20 bytes a window cell.
-RECOMPUTE_WINDOW_BYTES = 17.0
+#: cache and one heap (:data:`STREAM_ARENAS`), 2026-12-20: 8000² 410–445 MiB, 12000² 441–457 MiB
+#: — 11–15 bytes a window cell.
+RECOMPUTE_WINDOW_BYTES = 15.0
 
 
 def shade_peak(rows: int, cols: int) -> int:
@@ -249,7 +250,7 @@ def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_level
     >>> round(streamed_peak(2048, 300, 2) / 2**20)
     424
     >>> round(streamed_peak(2048, 336, 2, recomputes=True) / 2**20)
-    490
+    462
     """
     rows, cols = (None, None) if shape is None else (int(shape[0]), int(shape[1]))
     side = int(tile) + 2 * int(halo)
