@@ -140,12 +140,7 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
     for start, stop, plan in bands:
         kind = form_for(heights[start:stop], plan, mode, backend)
         if kind != "compiled":
-            # Rows beyond the reach are never read: the band with its reach above and below.
-            top, bottom = max(0, start - plan.reach), min(rows, stop + plan.reach)
-            part = form("rays", kind)(
-                np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off, plan.weights,
-                dy[top:bottom], dx[top:bottom], Mode(mode))
-            out[start:stop] = part[start - top:stop - top]
+            out[start:stop] = _rows_by(kind, heights, plan, dy, dx, mode, start, stop)
             if progress is not None and kind == "twin":
                 progress(stop, rows)
             continue
@@ -161,6 +156,15 @@ def run_bands(heights: np.ndarray, bands, dy, dx, mode: Mode, *, backend: str = 
                     progress(last, rows)
         out[start:stop] = whole[start:stop]
     return out
+
+
+def _rows_by(kind: str, heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, start: int, stop: int) -> np.ndarray:
+    """Rows ``start:stop`` of the product by the twin or the reference (``kind``), computed on them and
+    the rows within the rays' reach only: rows beyond the reach are never read."""
+    top, bottom = max(0, start - plan.reach), min(heights.shape[0], stop + plan.reach)
+    part = form("rays", kind)(np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off,
+                              plan.weights, dy[top:bottom], dx[top:bottom], Mode(mode))
+    return part[start - top:stop - top]
 
 
 def _check_rows(rows, count: int) -> np.ndarray:
@@ -186,7 +190,7 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
     if mode is Mode.HORIZONS:
         raise ValueError("run_rows computes one product a cell, not Mode.HORIZONS")
     rows = _check_rows(rows, heights.shape[0])
-    count, cols = heights.shape
+    cols = heights.shape[1]
     out = np.empty((rows.size, cols), dtype=np.float32)
     if rows.size == 0:
         return out
@@ -199,10 +203,7 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
     kind = choose("rays", work, backend=backend, twin=mode in TWIN_MODES)
     if kind != "compiled":
         for first, stop, k in runs:
-            top, bottom = max(0, first - plan.reach), min(count, stop + plan.reach)
-            part = form("rays", kind)(np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off,
-                                      plan.weights, dy[top:bottom], dx[top:bottom], mode)
-            out[k:k + stop - first] = part[first - top:stop - top]
+            out[k:k + stop - first] = _rows_by(kind, heights, plan, dy, dx, mode, first, stop)
         return out
     from .jit import threads_for
 
