@@ -121,6 +121,29 @@ class _TileResult:
     high: Any
 
 
+@dataclass
+class _Totals:
+    """The cells with data and the least and greatest value of the tiles added so far."""
+
+    valid: int = 0
+    least: float = math.inf
+    most: float = -math.inf
+
+    def add(self, valid: int, low: float, high: float) -> None:
+        """One tile's: its cells with data and its values' range (NaN, NaN where it has none)."""
+        self.valid += valid
+        if not math.isnan(low):
+            self.least, self.most = min(self.least, low), max(self.most, high)
+
+    @property
+    def low(self) -> float:
+        return self.least if self.least != math.inf else math.nan
+
+    @property
+    def high(self) -> float:
+        return self.most if self.most != -math.inf else math.nan
+
+
 def _range(values: np.ndarray) -> tuple[float, float]:
     """The least and greatest value with data (NaN, NaN where none): one pass each, no copy."""
     flat = np.asarray(values).reshape(-1)
@@ -410,19 +433,11 @@ def raster_statistics(source: RasterSource, *, chunks: int = DEFAULT_CHUNKS, run
     low, high : float (NaN when every cell is nodata)
     """
     tiles = plan_tiles(source.shape, (chunks, chunks), 0)
-    totals = {"valid": 0, "low": math.inf, "high": -math.inf}
-
-    def take(result):
-        totals["valid"] += result.valid
-        if result.valid:
-            totals["low"] = min(totals["low"], result.low)
-            totals["high"] = max(totals["high"], result.high)
-
+    totals = _Totals()
     with runner_for(runner, scheduler, threads) as run:
-        run_all(run, _run_tile, _tasks(source, tiles, None), take, progress)
-    if not totals["valid"]:
-        return 0, math.nan, math.nan
-    return totals["valid"], totals["low"], totals["high"]
+        run_all(run, _run_tile, _tasks(source, tiles, None), lambda r: totals.add(r.valid, r.low, r.high),
+                progress)
+    return totals.valid, totals.low, totals.high
 
 
 @dataclass
@@ -567,7 +582,7 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
     rows, cols = source.shape
     dtype = "uint8" if output_type == "byte" else "float32"
     nodata = BYTE_NODATA if output_type == "byte" else math.nan
-    totals = {"valid": 0, "low": math.inf, "high": -math.inf}
+    totals = _Totals()
 
     # The kept ILMs' folder (in the stack) is removed after the runner is closed.
     with _stream_memory(), contextlib.ExitStack() as stack, runner_for(None, scheduler, threads) as runner:
@@ -647,26 +662,21 @@ def stream_raster(source: RasterSource, output, product: WindowProduct, *,
                         geotiff.write_window(dst, *source.to_file(result.data, result.tile.window), final_name=str(out))
                         if kept is not None:  # its ILMs are no longer needed
                             _remove_levels(kept, result.tile, len(product.contrast_passes))
-                        totals["valid"] += result.valid
-                        if not math.isnan(result.low):
-                            totals["low"] = min(totals["low"], result.low)
-                            totals["high"] = max(totals["high"], result.high)
+                        totals.add(result.valid, result.low, result.high)
 
                     if kept is not None:  # the kept ILMs are read, not computed: Lambert's halo is enough
                         tasks = _tasks(source, plan_tiles(source.shape, parts, 1), product, output_type, kept=kept)
                     else:
                         tasks = _tasks(source, tiles, product, output_type)
                     run_all(runner, _run_tile, tasks, write, progress if progress is not None else phase("tiles"))
-                if not totals["valid"]:
+                if not totals.valid:
                     raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
                 _finish(target, tmp, out, cog=cog, overviews=overviews, creation_options=creation_options)
             finally:
                 if cog:
                     _remove_tiles_file(target)
         where = runner.description
-    low = totals["low"] if totals["low"] != math.inf else math.nan
-    high = totals["high"] if totals["high"] != -math.inf else math.nan
-    return StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, low, high,
+    return StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, totals.low, totals.high,
                          time.perf_counter() - started, product)
 
 
@@ -712,7 +722,7 @@ def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUN
     block = geotiff.stream_block_shape(creation_options, int(chunks))
     tile_shape, halo, tiles = _tile_plan(source, chunks, block, products, scheduler, threads)
     rows, cols = source.shape
-    totals = [{"valid": 0, "low": math.inf, "high": -math.inf} for _ in products]
+    totals = [_Totals() for _ in products]
 
     with _stream_memory(), contextlib.ExitStack() as published, runner_for(None, scheduler, threads) as runner:
         temporaries = [published.enter_context(atomic_output(out, overwrite=overwrite, reads=files_read_with))
@@ -730,17 +740,14 @@ def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUN
                         dst.update_tags(**tags(product))
 
                 def write(result: _TileResult):
-                    for index, (dst, data, out) in enumerate(zip(datasets, result.data, paths)):
+                    for dst, data, out, total, low, high in zip(datasets, result.data, paths, totals, result.low,
+                                                                result.high):
                         geotiff.write_window(dst, *source.to_file(data, result.tile.window), final_name=str(out))
-                        total = totals[index]
-                        total["valid"] += result.valid
-                        if not math.isnan(result.low[index]):
-                            total["low"] = min(total["low"], result.low[index])
-                            total["high"] = max(total["high"], result.high[index])
+                        total.add(result.valid, low, high)
 
                 run_all(runner, _run_tile, _tasks(source, tiles, products[0], "float32", together=products), write,
                         progress if progress is not None else phase("tiles"))
-            if not totals[0]["valid"]:
+            if not totals[0].valid:
                 raise RasterReadError(f"{source.path} holds no data: every cell is nodata")
             for target, tmp, out in zip(targets, temporaries, paths):
                 _finish(target, tmp, out, cog=cog, overviews=overviews, creation_options=creation_options)
@@ -750,7 +757,5 @@ def stream_together(source: RasterSource, outputs, *, chunks: int = DEFAULT_CHUN
                     _remove_tiles_file(target)
         where = runner.description
     seconds = time.perf_counter() - started
-    return [StreamSummary(out, (rows, cols), tile_shape, len(tiles), where,
-                          total["low"] if total["low"] != math.inf else math.nan,
-                          total["high"] if total["high"] != -math.inf else math.nan, seconds, product)
+    return [StreamSummary(out, (rows, cols), tile_shape, len(tiles), where, total.low, total.high, seconds, product)
             for out, total, product in zip(paths, totals, products)]
