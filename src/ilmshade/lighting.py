@@ -258,8 +258,7 @@ def _combine_lit(light: np.ndarray, level: np.ndarray, strength: float,
 
     # One pass over the cells where compiled (kernels.combine_numba), the same numbers as the twin's
     # array operations (kernels.twins.combine_lit).
-    combined = choice.run("lit", light.size, light, level, strength, stretched, ambient, lit_darkening)
-    return combined
+    return choice.run("lit", light.size, light, level, strength, stretched, ambient, lit_darkening)
 
 
 def check_scale_weights(scale_weights, params: IlmParams):

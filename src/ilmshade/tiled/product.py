@@ -394,8 +394,8 @@ class WindowProduct:
         this (:func:`ilmshade.tiled.stream.stream_raster`). ``levels`` has the
         window's shape (a halo cell's value is never read but by itself).
         """
-        if self.kind not in ("ilm", "shade") or (self.kind == "shade" and self.strength == 0.0):
-            return self(heights, dy, dx)  # no ILM in it
+        if not self._uses_level:
+            return self(heights, dy, dx)
         if self.scale_weights is not None:
             level = lighting.scaled_level(heights, dy, dx, self.ilm, self.scale_weights, self.contrast,
                                           self.backend, levels=levels, overview=self.overview)[0]
@@ -407,9 +407,14 @@ class WindowProduct:
         """The product of one window whose level map is known (a look's scales already weighted,
         :func:`ilmshade.lighting.scaled_level`; or its one ILM), of the window's shape: what
         :meth:`from_levels` does once it has it."""
-        if self.kind not in ("ilm", "shade") or (self.kind == "shade" and self.strength == 0.0):
-            return self(heights, dy, dx)  # no ILM in it
+        if not self._uses_level:
+            return self(heights, dy, dx)
         return self(heights, dy, dx, level=np.asarray(level, dtype=np.float32))
+
+    @property
+    def _uses_level(self) -> bool:
+        """Whether a window's product takes a level map (not Lambert alone, nor a shade of strength 0)."""
+        return self.kind in ("ilm", "shade") and not (self.kind == "shade" and self.strength == 0.0)
 
     def with_contrast_range(self, contrast_range) -> WindowProduct:
         """The same product with ``"auto"`` resolved to ``(low, high)`` (None: no data, no stretch).
