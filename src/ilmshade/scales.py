@@ -134,17 +134,17 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     scales = resolve_levels(params.levels)
     blocks = scale_blocks(params, overview)
     near_scale = _near_scale(scales, blocks)
-    rows, cols = heights.shape
-    wanted = keep if keep is not None else (slice(0, rows), slice(0, cols))
-    r_lo, r_hi = wanted[0].start or 0, rows if wanted[0].stop is None else wanted[0].stop
-    c_lo, c_hi = wanted[1].start or 0, cols if wanted[1].stop is None else wanted[1].stop
-    dy, dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (rows,)), np.broadcast_to(
-        np.asarray(dx, dtype=np.float64), (rows,))
+    height, width = heights.shape
+    wanted = keep if keep is not None else (slice(0, height), slice(0, width))
+    r_lo, r_hi = wanted[0].start or 0, height if wanted[0].stop is None else wanted[0].stop
+    c_lo, c_hi = wanted[1].start or 0, width if wanted[1].stop is None else wanted[1].stop
+    dy, dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (height,)), np.broadcast_to(
+        np.asarray(dx, dtype=np.float64), (height,))
 
     def around(reach: int):
         """The heights' window of the wanted cells and ``reach`` around them, and the wanted cells in it."""
-        r0, r1 = max(0, r_lo - reach), min(rows, r_hi + reach)
-        c0, c1 = max(0, c_lo - reach), min(cols, c_hi + reach)
+        r0, r1 = max(0, r_lo - reach), min(height, r_hi + reach)
+        c0, c1 = max(0, c_lo - reach), min(width, c_hi + reach)
         inside = (slice(r_lo - r0, r_hi - r0), slice(c_lo - c0, c_hi - c0))
         return (slice(r0, r1), slice(c0, c1)), inside
 
