@@ -22,7 +22,8 @@ the Relief Visualization Toolbox applies to its sky-view factor:
   :data:`SAMPLE_CELLS` cells: the percentiles barely move, and a streamed
   raster's first pass computes the ILM of those rows alone.
 
-:func:`stretch` is the one place the stretch is written; the 3-D shader
+:func:`stretch` (the numpy twins' :func:`ilmshade.kernels.twins.darkening`) is the one place the
+stretch is written, the compiled darkening kernels do its operations in its order, and the 3-D shader
 applies the same two numbers (``render3d/shaders/terrain.glsl``).
 """
 
@@ -226,10 +227,9 @@ def stretch(ilm, low: float, high: float) -> np.ndarray:
     >>> stretch(np.array([1.0, 0.9, 0.8, 0.5, np.nan]), 0.1, 0.3).round(6).tolist()
     [0.0, 0.0, 0.5, 1.0, nan]
     """
-    darkening = np.float32(1.0) - np.asarray(ilm, dtype=np.float32)
-    darkening -= np.float32(low)
-    darkening *= np.float32(1.0 / (high - low))
-    return np.clip(darkening, np.float32(0.0), np.float32(1.0), out=darkening)
+    from .kernels.twins import darkening
+
+    return darkening(ilm, (low, high))
 
 
 def describe_contrast(contrast_range, asked="none", strength: float | None = None) -> str:

@@ -36,7 +36,7 @@ import numpy as np
 from . import HORIZON_TOLERANCE, Mode
 
 __all__ = ["TWIN_MODES", "rays", "lambert", "intensity_bytes", "far_scale", "block_mean", "darkening_histogram",
-           "add_stretched", "combine_lit"]
+           "darkening", "add_stretched", "combine_lit"]
 
 #: The ray modes :func:`rays` computes (the horizon products need ``atan``,
 #: whose float32 rounding numpy and the compiled code do not share).
@@ -326,37 +326,38 @@ def darkening_histogram(level, bins: int) -> np.ndarray:
     return counts
 
 
-def _darkening(level: np.ndarray, stretched) -> np.ndarray:
-    """``1 − level``, or stretched between ``(low, high)``: ``clip((1 − level − low) / (high − low), 0, 1)``,
-    as :func:`ilmshade.contrast.stretch` computes it, operation for operation (float32, a new array)."""
-    darkening = np.float32(1.0) - np.asarray(level, dtype=np.float32)
+def darkening(level: np.ndarray, stretched) -> np.ndarray:
+    """``1 − level``, or stretched between ``stretched = (low, high)``: ``clip((1 − level − low) /
+    (high − low), 0, 1)`` (float32, a new array; NaN stays NaN). The one place the stretch is
+    written in numpy: :func:`ilmshade.contrast.stretch` is this, and the compiled darkening kernels
+    do its operations in its order (:mod:`~ilmshade.kernels.combine_numba`)."""
+    out = np.float32(1.0) - np.asarray(level, dtype=np.float32)
     if stretched is None:
-        return darkening
+        return out
     low, high = stretched
-    darkening -= np.float32(low)
-    darkening *= np.float32(1.0 / (high - low))
-    return np.clip(darkening, np.float32(0.0), np.float32(1.0), out=darkening)
+    out -= np.float32(low)
+    out *= np.float32(1.0 / (high - low))
+    return np.clip(out, np.float32(0.0), np.float32(1.0), out=out)
 
 
-def add_stretched(darkening: np.ndarray, level: np.ndarray, stretched, weight: float) -> np.ndarray:
-    """``darkening += weight · d`` in place (float32), ``d`` a scale's darkening ``1 − level``, or
-    :func:`ilmshade.contrast.stretch` of it between the two numbers of ``stretched``: the twin of
+def add_stretched(total: np.ndarray, level: np.ndarray, stretched, weight: float) -> np.ndarray:
+    """``total += weight · d`` in place (float32), ``d`` a scale's :func:`darkening`: the twin of
     :func:`~ilmshade.kernels.combine_numba.add_stretched` (a look's scales, added up)."""
-    part = _darkening(level, stretched)
+    part = darkening(level, stretched)
     part *= np.float32(weight)
-    darkening += part
-    return darkening
+    total += part
+    return total
 
 
 def combine_lit(light: np.ndarray, level: np.ndarray, strength: float, stretched, ambient: float,
                 lit_darkening: float) -> np.ndarray:
     """``I = (a + (1 − a)·I_L) × max(0, 1 − s·d·I_L^γ)`` in place on ``light`` (float32): the twin of
-    :func:`~ilmshade.kernels.combine_numba.combine_lit`; ``d`` as in :func:`add_stretched`."""
-    darkening = _darkening(level, stretched)
-    darkening *= np.float32(strength)
+    :func:`~ilmshade.kernels.combine_numba.combine_lit`; ``d`` the :func:`darkening`."""
+    dark = darkening(level, stretched)
+    dark *= np.float32(strength)
     if lit_darkening != 0.0:
-        darkening *= np.power(light, np.float32(lit_darkening), dtype=np.float32)
-    factor = np.float32(1.0) - darkening
+        dark *= np.power(light, np.float32(lit_darkening), dtype=np.float32)
+    factor = np.float32(1.0) - dark
     np.maximum(factor, np.float32(0.0), out=factor)
     light *= np.float32(1.0 - ambient)
     light += np.float32(ambient)
