@@ -105,6 +105,40 @@ def test_the_ilm_of_some_rows_is_those_rows_of_the_whole(policy, params, picked)
     np.testing.assert_array_equal(part, whole[rows])
 
 
+PLATEAU = np.full((90, 80), 10.0, dtype=np.float32)  # flat, but for a pit: most cells see nothing higher
+PLATEAU[12:20, 6:15] = 4.0  # (large enough for a sample to be worth taking)
+
+
+@pytest.mark.parametrize("grid, used", [(GRID, "paired"), (PLATEAU, "skip")], ids=["rough", "plateau"])
+def test_one_run_of_rows_is_walked_as_the_whole_grid_is(monkeypatch, grid, used):
+    """A strip of a streamed tile: consecutive rows skip and pair as the whole grid's, the same numbers."""
+    from ilmshade.kernels import Mode, ilm_numba
+
+    plan, dy = IlmParams(levels=4).plan(shape=grid.shape), np.full(grid.shape[0], 10.0)  # the height rule, grid rays
+    run, want = driver.kernel_call(grid, plan, dy, dy, Mode.HEIGHT, skip=False, paired=False)
+    run()  # every cell walked, one direction at a time
+    seen = collections.Counter()
+    paired, bound = ilm_numba.paired_rows, driver.unoccluded_bound
+
+    def pairing(*args):
+        seen["paired"] += 1
+        return paired(*args)
+
+    def skipping(*args, **kwargs):
+        found = bound(*args, **kwargs)
+        seen["skip"] += found.size > 0
+        return found
+
+    monkeypatch.setattr(ilm_numba, "paired_rows", pairing)
+    monkeypatch.setattr(driver, "unoccluded_bound", skipping)
+    with choice.using("compiled"):
+        got = driver.run_rows(grid, plan, dy, dy, Mode.HEIGHT, np.arange(7, 30), skip="auto")
+        scattered = driver.run_rows(grid, plan, dy, dy, Mode.HEIGHT, [3, 9, 10, 33], skip="auto")
+    np.testing.assert_array_equal(got, want[7:30])
+    np.testing.assert_array_equal(scattered, want[[3, 9, 10, 33]])
+    assert seen[used] == 1  # the run of rows, not the scattered ones (every cell walked, no pairs)
+
+
 @pytest.mark.parametrize("rows", [[3, 2], [5, 5], [41], [-1], [[1, 2]], [1.5]])
 def test_rows_that_are_not_increasing_rows_of_the_grid_are_refused(rows):
     with pytest.raises(ValueError, match="rows must be increasing row indices of the grid's 41 rows"):

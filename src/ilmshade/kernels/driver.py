@@ -95,7 +95,7 @@ def run_plan(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, *, backend:
     ``rows``: only these rows (:func:`run_rows`).
     """
     if rows is not None:
-        return run_rows(heights, plan, dy, dx, mode, rows, backend=backend)
+        return run_rows(heights, plan, dy, dx, mode, rows, backend=backend, skip=skip)
     rows = heights.shape[0]
     kind = form_for(heights, plan, mode, backend)
     if kind != "compiled":
@@ -176,14 +176,19 @@ def _check_rows(rows, count: int) -> np.ndarray:
     return rows.astype(np.intp, copy=False)
 
 
-def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, backend: str = "numba") -> np.ndarray:
+def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, backend: str = "numba",
+             skip=False) -> np.ndarray:
     """:func:`run_plan` of some rows only: ``(len(rows), cols)``, those rows of the whole product, bit for bit.
 
     The rays still read every row within reach. The compiled kernel runs each
     run of consecutive rows (every cell's sums are its own, whichever rows
     run with it); the twin and the reference run on the run and the rows
     within reach of it. A streamed ``"auto"`` contrast's first pass computes
-    the rows its histogram counts this way (:func:`ilmshade.contrast.sample_step`).
+    the rows its histogram counts this way (:func:`ilmshade.contrast.sample_step`),
+    and a streamed tile's picture its strips (:class:`ilmshade.scales.ScaleWindow`).
+    Rows that are one run are computed as :func:`run_plan` computes them,
+    ``skip`` and the paired kernel included (a strip and the rows within
+    reach of it are given); scattered rows walk every cell and no pairs.
     Not for :attr:`Mode.HORIZONS`.
     """
     mode = Mode(mode)
@@ -207,8 +212,10 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
         return out
     from .jit import threads_for
 
+    one_run = len(runs) == 1
     with threads_for(work):
-        run, whole = kernel_call(heights, plan, dy, dx, mode, skip=False, paired=False)
+        run, whole = kernel_call(heights, plan, dy, dx, mode, skip=skip if one_run else False,
+                                 paired="auto" if one_run else False)
         for first, stop, k in runs:
             run(first, stop)
             out[k:k + stop - first] = whole[first:stop]
