@@ -146,7 +146,11 @@ def test_rows_that_are_not_increasing_rows_of_the_grid_are_refused(rows):
 
 
 @pytest.mark.parametrize("policy", ["compiled", "twins"])
-def test_a_looks_scales_of_some_rows_are_those_rows_of_the_whole(policy):
+@pytest.mark.parametrize("at_once", [256, 4])
+def test_a_looks_scales_of_some_rows_are_those_rows_of_the_whole(monkeypatch, policy, at_once):
+    from ilmshade import scales
+
+    monkeypatch.setattr(scales, "ROWS_AT_ONCE", at_once)  # 4: the rows computed a few at a time
     z = mountains_and_valleys(120, seed=9).z.astype(np.float32)
     z[50:58, 10:40] = np.nan
     params, dy = IlmParams(levels=(3, 24, 60), rule="angle", sampling="sparse"), np.full(120, 30.0)

@@ -212,6 +212,46 @@ def test_keeping_some_cells_computes_them_as_the_whole(hills):
     np.testing.assert_array_equal(only, whole[2])
 
 
+STRIPS_Z = mountains_and_valleys(80, seed=5).z.astype(np.float32)
+STRIPS_Z[40:47, 12:30] = np.nan
+STRIPS_PARAMS = IlmParams(levels=(3, 12, 40), rule="angle", sampling="sparse")
+
+
+@pytest.mark.parametrize("policy", ["compiled", "twins"])
+@settings(max_examples=25, deadline=None)
+@given(cuts=st.lists(st.integers(1, 63), max_size=6, unique=True), at_once=st.sampled_from([1, 5, 256]),
+       only=st.sampled_from([None, 0, 1, 2]))
+def test_a_windows_scales_of_any_run_of_rows_are_those_rows_of_the_whole(policy, cuts, at_once, only):
+    """The strips a streamed tile's picture is made of: every scale of rows first:stop, bit for bit."""
+    dy = np.linspace(9.0, 11.0, 80)  # a cell size per row, as a geographic raster's
+    keep = (slice(8, 72), slice(16, 64))  # starts on the largest block (4)
+    with choice.using(policy):
+        whole = list(scales.scale_levels(STRIPS_Z, dy, dy, STRIPS_PARAMS, 4, keep=keep, only=only))
+        window = scales.ScaleWindow(STRIPS_Z, dy, dy, STRIPS_PARAMS, 4, keep=keep, only=only)
+        edges = [0, *sorted(cuts), 64]
+        old = scales.ROWS_AT_ONCE
+        scales.ROWS_AT_ONCE = at_once  # runs of rows of the grid's scales split further
+        try:
+            for first, stop in zip(edges, edges[1:]):
+                parts = list(window.levels(first, stop))
+                assert len(parts) == len(whole)
+                for full, part in zip(whole, parts):
+                    np.testing.assert_array_equal(part, full[first:stop])
+        finally:
+            scales.ROWS_AT_ONCE = old
+
+
+def test_rows_outside_a_window_or_beside_picked_ones_are_refused():
+    dy = np.full(80, 10.0)
+    window = scales.ScaleWindow(STRIPS_Z, dy, dy, STRIPS_PARAMS, 4, keep=(slice(8, 72), slice(0, 80)))
+    for first, stop in ((-1, 4), (5, 3), (0, 65)):
+        with pytest.raises(ValueError, match=f"rows {first}:{stop} are not among the window's 64 wanted rows"):
+            next(window.levels(first, stop))
+    picked = scales.ScaleWindow(STRIPS_Z, dy, dy, STRIPS_PARAMS, 4, rows=[0, 9])
+    with pytest.raises(ValueError, match="yields those rows only"):
+        next(picked.levels(0, 5))
+
+
 def test_the_map_look_on_overviews_stays_within_a_few_grey_levels_of_every_scale_walked():
     """On a real DEM (USGS Jacksboro, 90 m): the default picture against the exact one, in bytes."""
     hm = jacksboro_dem()

@@ -124,79 +124,150 @@ def scale_levels(heights: np.ndarray, dy, dx, params: IlmParams, overview: int =
     scale bit for bit: the rays walk from those rows alone, and each overview
     from the block rows they are interpolated between (a streamed
     ``"auto"`` contrast's first pass, :func:`ilmshade.contrast.sample_step`).
-    The arrays are read-only where a far scale reads them.
+    The arrays are read-only where a far scale reads them. :class:`ScaleWindow`
+    gives the same numbers for any run of the wanted rows.
     """
-    from . import overview as overviews
-    from .kernels import choice
-    from .rays import resolve_levels
+    yield from ScaleWindow(heights, dy, dx, params, overview, backend, keep=keep, only=only, rows=rows).levels()
 
-    picked = None if rows is None else np.asarray(rows, dtype=np.intp)
-    scales = resolve_levels(params.levels)
-    blocks = scale_blocks(params, overview)
-    near_scale = _near_scale(scales, blocks)
-    height, width = heights.shape
-    wanted = keep if keep is not None else (slice(0, height), slice(0, width))
-    r_lo, r_hi = wanted[0].start or 0, height if wanted[0].stop is None else wanted[0].stop
-    c_lo, c_hi = wanted[1].start or 0, width if wanted[1].stop is None else wanted[1].stop
-    dy, dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (height,)), np.broadcast_to(
-        np.asarray(dx, dtype=np.float64), (height,))
 
-    def around(reach: int):
-        """The heights' window of the wanted cells and ``reach`` around them, and the wanted cells in it."""
+#: Rows of the grid's scales computed at once where some rows are wanted (:meth:`ScaleWindow._exact`).
+ROWS_AT_ONCE = 256
+
+
+class ScaleWindow:
+    """A look's scales on one window of heights (:func:`scale_levels`), each far scale's overview walked
+    once: then the scales' ILMs of all the wanted cells, or of any run of their rows.
+
+    A streamed tile's picture is made strip by strip this way
+    (:func:`ilmshade.tiled.stream`): every scale of a few rows at a time, the
+    same numbers bit for bit, so that no scale of the whole tile is held.
+    ``heights``, ``dy``, ``dx``, ``keep``, ``only`` and ``rows`` as for
+    :func:`scale_levels`; with ``rows``, :meth:`levels` yields those rows only.
+    """
+
+    def __init__(self, heights: np.ndarray, dy, dx, params: IlmParams, overview: int = 0,
+                 backend: str = "numba", keep=None, only: int | None = None, rows=None):
+        from . import overview as overviews
+        from .rays import resolve_levels
+
+        self.heights, self.params, self.backend, self.only = heights, params, backend, only
+        self.picked = None if rows is None else np.asarray(rows, dtype=np.intp)
+        self.scales = resolve_levels(params.levels)
+        self.blocks = scale_blocks(params, overview)
+        self.near_scale = _near_scale(self.scales, self.blocks)
+        height, width = heights.shape
+        wanted = keep if keep is not None else (slice(0, height), slice(0, width))
+        self.r_lo, self.r_hi = wanted[0].start or 0, height if wanted[0].stop is None else wanted[0].stop
+        self.c_lo, self.c_hi = wanted[1].start or 0, width if wanted[1].stop is None else wanted[1].stop
+        self.wanted = (slice(self.r_lo, self.r_hi), slice(self.c_lo, self.c_hi))
+        self.dy, self.dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (height,)), np.broadcast_to(
+            np.asarray(dx, dtype=np.float64), (height,))
+        # Each far scale's overview: its far levels' sums, and the wanted cells' rows and columns between
+        # the blocks' centres. Small (a block of f² cells is one value), so kept for every run of rows.
+        self.overviews = {}
+        for index, (scale, block) in enumerate(zip(self.scales, self.blocks)):
+            if block > 1 and (only is None or index == only):
+                self.overviews[index] = self._overview(overviews, scale, block)
+
+    @property
+    def rows(self) -> int:
+        """The wanted rows (all of them, not only those of ``rows=``)."""
+        return self.r_hi - self.r_lo
+
+    def _around(self, reach: int, first: int, stop: int):
+        """The heights' window of the wanted rows ``first:stop`` (from the first wanted row) and ``reach``
+        around them, and those cells in it."""
+        height, width = self.heights.shape
+        r_lo, r_hi = self.r_lo + first, self.r_lo + stop
         r0, r1 = max(0, r_lo - reach), min(height, r_hi + reach)
-        c0, c1 = max(0, c_lo - reach), min(width, c_hi + reach)
-        inside = (slice(r_lo - r0, r_hi - r0), slice(c_lo - c0, c_hi - c0))
+        c0, c1 = max(0, self.c_lo - reach), min(width, self.c_hi + reach)
+        inside = (slice(r_lo - r0, r_hi - r0), slice(self.c_lo - c0, self.c_hi - c0))
         return (slice(r0, r1), slice(c0, c1)), inside
 
-    def exact(scale: int) -> np.ndarray:
-        window, inside = around(params.replace(levels=scale).plan().reach)
-        level = _checked_ilm(heights[window], dy[window[0]], dx[window[0]], params.replace(levels=scale), backend,
-                             rows=None if picked is None else inside[0].start + picked)
-        return level[inside] if picked is None else level[:, inside[1]]
-
-    near_level = None
-    for index, (scale, block) in enumerate(zip(scales, blocks)):
-        if only is not None and index != only:
-            continue
-        if block == 1:
-            level = exact(scale)
-            if scale == near_scale:  # the far scales' near levels: computed once, not to be changed
-                near_level = level
-                level.flags.writeable = False
-            yield level
-            continue
-        if near_scale and near_level is None:  # only=: the near scale was not yielded
-            near_level = exact(near_scale)
+    def _overview(self, overviews, scale: int, block: int):
+        """``(far, rows_of, cols_of)`` of a far scale: ``f·l·(1 − ILM')`` of its overview (NaN on block
+        rows no wanted row reads), and the ``(near, far, weight)`` of every wanted row and column."""
+        params = self.params
         far_levels = overviews.coarse_levels(scale, block)
-        first_levels = near_scale // block
         # The wanted cells and this scale's halo (whole blocks: the window starts where a block does).
-        window, inside = around(overviews.halo(params.replace(levels=far_levels).plan().reach, block))
-        coarse = overviews.block_mean(heights[window], block)
-        coarse_dy, coarse_dx = overviews.block_cells(dy[window[0]], dx[window[0]], block)
-        # The wanted cells' rows and columns of the window, between the blocks' centres.
+        window, inside = self._around(overviews.halo(params.replace(levels=far_levels).plan().reach, block),
+                                      0, self.rows)
+        coarse = overviews.block_mean(self.heights[window], block)
+        coarse_dy, coarse_dx = overviews.block_cells(self.dy[window[0]], self.dx[window[0]], block)
         sides = [(part.stop - part.start, count) for part, count in zip(window, coarse.shape)]
         rows_of = [a[inside[0]] for a in overviews.axis_weights(*sides[0], block)]
         cols_of = [a[inside[1]] for a in overviews.axis_weights(*sides[1], block)]
         read = None  # the overview's rows the wanted rows are interpolated between (None: all)
-        if picked is not None:
-            rows_of = [a[picked] for a in rows_of]
-            read = np.union1d(rows_of[0], rows_of[1])
-
+        if self.picked is not None:
+            read = np.union1d(rows_of[0][self.picked], rows_of[1][self.picked])
         # The far levels' sum on the overview, l·(1 − ILM_l) less its first k levels' (the near scale's,
         # taken from the grid): one walk of l levels whose first k weigh nothing.
-        level = _checked_ilm(coarse, coarse_dy, coarse_dx, params.replace(levels=far_levels), backend, rows=read,
-                             unweighted=first_levels)
+        level = _checked_ilm(coarse, coarse_dy, coarse_dx, params.replace(levels=far_levels), self.backend,
+                             rows=read, unweighted=self.near_scale // block)
         if read is not None:
             whole = np.full(coarse.shape, np.nan, dtype=np.float32)  # rows never read stay NaN
             whole[read] = level
             level = whole
         far = np.subtract(np.float32(1.0), level, out=level)  # in place
         far *= np.float32(far_levels * block)  # NaN (blocks without data) stays NaN
-        del coarse, level
-        cells = heights[wanted] if picked is None else heights[wanted][picked]
-        kernel = choice.form("overview", choice.choose("overview", cells.size, backend=backend))
-        scaled = kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells, float(near_scale),
-                        float(scale))
-        del far  # none of the overview held while the caller uses the scale, nor while the next one is computed
-        yield scaled
-        del scaled
+        return far, rows_of, cols_of
+
+    def _exact(self, scale: int, first: int, stop: int) -> np.ndarray:
+        """The ILM of ``scale`` on the grid, of the wanted rows ``first:stop`` (or of the picked rows).
+
+        All the wanted rows: on the window of them and the scale's reach, every row of it walked. Some
+        rows: a run of at most :data:`ROWS_AT_ONCE` of them at a time, on the window of the run and
+        the reach, only they walked (:func:`ilmshade.kernels.driver.run_rows`), so that what is held
+        is a strip's, not the whole window's.
+        """
+        params = self.params.replace(levels=scale)
+        reach = params.plan().reach
+        if self.picked is None and first == 0 and stop == self.rows:  # the window of them all
+            window, inside = self._around(reach, first, stop)
+            level = _checked_ilm(self.heights[window], self.dy[window[0]], self.dx[window[0]], params, self.backend)
+            return level[inside]
+        rows = np.arange(first, stop) if self.picked is None else self.picked
+        parts = []
+        while rows.size:
+            run = rows[rows < rows[0] + ROWS_AT_ONCE]
+            rows = rows[run.size:]
+            window, inside = self._around(reach, int(run[0]), int(run[-1]) + 1)
+            level = _checked_ilm(self.heights[window], self.dy[window[0]], self.dx[window[0]], params, self.backend,
+                                 rows=inside[0].start + run - run[0])
+            parts.append(level[:, inside[1]])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def levels(self, first: int = 0, stop: int | None = None):
+        """Each scale's ILM (scale ``only`` alone, if given) of the wanted rows ``first:stop`` (from the
+        first wanted row; default all), one at a time: arrays of those rows and the wanted columns,
+        the near scale read-only. With ``rows=``, of those rows (``first`` and ``stop`` not given)."""
+        from .kernels import choice
+
+        stop = self.rows if stop is None else stop
+        if self.picked is not None and (first, stop) != (0, self.rows):
+            raise ValueError("a ScaleWindow of picked rows yields those rows only")
+        if not 0 <= first <= stop <= self.rows:
+            raise ValueError(f"rows {first}:{stop} are not among the window's {self.rows} wanted rows")
+        picked = self.picked
+        near_level = None
+        for index, (scale, block) in enumerate(zip(self.scales, self.blocks)):
+            if self.only is not None and index != self.only:
+                continue
+            if block == 1:
+                level = self._exact(scale, first, stop)
+                if scale == self.near_scale:  # the far scales' near levels: computed once, not to be changed
+                    near_level = level
+                    level.flags.writeable = False
+                yield level
+                continue
+            if self.near_scale and near_level is None:  # only=: the near scale was not yielded
+                near_level = self._exact(self.near_scale, first, stop)
+            far, rows_of, cols_of = self.overviews[index]
+            rows_of = [a[first:stop] if picked is None else a[picked] for a in rows_of]
+            cells = self.heights[self.wanted]
+            cells = cells[first:stop] if picked is None else cells[picked]
+            kernel = choice.form("overview", choice.choose("overview", cells.size, backend=self.backend))
+            scaled = kernel(far, rows_of, cols_of, cells if near_level is None else near_level, cells,
+                            float(self.near_scale), float(scale))
+            yield scaled
+            del scaled
