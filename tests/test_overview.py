@@ -280,8 +280,12 @@ def _overview_product(contrast="auto", ramp=None):
     return (product if ramp is None else product.with_height_range(-500.0, 2500.0)).validate()
 
 
-def test_a_colour_ramp_streams_on_overviews_as_in_memory(tmp_path):
+@pytest.mark.parametrize("strip", [256, 5])
+def test_a_colour_ramp_streams_on_overviews_as_in_memory(tmp_path, monkeypatch, strip):
     from ilmshade.color import hypsometric_ramp
+    from ilmshade.tiled import stream
+
+    monkeypatch.setattr(stream, "PICTURE_STRIP_ROWS", strip)
 
     product = _overview_product(ramp=hypsometric_ramp())
     dem = _dem(tmp_path / "dem.tif")
@@ -295,8 +299,11 @@ def test_a_colour_ramp_streams_on_overviews_as_in_memory(tmp_path):
 
 
 @pytest.mark.parametrize("contrast", ["auto", ((0.0, 0.05), (0.0, 0.03), (0.0, 0.02))])
-@pytest.mark.parametrize("chunks", [16, 32, 48])
-def test_streamed_tiles_equal_the_whole_raster_on_overviews(tmp_path, contrast, chunks):
+@pytest.mark.parametrize("chunks, strip", [(16, 256), (32, 256), (48, 256), (48, 7), (32, 1)])
+def test_streamed_tiles_equal_the_whole_raster_on_overviews(tmp_path, monkeypatch, contrast, chunks, strip):
+    from ilmshade.tiled import stream
+
+    monkeypatch.setattr(stream, "PICTURE_STRIP_ROWS", strip)  # a tile's picture in strips of these many rows
     product = _overview_product(contrast)
     assert product.on_overviews and product.alignment == 8 and product.halo_for(None) % 8 == 0
     dem = _dem(tmp_path / "dem.tif")

@@ -220,33 +220,60 @@ def _remove_levels(folder: str, tile: Tile, passes: int) -> None:
             os.unlink(_levels_file(folder, tile.window, index))
 
 
-def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
-    """A tile's product (its cells only) with each scale of its look computed on the tile and that
-    scale's own halo (:meth:`WindowProduct.pass_levels`): the near scale a few cells around the
-    tile, the far ones, on their overviews, the whole window; then the light on one cell around.
+#: Rows of a tile's picture made at once on overviews (:func:`_strips_on_own_halos`): every scale,
+#: the light and the output's bytes of this many rows, so that no scale of the whole tile is held.
+#: The numbers are the same whatever it is (each row's are its own).
+PICTURE_STRIP_ROWS = 256
 
-    The scales are weighted into one level map on the tile's cells as they come (only the one in
-    hand is held, and the near scale until the last far one is done), which is then set on the
-    light's window (NaN on its ring of one cell, never read but by itself).
+
+def _strips_on_own_halos(task: _TileTask, heights: np.ndarray):
+    """A tile's product (its cells only), :data:`PICTURE_STRIP_ROWS` rows at a time: ``(first, stop, values)`` from the
+    tile's first row, each scale of its look computed on those rows and that scale's own halo (the near
+    scale a few cells around, the far ones on their overviews, walked once for the tile:
+    :class:`ilmshade.scales.ScaleWindow`), then the light on one cell around.
+
+    The scales of a strip are weighted into its level map as they come (only the one in hand is held,
+    and the near scale until the last far one is done), which is then set on the light's window (NaN
+    on its ring of one cell, never read but by itself).
     """
+    from ..scales import ScaleWindow
+    from ..terrain import as_grid
+
     assert task.product is not None
     product = task.product
     inner = task.tile.inner
     rows, cols = heights.shape
-    r0, r1 = max(0, inner[0].start - 1), min(rows, inner[0].stop + 1)
     c0, c1 = max(0, inner[1].start - 1), min(cols, inner[1].stop + 1)
-    inside = (slice(inner[0].start - r0, inner[0].stop - r0), slice(inner[1].start - c0, inner[1].stop - c0))
-    levels = _InOrder(product.pass_levels(heights, task.dy, task.dx, keep=inner), len(product.contrast_passes))
-    if product.scale_weights is not None:
-        level = lighting.scaled_level(heights[inner], task.dy[inner[0]], task.dx[inner[0]], product.ilm,
-                                      product.scale_weights, product.contrast, product.backend, levels=levels,
-                                      overview=product.overview)[0]
-    else:  # one scale of a look alone
-        level = levels[0]
-    del levels
-    ringed = _in_window((r1 - r0, c1 - c0), inside, level)
-    del level  # the ringed copy is all the light needs
-    return product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
+    grid, dy, dx = as_grid(heights, (task.dy, task.dx), product.light.z_factor)
+    window = ScaleWindow(grid, dy, dx, product.ilm, product.overview, product.backend, keep=inner, only=product.scale)
+    top, strip = inner[0].start, PICTURE_STRIP_ROWS
+    for first in range(0, window.rows, strip):
+        stop = min(window.rows, first + strip)
+        r_lo, r_hi = top + first, top + stop
+        r0, r1 = max(0, r_lo - 1), min(rows, r_hi + 1)
+        inside = (slice(r_lo - r0, r_hi - r0), slice(inner[1].start - c0, inner[1].stop - c0))
+        levels = _InOrder(window.levels(first, stop), len(product.contrast_passes))
+        if product.scale_weights is not None:
+            level = lighting.scaled_level(grid[r_lo:r_hi, inner[1]], dy[r_lo:r_hi], dx[r_lo:r_hi], product.ilm,
+                                          product.scale_weights, product.contrast, product.backend,
+                                          levels=levels, overview=product.overview)[0]
+        else:  # one scale of a look alone
+            level = levels[0]
+        del levels
+        ringed = _in_window((r1 - r0, c1 - c0), inside, level)
+        del level  # the ringed copy is all the light needs
+        yield first, stop, product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
+
+
+def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
+    """:func:`_strips_on_own_halos` of a tile, as one array."""
+    values = None
+    for first, stop, part in _strips_on_own_halos(task, heights):
+        if values is None:
+            values = np.empty((task.tile.inner[0].stop - task.tile.inner[0].start,) + part.shape[1:], part.dtype)
+        values[first:stop] = part
+    assert values is not None  # a tile has a row
+    return values
 
 
 class _InOrder:
@@ -291,6 +318,8 @@ def _run_tile(task: _TileTask) -> _TileResult:
     with kernel_guard(), heights_checked():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
             values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
+        elif task.product.on_overviews and task.output_type != "histogram":
+            return _encoded_strips(task, heights, valid)
         elif task.product.on_overviews:
             values = _on_own_halos(task, heights)
         else:
@@ -299,13 +328,33 @@ def _run_tile(task: _TileTask) -> _TileResult:
     low, high = _range(values)
     if task.output_type == "histogram":  # the darkening's histogram of an ILM tile ("auto" contrast)
         return _TileResult(task.tile, sampled_histogram(values, task.tile.window[0], task.step), valid, low, high)
+    return _TileResult(task.tile, _encoded(values, task.output_type), valid, low, high)
+
+
+def _encoded(values: np.ndarray, output_type: str) -> np.ndarray:
+    """A tile's (or a strip's) values as written: ``(bands, rows, cols)`` of bytes or float32."""
     bands = np.moveaxis(values, -1, 0) if values.ndim == 3 else values[None]
-    if task.output_type == "byte" and bands.dtype == np.uint8:  # a product of bytes (lambert_bytes)
-        data = np.ascontiguousarray(bands)
-    elif task.output_type == "byte":
-        data = intensity_to_byte(bands)
-    else:
-        data = np.ascontiguousarray(bands, dtype=np.float32)
+    if output_type == "byte" and bands.dtype == np.uint8:  # a product of bytes (lambert_bytes)
+        return np.ascontiguousarray(bands)
+    if output_type == "byte":
+        return intensity_to_byte(bands)
+    return np.ascontiguousarray(bands, dtype=np.float32)
+
+
+def _encoded_strips(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
+    """A tile on overviews made and encoded strip by strip (:func:`_strips_on_own_halos`): what it holds
+    beside its heights is its output and a strip's arrays, not a tile of every scale."""
+    inner = task.tile.inner
+    data = None
+    low = high = math.nan
+    for first, stop, part in _strips_on_own_halos(task, heights):
+        encoded = _encoded(part, task.output_type)
+        if data is None:
+            data = np.empty((encoded.shape[0], inner[0].stop - inner[0].start) + encoded.shape[2:], encoded.dtype)
+        data[:, first:stop] = encoded
+        part_low, part_high = _range(part)
+        low, high = float(np.fmin(low, part_low)), float(np.fmax(high, part_high))  # fmin and fmax skip NaN
+    assert data is not None  # a tile has a row
     return _TileResult(task.tile, data, valid, low, high)
 
 
