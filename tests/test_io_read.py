@@ -15,7 +15,7 @@ from rasterio.enums import ColorInterp
 from rasterio.transform import Affine
 
 from ilmshade.errors import IlmshadeError, RasterReadError, RasterTooLargeError
-from ilmshade.io import limits, read_heightmap
+from ilmshade.io import limits, open_raster, read_heightmap
 from ilmshade.terrain import geographic_cellsize
 
 UTM = "EPSG:32633"
@@ -676,3 +676,41 @@ def test_import_is_cheap():
     code = "import sys, ilmshade.io; print('rasterio' in sys.modules, 'PIL' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+# --------------------------------------------------------------------------- into an array
+
+def _odd_rasters(folder):
+    rng = np.random.default_rng(3)
+    rgb = write_tif(folder / "rgb.tif", rng.integers(1, 256, size=(3, 9, 11), dtype=np.uint8), photometric="RGB")
+    raw = rng.integers(-300, 300, size=(9, 11)).astype(np.int16)
+    raw[2, 3] = -9999
+    scaled = write_tif(folder / "scaled.tif", raw, nodata=-9999)
+    with rasterio.open(scaled, "r+") as dst:  # heights = raw · 0.5 + 100
+        dst.scales, dst.offsets = (0.5,), (100.0,)
+    rgba = rng.integers(1, 256, size=(4, 9, 11), dtype=np.uint8)
+    rgba[3, :4] = 0
+    alpha = write_tif(folder / "rgba.tif", rgba, photometric="RGB", alpha="YES")
+    return {"rgb": rgb, "scaled int16 with nodata": scaled, "alpha": alpha}
+
+
+@pytest.mark.parametrize("kind", ["rgb", "scaled int16 with nodata", "alpha"])
+def test_a_window_read_into_an_array_is_the_window_read(tmp_path, kind):
+    """What a streamed tile's thread does with its one array: the same heights, NaN and all."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # RGB read as luminance
+        reader = open_raster(_odd_rasters(tmp_path)[kind]).reader()
+    for window in [(0, 9, 0, 11), (2, 7, 1, 5), (8, 9, 10, 11)]:
+        want = reader.read(window)
+        out = np.full(want.shape, 5.5, dtype=reader.dtype)
+        assert reader.read(window, out=out) is out
+        np.testing.assert_array_equal(out, want)
+    assert np.isnan(reader.read((0, 9, 0, 11))).any() == (kind != "rgb")  # nodata and alpha 0 as NaN
+
+
+def test_an_array_of_another_shape_or_type_is_not_read_into(tmp_path):
+    reader = open_raster(_odd_rasters(tmp_path)["scaled int16 with nodata"]).reader()
+    for out in (np.zeros((5, 4), dtype=reader.dtype), np.zeros((5, 5), dtype=np.float64),
+                np.zeros((5, 10), dtype=reader.dtype)[:, ::2]):
+        with pytest.raises(ValueError, match=r"out must be a C-contiguous float32 array of \(5, 5\)"):
+            reader.read((0, 5, 0, 5), out=out)

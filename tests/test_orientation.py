@@ -101,6 +101,9 @@ def test_reader_gives_north_up_heights_and_transform(dems, north_z, name):
     for window in [(0, ROWS, 0, COLS), (5, 18, 3, 41), (40, 48, 49, 56), (0, 1, 0, 1)]:
         r0, r1, c0, c1 = window
         np.testing.assert_array_equal(source.read(window), north_z[r0:r1, c0:c1])
+        out = np.full((r1 - r0, c1 - c0), -7.0, dtype=source.reader().dtype)  # a tile thread's array
+        assert source.reader().read(window, out=out) is out
+        np.testing.assert_array_equal(out, north_z[r0:r1, c0:c1])
 
 
 @pytest.mark.parametrize("name", ["south-up", "mirrored", "both"])

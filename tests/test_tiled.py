@@ -275,3 +275,25 @@ def test_window_product_checks_the_light_mode():
             Light(**{field: value})  # the light is checked as it is made, before any product holds it
     with pytest.raises(TypeError, match="light must be a Light"):
         WindowProduct("lambert", light={"mode": "single"}).validate()
+
+
+def test_a_local_tile_thread_reads_its_windows_into_one_array():
+    """The largest window so far is one array a thread; a smaller one is a view of it; other threads get none."""
+    from ilmshade.tiled import runners
+
+    assert runners.window_array((3, 4), np.float32) is None  # the caller's thread: a new array each read
+
+    def arrays(largest):
+        shapes = [((3, 4), np.float32), ((2, 5), np.float32), ((5, 5), np.float32), ((4, 6), np.float32),
+                  ((4, 6), np.float64)]
+        return [runners.window_array(shape, dtype, largest) for shape, dtype in shapes]
+
+    with runners.runner_for(None, None, 1) as runner:
+        small, smaller, larger, again, wider = runner.submit(arrays, 0).result()
+    assert [a.shape for a in (small, smaller, larger, again)] == [(3, 4), (2, 5), (5, 5), (4, 6)]
+    assert all(a.flags.c_contiguous for a in (small, smaller, larger, again, wider))
+    assert np.shares_memory(small, smaller) and np.shares_memory(larger, again)
+    assert not np.shares_memory(small, larger) and wider.dtype == np.float64 and not np.shares_memory(again, wider)
+    with runners.runner_for(None, None, 1) as runner:  # the job's largest window known: one array from the start
+        small, smaller, larger, again, wider = runner.submit(arrays, 25).result()
+    assert np.shares_memory(small, larger) and np.shares_memory(small, again) and larger.base.size == 25

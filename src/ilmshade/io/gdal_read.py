@@ -284,13 +284,16 @@ class WindowedRaster:
         """(rows, cols)."""
         return self.rows, self.cols
 
-    def read(self, window=None) -> np.ndarray:
+    def read(self, window=None, out=None) -> np.ndarray:
         """The heights of a window as floats, nodata as NaN.
 
         Parameters
         ----------
         window : (row_start, row_stop, col_start, col_stop), optional
             The cells to read; default the whole raster.
+        out : ndarray, optional
+            A C-contiguous array of the window's shape and :attr:`out_dtype`
+            to read into and return (a tile thread's, reused tile after tile).
 
         The window is of the north-up grid: in a south-up or mirrored file it
         is the mirrored window, read and flipped (:attr:`flipped`). Heights
@@ -309,12 +312,18 @@ class WindowedRaster:
             r0, r1, c0, c1 = flip_window(window, self.shape, self.flipped)
             win = Window(c0, r0, c1 - c0, r1 - r0)
             shape = (r1 - r0, c1 - c0)
+        if out is not None and (out.shape != shape or out.dtype != self.out_dtype or not out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous {self.out_dtype} array of {shape}; got {out.dtype} "
+                             f"{out.shape}")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)
             try:
                 with rasterio.Env(**GDAL_ENV), rasterio.open(self.path) as src:
                     if not self.luminance:
-                        z = src.read(self.band, out_dtype=self.out_dtype, window=win)
+                        if out is None:
+                            z = src.read(self.band, out_dtype=self.out_dtype, window=win)
+                        else:
+                            z = src.read(self.band, out=out, window=win)
                         if self.masking == "alpha":
                             _apply_mask(z, src.read(self.alpha, window=win))
                         elif self.masking == "nodata":
@@ -327,7 +336,11 @@ class WindowedRaster:
                         z = np.zeros(shape, dtype=np.float64)
                         for weight, i in zip((0.299, 0.587, 0.114), self.bands):
                             z += weight * src.read(i, out_dtype=np.float64, window=win)
-                        z = z.astype(self.out_dtype)
+                        if out is None:
+                            z = z.astype(self.out_dtype)
+                        else:
+                            out[...] = z
+                            z = out
                         if self.masking == "alpha":
                             _apply_mask(z, src.read(self.alpha, window=win))
                         elif self.masking == "mask":

@@ -260,8 +260,15 @@ class _WindowReader:
     raster: Any
     height_range: tuple[float, float] | None
 
-    def read(self, window, count_infinite: bool = False):
-        z = self.raster.read(window)
+    @property
+    def dtype(self) -> np.dtype:
+        """The heights' type as read (float32 or float64)."""
+        return np.dtype(self.raster.out_dtype)
+
+    def read(self, window, count_infinite: bool = False, out=None):
+        """Heights of ``window`` (None: all), nodata and ±inf as NaN; into ``out`` if given (an array of the
+        window's shape and :attr:`dtype`); with ``count_infinite``, ``(heights, how many were ±inf)``."""
+        z = self.raster.read(window, out=out)
         infinite = infinite_to_nodata(z)  # ±inf is nodata
         if self.height_range is not None:
             lo, hi = self.height_range

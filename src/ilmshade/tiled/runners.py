@@ -73,6 +73,40 @@ def max_local_workers() -> int:
     return max(2, usable_cores())
 
 
+#: A local tile thread's own things (:func:`window_array`); other threads have none.
+_tile_thread = threading.local()
+
+
+def _start_tile_thread(tiles_at_once: int) -> None:
+    """A local tile thread's start: its share of the cores, and an array for its windows' heights."""
+    _share_cores(tiles_at_once)
+    _tile_thread.heights = None
+
+
+def window_array(shape, dtype, largest: int = 0):
+    """An array of ``shape`` and ``dtype`` to read a tile's window into, reused from tile to tile by a local
+    tile thread (None in any other thread: a dask worker's, the caller's).
+
+    One array a thread, made for the job's ``largest`` window (cells) at once, a smaller window a view
+    of its first cells. A window of heights is a tile's largest array (2720² float32, 28 MiB, for the
+    map look's tiles): read into a new one each time, the space one thread's window left was taken
+    by the other's smaller arrays, and the next window grew the threads' heap; an array grown
+    window by window left its smaller self behind in the same way. The array is let go when the
+    thread ends (the job's runner closes).
+    """
+    import numpy as np
+
+    if not hasattr(_tile_thread, "heights"):
+        return None
+    cells = int(shape[0]) * int(shape[1])
+    dtype = np.dtype(dtype)
+    held = _tile_thread.heights
+    if held is None or held.dtype != dtype or held.size < cells:
+        _tile_thread.heights = held = None  # the smaller one goes first
+        _tile_thread.heights = held = np.empty(max(cells, int(largest)), dtype=dtype)
+    return held[:cells].reshape(shape)
+
+
 def _share_cores(tiles_at_once: int) -> None:
     """In a tile thread: let its parallel kernels use this thread's share of the cores.
 
@@ -97,7 +131,7 @@ class _ThreadRunner:
 
         self.slots = max(1, int(threads))
         self._pool = ThreadPoolExecutor(self.slots, thread_name_prefix="ilmshade-tile",
-                                        initializer=_share_cores, initargs=(self.slots,))
+                                        initializer=_start_tile_thread, initargs=(self.slots,))
         self.description = f"on {self.slots} thread{'s' * (self.slots != 1)}"
 
     def submit(self, fn, arg):

@@ -40,7 +40,7 @@ from ..io.source import RasterSource
 from ..progress import phase
 from ..terrain import check_magnitudes, heights_checked
 from .product import WindowProduct, compute_together, kernel_guard
-from .runners import run_all, runner_for, tiles_at_once
+from .runners import run_all, runner_for, tiles_at_once, window_array
 
 __all__ = ["Tile", "plan_tiles", "stream_raster", "stream_together", "raster_statistics", "StreamSummary",
            "fitting_chunks", "check_tiles_fit", "DEFAULT_CHUNKS"]
@@ -110,6 +110,7 @@ class _TileTask:
     parts: tuple[int, int] = (0, 0)  # for "levels": the tiles of the second pass, whose ILMs each file keeps
     together: tuple = ()  # several products of the same rays, computed in one walk (stream_together)
     step: int = 1  # the "auto" histogram counts the raster's rows that are multiples of this (sample_step)
+    largest: int = 0  # cells of the job's largest read window (a tile thread's array for them: window_array)
 
 
 @dataclass
@@ -299,7 +300,9 @@ def _run_tile(task: _TileTask) -> _TileResult:
     The tile's own cells are checked once (:func:`ilmshade.terrain.check_magnitudes`; its halo is
     other tiles' own), not again by every function its product runs on the window.
     """
-    heights = task.reader.read(task.tile.read_window)
+    r0, r1, c0, c1 = task.tile.read_window
+    into = window_array((r1 - r0, c1 - c0), task.reader.dtype, task.largest)
+    heights = task.reader.read(task.tile.read_window, out=into)
     inner = task.tile.inner
     valid = int(np.count_nonzero(~np.isnan(heights[inner])))
     if task.product is None:
@@ -410,11 +413,12 @@ def check_tiles_fit(tiles, tile_shape, halo: int, scheduler: str | None, threads
 def _tasks(source: RasterSource, tiles, product, output_type="byte", *, passes=(), kept=None, parts=(0, 0),
            together=(), step=1):
     reader = source.reader()
+    largest = max(((w[1] - w[0]) * (w[3] - w[2]) for w in (tile.read_window for tile in tiles)), default=0)
     out = []
     for tile in tiles:
         r0, r1 = tile.read_window[:2]
         out.append(_TileTask(reader, product, tile, source.dy[r0:r1].copy(), source.dx[r0:r1].copy(),
-                             output_type, tuple(passes), kept, tuple(parts), tuple(together), int(step)))
+                             output_type, tuple(passes), kept, tuple(parts), tuple(together), int(step), largest))
     return out
 
 
