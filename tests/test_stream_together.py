@@ -11,6 +11,8 @@ import pytest
 import rasterio
 from affine import Affine
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ilmshade import horizon
 from ilmshade.cli import main
@@ -70,6 +72,46 @@ def test_one_pass_writes_what_memory_and_separate_streams_write(tmp_path, monkey
     alone_run = runner.invoke(main, ["openness", str(dem), str(tmp_path / "opn_alone.tif"), "--chunks", "32", "-q"])
     assert alone_run.exit_code == 0, alone_run.output
     np.testing.assert_array_equal(_read(tmp_path / "opn_alone.tif")[0], _read(tmp_path / "opn.tif")[0])
+
+
+@pytest.mark.parametrize("strip", [1, 7])
+def test_a_tile_walked_in_strips_writes_what_memory_writes(tmp_path, monkeypatch, strip):
+    from ilmshade.tiled import stream
+
+    dem = _dem(tmp_path / "dem.tif")
+    runner = CliRunner()
+    whole = runner.invoke(main, ["svf", str(dem), str(tmp_path / "svf_mem.tif"), "--openness",
+                                 str(tmp_path / "opn_mem.tif"), "-D", "8", "--radius", "6", "-q"])
+    assert whole.exit_code == 0, whole.output
+    monkeypatch.setattr(stream, "PICTURE_STRIP_ROWS", strip)  # each tile's rows walked a few at a time
+    streamed = runner.invoke(main, ["svf", str(dem), str(tmp_path / "svf.tif"), "--openness",
+                                    str(tmp_path / "opn.tif"), "-D", "8", "--radius", "6", "--chunks", "32", "-q"])
+    assert streamed.exit_code == 0, streamed.output
+    for name in ("svf", "opn"):
+        np.testing.assert_array_equal(_read(tmp_path / f"{name}.tif")[0], _read(tmp_path / f"{name}_mem.tif")[0])
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@settings(max_examples=15, deadline=None)
+@given(picked=st.sets(st.integers(0, 84), max_size=20), sampling=st.sampled_from(["every", "rvt"]))
+def test_the_horizons_of_some_rows_are_those_rows_of_the_whole(backend, picked, sampling):
+    z = mountains_and_valleys(85, seed=3).z.astype(np.float32)
+    z[20:31, 10:60] = np.nan
+    cellsize = (np.linspace(9.0, 11.0, 85), np.linspace(9.0, 11.0, 85))
+    rows = sorted(picked)
+    whole = horizon.sky_view_and_openness(z, 8, 6, cellsize, sampling=sampling, backend=backend)
+    part = horizon.sky_view_and_openness(z, 8, 6, cellsize, sampling=sampling, backend=backend, rows=rows)
+    for full, some in zip(whole, part, strict=True):
+        assert some.shape == (len(rows), 85)
+        np.testing.assert_array_equal(some, full[rows])
+
+
+def test_products_not_walked_together_are_not_computed_on_some_rows():
+    from ilmshade.tiled.product import compute_together
+
+    products = [WindowProduct("svf", horizon=(8, 6, "every")), WindowProduct("lambert")]
+    with pytest.raises(ValueError, match="only the sky-view factor and openness of the same rays"):
+        compute_together(products, np.zeros((5, 5), dtype=np.float32), np.ones(5), np.ones(5), rows=[1])
 
 
 def test_a_second_output_that_cannot_be_written_leaves_neither(tmp_path):

@@ -139,10 +139,11 @@ def _checked(product: str, z, directions, radius, sampling, backend, noise) -> N
     check_backend(backend)
 
 
-def _horizon(product: str, heights, dy, dx, directions, radius, sampling, backend, noise):
-    """``product`` of heights already exaggerated (:func:`ilmshade.terrain.as_grid`'s grid)."""
+def _horizon(product: str, heights, dy, dx, directions, radius, sampling, backend, noise, rows=None):
+    """``product`` of heights already exaggerated (:func:`ilmshade.terrain.as_grid`'s grid); of ``rows`` only
+    if given (:func:`ilmshade.kernels.driver.run_rows`)."""
     plan = horizon_plan(directions, radius, sampling=sampling, noise=noise, shape=heights.shape)
-    return run_plan(heights, plan, dy, dx, PRODUCTS.get(product, Mode.HORIZONS), backend=backend)
+    return run_plan(heights, plan, dy, dx, PRODUCTS.get(product, Mode.HORIZONS), backend=backend, rows=rows)
 
 
 def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
@@ -216,14 +217,16 @@ def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: in
 def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
                           cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                           z_factor: float = 1.0, *, sampling: str = "every",
-                          backend: str = "numba", noise: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                          backend: str = "numba", noise: int = 0, rows=None) -> tuple[np.ndarray, np.ndarray]:
     """``(sky-view factor, positive openness)`` from one walk of the rays.
 
     Both products take the same horizon angles; the kernel's
     :attr:`~ilmshade.kernels.Mode.HORIZONS` sums both from them, so each
     equals :func:`sky_view_factor` and :func:`positive_openness` bit for bit
     at about the cost of one. Parameters as for :func:`sky_view_factor`.
-    numpy and Heightmaps only.
+    ``rows``: these rows only (increasing row indices), each product
+    ``(len(rows), cols)``, those rows of the whole bit for bit, the rays
+    walked from them alone (a streamed tile's strips). numpy and Heightmaps only.
 
     Examples
     --------
@@ -233,5 +236,5 @@ def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius
     (0.2929, 45.0)
     """
     _checked("both", z, directions, radius, sampling, backend, noise)
-    both = _horizon("both", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
+    both = _horizon("both", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise, rows)
     return both[0], both[1]

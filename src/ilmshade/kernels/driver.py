@@ -164,7 +164,7 @@ def _rows_by(kind: str, heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, 
     top, bottom = max(0, start - plan.reach), min(heights.shape[0], stop + plan.reach)
     part = form("rays", kind)(np.ascontiguousarray(heights[top:bottom]), plan.row_off, plan.col_off,
                               plan.weights, dy[top:bottom], dx[top:bottom], Mode(mode))
-    return part[start - top:stop - top]
+    return part[..., start - top:stop - top, :]  # (rows, cols), or (2, rows, cols) for Mode.HORIZONS
 
 
 def _check_rows(rows, count: int) -> np.ndarray:
@@ -178,25 +178,24 @@ def _check_rows(rows, count: int) -> np.ndarray:
 
 def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, backend: str = "numba",
              skip=False) -> np.ndarray:
-    """:func:`run_plan` of some rows only: ``(len(rows), cols)``, those rows of the whole product, bit for bit.
+    """:func:`run_plan` of some rows only: ``(len(rows), cols)`` (``(2, len(rows), cols)`` for
+    :attr:`Mode.HORIZONS`), those rows of the whole product, bit for bit.
 
     The rays still read every row within reach. The compiled kernel runs each
     run of consecutive rows (every cell's sums are its own, whichever rows
     run with it); the twin and the reference run on the run and the rows
     within reach of it. A streamed ``"auto"`` contrast's first pass computes
     the rows its histogram counts this way (:func:`ilmshade.contrast.sample_step`),
-    and a streamed tile's picture its strips (:class:`ilmshade.scales.ScaleWindow`).
+    and a streamed tile's picture its strips (:class:`ilmshade.scales.ScaleWindow`; the sky-view
+    factor and openness, :func:`ilmshade.horizon.sky_view_and_openness`).
     Rows that are one run are computed as :func:`run_plan` computes them,
     ``skip`` and the paired kernel included (a strip and the rows within
     reach of it are given); scattered rows walk every cell and no pairs.
-    Not for :attr:`Mode.HORIZONS`.
     """
     mode = Mode(mode)
-    if mode is Mode.HORIZONS:
-        raise ValueError("run_rows computes one product a cell, not Mode.HORIZONS")
     rows = _check_rows(rows, heights.shape[0])
     cols = heights.shape[1]
-    out = np.empty((rows.size, cols), dtype=np.float32)
+    out = np.empty(((2,) if mode is Mode.HORIZONS else ()) + (rows.size, cols), dtype=np.float32)
     if rows.size == 0:
         return out
     breaks = np.flatnonzero(np.diff(rows) > 1) + 1
@@ -208,7 +207,7 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
     kind = choose("rays", work, backend=backend, twin=mode in TWIN_MODES)
     if kind != "compiled":
         for first, stop, k in runs:
-            out[k:k + stop - first] = _rows_by(kind, heights, plan, dy, dx, mode, first, stop)
+            out[..., k:k + stop - first, :] = _rows_by(kind, heights, plan, dy, dx, mode, first, stop)
         return out
     from .jit import threads_for
 
@@ -218,7 +217,7 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
                                  paired="auto" if one_run else False)
         for first, stop, k in runs:
             run(first, stop)
-            out[k:k + stop - first] = whole[first:stop]
+            out[..., k:k + stop - first, :] = whole[..., first:stop, :]
     return out
 
 

@@ -442,21 +442,30 @@ class WindowProduct:
                 "openness": ("openness", "positive openness", "degrees")}[self.kind]
 
 
-def compute_together(products, heights, dy, dx) -> list[np.ndarray]:
+def walked_together(products) -> bool:
+    """Whether ``products`` are the sky-view factor and positive openness of the same rays, which
+    :func:`compute_together` computes from one walk."""
+    products = list(products)
+    return (sorted(p.kind for p in products) == ["openness", "svf"] and products[0].horizon == products[1].horizon
+            and products[0].light.z_factor == products[1].light.z_factor
+            and products[0].backend == products[1].backend)
+
+
+def compute_together(products, heights, dy, dx, rows=None) -> list[np.ndarray]:
     """Every product of ``products`` on the same heights, sharing what they can: ``[result, ...]``.
 
     The sky-view factor and positive openness of the same rays come from one
-    walk (:func:`ilmshade.horizon.sky_view_and_openness`); any other
-    products are computed one by one.
+    walk (:func:`ilmshade.horizon.sky_view_and_openness`; :func:`walked_together`),
+    of ``rows`` only if given; any other products are computed one by one
+    (``rows`` not taken).
     """
     products = list(products)
-    kinds = [p.kind for p in products]
-    if (sorted(kinds) == ["openness", "svf"] and products[0].horizon == products[1].horizon
-            and products[0].light.z_factor == products[1].light.z_factor
-            and products[0].backend == products[1].backend):
+    if walked_together(products):
         directions, radius, options = products[0]._horizon_arguments
         svf, openness = horizon_module.sky_view_and_openness(
             heights, directions, radius, **options, backend=products[0].backend, cellsize=(dy, dx),
-            z_factor=products[0].light.z_factor)
-        return [svf if kind == "svf" else openness for kind in kinds]
+            z_factor=products[0].light.z_factor, rows=rows)
+        return [svf if p.kind == "svf" else openness for p in products]
+    if rows is not None:
+        raise ValueError("only the sky-view factor and openness of the same rays are computed on some rows")
     return [product(heights, dy, dx) for product in products]

@@ -39,7 +39,7 @@ from ..io.formats import files_read_with
 from ..io.source import RasterSource
 from ..progress import phase
 from ..terrain import check_magnitudes, heights_checked
-from .product import WindowProduct, compute_together, kernel_guard
+from .product import WindowProduct, compute_together, kernel_guard, walked_together
 from .runners import run_all, runner_for, tiles_at_once, window_array
 
 __all__ = ["Tile", "plan_tiles", "stream_raster", "stream_together", "raster_statistics", "StreamSummary",
@@ -266,6 +266,24 @@ def _strips_on_own_halos(task: _TileTask, heights: np.ndarray):
         yield first, stop, product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
 
 
+def _together_in_strips(task: _TileTask, heights: np.ndarray) -> list[np.ndarray]:
+    """A tile's cells of the products walked together (:func:`walked_together`), ``(1, rows, cols)``
+    float32 each, :data:`PICTURE_STRIP_ROWS` rows at a time: each strip walked from its rows alone, on the
+    rows within the rays' reach of it, so that no product of the whole window is held beside the tile's."""
+    inner = task.tile.inner
+    reach = max(product.halo for product in task.together)  # rows beyond it are never read
+    count, strip = inner[0].stop - inner[0].start, PICTURE_STRIP_ROWS
+    out = [np.empty((1, count, inner[1].stop - inner[1].start), dtype=np.float32) for _ in task.together]
+    for first in range(0, count, strip):
+        r_lo, r_hi = inner[0].start + first, inner[0].start + min(count, first + strip)
+        r0, r1 = max(0, r_lo - reach), min(heights.shape[0], r_hi + reach)
+        parts = compute_together(task.together, heights[r0:r1], task.dy[r0:r1], task.dx[r0:r1],
+                                 rows=np.arange(r_lo - r0, r_hi - r0))
+        for whole, part in zip(out, parts):
+            whole[0, first:first + r_hi - r_lo] = part[:, inner[1]]
+    return out
+
+
 def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
     """:func:`_strips_on_own_halos` of a tile, as one array."""
     values = None
@@ -314,10 +332,13 @@ def _run_tile(task: _TileTask) -> _TileResult:
             return _keep_levels(task, heights, valid)
     if task.together:  # the sky-view factor and openness from one walk of the rays
         with kernel_guard(), heights_checked():
-            parts = [np.asarray(v)[inner] for v in compute_together(task.together, heights, task.dy, task.dx)]
+            if walked_together(task.together):
+                parts = _together_in_strips(task, heights)
+            else:
+                parts = [np.ascontiguousarray(np.asarray(v)[inner][None], dtype=np.float32)
+                         for v in compute_together(task.together, heights, task.dy, task.dx)]
         ranges = [_range(v) for v in parts]
-        return _TileResult(task.tile, [np.ascontiguousarray(v[None], dtype=np.float32) for v in parts], valid,
-                           [r[0] for r in ranges], [r[1] for r in ranges])
+        return _TileResult(task.tile, parts, valid, [r[0] for r in ranges], [r[1] for r in ranges])
     with kernel_guard(), heights_checked():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
             values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
