@@ -297,3 +297,44 @@ def test_a_local_tile_thread_reads_its_windows_into_one_array():
     with runners.runner_for(None, None, 1) as runner:  # the job's largest window known: one array from the start
         small, smaller, larger, again, wider = runner.submit(arrays, 25).result()
     assert np.shares_memory(small, larger) and np.shares_memory(small, again) and larger.base.size == 25
+
+
+def test_a_local_thread_starts_its_next_tile_before_the_last_is_written_and_results_are_let_go():
+    """run_all on local threads: one task a thread, the next submitted before a result is handed on
+    (the writer never holds a thread up), and no result kept once handed on (while the next is computed)."""
+    import threading
+    import time
+    import weakref
+
+    from ilmshade.tiled import runners
+
+    class Result:
+        def __init__(self, index):
+            self.index = index
+
+    count = 5
+    started = [threading.Event() for _ in range(count)]
+    handed = [threading.Event() for _ in range(count)]
+    refs: list = [None] * count
+    gone = [False] * count
+
+    def compute(index):
+        started[index].set()
+        if index:  # the last result, once written, is let go while this tile is computed
+            assert handed[index - 1].wait(timeout=10)
+            deadline = time.monotonic() + 10
+            while refs[index - 1]() is not None and time.monotonic() < deadline:
+                time.sleep(0.001)
+            gone[index - 1] = refs[index - 1]() is None
+        return Result(index)
+
+    def write(result):
+        if result.index + 1 < count:
+            assert started[result.index + 1].wait(timeout=10)  # the next tile runs while this one is written
+        refs[result.index] = weakref.ref(result)
+        handed[result.index].set()
+
+    with runners.runner_for(None, None, 1) as runner:
+        assert runner.queued == 1
+        runners.run_all(runner, compute, list(range(count)), write)
+    assert gone[:-1] == [True] * (count - 1)

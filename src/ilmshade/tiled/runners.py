@@ -1,8 +1,8 @@
 """Where tiles run: a few local threads, a local dask cluster, or a running dask scheduler.
 
-A runner has ``slots`` (tasks at once), ``submit``, ``wait`` and ``close``;
-:func:`run_all` keeps it fed with a bounded queue. dask.distributed is
-imported only for ``--scheduler``.
+A runner has ``slots`` (tasks at once), ``queued`` (tasks submitted a slot),
+``submit``, ``wait`` and ``close``; :func:`run_all` keeps it fed with a
+bounded queue. dask.distributed is imported only for ``--scheduler``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,12 @@ LOCAL_THREADS = 2
 #: Seconds to wait for a dask scheduler to answer.
 SCHEDULER_TIMEOUT_S = 5
 
-#: Tasks kept queued per worker thread, so workers never wait and results never pile up.
+#: Tasks kept submitted per worker of a dask cluster, so its workers never wait for the next one
+#: to arrive while results come back. Local threads are given one each, the next as soon as a tile
+#: is done and before its result is written (:func:`run_all`): a thread never waits, and no tile is
+#: computed ahead of the writer. Two each, a thread could finish a tile while the writer was still
+#: busy with the last and start a third: svf --openness streamed at 8000² held four tiles' float32
+#: results at once and peaked at 466-487 MiB (400 now, in the same time).
 QUEUE_PER_SLOT = 2
 
 
@@ -130,6 +135,7 @@ class _ThreadRunner:
         from concurrent.futures import ThreadPoolExecutor
 
         self.slots = max(1, int(threads))
+        self.queued = 1  # tasks submitted a thread: see QUEUE_PER_SLOT
         self._pool = ThreadPoolExecutor(self.slots, thread_name_prefix="ilmshade-tile",
                                         initializer=_start_tile_thread, initargs=(self.slots,))
         self.description = f"on {self.slots} thread{'s' * (self.slots != 1)}"
@@ -156,6 +162,7 @@ class _DaskRunner:
         workers = client.nthreads()
         self.workers = len(workers)
         self.slots = max(1, sum(workers.values()))
+        self.queued = QUEUE_PER_SLOT
         self.description = description
 
     def submit(self, fn, arg):
@@ -412,7 +419,7 @@ def run_all(runner, fn, tasks, on_result: Callable[[Any], None], progress=None) 
     done_count = 0
 
     def top_up():
-        while len(pending) < runner.slots * QUEUE_PER_SLOT:
+        while len(pending) < runner.slots * runner.queued:
             task = next(queue, None)
             if task is None:
                 return
@@ -421,8 +428,10 @@ def run_all(runner, fn, tasks, on_result: Callable[[Any], None], progress=None) 
     top_up()
     while pending:
         done, pending = runner.wait(pending)
-        for future in done:
-            on_result(future.result())
+        if not any(future.exception() for future in done):
+            top_up()  # the next tiles start while these are handed on (written)
+        while done:  # each result let go once handed on: a future kept would hold it through the next wait
+            on_result(done.pop().result())
             done_count += 1
             if progress is not None:
                 progress(done_count, total)
