@@ -319,6 +319,20 @@ def test_streamed_tiles_equal_the_whole_raster_on_overviews(tmp_path, monkeypatc
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif", "out.tif"]  # nothing kept beside it
 
 
+def test_a_tiles_histogram_on_overviews_counts_its_strips_as_the_whole(tmp_path, monkeypatch):
+    from ilmshade.contrast import darkening_histogram
+    from ilmshade.tiled import stream
+
+    monkeypatch.setattr(stream, "PICTURE_STRIP_ROWS", 7)
+    product = _overview_product(((0.0, 0.05), (0.0, 0.03), (0.0, 0.02)))
+    source = open_raster(_dem(tmp_path / "dem.tif"))
+    heights = source.read((0, source.shape[0], 0, source.shape[1]))
+    want = darkening_histogram(product(heights, source.dy, source.dx))
+    tiles = stream.plan_tiles(source.shape, (32, 32), product.halo_for(source.shape))
+    got = sum(stream._run_tile(task).data for task in stream._tasks(source, tiles, product, "histogram"))
+    np.testing.assert_array_equal(got, want)
+
+
 def test_dask_blocks_equal_the_whole_raster_on_overviews(hills):
     import dask.array as da
 

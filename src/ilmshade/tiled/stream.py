@@ -228,10 +228,10 @@ PICTURE_STRIP_ROWS = 256
 
 
 def _strips_on_own_halos(task: _TileTask, heights: np.ndarray):
-    """A tile's product (its cells only), :data:`PICTURE_STRIP_ROWS` rows at a time: ``(first, stop, values)`` from the
-    tile's first row, each scale of its look computed on those rows and that scale's own halo (the near
-    scale a few cells around, the far ones on their overviews, walked once for the tile:
-    :class:`ilmshade.scales.ScaleWindow`), then the light on one cell around.
+    """A tile's product (its cells only), :data:`PICTURE_STRIP_ROWS` rows at a time: ``(first, stop,
+    values)``, rows from the tile's first; each scale of its look computed on those rows and that
+    scale's own halo (the near scale a few cells around, the far ones on their overviews, walked once
+    for the tile: :class:`ilmshade.scales.ScaleWindow`), then the light on one cell around.
 
     The scales of a strip are weighted into its level map as they come (only the one in hand is held,
     and the near scale until the last far one is done), which is then set on the light's window (NaN
@@ -284,17 +284,6 @@ def _together_in_strips(task: _TileTask, heights: np.ndarray) -> list[np.ndarray
     return out
 
 
-def _on_own_halos(task: _TileTask, heights: np.ndarray) -> np.ndarray:
-    """:func:`_strips_on_own_halos` of a tile, as one array."""
-    values = None
-    for first, stop, part in _strips_on_own_halos(task, heights):
-        if values is None:
-            values = np.empty((task.tile.inner[0].stop - task.tile.inner[0].start,) + part.shape[1:], part.dtype)
-        values[first:stop] = part
-    assert values is not None  # a tile has a row
-    return values
-
-
 class _InOrder:
     """A tile's ILMs as they are computed, taken one at a time and in order; the generator is
     closed when the last is taken, so what it held for the far scales (the near scale) goes too."""
@@ -342,10 +331,8 @@ def _run_tile(task: _TileTask) -> _TileResult:
     with kernel_guard(), heights_checked():
         if task.kept is not None:  # the ILMs of the first pass, not computed again
             values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
-        elif task.product.on_overviews and task.output_type != "histogram":
-            return _encoded_strips(task, heights, valid)
         elif task.product.on_overviews:
-            values = _on_own_halos(task, heights)
+            return _strips_result(task, heights, valid)
         else:
             values = task.product(heights, task.dy, task.dx)[inner]
     del heights
@@ -365,17 +352,23 @@ def _encoded(values: np.ndarray, output_type: str) -> np.ndarray:
     return np.ascontiguousarray(bands, dtype=np.float32)
 
 
-def _encoded_strips(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
-    """A tile on overviews made and encoded strip by strip (:func:`_strips_on_own_halos`): what it holds
-    beside its heights is its output and a strip's arrays, not a tile of every scale."""
+def _strips_result(task: _TileTask, heights: np.ndarray, valid: int) -> _TileResult:
+    """A tile on overviews made strip by strip (:func:`_strips_on_own_halos`), each strip encoded (or
+    its histogram counted) as it comes: what it holds beside its heights is its output and a strip's
+    arrays, not a tile of every scale."""
     inner = task.tile.inner
     data = None
     low = high = math.nan
     for first, stop, part in _strips_on_own_halos(task, heights):
-        encoded = _encoded(part, task.output_type)
-        if data is None:
-            data = np.empty((encoded.shape[0], inner[0].stop - inner[0].start) + encoded.shape[2:], encoded.dtype)
-        data[:, first:stop] = encoded
+        if task.output_type == "histogram":  # the darkening's histogram of an ILM tile ("auto" contrast)
+            counts = sampled_histogram(part, task.tile.window[0] + first, task.step)
+            data = counts if data is None else data + counts
+        else:
+            encoded = _encoded(part, task.output_type)
+            if data is None:
+                data = np.empty((encoded.shape[0], inner[0].stop - inner[0].start) + encoded.shape[2:],
+                                encoded.dtype)
+            data[:, first:stop] = encoded
         part_low, part_high = _range(part)
         low, high = float(np.fmin(low, part_low)), float(np.fmax(high, part_high))  # fmin and fmax skip NaN
     assert data is not None  # a tile has a row
