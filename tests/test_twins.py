@@ -22,6 +22,7 @@ from ilmshade.kernels.bytes_numba import intensity_bytes
 from ilmshade.kernels.driver import kernel_call
 from ilmshade.kernels.horn import lambert_kernel, lambert_reference, light_vector
 from ilmshade.light import Light
+from ilmshade.params import IlmParams
 
 
 @st.composite
@@ -238,6 +239,39 @@ def test_one_job_of_different_calls_stays_with_the_twins(fresh_auto):
     works = [limit // 40, limit // 8, limit // 5, limit // 4]  # a sum within the limit
     assert [choice.choose("rays", work) for work in works] == ["twin"] * 4
     assert choice.choose("rays", limit // 2) == "compiled"  # and then past it
+
+
+def test_the_strips_of_a_tile_choose_as_the_whole_tile_would(fresh_auto):
+    """part_of: a tile of 8 strips takes the kernel the tile would, each strip counting its own work."""
+    limit = choice.RAY_STEPS
+    with choice.part_of(8):  # a tile past the limit: compiled from its first strip
+        assert choice.choose("rays", limit // 4) == "compiled"
+    choice.forget()
+    fresh_auto.loaded = lambda module: False
+    tile = limit // 2  # a tile within the limit, in 8 strips: the first strip's twin counts an eighth
+    with choice.part_of(8):
+        kinds = [choice.choose("rays", tile // 8) for _ in range(8)]
+    assert kinds == ["twin"] + ["compiled"] * 7  # the next strips repeat the tile: as its next tiles would
+    choice.forget()
+    with choice.part_of(8):
+        assert choice.choose("rays", tile // 8) == "twin"
+    assert choice.choose("rays", tile // 2) == "twin"  # counted: 1/16 and 1/4 of the limit so far
+    with choice.part_of(4), choice.part_of(2):  # parts of parts: 8 in all
+        assert choice.choose("rays", limit // 4) == "compiled"
+
+
+def test_some_rows_count_the_rows_the_twin_walks_around_them(monkeypatch):
+    """run_rows weighs the twin by what it walks: each run of rows and the rows within the rays' reach."""
+    from ilmshade.kernels import driver
+
+    works = []
+    monkeypatch.setattr(driver, "choose", lambda family, work, **kwargs: works.append(work) or "twin")
+    z = np.zeros((41, 30), dtype=np.float32)
+    plan = IlmParams(levels=4).plan(shape=z.shape)
+    assert plan.reach == 4
+    driver.run_rows(z, plan, np.ones(41), np.ones(41), Mode.HEIGHT, [2, 3, 20, 40])
+    walked = (4 + 4 - 0) + (21 + 4 - 16) + (41 - 36)  # rows 0..7, 16..24, 36..40
+    assert works == [walked * 30 * plan.directions * plan.samples]
 
 
 @given(st.lists(st.integers(1, choice.RAY_STEPS), min_size=1, max_size=30))

@@ -147,7 +147,6 @@ class ScaleWindow:
 
     def __init__(self, heights: np.ndarray, dy, dx, params: IlmParams, overview: int = 0,
                  backend: str = "numba", keep=None, only: int | None = None, rows=None):
-        from . import overview as overviews
         from .rays import resolve_levels
 
         self.heights, self.params, self.backend, self.only = heights, params, backend, only
@@ -162,12 +161,10 @@ class ScaleWindow:
         self.wanted = (slice(self.r_lo, self.r_hi), slice(self.c_lo, self.c_hi))
         self.dy, self.dx = np.broadcast_to(np.asarray(dy, dtype=np.float64), (height,)), np.broadcast_to(
             np.asarray(dx, dtype=np.float64), (height,))
-        # Each far scale's overview: its far levels' sums, and the wanted cells' rows and columns between
-        # the blocks' centres. Small (a block of f² cells is one value), so kept for every run of rows.
-        self.overviews = {}
-        for index, (scale, block) in enumerate(zip(self.scales, self.blocks)):
-            if block > 1 and (only is None or index == only):
-                self.overviews[index] = self._overview(overviews, scale, block)
+        # Each far scale's overview, walked when first asked for: its far levels' sums, and the wanted
+        # cells' rows and columns between the blocks' centres. Small (a block of f² cells is one value),
+        # so kept for every run of rows.
+        self.overviews: dict = {}
 
     @property
     def rows(self) -> int:
@@ -184,10 +181,14 @@ class ScaleWindow:
         inside = (slice(r_lo - r0, r_hi - r0), slice(self.c_lo - c0, self.c_hi - c0))
         return (slice(r0, r1), slice(c0, c1)), inside
 
-    def _overview(self, overviews, scale: int, block: int):
-        """``(far, rows_of, cols_of)`` of a far scale: ``f·l·(1 − ILM')`` of its overview (NaN on block
-        rows no wanted row reads), and the ``(near, far, weight)`` of every wanted row and column."""
-        params = self.params
+    def _overview(self, index: int):
+        """``(far, rows_of, cols_of)`` of far scale ``index``: ``f·l·(1 − ILM')`` of its overview (NaN on
+        block rows no wanted row reads), and the ``(near, far, weight)`` of every wanted row and column."""
+        if index in self.overviews:
+            return self.overviews[index]
+        from . import overview as overviews
+
+        params, scale, block = self.params, self.scales[index], self.blocks[index]
         far_levels = overviews.coarse_levels(scale, block)
         # The wanted cells and this scale's halo (whole blocks: the window starts where a block does).
         window, inside = self._around(overviews.halo(params.replace(levels=far_levels).plan().reach, block),
@@ -210,7 +211,8 @@ class ScaleWindow:
             level = whole
         far = np.subtract(np.float32(1.0), level, out=level)  # in place
         far *= np.float32(far_levels * block)  # NaN (blocks without data) stays NaN
-        return far, rows_of, cols_of
+        self.overviews[index] = far, rows_of, cols_of
+        return self.overviews[index]
 
     def _exact(self, scale: int, first: int, stop: int) -> np.ndarray:
         """The ILM of ``scale`` on the grid, of the wanted rows ``first:stop`` (or of the picked rows).
@@ -226,14 +228,17 @@ class ScaleWindow:
             window, inside = self._around(reach, first, stop)
             level = _checked_ilm(self.heights[window], self.dy[window[0]], self.dx[window[0]], params, self.backend)
             return level[inside]
+        from .kernels import choice
+
         rows = np.arange(first, stop) if self.picked is None else self.picked
-        parts = []
+        count, parts = rows.size, []
         while rows.size:
             run = rows[rows < rows[0] + ROWS_AT_ONCE]
             rows = rows[run.size:]
             window, inside = self._around(reach, int(run[0]), int(run[-1]) + 1)
-            level = _checked_ilm(self.heights[window], self.dy[window[0]], self.dx[window[0]], params, self.backend,
-                                 rows=inside[0].start + run - run[0])
+            with choice.part_of(count / run.size):  # the kernel all the rows would take
+                level = _checked_ilm(self.heights[window], self.dy[window[0]], self.dx[window[0]], params,
+                                     self.backend, rows=inside[0].start + run - run[0])
             parts.append(level[:, inside[1]])
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
@@ -262,7 +267,7 @@ class ScaleWindow:
                 continue
             if self.near_scale and near_level is None:  # only=: the near scale was not yielded
                 near_level = self._exact(self.near_scale, first, stop)
-            far, rows_of, cols_of = self.overviews[index]
+            far, rows_of, cols_of = self._overview(index)
             rows_of = [a[first:stop] if picked is None else a[picked] for a in rows_of]
             cells = self.heights[self.wanted]
             cells = cells[first:stop] if picked is None else cells[picked]

@@ -40,6 +40,9 @@ of speed only. :func:`using` sets the policy for the calling thread,
 :func:`set_policy` for the process. ``using(..., scale=k)`` makes ``"auto"``
 decide as if the work were ``k`` times larger, counting nothing: the command
 line's warm-up computes on a few cells and decides as the real raster will.
+``part_of(k)`` makes a call one of ``k`` like parts of a larger one, decided
+as that call would be, each part counting its own work: a streamed tile's
+strips of rows choose what the whole tile would.
 """
 
 from __future__ import annotations
@@ -52,7 +55,7 @@ from dataclasses import dataclass
 
 __all__ = ["POLICIES", "BACKENDS", "FAMILIES", "Family", "RAY_STEPS", "LAMBERT_CELLS", "BYTE_VALUES",
            "OVERVIEW_CELLS", "BLOCK_CELLS", "HISTOGRAM_CELLS",
-           "REPEATS", "choose", "form", "run", "using", "set_policy", "policy", "check_backend",
+           "REPEATS", "choose", "form", "run", "using", "part_of", "set_policy", "policy", "check_backend",
            "last_choice", "forget"]
 
 #: The policies.
@@ -192,6 +195,23 @@ def using(choice: str | None = None, *, scale: float = 1.0):
         _thread.policy, _thread.scale = saved
 
 
+@contextlib.contextmanager
+def part_of(parts: float):
+    """Run the block as one of ``parts`` like parts of a larger call: ``"auto"`` decides as that call
+    would (a twin's work ahead counted ``parts`` times over), each part counting its own work.
+
+    A streamed tile made a strip of rows at a time chooses its kernels as the whole tile would: in a
+    worker process that has loaded no kernel yet, a strip's small calls would otherwise each take the
+    twin until the twins' work added up.
+    """
+    saved = getattr(_thread, "parts", 1.0)
+    _thread.parts = saved * max(1.0, float(parts))
+    try:
+        yield
+    finally:
+        _thread.parts = saved
+
+
 def loaded(module: str) -> bool:
     """Whether the compiled ``module`` of this package is imported in this process."""
     return f"{__package__}.{module}" in sys.modules
@@ -235,16 +255,17 @@ def _auto(spec: Family, work: int) -> str:
     if loaded(spec.module):
         return "compiled"
     scale = getattr(_thread, "scale", 1.0)
-    if work * scale > spec.limit:
+    whole = int(work * getattr(_thread, "parts", 1.0))  # the call this is a part of (part_of)
+    if whole * scale > spec.limit:
         return "compiled"
     if scale != 1.0:  # a forecast (the command line's warm-up): no work done yet
         return "twin"
     with _lock:
         done, works = _ledger.get(spec.name, (0, frozenset()))
-        ahead = work * (1 + REPEATS) if work in works else work
+        ahead = whole * (1 + REPEATS) if whole in works else whole
         if done + ahead > spec.limit:
             return "compiled"
-        _ledger[spec.name] = (done + work, works | {work})
+        _ledger[spec.name] = (done + work, works | {whole})
     return "twin"
 
 

@@ -37,6 +37,7 @@ from ..io import check_output_path, geotiff, output_crs
 from ..io.atomic import TEMP_FOLDER_SUFFIX, atomic_output, signals_held, temp_prefix
 from ..io.formats import files_read_with
 from ..io.source import RasterSource
+from ..kernels import choice
 from ..progress import phase
 from ..terrain import check_magnitudes, heights_checked
 from .product import WindowProduct, compute_together, kernel_guard, walked_together
@@ -253,17 +254,19 @@ def _strips_on_own_halos(task: _TileTask, heights: np.ndarray):
         r_lo, r_hi = top + first, top + stop
         r0, r1 = max(0, r_lo - 1), min(rows, r_hi + 1)
         inside = (slice(r_lo - r0, r_hi - r0), slice(inner[1].start - c0, inner[1].stop - c0))
-        levels = _InOrder(window.levels(first, stop), len(product.contrast_passes))
-        if product.scale_weights is not None:
-            level = lighting.scaled_level(grid[r_lo:r_hi, inner[1]], dy[r_lo:r_hi], dx[r_lo:r_hi], product.ilm,
-                                          product.scale_weights, product.contrast, product.backend,
-                                          levels=levels, overview=product.overview)[0]
-        else:  # one scale of a look alone
-            level = levels[0]
-        del levels
-        ringed = _in_window((r1 - r0, c1 - c0), inside, level)
-        del level  # the ringed copy is all the light needs
-        yield first, stop, product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
+        with choice.part_of(window.rows / (stop - first)):  # the kernels the whole tile would take
+            levels = _InOrder(window.levels(first, stop), len(product.contrast_passes))
+            if product.scale_weights is not None:
+                level = lighting.scaled_level(grid[r_lo:r_hi, inner[1]], dy[r_lo:r_hi], dx[r_lo:r_hi], product.ilm,
+                                              product.scale_weights, product.contrast, product.backend,
+                                              levels=levels, overview=product.overview)[0]
+            else:  # one scale of a look alone
+                level = levels[0]
+            del levels
+            ringed = _in_window((r1 - r0, c1 - c0), inside, level)
+            del level  # the ringed copy is all the light needs
+            part = product.from_level(heights[r0:r1, c0:c1], task.dy[r0:r1], task.dx[r0:r1], ringed)[inside]
+        yield first, stop, part
 
 
 def _together_in_strips(task: _TileTask, heights: np.ndarray) -> list[np.ndarray]:
@@ -277,8 +280,9 @@ def _together_in_strips(task: _TileTask, heights: np.ndarray) -> list[np.ndarray
     for first in range(0, count, strip):
         r_lo, r_hi = inner[0].start + first, inner[0].start + min(count, first + strip)
         r0, r1 = max(0, r_lo - reach), min(heights.shape[0], r_hi + reach)
-        parts = compute_together(task.together, heights[r0:r1], task.dy[r0:r1], task.dx[r0:r1],
-                                 rows=np.arange(r_lo - r0, r_hi - r0))
+        with choice.part_of(count / (r_hi - r_lo)):
+            parts = compute_together(task.together, heights[r0:r1], task.dy[r0:r1], task.dx[r0:r1],
+                                     rows=np.arange(r_lo - r0, r_hi - r0))
         for whole, part in zip(out, parts):
             whole[0, first:first + r_hi - r_lo] = part[:, inner[1]]
     return out
