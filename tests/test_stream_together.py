@@ -89,6 +89,11 @@ def test_a_tile_walked_in_strips_writes_what_memory_writes(tmp_path, monkeypatch
     assert streamed.exit_code == 0, streamed.output
     for name in ("svf", "opn"):
         np.testing.assert_array_equal(_read(tmp_path / f"{name}.tif")[0], _read(tmp_path / f"{name}_mem.tif")[0])
+    for command, name in (("svf", "svf"), ("openness", "opn")):  # each alone, in strips too
+        alone = runner.invoke(main, [command, str(dem), str(tmp_path / f"{name}_alone.tif"), "-D", "8", "--radius",
+                                     "6", "--chunks", "32", "-q"])
+        assert alone.exit_code == 0, alone.output
+        np.testing.assert_array_equal(_read(tmp_path / f"{name}_alone.tif")[0], _read(tmp_path / f"{name}_mem.tif")[0])
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
@@ -101,16 +106,19 @@ def test_the_horizons_of_some_rows_are_those_rows_of_the_whole(backend, picked, 
     rows = sorted(picked)
     whole = horizon.sky_view_and_openness(z, 8, 6, cellsize, sampling=sampling, backend=backend)
     part = horizon.sky_view_and_openness(z, 8, 6, cellsize, sampling=sampling, backend=backend, rows=rows)
-    for full, some in zip(whole, part, strict=True):
-        assert some.shape == (len(rows), 85)
+    alone = [function(z, 8, 6, cellsize, sampling=sampling, backend=backend, rows=rows)
+             for function in (horizon.sky_view_factor, horizon.positive_openness)]
+    for full, some, one in zip(whole, part, alone, strict=True):
+        assert some.shape == one.shape == (len(rows), 85)
         np.testing.assert_array_equal(some, full[rows])
+        np.testing.assert_array_equal(one, full[rows])
 
 
-def test_products_not_walked_together_are_not_computed_on_some_rows():
+def test_products_other_than_horizons_are_not_computed_on_some_rows():
     from ilmshade.tiled.product import compute_together
 
     products = [WindowProduct("svf", horizon=(8, 6, "every")), WindowProduct("lambert")]
-    with pytest.raises(ValueError, match="only the sky-view factor and openness of the same rays"):
+    with pytest.raises(ValueError, match="only the sky-view factor and openness are computed on some rows"):
         compute_together(products, np.zeros((5, 5), dtype=np.float32), np.ones(5), np.ones(5), rows=[1])
 
 

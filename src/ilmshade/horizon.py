@@ -149,7 +149,7 @@ def _horizon(product: str, heights, dy, dx, directions, radius, sampling, backen
 def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
                     cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                     z_factor: float = 1.0, *, sampling: str = "every",
-                    backend: str = "numba", noise: int = 0) -> np.ndarray:
+                    backend: str = "numba", noise: int = 0, rows=None) -> np.ndarray:
     """The sky-view factor: the share of the sky a cell sees, ``1 − mean_d sin(max(γ_d, 0))``.
 
     Parameters
@@ -172,6 +172,10 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
         RVT's ``svf_noise``: the rays start 0, 10, 20 or 40% of the radius
         out (at least one cell; :func:`first_radius`), so small bumps near a
         cell cast no horizon.
+    rows : sequence of int, optional
+        These rows only (increasing row indices): ``(len(rows), cols)``, those
+        rows of the whole bit for bit, the rays walked from them alone (a
+        streamed tile's strips).
 
     Returns
     -------
@@ -189,13 +193,13 @@ def sky_view_factor(z: ArrayLike | Heightmap, directions: int = 16, radius: int 
     (0.2929, 0.2929)
     """
     _checked("svf", z, directions, radius, sampling, backend, noise)
-    return _horizon("svf", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
+    return _horizon("svf", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise, rows)
 
 
 def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
                       cellsize: float | tuple[ArrayLike, ArrayLike] | None = None,
                       z_factor: float = 1.0, *, sampling: str = "every",
-                      backend: str = "numba", noise: int = 0) -> np.ndarray:
+                      backend: str = "numba", noise: int = 0, rows=None) -> np.ndarray:
     """Positive openness in degrees: ``90 − mean_d γ_d``, γ_d the horizon angle of direction d.
 
     90° on a plane, above 90° on ridges and summits (the horizon lies below),
@@ -211,7 +215,8 @@ def positive_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: in
     90.0
     """
     _checked("openness", z, directions, radius, sampling, backend, noise)
-    return _horizon("openness", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise)
+    return _horizon("openness", *as_grid(z, cellsize, z_factor), directions, radius, sampling, backend, noise,
+                    rows)
 
 
 def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius: int = 10,
@@ -224,9 +229,8 @@ def sky_view_and_openness(z: ArrayLike | Heightmap, directions: int = 16, radius
     :attr:`~ilmshade.kernels.Mode.HORIZONS` sums both from them, so each
     equals :func:`sky_view_factor` and :func:`positive_openness` bit for bit
     at about the cost of one. Parameters as for :func:`sky_view_factor`.
-    ``rows``: these rows only (increasing row indices), each product
-    ``(len(rows), cols)``, those rows of the whole bit for bit, the rays
-    walked from them alone (a streamed tile's strips). numpy and Heightmaps only.
+    ``rows`` as for :func:`sky_view_factor`, each product ``(len(rows), cols)``.
+    numpy and Heightmaps only.
 
     Examples
     --------

@@ -451,13 +451,19 @@ def walked_together(products) -> bool:
             and products[0].backend == products[1].backend)
 
 
+def horizons_only(products) -> bool:
+    """Whether every product of ``products`` is a horizon product (the sky-view factor, openness), which
+    :func:`compute_together` computes on some rows."""
+    return all(p.kind in ("svf", "openness") for p in products)
+
+
 def compute_together(products, heights, dy, dx, rows=None) -> list[np.ndarray]:
     """Every product of ``products`` on the same heights, sharing what they can: ``[result, ...]``.
 
     The sky-view factor and positive openness of the same rays come from one
-    walk (:func:`ilmshade.horizon.sky_view_and_openness`; :func:`walked_together`),
-    of ``rows`` only if given; any other products are computed one by one
-    (``rows`` not taken).
+    walk (:func:`ilmshade.horizon.sky_view_and_openness`; :func:`walked_together`);
+    any other products are computed one by one. ``rows``: of those rows only,
+    for horizon products (:func:`horizons_only`; the rays walked from them alone).
     """
     products = list(products)
     if walked_together(products):
@@ -466,6 +472,13 @@ def compute_together(products, heights, dy, dx, rows=None) -> list[np.ndarray]:
             heights, directions, radius, **options, backend=products[0].backend, cellsize=(dy, dx),
             z_factor=products[0].light.z_factor, rows=rows)
         return [svf if p.kind == "svf" else openness for p in products]
-    if rows is not None:
-        raise ValueError("only the sky-view factor and openness of the same rays are computed on some rows")
-    return [product(heights, dy, dx) for product in products]
+    if rows is None:
+        return [product(heights, dy, dx) for product in products]
+    if not horizons_only(products):
+        raise ValueError("only the sky-view factor and openness are computed on some rows")
+    out = []
+    for product in products:
+        directions, radius, options = product._horizon_arguments
+        out.append(product.KINDS[product.kind](heights, directions, radius, **options, backend=product.backend,
+                                               cellsize=(dy, dx), z_factor=product.light.z_factor, rows=rows))
+    return out

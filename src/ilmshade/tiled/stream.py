@@ -40,7 +40,7 @@ from ..io.source import RasterSource
 from ..kernels import choice
 from ..progress import phase
 from ..terrain import check_magnitudes, heights_checked
-from .product import WindowProduct, compute_together, kernel_guard, walked_together
+from .product import WindowProduct, compute_together, horizons_only, kernel_guard
 from .runners import run_all, runner_for, tiles_at_once, window_array
 
 __all__ = ["Tile", "plan_tiles", "stream_raster", "stream_together", "raster_statistics", "StreamSummary",
@@ -269,19 +269,20 @@ def _strips_on_own_halos(task: _TileTask, heights: np.ndarray):
         yield first, stop, part
 
 
-def _together_in_strips(task: _TileTask, heights: np.ndarray) -> list[np.ndarray]:
-    """A tile's cells of the products walked together (:func:`walked_together`), ``(1, rows, cols)``
-    float32 each, :data:`PICTURE_STRIP_ROWS` rows at a time: each strip walked from its rows alone, on the
-    rows within the rays' reach of it, so that no product of the whole window is held beside the tile's."""
+def _horizons_in_strips(task: _TileTask, heights: np.ndarray, products) -> list[np.ndarray]:
+    """A tile's cells of horizon products (:func:`horizons_only`; walked together where they can be),
+    ``(1, rows, cols)`` float32 each, :data:`PICTURE_STRIP_ROWS` rows at a time: each strip walked from its
+    rows alone, on the rows within the rays' reach of it, so that no product of the whole window is held
+    beside the tile's."""
     inner = task.tile.inner
-    reach = max(product.halo for product in task.together)  # rows beyond it are never read
+    reach = max(product.halo for product in products)  # rows beyond it are never read
     count, strip = inner[0].stop - inner[0].start, PICTURE_STRIP_ROWS
-    out = [np.empty((1, count, inner[1].stop - inner[1].start), dtype=np.float32) for _ in task.together]
+    out = [np.empty((1, count, inner[1].stop - inner[1].start), dtype=np.float32) for _ in products]
     for first in range(0, count, strip):
         r_lo, r_hi = inner[0].start + first, inner[0].start + min(count, first + strip)
         r0, r1 = max(0, r_lo - reach), min(heights.shape[0], r_hi + reach)
         with choice.part_of(count / (r_hi - r_lo)):
-            parts = compute_together(task.together, heights[r0:r1], task.dy[r0:r1], task.dx[r0:r1],
+            parts = compute_together(products, heights[r0:r1], task.dy[r0:r1], task.dx[r0:r1],
                                      rows=np.arange(r_lo - r0, r_hi - r0))
         for whole, part in zip(out, parts):
             whole[0, first:first + r_hi - r_lo] = part[:, inner[1]]
@@ -325,8 +326,8 @@ def _run_tile(task: _TileTask) -> _TileResult:
             return _keep_levels(task, heights, valid)
     if task.together:  # the sky-view factor and openness from one walk of the rays
         with kernel_guard(), heights_checked():
-            if walked_together(task.together):
-                parts = _together_in_strips(task, heights)
+            if horizons_only(task.together):
+                parts = _horizons_in_strips(task, heights, task.together)
             else:
                 parts = [np.ascontiguousarray(np.asarray(v)[inner][None], dtype=np.float32)
                          for v in compute_together(task.together, heights, task.dy, task.dx)]
@@ -337,6 +338,8 @@ def _run_tile(task: _TileTask) -> _TileResult:
             values = task.product.from_levels(heights, task.dy, task.dx, _KeptLevels(task, heights.shape))[inner]
         elif task.product.on_overviews:
             return _strips_result(task, heights, valid)
+        elif horizons_only([task.product]):
+            values = _horizons_in_strips(task, heights, [task.product])[0][0]
         else:
             values = task.product(heights, task.dy, task.dx)[inner]
     del heights
