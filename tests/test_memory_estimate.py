@@ -28,9 +28,10 @@ def test_the_streamed_peak_counts_the_windows_computed_at_once():
     assert limits.streamed_peak(2048, 300, 2) == 250 * 2**20 + int(2 * 2648**2 * 13.0)
     assert limits.streamed_peak(2048, 300, 1, shape=(1000, 5000)) == 250 * 2**20 + int(1000 * 2648 * 13.0)
     assert limits.streamed_peak(2048, 5, 2, keeps_levels=False) == 250 * 2**20 + int(2 * 2058**2 * 20.0)
-    # a look on overviews computes its ILMs in both passes: 15 bytes a cell of its windows of 2720²
-    assert limits.streamed_peak(2048, 336, 2, recomputes=True) == 250 * 2**20 + int(2 * 2720**2 * 15.0)
-    for measured in (420, 445, 442, 457):  # 8000² and 12000² streamed with the defaults, MiB: within 10%
+    # a look on overviews computes its ILMs in both passes, a strip at a time: 5.5 bytes a cell of its
+    # windows of 2720²
+    assert limits.streamed_peak(2048, 336, 2, recomputes=True) == 250 * 2**20 + int(2 * 2720**2 * 5.5)
+    for measured in (316, 326, 329, 335, 342):  # 8000², 12000² and 20000² streamed with the defaults, MiB
         assert limits.streamed_peak(2048, 336, 2, recomputes=True) / 2**20 == pytest.approx(measured, rel=0.1)
 
 

@@ -204,11 +204,12 @@ KEEP_WINDOW_BYTES = 13.0
 #: The same for a streamed ``"auto"`` whose look has scales on overviews (the ``map`` look): both
 #: passes compute every scale's ILM, each on its own halo (the near scale a few cells around the
 #: tile, the far ones on the whole window, on overviews; the first pass only the rows its
-#: histograms count), the second one ILM at a time, weighed on the tile's cells as they come.
-#: 2048-cell tiles with the look's halo of 336 (windows of 2720²) on 2 threads, a 16 MiB block
-#: cache and one heap (:data:`STREAM_ARENAS`), 2026-12-20: 8000² 410–445 MiB, 12000² 441–457 MiB
-#: — 11–15 bytes a window cell.
-RECOMPUTE_WINDOW_BYTES = 15.0
+#: histograms count), the second a strip of rows at a time, every scale of the strip, lit and
+#: encoded before the next; each thread reads its windows into one array. 2048-cell tiles with the
+#: look's halo of 336 (windows of 2720²) on 2 threads, a 16 MiB block cache and one heap
+#: (:data:`STREAM_ARENAS`), 2026-12-20, medians of series: 8000² 316–326 MiB, 12000² 329 MiB,
+#: 20000² 335–342 MiB — 5–6 bytes a window cell (the window's heights are 4).
+RECOMPUTE_WINDOW_BYTES = 5.5
 
 
 def shade_peak(rows: int, cols: int) -> int:
@@ -250,7 +251,7 @@ def streamed_peak(tile: int, halo: int, at_once: int, *, shape=None, keeps_level
     >>> round(streamed_peak(2048, 300, 2) / 2**20)
     424
     >>> round(streamed_peak(2048, 336, 2, recomputes=True) / 2**20)
-    462
+    328
     """
     rows, cols = (None, None) if shape is None else (int(shape[0]), int(shape[1]))
     side = int(tile) + 2 * int(halo)
