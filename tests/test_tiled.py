@@ -338,3 +338,36 @@ def test_a_local_thread_starts_its_next_tile_before_the_last_is_written_and_resu
         assert runner.queued == 1
         runners.run_all(runner, compute, list(range(count)), write)
     assert gone[:-1] == [True] * (count - 1)
+
+
+def test_results_waiting_to_be_written_count_against_the_slots():
+    """Tiles submitted and results not yet handed on stay within the slots, the one being written aside:
+    with every tile done at once, the writer never has more than one more tile in flight than slots."""
+    from concurrent.futures import Future
+
+    from ilmshade.tiled import runners
+
+    class AtOnce:  # every tile done as soon as submitted, and every done tile handed back together
+        slots, queued = 2, 1
+
+        def __init__(self):
+            self.submitted = 0
+
+        def submit(self, fn, arg):
+            future = Future()
+            future.set_result(fn(arg))
+            self.submitted += 1
+            return future
+
+        def wait(self, futures):
+            return set(futures), set()
+
+    runner, handed, in_flight = AtOnce(), [], []
+
+    def write(result):
+        in_flight.append(runner.submitted - len(handed))  # this one and every other not yet handed on
+        handed.append(result)
+
+    runners.run_all(runner, lambda index: index, list(range(9)), write)
+    assert sorted(handed) == list(range(9))
+    assert max(in_flight) == runner.slots * runner.queued + 1

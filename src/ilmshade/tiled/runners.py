@@ -28,10 +28,11 @@ SCHEDULER_TIMEOUT_S = 5
 
 #: Tasks kept submitted per worker of a dask cluster, so its workers never wait for the next one
 #: to arrive while results come back. Local threads are given one each, the next as soon as a tile
-#: is done and before its result is written (:func:`run_all`): a thread never waits, and no tile is
-#: computed ahead of the writer. Two each, a thread could finish a tile while the writer was still
-#: busy with the last and start a third: svf --openness streamed at 8000² held four tiles' float32
-#: results at once and peaked at 466-487 MiB (400 now, in the same time).
+#: is done and before its result is written (:func:`run_all`; results waiting to be written count
+#: against the slots): a thread waits only for a writer slower than the threads, and no tile is
+#: computed ahead of it. Two each, a thread could finish a tile while the writer was still busy
+#: with the last and start a third: svf --openness streamed at 8000² held four tiles' float32
+#: results at once and peaked at 466-487 MiB (391-407 now, in the same time).
 QUEUE_PER_SLOT = 2
 
 
@@ -418,8 +419,9 @@ def run_all(runner, fn, tasks, on_result: Callable[[Any], None], progress=None) 
     pending: set = set()
     done_count = 0
 
-    def top_up():
-        while len(pending) < runner.slots * runner.queued:
+    def top_up(waiting: int = 0):
+        """Tasks submitted until the slots are full, counting ``waiting`` results not yet handed on."""
+        while len(pending) + waiting < runner.slots * runner.queued:
             task = next(queue, None)
             if task is None:
                 return
@@ -428,10 +430,13 @@ def run_all(runner, fn, tasks, on_result: Callable[[Any], None], progress=None) 
     top_up()
     while pending:
         done, pending = runner.wait(pending)
-        if not any(future.exception() for future in done):
-            top_up()  # the next tiles start while these are handed on (written)
+        failed = any(future.exception() for future in done)
         while done:  # each result let go once handed on: a future kept would hold it through the next wait
-            on_result(done.pop().result())
+            future = done.pop()
+            if not failed:  # the next tile starts while this one is handed on (written); those waiting count
+                top_up(len(done))
+            on_result(future.result())
+            del future
             done_count += 1
             if progress is not None:
                 progress(done_count, total)
