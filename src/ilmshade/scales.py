@@ -139,7 +139,7 @@ class ScaleWindow:
     once: then the scales' ILMs of all the wanted cells, or of any run of their rows.
 
     A streamed tile's picture is made strip by strip this way
-    (:func:`ilmshade.tiled.stream`): every scale of a few rows at a time, the
+    (:mod:`ilmshade.tiled.stream`): every scale of a few rows at a time, the
     same numbers bit for bit, so that no scale of the whole tile is held.
     ``heights``, ``dy``, ``dx``, ``keep``, ``only`` and ``rows`` as for
     :func:`scale_levels`; with ``rows``, :meth:`levels` yields those rows only.

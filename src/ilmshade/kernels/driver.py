@@ -201,12 +201,12 @@ def run_rows(heights: np.ndarray, plan: RayPlan, dy, dx, mode: Mode, rows, *, ba
     breaks = np.flatnonzero(np.diff(rows) > 1) + 1
     runs = [(int(run[0]), int(run[-1]) + 1, int(k)) for run, k in
             zip(np.split(rows, breaks), np.concatenate(([0], breaks)))]
-    # What the twin would walk: each run and the rows within reach of it (_rows_by).
+    work = rows.size * cols * plan.directions * plan.samples
+    # The twin walks each run and the rows within reach of it (_rows_by): what it is weighed by.
     walked = sum(min(heights.shape[0], stop + plan.reach) - max(0, first - plan.reach) for first, stop, _ in runs)
-    work = walked * cols * plan.directions * plan.samples
     from .twins import TWIN_MODES
 
-    kind = choose("rays", work, backend=backend, twin=mode in TWIN_MODES)
+    kind = choose("rays", walked * cols * plan.directions * plan.samples, backend=backend, twin=mode in TWIN_MODES)
     if kind != "compiled":
         for first, stop, k in runs:
             out[..., k:k + stop - first, :] = _rows_by(kind, heights, plan, dy, dx, mode, first, stop)
