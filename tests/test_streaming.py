@@ -202,6 +202,28 @@ def test_rasters_above_the_stream_size_stream_unasked(geo_dem, tmp_path, monkeyp
     assert "streamed" not in run(command, geo_dem, tmp_path / "below.tif", *extra).stdout
 
 
+@pytest.mark.parametrize("together", [False, True], ids=["svf", "svf and openness"])
+def test_the_horizon_products_stream_unasked_in_their_own_smaller_tiles(geo_dem, tmp_path, monkeypatch, together):
+    """svf and openness (alone or together) start from cli.pipeline.HORIZONS_TILE, the others from 2048
+    (here halved to the 256 of the memory rule's floor)."""
+    from ilmshade.cli import pipeline
+
+    def svf(name):
+        openness = ("--openness", str(tmp_path / f"opn_{name}.tif")) if together else ()
+        return run("svf", geo_dem, tmp_path / f"svf_{name}.tif", *openness)
+
+    assert svf("memory").exit_code == 0
+    monkeypatch.setenv(pipeline.STREAM_ABOVE_ENV, "1M")
+    monkeypatch.setattr(pipeline, "HORIZONS_TILE", 128)  # (1024 is larger than this 333 × 271 raster)
+    result = svf("streamed")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.count("streamed in 9 tiles of 128 × 128") == 1 + together
+    for name in ("svf", "opn") if together else ("svf",):
+        assert_same_raster(tmp_path / f"{name}_streamed.tif", tmp_path / f"{name}_memory.tif")
+    hillshade = run("hillshade", geo_dem, tmp_path / "h.tif")
+    assert hillshade.exit_code == 0 and "streamed in 4 tiles of 256 × 256" in hillshade.stdout, hillshade.output
+
+
 def test_info_says_a_raster_above_the_stream_size_streams_unasked(geo_dem, tmp_path, monkeypatch):
     from ilmshade.cli.pipeline import STREAM_ABOVE_ENV
 

@@ -457,21 +457,33 @@ def stream_above_bytes() -> int:
         raise ValueError(f"{STREAM_ABOVE_ENV}={text!r}: {err}") from None
 
 
-def auto_tile_side(shape, halo: int, scheduler) -> int:
-    """The tile side of a raster streamed unasked: as large as fits in memory (``tiled.fitting_chunks``),
-    halved while the tiles computed at once would take more than half of :func:`stream_above_bytes`
-    (less the process's own :data:`~ilmshade.io.limits.PROCESS_BYTES`), down to 256 cells.
+#: The tile side the sky-view factor and openness stream in when not given, alone or together
+#: (``svf --openness``): a tile's results are float32 (16 MiB a product at 2048 cells) and their
+#: writer, compressing them, is slower than the threads, so up to three tiles' wait in memory. At
+#: 8000², ``svf --openness`` in 2048-cell tiles peaked at 384–456 MiB and in 1024-cell ones at
+#: 317–323 MiB; ``svf`` at 371–395 and 295–297 MiB; each in about 5% more time (2026-12-20,
+#: docs/benchmarks.md). Their rays' halo is a few cells, so the smaller tiles read little more.
+HORIZONS_TILE = 1024
+
+
+def auto_tile_side(shape, halo: int, scheduler, preferred: int | None = None) -> int:
+    """The tile side of a raster streamed unasked: ``preferred`` (default ``tiled.DEFAULT_CHUNKS``) or as
+    large as fits in memory (``tiled.fitting_chunks``), halved while the tiles computed at once would
+    take more than half of :func:`stream_above_bytes` (less the process's own
+    :data:`~ilmshade.io.limits.PROCESS_BYTES`), down to 256 cells.
 
     Examples
     --------
     >>> auto_tile_side((100, 100), 5, None)
     2048
+    >>> auto_tile_side((100, 100), 5, None, preferred=HORIZONS_TILE)
+    1024
     """
     from ..io.limits import BYTES_PER_CELL, PROCESS_BYTES
-    from ..tiled import fitting_chunks
+    from ..tiled import DEFAULT_CHUNKS, fitting_chunks
     from ..tiled.runners import tiles_at_once
 
-    side = fitting_chunks(shape, halo, scheduler)
+    side = fitting_chunks(shape, halo, scheduler, preferred=preferred or DEFAULT_CHUNKS)
     here = tiles_at_once(scheduler, None)
     if here is None:  # a remote cluster: its workers' memory is theirs
         return side
@@ -594,7 +606,9 @@ def stream(plan, output: Path, product, *, label: str, output_type: str, creatio
     _check_streamable(output, driver, alpha)
     product = product.for_raster(source.dy, source.dx).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
-        tile = auto_tile_side(source.shape, product.halo_for(source.shape), scheduler)
+        horizons = product.kind in ("svf", "openness")
+        tile = auto_tile_side(source.shape, product.halo_for(source.shape), scheduler,
+                              preferred=HORIZONS_TILE if horizons else None)
     run = reporter()
     if isinstance(run, RunProgress):
         run.labels["tiles"] = label  # the passes before it have their own names (stream_raster)
@@ -616,7 +630,8 @@ def stream_several(plan, outputs, *, label: str, creation_options, cog: bool, ov
         _check_streamable(path, None, False)
     products = [product.for_raster(source.dy, source.dx).validate() for _, product in outputs]
     if tile is None:
-        tile = auto_tile_side(source.shape, max(p.halo_for(source.shape) for p in products), scheduler)
+        tile = auto_tile_side(source.shape, max(p.halo_for(source.shape) for p in products), scheduler,
+                              preferred=HORIZONS_TILE)
     run = reporter()
     if isinstance(run, RunProgress):
         run.labels["tiles"] = label
