@@ -606,9 +606,10 @@ def stream(plan, output: Path, product, *, label: str, output_type: str, creatio
     _check_streamable(output, driver, alpha)
     product = product.for_raster(source.dy, source.dx).validate()
     if tile is None:  # not given: the default, or smaller tiles where memory is tight
-        horizons = product.kind in ("svf", "openness")
+        from ..tiled.product import horizons_only
+
         tile = auto_tile_side(source.shape, product.halo_for(source.shape), scheduler,
-                              preferred=HORIZONS_TILE if horizons else None)
+                              preferred=HORIZONS_TILE if horizons_only([product]) else None)
     run = reporter()
     if isinstance(run, RunProgress):
         run.labels["tiles"] = label  # the passes before it have their own names (stream_raster)

@@ -279,9 +279,7 @@ class WindowProduct:
             stretched = check_contrast(self.contrast)
             return level if stretched == "none" else np.float32(1.0) - stretch(level, *stretched)
         if self.kind in ("svf", "openness"):
-            directions, radius, options = self._horizon_arguments
-            return self.KINDS[self.kind](heights, directions, radius, **options,
-                                         backend=self.backend, cellsize=cellsize, z_factor=light.z_factor)
+            return self.horizon_product(heights, dy, dx)
         if self.kind in ("lambert", "lambert_bytes"):
             return self.KINDS[self.kind](heights, light.azimuth, light.altitude, cellsize=cellsize,
                                          z_factor=light.z_factor, **light.shading)
@@ -296,6 +294,13 @@ class WindowProduct:
         if self.ramp is None:
             return lighting.shade(heights, light.azimuth, light.altitude, **arguments)
         return lighting.shade_color(heights, self.ramp, light.azimuth, light.altitude, **arguments)
+
+    def horizon_product(self, heights, dy, dx, rows=None) -> np.ndarray:
+        """The sky-view factor or openness of one window (``"svf"``, ``"openness"``); of ``rows`` only if
+        given (:func:`ilmshade.horizon.sky_view_factor`'s ``rows=``)."""
+        directions, radius, options = self._horizon_arguments
+        return self.KINDS[self.kind](heights, directions, radius, **options, backend=self.backend,
+                                     cellsize=(dy, dx), z_factor=self.light.z_factor, rows=rows)
 
     def level_of(self, heights, dy, dx, progress=None):
         """The level map ``"ilm"`` and ``"shade"`` combine with the light, and its stretch: ``(level, ranges)``.
@@ -476,9 +481,4 @@ def compute_together(products, heights, dy, dx, rows=None) -> list[np.ndarray]:
         return [product(heights, dy, dx) for product in products]
     if not horizons_only(products):
         raise ValueError("only the sky-view factor and openness are computed on some rows")
-    out = []
-    for product in products:
-        directions, radius, options = product._horizon_arguments
-        out.append(product.KINDS[product.kind](heights, directions, radius, **options, backend=product.backend,
-                                               cellsize=(dy, dx), z_factor=product.light.z_factor, rows=rows))
-    return out
+    return [product.horizon_product(heights, dy, dx, rows) for product in products]
