@@ -425,7 +425,8 @@ streaming_options = _compose(
                  help="Stream IN tile by tile: read N×N-cell windows with their halo and write each "
                       "finished one into OUT (a tiled GeoTIFF), so memory stays at a few tiles "
                       "whatever the raster's size. Default: only rasters too large to hold "
-                      "comfortably in memory stream, in 2048-cell tiles (see `ilmshade info`)."),
+                      "comfortably in memory stream, in 2048-cell tiles (1024 for svf and openness; "
+                      "see `ilmshade info`)."),
     click.option("--cog", is_flag=True,
                  help="Write OUT as a Cloud-Optimized GeoTIFF with overviews (streams)."),
     click.option("--scheduler", default=None, metavar="ADDRESS|local:N",
